@@ -1,0 +1,1 @@
+"""A Python MAVLink multicopter simulator that MAVSDK flies like a PX4 vehicle."""

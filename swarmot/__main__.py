@@ -1,0 +1,3 @@
+from swarmot.cli import main
+
+raise SystemExit(main())
