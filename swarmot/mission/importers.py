@@ -1,0 +1,272 @@
+"""Read waypoints out of other planners' mission files (pure parsing, no defaults, no I/O
+beyond `import_plan_file`).
+
+Two formats:
+
+* QGroundControl `.plan` (JSON; https://docs.qgroundcontrol.com, "Plan File Format"):
+  `fileType` must be "Plan"; `mission.plannedHomePosition` is [lat, lon, AMSL alt];
+  `mission.items` holds `SimpleItem`s (`command`, `frame`, `params` = MISSION_ITEM
+  param1..4, x=lat, y=lon, z=alt) and `ComplexItem`s. A survey or corridor scan is read through
+  the SimpleItems QGC stores in its `TransectStyleComplexItem.Items`; a complex item without
+  them (e.g. a structure scan) must be converted to waypoints in QGC first.
+* `QGC WPL 110` text (Mission Planner / ArduPilot; https://mavlink.io/en/file_formats/):
+  a header line, then one tab-separated item per line: index, current, frame, command,
+  param1..4, x=lat, y=lon, z=alt, autocontinue. Item 0 is home (AMSL altitude).
+
+Only MAV_CMD_NAV_WAYPOINT (16) becomes a swarmot waypoint: swarmot takes off, allocates and
+lands by itself, so takeoff, RTL, land, speed changes, camera triggers and the like are
+skipped and counted in `ImportedPlan.skipped`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from swarmot.geo import GeoPoint
+from swarmot.mission.model import MissionError
+
+NAV_WAYPOINT = 16
+WPL_HEADERS = ("QGC WPL 110", "QGC WPL 120")
+PLAN_SUFFIXES = (".plan",)
+WPL_SUFFIXES = (".waypoints", ".txt")
+IMPORT_SUFFIXES = PLAN_SUFFIXES + WPL_SUFFIXES
+
+# MAV_FRAME values whose altitude is relative to home, or absolute (AMSL).
+RELATIVE_FRAMES = {3: "GLOBAL_RELATIVE_ALT", 6: "GLOBAL_RELATIVE_ALT_INT",
+                   10: "GLOBAL_TERRAIN_ALT", 11: "GLOBAL_TERRAIN_ALT_INT"}
+ABSOLUTE_FRAMES = {0: "GLOBAL", 5: "GLOBAL_INT"}
+
+COMMAND_NAMES = {
+    16: "WAYPOINT", 17: "LOITER_UNLIM", 18: "LOITER_TURNS", 19: "LOITER_TIME",
+    20: "RETURN_TO_LAUNCH", 21: "LAND", 22: "TAKEOFF", 82: "SPLINE_WAYPOINT",
+    84: "VTOL_TAKEOFF", 85: "VTOL_LAND", 93: "DELAY", 112: "CONDITION_DELAY",
+    177: "DO_JUMP", 178: "DO_CHANGE_SPEED", 183: "DO_SET_SERVO", 195: "DO_SET_ROI_LOCATION",
+    201: "DO_SET_ROI", 203: "DO_DIGICAM_CONTROL", 205: "DO_MOUNT_CONTROL",
+    206: "DO_SET_CAM_TRIGG_DIST", 530: "SET_CAMERA_MODE", 2000: "IMAGE_START_CAPTURE",
+    2001: "IMAGE_STOP_CAPTURE", 2500: "VIDEO_START_CAPTURE", 2501: "VIDEO_STOP_CAPTURE",
+}
+
+
+def command_name(command: int) -> str:
+    """`MAV_CMD` name for messages, e.g. 22 -> 'TAKEOFF (22)'."""
+    return f"{COMMAND_NAMES.get(command, 'MAV_CMD')} ({command})"
+
+
+@dataclass(frozen=True)
+class ImportedWaypoint:
+    """A waypoint as another planner stored it; `alt_m` is relative to home."""
+
+    lat: float
+    lon: float
+    alt_m: float
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class ImportedPlan:
+    """What an importer found: home, the NAV_WAYPOINTs in order, and what it skipped."""
+
+    source: str
+    format: str
+    home: GeoPoint
+    waypoints: tuple[ImportedWaypoint, ...]
+    skipped: Counter[str] = field(default_factory=Counter)
+
+    def describe_skipped(self) -> str:
+        """e.g. 'TAKEOFF (22) x1, RETURN_TO_LAUNCH (20) x1', or 'nothing'."""
+        if not self.skipped:
+            return "nothing"
+        return ", ".join(f"{name} x{count}" for name, count in sorted(self.skipped.items()))
+
+
+def _fail(source: str, where: str, problem: str) -> MissionError:
+    return MissionError(f"{source}: {where}: {problem}")
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_lat_lon(source: str, where: str, lat: float, lon: float) -> None:
+    if not -90.0 <= lat <= 90.0:
+        raise _fail(source, where, f"latitude must be between -90 and 90, got {lat!r}")
+    if not -180.0 <= lon <= 180.0:
+        raise _fail(source, where, f"longitude must be between -180 and 180, got {lon!r}")
+    if lat == 0.0 and lon == 0.0:
+        raise _fail(source, where, "position is 0, 0 (unset); give it a real position in the planner")
+
+
+def _relative_alt(source: str, where: str, frame: Any, alt: float, home: GeoPoint) -> float:
+    if frame in RELATIVE_FRAMES:
+        return alt
+    if frame in ABSOLUTE_FRAMES:
+        return alt - home.alt
+    raise _fail(source, where, f"unsupported coordinate frame {frame!r} for a waypoint "
+                               "(expected 0/5 AMSL, 3/6 relative or 10/11 terrain)")
+
+
+# --------------------------------------------------------------------------- QGroundControl
+
+
+def parse_qgc_plan(text: str, source: str, home: GeoPoint | None = None) -> ImportedPlan:
+    """Parse a QGroundControl `.plan` document; `home` overrides plannedHomePosition."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise _fail(source, f"line {exc.lineno}", f"invalid JSON: {exc.msg}") from None
+    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
+        got = doc.get("fileType") if isinstance(doc, dict) else type(doc).__name__
+        raise _fail(source, "fileType", f"expected \"Plan\" (a QGroundControl plan), got {got!r}")
+    mission = doc.get("mission")
+    if not isinstance(mission, dict):
+        raise _fail(source, "mission", "missing or not an object")
+    if home is None:
+        home = _plan_home(source, mission.get("plannedHomePosition"))
+    items = mission.get("items")
+    if not isinstance(items, list):
+        raise _fail(source, "mission.items", "missing or not a list")
+    waypoints: list[ImportedWaypoint] = []
+    skipped: Counter[str] = Counter()
+    for n, item in enumerate(items):
+        _plan_item(source, f"mission.items[{n}]", item, home, waypoints, skipped)
+    if not waypoints:
+        raise _fail(source, "mission.items", "no NAV_WAYPOINT (16) items to survey "
+                                             f"(skipped: {_counted(skipped)})")
+    return ImportedPlan(source, "QGroundControl plan", home, tuple(waypoints), skipped)
+
+
+def _counted(skipped: Counter[str]) -> str:
+    return ", ".join(f"{k} x{v}" for k, v in sorted(skipped.items())) or "nothing"
+
+
+def _plan_home(source: str, value: Any) -> GeoPoint:
+    where = "mission.plannedHomePosition"
+    if value is None:
+        raise _fail(source, where, "missing; set a planned home in QGroundControl or pass --home LAT,LON[,ALT]")
+    if not isinstance(value, list) or len(value) < 2 or not all(_finite(v) for v in value[:3]):
+        raise _fail(source, where, f"expected [lat, lon, alt] numbers, got {value!r}")
+    lat, lon = float(value[0]), float(value[1])
+    _check_lat_lon(source, where, lat, lon)
+    return GeoPoint(lat, lon, float(value[2]) if len(value) > 2 else 0.0)
+
+
+def _plan_item(source: str, where: str, item: Any, home: GeoPoint,
+               waypoints: list[ImportedWaypoint], skipped: Counter[str]) -> None:
+    if not isinstance(item, dict):
+        raise _fail(source, where, f"expected a mission item object, got {item!r}")
+    kind = item.get("type")
+    if kind == "SimpleItem":
+        command = item.get("command")
+        if not isinstance(command, int) or isinstance(command, bool):
+            raise _fail(source, f"{where}.command", f"expected an integer MAV_CMD, got {command!r}")
+        if command != NAV_WAYPOINT:
+            skipped[command_name(command)] += 1
+            return
+        params = item.get("params")
+        if not isinstance(params, list) or len(params) != 7:
+            raise _fail(source, f"{where}.params", f"expected 7 values, got {params!r}")
+        lat, lon, alt = params[4:7]
+        for name, value in (("params[4] (latitude)", lat), ("params[5] (longitude)", lon),
+                            ("params[6] (altitude)", alt)):
+            if not _finite(value):
+                raise _fail(source, f"{where}.{name}", f"expected a number, got {value!r}")
+        _check_lat_lon(source, where, float(lat), float(lon))
+        rel = _relative_alt(source, f"{where}.frame", item.get("frame"), float(alt), home)
+        waypoints.append(ImportedWaypoint(float(lat), float(lon), rel))
+    elif kind == "ComplexItem":
+        complex_type = item.get("complexItemType", "?")
+        transect = item.get("TransectStyleComplexItem")
+        inner = transect.get("Items") if isinstance(transect, dict) else None
+        if not isinstance(inner, list) or not inner:
+            raise _fail(source, where, f"complex item {complex_type!r} has no generated "
+                                       "TransectStyleComplexItem.Items; convert it to waypoints in "
+                                       "QGroundControl first (Plan view: select the item, "
+                                       "'Convert to simple waypoints')")
+        for n, sub in enumerate(inner):
+            _plan_item(source, f"{where}.TransectStyleComplexItem.Items[{n}]", sub, home, waypoints, skipped)
+    else:
+        raise _fail(source, f"{where}.type", f"expected \"SimpleItem\" or \"ComplexItem\", got {kind!r}")
+
+
+# --------------------------------------------------------------------------- QGC WPL 110
+
+
+_WPL_FIELDS = ("index", "current", "frame", "command", "param1", "param2", "param3", "param4",
+               "x/latitude", "y/longitude", "z/altitude", "autocontinue")
+
+
+def parse_wpl(text: str, source: str, home: GeoPoint | None = None) -> ImportedPlan:
+    """Parse a `QGC WPL 110` file; item 0 is home unless `home` overrides it."""
+    lines = text.splitlines()
+    header = lines[0].strip() if lines else ""
+    if header not in WPL_HEADERS:
+        raise _fail(source, "line 1", f"expected header 'QGC WPL 110', got {header[:40]!r}")
+    waypoints: list[ImportedWaypoint] = []
+    skipped: Counter[str] = Counter()
+    file_home: GeoPoint | None = None
+    rows: list[tuple[str, list[float]]] = []
+    for line_no, line in enumerate(lines[1:], 2):
+        if not line.strip():
+            continue
+        where = f"line {line_no}"
+        cells = line.split("\t") if "\t" in line else line.split()
+        cells = [c.strip() for c in cells]
+        if len(cells) != len(_WPL_FIELDS):
+            raise _fail(source, where, f"expected {len(_WPL_FIELDS)} tab-separated fields "
+                                       f"(index, current, frame, command, param1-4, lat, lon, alt, "
+                                       f"autocontinue), got {len(cells)}")
+        values = []
+        for name, cell in zip(_WPL_FIELDS, cells):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise _fail(source, f"{where} ({name})", f"expected a number, got {cell!r}") from None
+            if not math.isfinite(value):
+                raise _fail(source, f"{where} ({name})", f"expected a finite number, got {cell!r}")
+            values.append(value)
+        for name in ("index", "frame", "command"):
+            value = values[_WPL_FIELDS.index(name)]
+            if value != int(value):
+                raise _fail(source, f"{where} ({name})", f"expected an integer, got {value!r}")
+        rows.append((where, values))
+    if not rows:
+        raise _fail(source, "line 2", "no items: expected the home item (index 0) and waypoints")
+    first_where, first = rows[0]
+    if int(first[0]) == 0:
+        rows = rows[1:]
+        if home is None:
+            _check_lat_lon(source, f"{first_where} (home)", first[8], first[9])
+            file_home = GeoPoint(first[8], first[9], first[10])
+    if home is None:
+        if file_home is None:
+            raise _fail(source, first_where, "no home item (index 0); pass --home LAT,LON[,ALT]")
+        home = file_home
+    for where, v in rows:
+        command = int(v[3])
+        if command != NAV_WAYPOINT:
+            skipped[command_name(command)] += 1
+            continue
+        _check_lat_lon(source, where, v[8], v[9])
+        rel = _relative_alt(source, f"{where} (frame)", int(v[2]), v[10], home)
+        waypoints.append(ImportedWaypoint(v[8], v[9], rel))
+    if not waypoints:
+        raise _fail(source, "items", f"no NAV_WAYPOINT (16) items to survey (skipped: {_counted(skipped)})")
+    return ImportedPlan(source, "QGC WPL 110", home, tuple(waypoints), skipped)
+
+
+def import_plan_file(path: str | Path, home: GeoPoint | None = None) -> ImportedPlan:
+    """Read and parse a `.plan` or WPL (`.waypoints`, `.txt`) file by its suffix."""
+    from swarmot.mission.loader import read_text
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix in PLAN_SUFFIXES:
+        return parse_qgc_plan(read_text(path), str(path), home)
+    if suffix in WPL_SUFFIXES:
+        return parse_wpl(read_text(path), str(path), home)
+    raise MissionError(f"{path}: unknown file type {suffix!r} (expected .plan, .waypoints or .txt)")

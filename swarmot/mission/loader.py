@@ -1,0 +1,420 @@
+"""Mission files: TOML in, a validated `Mission` out, or one `MissionError` naming file and field.
+
+Every problem is reported as `<file>: <field>: <what is wrong>` (for example
+`missions/x.toml: waypoints[3].lat: expected a number between -90 and 90, got 123.0`), never as
+a traceback or KeyError. `waypoints[3]` is the third `[[waypoints]]` table, which is also
+waypoint id 3 in swarm packets. Unknown keys are errors, so a typo cannot silently fall back
+to a default. `load_mission` also accepts a QGroundControl `.plan` or a `QGC WPL 110`
+`.waypoints` file directly and fills in defaults for everything else.
+
+Schema (defaults in brackets; `missions/README.md` has the same table):
+
+    [mission]  name (required, str) · id [1] int 0..65535 (mission id in swarm packets)
+               altitude_m [20.0] above home, 0 < x <= 500 · cruise_speed_m_s [5.0] 0 < x <= 30
+               acceptance_radius_m [2.0] 0 < x <= 50 · dwell_s [2.0] 0..600
+               strategy ["ot"] "ot" | "greedy"
+    [home]     lat, lon (required, degrees) · alt [0.0] metres AMSL
+    [drones]   count = N (ids 1..N) or ids = [..] (unique, 1..255; exactly one of the two)
+               start_percent [100.0] · dropout_percent [25.0] · reserve_percent [unset]
+               [[drones.overrides]] id (required) + any of the three battery keys
+    [[waypoints]]  lat+lon or east+north (metres from home), name ["WP<id>"], importance [1.0] >= 0
+    [world]    [world.sensor] name ["CHEM"] <= 10 ASCII chars · rate_hz [2.0] · model ["binary"]
+               [[world.sources]] lat+lon or east+north · radius_m (required) > 0 · strength [1.0] > 0
+    [swarm]    address ["127.255.255.255"] · port [14900] · key_file [unset] (relative to the
+               mission file; hex, >= 16 bytes) · heartbeat_s [1.0] · silence_timeout_s [5.0]
+
+Decisions: a mission needs at least one waypoint and no more drones than waypoints, because
+every drone's first hop is fixed (drone k flies to waypoint k, paper §V-A). Waypoints and
+sources must lie within 10 km of home: beyond that the flat local frame is no longer accurate.
+"""
+
+from __future__ import annotations
+
+import difflib
+import ipaddress
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, NoReturn
+
+from swarmot.geo import GeoPoint, LocalFrame, horizontal_distance
+from swarmot.mission.model import (
+    SENSOR_MODELS,
+    STRATEGIES,
+    ChemicalSource,
+    Drone,
+    Mission,
+    MissionError,
+    Sensor,
+    SwarmSettings,
+    Waypoint,
+    World,
+)
+
+MAX_DISTANCE_FROM_HOME_M = 10_000.0
+MIN_KEY_BYTES = 16
+MAX_DRONE_ID = 255
+_REQUIRED = object()
+
+
+def _describe(value: Any) -> str:
+    """How a wrong value is shown in a message: its TOML type and value."""
+    kinds = {bool: "boolean", str: "string", int: "integer", float: "number", list: "array", dict: "table"}
+    kind = kinds.get(type(value), type(value).__name__)
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, str):
+        return f"string {value!r}"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return repr(value)
+    return f"{kind} {value!r}"
+
+
+def _number_range(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    fmt = lambda x: f"{x:g}"  # noqa: E731
+    if lo is not None and hi is not None:
+        if lo_open:
+            return f"a number greater than {fmt(lo)} and at most {fmt(hi)}"
+        return f"a number between {fmt(lo)} and {fmt(hi)}"
+    if lo is not None:
+        return f"a number greater than {fmt(lo)}" if lo_open else f"a number of at least {fmt(lo)}"
+    if hi is not None:
+        return f"a number of at most {fmt(hi)}"
+    return "a number"
+
+
+class _Table:
+    """One TOML table being validated: reads typed fields and remembers which keys it used."""
+
+    def __init__(self, data: Any, path: str, source: str) -> None:
+        self.source = source
+        self.path = path
+        if not isinstance(data, dict):
+            self.fail(None, f"expected a table, got {_describe(data)}")
+        self.data: dict[str, Any] = data
+        self.used: set[str] = set()
+
+    def field(self, key: str | None) -> str:
+        if key is None:
+            return self.path or "(top level)"
+        return f"{self.path}.{key}" if self.path else key
+
+    def fail(self, key: str | None, problem: str) -> NoReturn:
+        raise MissionError(f"{self.source}: {self.field(key)}: {problem}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = _REQUIRED) -> Any:
+        self.used.add(key)
+        if key in self.data:
+            return self.data[key]
+        if default is _REQUIRED:
+            self.fail(key, "missing (required)")
+        return default
+
+    def number(
+        self,
+        key: str,
+        default: Any = _REQUIRED,
+        *,
+        lo: float | None = None,
+        hi: float | None = None,
+        lo_open: bool = False,
+    ) -> float:
+        value = self.raw(key, default)
+        if value is None and default is None:
+            return None  # type: ignore[return-value]
+        expected = _number_range(lo, hi, lo_open)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f"expected {expected}, got {_describe(value)}")
+        value = float(value)
+        if not math.isfinite(value):
+            self.fail(key, f"expected a finite number, got {value!r}")
+        too_low = lo is not None and (value <= lo if lo_open else value < lo)
+        too_high = hi is not None and value > hi
+        if too_low or too_high:
+            self.fail(key, f"expected {expected}, got {value!r}")
+        return value
+
+    def integer(self, key: str, default: Any = _REQUIRED, *, lo: int, hi: int) -> int:
+        value = self.raw(key, default)
+        return self.check_integer(key, value, lo, hi)
+
+    def check_integer(self, key: str, value: Any, lo: int, hi: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, f"expected an integer between {lo} and {hi}, got {_describe(value)}")
+        if not lo <= value <= hi:
+            self.fail(key, f"expected an integer between {lo} and {hi}, got {value}")
+        return value
+
+    def string(self, key: str, default: Any = _REQUIRED, *, choices: tuple[str, ...] = ()) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            self.fail(key, f"expected a string, got {_describe(value)}")
+        if choices and value not in choices:
+            options = " or ".join(repr(c) for c in choices)
+            self.fail(key, f"expected {options}, got {value!r}")
+        return value
+
+    def table(self, key: str, *, required: bool = False) -> _Table:
+        value = self.raw(key, _REQUIRED if required else {})
+        return _Table(value, self.field(key), self.source)
+
+    def tables(self, key: str) -> list[_Table]:
+        value = self.raw(key, [])
+        if not isinstance(value, list) or not all(isinstance(item, dict) for item in value):
+            self.fail(key, f"expected an array of tables ([[{self.field(key)}]]), got {_describe(value)}")
+        return [_Table(item, f"{self.field(key)}[{n}]", self.source) for n, item in enumerate(value, 1)]
+
+    def finish(self) -> None:
+        """Reject keys nobody asked for: they are typos or options that do not exist."""
+        for key in self.data:
+            if key not in self.used:
+                known = sorted(self.used)
+                close = difflib.get_close_matches(key, known, n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                self.fail(key, f"unknown key ({hint}known keys: {', '.join(known)})")
+
+
+def _position(t: _Table, frame: LocalFrame, up: float) -> tuple[GeoPoint, tuple[float, float, float]]:
+    """A point given as lat/lon or east/north, returned in both forms."""
+    geodetic = t.has("lat") or t.has("lon")
+    local = t.has("east") or t.has("north")
+    t.used.update({"lat", "lon", "east", "north"})
+    if geodetic and local:
+        t.fail(None, "give either lat/lon or east/north, not both")
+    if not geodetic and not local:
+        t.fail(None, "missing position: give lat and lon, or east and north (metres from home)")
+    if geodetic:
+        lat = t.number("lat", lo=-90.0, hi=90.0)
+        lon = t.number("lon", lo=-180.0, hi=180.0)
+        east, north, _ = frame.to_enu(GeoPoint(lat, lon, frame.home.alt))
+        which = "lat"
+    else:
+        east = t.number("east")
+        north = t.number("north")
+        point = frame.to_geo(east, north)
+        lat, lon = point.lat, point.lon
+        which = "east"
+    distance = math.hypot(east, north)
+    if distance > MAX_DISTANCE_FROM_HOME_M:
+        t.fail(
+            which,
+            f"point is {distance / 1000:.1f} km from home; it must be within "
+            f"{MAX_DISTANCE_FROM_HOME_M / 1000:g} km (the local frame is flat)",
+        )
+    return GeoPoint(lat, lon, frame.home.alt + up), (east, north, up)
+
+
+def _parse_drones(t: _Table) -> tuple[Drone, ...]:
+    if t.has("count") and t.has("ids"):
+        t.fail(None, "give either count or ids, not both")
+    if t.has("count"):
+        count = t.integer("count", lo=1, hi=MAX_DRONE_ID)
+        ids = list(range(1, count + 1))
+    elif t.has("ids"):
+        raw_ids = t.raw("ids")
+        if not isinstance(raw_ids, list) or not raw_ids:
+            t.fail("ids", f"expected a non-empty array of drone ids, got {_describe(raw_ids)}")
+        ids = []
+        for n, value in enumerate(raw_ids):
+            drone_id = t.check_integer(f"ids[{n}]", value, 1, MAX_DRONE_ID)
+            if drone_id in ids:
+                t.fail("ids", f"drone id {drone_id} appears more than once")
+            ids.append(drone_id)
+    else:
+        t.fail(None, "missing drones: give count = N (ids 1..N) or ids = [1, 2, ...]")
+    defaults = _battery(t, {})
+    overrides: dict[int, dict[str, float | None]] = {}
+    for o in t.tables("overrides"):
+        drone_id = o.integer("id", lo=1, hi=MAX_DRONE_ID)
+        if drone_id not in ids:
+            o.fail("id", f"no drone with id {drone_id} in this mission (drones are {ids})")
+        if drone_id in overrides:
+            o.fail("id", f"drone {drone_id} already has an override")
+        overrides[drone_id] = _battery(o, defaults)
+        o.finish()
+    t.finish()
+    return tuple(Drone(id=i, **overrides.get(i, defaults)) for i in ids)  # type: ignore[arg-type]
+
+
+def _battery(t: _Table, base: dict[str, float | None]) -> dict[str, float | None]:
+    start = t.number("start_percent", base.get("start_percent", 100.0), lo=0.0, hi=100.0, lo_open=True)
+    dropout = t.number("dropout_percent", base.get("dropout_percent", 25.0), lo=0.0, hi=100.0)
+    reserve = t.number("reserve_percent", base.get("reserve_percent"), lo=0.0, hi=100.0)
+    if start <= dropout:
+        key = "start_percent" if t.has("start_percent") else "dropout_percent"
+        t.fail(key, f"start_percent ({start:g}) must be above dropout_percent ({dropout:g}), "
+                    "or the drone drops out before it takes off")
+    return {"start_percent": start, "dropout_percent": dropout, "reserve_percent": reserve}
+
+
+def _parse_waypoints(top: _Table, frame: LocalFrame, altitude_m: float) -> tuple[Waypoint, ...]:
+    tables = top.tables("waypoints")
+    if not tables:
+        top.fail("waypoints", "no waypoints (add at least one [[waypoints]] table)")
+    waypoints: list[Waypoint] = []
+    names: dict[str, int] = {}
+    for number, t in enumerate(tables, 1):
+        geo, enu = _position(t, frame, altitude_m)
+        name = t.string("name", f"WP{number}")
+        if not name.strip():
+            t.fail("name", "expected a non-empty name")
+        if name in names:
+            t.fail("name", f"{name!r} is already the name of waypoints[{names[name]}]")
+        names[name] = number
+        importance = t.number("importance", 1.0, lo=0.0)
+        t.finish()
+        waypoints.append(Waypoint(id=number, name=name, geo=geo, enu=enu, importance=importance))
+    return tuple(waypoints)
+
+
+def _parse_world(t: _Table, frame: LocalFrame) -> World:
+    s = t.table("sensor")
+    name = s.string("name", "CHEM")
+    if not 1 <= len(name) <= 10 or not name.isascii() or not name.isprintable():
+        s.fail("name", f"expected 1 to 10 printable ASCII characters (a MAVLink "
+                       f"NAMED_VALUE_FLOAT name), got {name!r}")
+    sensor = Sensor(
+        name=name,
+        rate_hz=s.number("rate_hz", 2.0, lo=0.0, hi=100.0, lo_open=True),
+        model=s.string("model", "binary", choices=SENSOR_MODELS),
+    )
+    s.finish()
+    sources = []
+    for src in t.tables("sources"):
+        geo, enu = _position(src, frame, 0.0)
+        sources.append(
+            ChemicalSource(
+                geo=geo,
+                enu=enu,
+                radius_m=src.number("radius_m", lo=0.0, hi=MAX_DISTANCE_FROM_HOME_M, lo_open=True),
+                strength=src.number("strength", 1.0, lo=0.0, lo_open=True),
+            )
+        )
+        src.finish()
+    t.finish()
+    return World(sensor=sensor, sources=tuple(sources))
+
+
+def _read_key(t: _Table, key_file: Path) -> bytes:
+    try:
+        text = key_file.read_text(encoding="ascii").strip()
+    except FileNotFoundError:
+        t.fail("key_file", f"file not found: {key_file}")
+    except (OSError, UnicodeDecodeError) as exc:
+        t.fail("key_file", f"cannot read {key_file}: {exc}")
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        t.fail("key_file", f"{key_file} must contain one hexadecimal string (e.g. from "
+                           "`python3 -c 'import secrets; print(secrets.token_hex(32))'`)")
+    if len(key) < MIN_KEY_BYTES:
+        t.fail("key_file", f"key in {key_file} is {len(key)} bytes; use at least {MIN_KEY_BYTES}")
+    return key
+
+
+def _parse_swarm(t: _Table, base_dir: Path) -> SwarmSettings:
+    address = t.string("address", "127.255.255.255")
+    try:
+        ipaddress.ip_address(address)
+    except ValueError:
+        t.fail("address", f"expected an IP address (e.g. '127.255.255.255' or '10.0.0.255'), got {address!r}")
+    port = t.integer("port", 14900, lo=1, hi=65535)
+    heartbeat_s = t.number("heartbeat_s", 1.0, lo=0.0, hi=3600.0, lo_open=True)
+    silence_timeout_s = t.number("silence_timeout_s", 5.0, lo=0.0, hi=3600.0, lo_open=True)
+    if silence_timeout_s <= heartbeat_s:
+        t.fail("silence_timeout_s", f"must be longer than heartbeat_s ({heartbeat_s:g}), "
+                                    "or every peer looks silent between heartbeats")
+    key_file: Path | None = None
+    key: bytes | None = None
+    raw_key_file = t.raw("key_file", None)
+    if raw_key_file is not None:
+        t.string("key_file")
+        key_file = (base_dir / raw_key_file).resolve()
+        key = _read_key(t, key_file)
+    t.finish()
+    return SwarmSettings(address=address, port=port, key_file=key_file, key=key,
+                         heartbeat_s=heartbeat_s, silence_timeout_s=silence_timeout_s)
+
+
+def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
+    """Validate a parsed mission document; `base_dir` anchors relative paths (the key file)."""
+    top = _Table(data, "", source)
+    m = top.table("mission", required=True)
+    name = m.string("name")
+    if not name.strip():
+        m.fail("name", "expected a non-empty name")
+    mission_id = m.integer("id", 1, lo=0, hi=65535)
+    altitude_m = m.number("altitude_m", 20.0, lo=0.0, hi=500.0, lo_open=True)
+    cruise = m.number("cruise_speed_m_s", 5.0, lo=0.0, hi=30.0, lo_open=True)
+    acceptance = m.number("acceptance_radius_m", 2.0, lo=0.0, hi=50.0, lo_open=True)
+    dwell = m.number("dwell_s", 2.0, lo=0.0, hi=600.0)
+    strategy = m.string("strategy", "ot", choices=STRATEGIES)
+    m.finish()
+
+    h = top.table("home", required=True)
+    home = GeoPoint(h.number("lat", lo=-90.0, hi=90.0), h.number("lon", lo=-180.0, hi=180.0),
+                    h.number("alt", 0.0, lo=-500.0, hi=9000.0))
+    h.finish()
+    frame = LocalFrame(home)
+
+    drones = _parse_drones(top.table("drones", required=True))
+    waypoints = _parse_waypoints(top, frame, altitude_m)
+    if len(drones) > len(waypoints):
+        top.fail("drones", f"{len(drones)} drones but only {len(waypoints)} waypoints; every drone "
+                           "needs its own first waypoint (drone k flies to waypoint k)")
+    world = _parse_world(top.table("world"), frame)
+    swarm = _parse_swarm(top.table("swarm"), base_dir)
+    top.finish()
+    return Mission(
+        name=name, id=mission_id, home=home, drones=drones, waypoints=waypoints,
+        altitude_m=altitude_m, cruise_speed_m_s=cruise, acceptance_radius_m=acceptance,
+        dwell_s=dwell, strategy=strategy, world=world, swarm=swarm, source=source,
+    )
+
+
+def parse_mission_toml(text: str, source: str, base_dir: Path) -> Mission:
+    """Parse TOML text; a syntax error becomes a MissionError with the line and column."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise MissionError(f"{source}: invalid TOML: {exc}") from None
+    return parse_mission(data, source, base_dir)
+
+
+def read_text(path: Path) -> str:
+    """The file's text, or a MissionError naming it."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MissionError(f"{path}: file not found") from None
+    except UnicodeDecodeError as exc:
+        raise MissionError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise MissionError(f"{path}: cannot read: {exc.strerror or exc}") from None
+
+
+def load_mission(path: str | Path, *, drone_count: int = 3) -> Mission:
+    """Load a mission file; `.plan` and `.waypoints` files are imported with defaults.
+
+    `drone_count` only applies to imported plans (a TOML mission names its own drones).
+    """
+    path = Path(path)
+    from swarmot.mission import importers, writer  # importers need the schema, not vice versa
+
+    if path.suffix.lower() in importers.IMPORT_SUFFIXES:
+        plan = importers.import_plan_file(path)
+        document = writer.plan_document(plan, name=path.stem, drone_count=drone_count)
+        return parse_mission(document, str(path), path.parent)
+    return parse_mission_toml(read_text(path), str(path), path.parent)
+
+
+def nearest_distance(points: list[tuple[float, float]]) -> float:
+    """Smallest pairwise ground distance (inf for fewer than two points); used by summaries."""
+    best = math.inf
+    for i, a in enumerate(points):
+        for b in points[i + 1:]:
+            best = min(best, horizontal_distance(a, b))
+    return best
