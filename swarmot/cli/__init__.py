@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["solve"]
+SUBCOMMANDS = ["solve", "mission"]
 
 
 class CliError(Exception):

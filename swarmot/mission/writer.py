@@ -164,7 +164,6 @@ def world_scenario_toml(mission: Mission) -> str:
     """
     sensor = mission.world.sensor
     lines = [
-        f"# simulated world for mission {mission.name!r}; east/north in metres from home",
         "[sensor]",
         f"name = {_value(sensor.name)}",
         f"rate_hz = {_value(float(sensor.rate_hz))}",
@@ -172,7 +171,6 @@ def world_scenario_toml(mission: Mission) -> str:
     ]
     for source in mission.world.sources:
         lines += [
-            "",
             "[[sources]]",
             f"east = {_value(round(source.east, 3) + 0.0)}",
             f"north = {_value(round(source.north, 3) + 0.0)}",

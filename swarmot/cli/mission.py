@@ -1,0 +1,114 @@
+"""`swarmot mission check|import|scenario`: validate, convert and inspect mission files.
+
+A thin shell: parsing and validation live in `swarmot.mission`; this module only reads
+arguments, writes files and prints. Errors are `MissionError` (a ValueError), which
+`swarmot.cli.main` prints as one line with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import secrets
+import sys
+from pathlib import Path
+
+from swarmot.geo import GeoPoint
+from swarmot.mission import (
+    MissionError,
+    import_plan_file,
+    load_mission,
+    parse_mission,
+    plan_document,
+    world_scenario_toml,
+)
+from swarmot.mission.summary import summarize
+from swarmot.mission.writer import toml_document
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("mission", help="check, import and inspect mission files",
+                            description=__doc__.splitlines()[0])
+    actions = parser.add_subparsers(dest="mission_command", required=True, metavar="ACTION")
+
+    check = actions.add_parser("check", help="validate a mission file and print a summary")
+    check.add_argument("file", type=Path, help="mission .toml (or a .plan / .waypoints file)")
+    check.add_argument("--drones", type=int, default=3, help="drones for a .plan/.waypoints file (3)")
+    check.set_defaults(func=run, action=_check)
+
+    imp = actions.add_parser("import", help="convert a QGroundControl .plan or QGC WPL 110 "
+                                            ".waypoints file to a swarmot mission TOML")
+    imp.add_argument("file", type=Path, help="FILE.plan or FILE.waypoints")
+    imp.add_argument("-o", "--output", type=Path, help="write OUT.toml (and a fresh OUT.key) "
+                                                       "instead of printing the TOML")
+    imp.add_argument("--drones", type=int, default=3, help="number of drones, ids 1..N (3)")
+    imp.add_argument("--name", help="mission name (default: the file's stem)")
+    imp.add_argument("--home", type=_parse_home, help="LAT,LON[,ALT]: use this home instead of the file's")
+    imp.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    imp.set_defaults(func=run, action=_import)
+
+    scenario = actions.add_parser("scenario", help="write the simulator's world scenario TOML")
+    scenario.add_argument("file", type=Path, help="mission file")
+    scenario.add_argument("-o", "--output", type=Path, help="write here instead of printing")
+    scenario.set_defaults(func=run, action=_scenario)
+
+
+def run(args: argparse.Namespace) -> int:
+    return args.action(args)
+
+
+def _parse_home(text: str) -> GeoPoint:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected LAT,LON or LAT,LON,ALT, got {text!r}")
+    return GeoPoint(*values)
+
+
+def _check(args: argparse.Namespace) -> int:
+    mission = load_mission(args.file, drone_count=args.drones)
+    print(f"{args.file}: OK")
+    for line in summarize(mission):
+        print(f"  {line}")
+    return 0
+
+
+def _import(args: argparse.Namespace) -> int:
+    plan = import_plan_file(args.file, home=args.home)
+    output: Path | None = args.output
+    name = args.name or args.file.stem
+    if output is not None and output.exists() and not args.force:
+        raise MissionError(f"{output}: already exists (use --force to overwrite)")
+    key_path = output.with_suffix(".key") if output is not None else None
+    doc = plan_document(plan, name=name, drone_count=args.drones,
+                        key_file=key_path.name if key_path is not None else None)
+    # Validate before writing anything, with the same code that will load the file later.
+    parse_mission({**doc, "swarm": {k: v for k, v in doc["swarm"].items() if k != "key_file"}},
+                  str(args.file), args.file.parent)
+    text = _import_header(plan, args.file) + toml_document(doc)
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        if key_path is not None and not key_path.exists():
+            key_path.write_text(secrets.token_hex(32) + "\n", encoding="ascii")
+            key_path.chmod(0o600)
+        output.write_text(text, encoding="utf-8")
+    print(f"imported {len(plan.waypoints)} waypoints from {args.file} ({plan.format}); "
+          f"skipped: {plan.describe_skipped()}" + (f"; wrote {output}" if output else ""),
+          file=sys.stderr)
+    return 0
+
+
+def _import_header(plan, source: Path) -> str:
+    return (f"# Imported from {source.name} ({plan.format}) by `swarmot mission import`.\n"
+            f"# Skipped items: {plan.describe_skipped()}. Schema: missions/README.md\n\n")
+
+
+def _scenario(args: argparse.Namespace) -> int:
+    text = world_scenario_toml(load_mission(args.file))
+    if args.output is None:
+        sys.stdout.write(text)
+    else:
+        args.output.write_text(text, encoding="utf-8")
+    return 0

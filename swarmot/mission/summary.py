@@ -1,0 +1,52 @@
+"""A few human-readable lines about a mission, for `swarmot mission check` (pure)."""
+
+from __future__ import annotations
+
+import math
+
+from swarmot.mission.model import Mission, Waypoint
+
+
+def waypoints_in_sources(mission: Mission) -> list[Waypoint]:
+    """Waypoints within some source's radius: the ones a binary sensor reads as 1."""
+    return [
+        w for w in mission.waypoints
+        if any(math.hypot(w.east - s.east, w.north - s.north) <= s.radius_m for s in mission.world.sources)
+    ]
+
+
+def _ids(values: list[int]) -> str:
+    return ", ".join(str(v) for v in values)
+
+
+def summarize(mission: Mission) -> list[str]:
+    """Lines describing drones, waypoints and their extent, the world and the swarm link."""
+    easts = [w.east for w in mission.waypoints]
+    norths = [w.north for w in mission.waypoints]
+    farthest = max(math.hypot(e, n) for e, n in zip(easts, norths))
+    d0 = mission.drones[0]
+    same_battery = all((d.start_percent, d.dropout_percent, d.reserve_percent)
+                       == (d0.start_percent, d0.dropout_percent, d0.reserve_percent) for d in mission.drones)
+    battery = (f"start {d0.start_percent:g}%, drop out below {d0.dropout_percent:g}%"
+               + (f", reserve {d0.reserve_percent:g}%" if d0.reserve_percent is not None else "")
+               if same_battery else "per-drone battery overrides")
+    world = mission.world
+    hits = waypoints_in_sources(mission)
+    swarm = mission.swarm
+    key = (f"key {swarm.key_file.name} ({len(swarm.key or b'')} bytes)" if swarm.key_file
+           else "NO KEY FILE (set swarm.key_file before flying)")
+    return [
+        f"mission    {mission.name!r} (id {mission.id}), strategy {mission.strategy}, "
+        f"altitude {mission.altitude_m:g} m, cruise {mission.cruise_speed_m_s:g} m/s, "
+        f"acceptance {mission.acceptance_radius_m:g} m, dwell {mission.dwell_s:g} s",
+        f"home       {mission.home.lat:.7f}, {mission.home.lon:.7f}, {mission.home.alt:g} m AMSL",
+        f"drones     {len(mission.drones)} (ids {_ids([d.id for d in mission.drones])}), {battery}",
+        f"waypoints  {len(mission.waypoints)}, extent {max(easts) - min(easts):.0f} m E-W x "
+        f"{max(norths) - min(norths):.0f} m N-S (east {min(easts):.0f}..{max(easts):.0f}, "
+        f"north {min(norths):.0f}..{max(norths):.0f}), farthest {farthest:.0f} m from home",
+        f"world      sensor {world.sensor.name} ({world.sensor.model}, {world.sensor.rate_hz:g} Hz), "
+        f"{len(world.sources)} chemical source(s); waypoints inside a source: "
+        f"{_ids([w.id for w in hits]) or 'none'}",
+        f"swarm      {swarm.address}:{swarm.port}, heartbeat {swarm.heartbeat_s:g} s, "
+        f"silence timeout {swarm.silence_timeout_s:g} s, {key}",
+    ]
