@@ -1,0 +1,47 @@
+"""Swarm network: authenticated three-integer reports, replicated mission state, UDP transport.
+
+Pure cores: `reports` (what the three integers mean), `packet` (38-byte signed wire format),
+`replay` (sequence numbers and replay guard), `state` (replicated mission facts), `node`
+(sans-IO protocol with anti-entropy), `faults` and `simulation` (lossy in-memory bus).
+Thin shell: `transport` (asyncio UDP broadcast / multicast), the only module that imports socket
+and therefore not imported here.
+"""
+
+from .faults import FaultConfig, plan_delivery
+from .keys import KeyLoadError, generate_key_file, load_key
+from .node import (
+    Event,
+    NodeConfig,
+    PacketRejected,
+    PeerSilent,
+    ReportApplied,
+    ReservationLost,
+    SilenceRefuted,
+    SwarmNode,
+)
+from .packet import PACKET_SIZE, Packet, PacketError, Reason, decode, encode
+from .replay import ReplayGuard, SequenceSource
+from .reports import (
+    NO_READING,
+    READING_SCALE,
+    Arrived,
+    DropCause,
+    Dropout,
+    Heading,
+    Heartbeat,
+    Join,
+    Kind,
+    Report,
+    raw_to_reading,
+    reading_to_raw,
+)
+from .state import MemberStatus, MissionState, StatusKind
+
+__all__ = [
+    "Arrived", "DropCause", "Dropout", "Event", "FaultConfig", "Heading", "Heartbeat", "Join",
+    "KeyLoadError", "Kind", "MemberStatus", "MissionState", "NO_READING", "NodeConfig",
+    "PACKET_SIZE", "Packet", "PacketError", "PacketRejected", "PeerSilent", "READING_SCALE",
+    "Reason", "ReplayGuard", "Report", "ReportApplied", "ReservationLost", "SequenceSource",
+    "SilenceRefuted", "StatusKind", "SwarmNode", "decode", "encode", "generate_key_file",
+    "load_key", "plan_delivery", "raw_to_reading", "reading_to_raw",
+]

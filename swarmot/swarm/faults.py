@@ -1,0 +1,94 @@
+"""Fault injection for datagrams: drop, duplicate or delay a fraction of them (pure, seeded).
+
+The same `FaultConfig` drives the real UDP transport (`transport.py`) and the in-memory bus
+used by tests and the loss sweep (`simulation.py`), so a lossy run on sockets and in memory
+mean the same thing. Built from a CLI string::
+
+    drop=0.3,dup=0.1,delay=0.05:0.2,seed=7
+
+``drop=P``    each datagram is lost with probability P;
+``dup=P``     a datagram that survives is delivered twice with probability P;
+``delay=P:S`` each delivered copy is held back, with probability P, by a uniform 0..S seconds;
+``seed=N``    seeds the RNG so a run can be repeated.
+An empty string or ``none`` means no faults.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    drop: float = 0.0
+    dup: float = 0.0
+    delay: float = 0.0
+    delay_max: float = 0.0
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("drop", "dup", "delay"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"fault {name}={value} must be a fraction in [0, 1]")
+        if self.delay_max < 0:
+            raise ValueError(f"fault delay time {self.delay_max} must not be negative")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.drop or self.dup or (self.delay and self.delay_max))
+
+    @classmethod
+    def parse(cls, text: str) -> "FaultConfig":
+        """Parse ``drop=P,dup=P,delay=P:SECONDS,seed=N`` (any subset, any order)."""
+        text = text.strip()
+        if text.lower() in ("", "none", "off"):
+            return cls()
+        fields: dict[str, float | int] = {}
+        for item in text.split(","):
+            name, sep, value = item.strip().partition("=")
+            name = name.strip().lower()
+            if not sep or not value.strip():
+                raise ValueError(f"fault {item.strip()!r} is not NAME=VALUE")
+            if name in fields or (name == "delay" and "delay_max" in fields):
+                raise ValueError(f"fault {name!r} given twice")
+            try:
+                if name in ("drop", "dup"):
+                    fields[name] = float(value)
+                elif name == "delay":
+                    fraction, colon, seconds = value.partition(":")
+                    if not colon:
+                        raise ValueError
+                    fields["delay"], fields["delay_max"] = float(fraction), float(seconds)
+                elif name == "seed":
+                    fields["seed"] = int(value)
+                else:
+                    raise ValueError(f"unknown fault {name!r} (expected drop, dup, delay, seed)")
+            except ValueError as exc:
+                if exc.args:
+                    raise
+                hint = "P:SECONDS" if name == "delay" else "a number"
+                raise ValueError(f"fault {name}={value!r} must be {hint}") from None
+        return cls(**fields)  # type: ignore[arg-type]
+
+    def __str__(self) -> str:
+        parts = [f"drop={self.drop:g}", f"dup={self.dup:g}", f"delay={self.delay:g}:{self.delay_max:g}"]
+        if self.seed is not None:
+            parts.append(f"seed={self.seed}")
+        return ",".join(parts)
+
+    def rng(self) -> random.Random:
+        return random.Random(self.seed)
+
+
+def plan_delivery(config: FaultConfig, rng: random.Random) -> list[float]:
+    """Delays, in seconds, of the copies of one datagram to deliver ([] means dropped)."""
+    if config.drop and rng.random() < config.drop:
+        return []
+    copies = 2 if config.dup and rng.random() < config.dup else 1
+    delays = []
+    for _ in range(copies):
+        held = config.delay and config.delay_max and rng.random() < config.delay
+        delays.append(rng.uniform(0.0, config.delay_max) if held else 0.0)
+    return delays

@@ -1,0 +1,295 @@
+"""The sans-IO swarm protocol for one companion: bytes and time in, events and bytes out.
+
+In the style of h11 / wsproto, `SwarmNode` never touches a socket or a clock: the caller
+feeds it datagrams with `receive_datagram(data, now)`, calls `tick(now)` periodically, and
+sends whatever `datagrams_to_send(now)` returns. Local reports (`join`, `head_to`,
+`arrived`, `drop_out`) are applied to the node's own `state` at once and queued for broadcast.
+
+Anti-entropy (push on a heartbeat mismatch)
+    Every `heartbeat_interval` the node broadcasts HEARTBEAT(weight, digest, facts) of its
+    state. A node that hears a heartbeat whose digest differs from its own, and whose weight is
+    not larger than its own, re-broadcasts its whole minimal fact list (`state.facts()`, one
+    report per drone status and per arrival) at its next tick, at most once per
+    `resync_interval`. Weight never decreases when facts are joined in, so a node that holds a
+    superset always has at least the weight of the peer and is the one that pushes; if two
+    views are incomparable, the lighter one learns the heavier one's facts first, becomes the
+    heavier, and pushes back on the next heartbeat. Loss only delays this: any missing fact is
+    re-sent every resync round while digests differ, so the replicas converge under any loss
+    rate below 100 % (measured in `simulation.py`). Relayed reports are signed by the relaying
+    node with its own sequence numbers, so they are never mistaken for replays.
+
+Silence and refutation
+    Peers last heard more than `silence_timeout` ago (by header sender, any kind) and still
+    active in the state are declared dropped: the node issues DROPOUT(peer, peer's current
+    version, SILENT), which outranks the peer's status at that version and is replicated like
+    any report, so all drones agree. A live drone that finds itself declared silent re-asserts
+    its own status with version + 1 (as in SWIM's incarnation numbers).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Iterable, Union
+
+from .packet import PACKET_SIZE, PacketError, Reason, decode, encode
+from .replay import ReplayGuard, SequenceSource
+from .reports import Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Report, StatusReport, reading_to_raw
+from .state import MissionState, StatusKind
+
+_SENDER = slice(8, 10)
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """Protocol timing, in the caller's time unit (seconds in the shells)."""
+
+    heartbeat_interval: float = 1.0
+    resync_interval: float = 2.0
+    silence_timeout: float | None = 10.0
+    refute_silence: bool = True
+
+
+# -- events ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ReportApplied:
+    """A report changed the mission state (re-run the allocator)."""
+
+    report: Report
+    sender: int
+
+
+@dataclass(frozen=True)
+class ReservationLost:
+    """This drone's reservation of `waypoint` went to `winner` (None: someone visited it)."""
+
+    waypoint: int
+    winner: int | None
+
+
+@dataclass(frozen=True)
+class PeerSilent:
+    """`drone` was not heard for the silence timeout and was declared dropped."""
+
+    drone: int
+
+
+@dataclass(frozen=True)
+class SilenceRefuted:
+    """Peers declared this drone silent; it re-asserted its status at `version`."""
+
+    version: int
+
+
+@dataclass(frozen=True)
+class PacketRejected:
+    reason: Reason
+
+
+Event = Union[ReportApplied, ReservationLost, PeerSilent, SilenceRefuted, PacketRejected]
+
+
+class SwarmNode:
+    """Replicated mission state plus the gossip that keeps it equal on every drone."""
+
+    def __init__(
+        self,
+        drone: int,
+        *,
+        mission: int,
+        key: bytes,
+        sequence: SequenceSource,
+        config: NodeConfig = NodeConfig(),
+        reports: Iterable[Report] = (),
+    ) -> None:
+        self.drone = drone
+        self.mission = mission
+        self.config = config
+        self._key = key
+        self._sequence = sequence
+        self._guard = ReplayGuard()
+        self.state = MissionState.from_reports(reports)
+        own = self.state.status(drone)
+        self._intent: StatusReport | None = own.to_report(drone) if own is not None else None
+        self._lost_notified: int | None = None
+        self._outbox: list[bytes] = []
+        self._last_heard: dict[int, float] = {}
+        self._next_heartbeat: float | None = None
+        self._next_push = float("-inf")
+        self._push_pending = False
+        self.rejections: Counter[str] = Counter()
+        self.stats: Counter[str] = Counter()
+
+    # -- local reports ------------------------------------------------------------------------
+
+    def send_report(self, report: Report, now: float) -> bytes:
+        """Apply `report` locally and return it signed, for the caller to send itself."""
+        events = self._apply(report, self.drone, now)
+        del events  # local changes are known to the caller
+        if isinstance(report, (Join, Heading, Dropout)) and report.drone == self.drone:
+            self._intent = report
+        return self._encode(report)
+
+    def publish(self, report: Report, now: float) -> list[Event]:
+        """Apply `report` locally and queue it for broadcast. Returns events it caused."""
+        events = self._apply(report, self.drone, now)
+        if isinstance(report, (Join, Heading, Dropout)) and report.drone == self.drone:
+            self._intent = report
+        self._outbox.append(self._encode(report))
+        return events
+
+    def join(self, now: float) -> list[Event]:
+        return self.publish(Join(self.drone, self.state.version_of(self.drone) + 1), now)
+
+    def head_to(self, waypoint: int, now: float) -> list[Event]:
+        """Reserve `waypoint`. Check `state.reservations()` / events: a lower id may win it."""
+        report = Heading(self.drone, waypoint, self.state.version_of(self.drone) + 1)
+        self._lost_notified = None
+        events = self.publish(report, now)
+        return events + self._check_reservation()
+
+    def arrived(self, waypoint: int, reading: float | None, now: float) -> list[Event]:
+        return self.publish(Arrived(self.drone, waypoint, reading_to_raw(reading)), now)
+
+    def drop_out(self, now: float, cause: int = DropCause.LOW_BATTERY) -> list[Event]:
+        return self.publish(Dropout(self.drone, self.state.version_of(self.drone) + 1, cause), now)
+
+    # -- network input ------------------------------------------------------------------------
+
+    def receive_datagram(self, data: bytes, now: float) -> list[Event]:
+        """Feed one received datagram. Invalid ones are counted in `rejections` by reason."""
+        self.stats["received"] += 1
+        if len(data) == PACKET_SIZE and int.from_bytes(data[_SENDER], "big") == self.drone:
+            self.stats["own_echo"] += 1  # our own broadcast looped back
+            return []
+        try:
+            packet = decode(data, self._key, mission=self.mission, replay=self._guard)
+        except PacketError as exc:
+            self.rejections[exc.reason.value] += 1
+            return [PacketRejected(exc.reason)]
+        self._last_heard[packet.sender] = now
+        report = packet.report
+        if isinstance(report, Heartbeat):
+            self.stats["heartbeats"] += 1
+            if report.digest != self.state.digest() and report.weight <= self.state.weight():
+                self._push_pending = True
+            return []
+        return self._apply(report, packet.sender, now)
+
+    # -- time ---------------------------------------------------------------------------------
+
+    def tick(self, now: float) -> list[Event]:
+        """Heartbeats, silence detection and pending re-broadcasts. Call often (e.g. 10 Hz)."""
+        events: list[Event] = []
+        if self._next_heartbeat is None or now >= self._next_heartbeat:
+            state = self.state
+            self._outbox.append(self._encode(Heartbeat(state.weight(), state.digest(), state.fact_count())))
+            self._next_heartbeat = now + self.config.heartbeat_interval
+        if self.config.silence_timeout is not None:
+            events += self._declare_silent(now)
+        if self._push_pending and now >= self._next_push:
+            facts = self.state.facts()
+            self._outbox.extend(self._encode(fact) for fact in facts)
+            self.stats["pushes"] += 1
+            self.stats["pushed_facts"] += len(facts)
+            self._push_pending = False
+            self._next_push = now + self.config.resync_interval
+        return events
+
+    def datagrams_to_send(self, now: float) -> list[bytes]:
+        """Drain the queue of signed datagrams to broadcast."""
+        del now  # the queue does not depend on time; kept for a uniform sans-IO interface
+        out, self._outbox = self._outbox, []
+        self.stats["sent"] += len(out)
+        return out
+
+    # -- views --------------------------------------------------------------------------------
+
+    def export_reports(self) -> list[Report]:
+        """Every fact this node knows, minimal and canonical: persist it to rebuild `state`."""
+        return self.state.facts()
+
+    def silent_drones(self, now: float) -> frozenset[int]:
+        """Active peers not heard for longer than the silence timeout."""
+        timeout = self.config.silence_timeout
+        if timeout is None:
+            return frozenset()
+        return frozenset(
+            d
+            for d in self.state.active_drones()
+            if d != self.drone and now - self._last_heard.setdefault(d, now) > timeout
+        )
+
+    @property
+    def last_sequence(self) -> int | None:
+        """The last sequence number used: persist it as `SequenceSource` floor if clocks are unsure."""
+        return self._sequence.last
+
+    # -- internals ----------------------------------------------------------------------------
+
+    def _encode(self, report: Report) -> bytes:
+        return encode(report, key=self._key, mission=self.mission, sender=self.drone, seq=self._sequence.next())
+
+    def _apply(self, report: Report, sender: int, now: float) -> list[Event]:
+        drone = getattr(report, "drone", None)
+        was_active = drone is not None and drone in self.state.active_drones()
+        if not self.state.apply(report):
+            self.stats["duplicates"] += 1
+            return []
+        self.stats["applied"] += 1
+        events: list[Event] = [ReportApplied(report, sender)]
+        if drone is not None and not was_active and drone in self.state.active_drones():
+            self._last_heard[drone] = max(self._last_heard.get(drone, now), now)  # grace on (re)join
+        events += self._refute_if_declared_silent(now)
+        events += self._check_reservation()
+        return events
+
+    def _refute_if_declared_silent(self, now: float) -> list[Event]:
+        own = self.state.status(self.drone)
+        intent = self._intent
+        if (
+            not self.config.refute_silence
+            or own is None
+            or own.kind is not StatusKind.DROPPED
+            or own.cause != DropCause.SILENT
+            or intent is None
+            or isinstance(intent, Dropout)
+        ):
+            return []
+        version = own.version + 1
+        if isinstance(intent, Heading) and not self.state.is_visited(intent.waypoint):
+            report: StatusReport = Heading(self.drone, intent.waypoint, version)
+        else:
+            report = Join(self.drone, version)
+        self._intent = report
+        self.state.apply(report)
+        self._outbox.append(self._encode(report))
+        self.stats["refutations"] += 1
+        return [SilenceRefuted(version)]
+
+    def _check_reservation(self) -> list[Event]:
+        intent = self._intent
+        if not isinstance(intent, Heading) or self._lost_notified == intent.version:
+            return []
+        waypoint = intent.waypoint
+        if self.state.is_visited(waypoint):
+            if self.drone in self.state.arrivals()[waypoint]:
+                return []
+            self._lost_notified = intent.version
+            return [ReservationLost(waypoint, None)]
+        holder = self.state.reservation_holder(waypoint)
+        if holder is not None and holder != self.drone:
+            self._lost_notified = intent.version
+            return [ReservationLost(waypoint, holder)]
+        return []
+
+    def _declare_silent(self, now: float) -> list[Event]:
+        events: list[Event] = []
+        for drone in sorted(self.silent_drones(now)):
+            report = Dropout(drone, self.state.version_of(drone), DropCause.SILENT)
+            events += self._apply(report, self.drone, now)
+            self._outbox.append(self._encode(report))
+            events.append(PeerSilent(drone))
+        return events

@@ -1,0 +1,147 @@
+"""Sans-IO wire codec: one authenticated 38-byte datagram per report.
+
+Byte layout (network byte order, 38 bytes in total)::
+
+    offset size field    type   meaning
+    ------ ---- -------- ------ ------------------------------------------------------
+     0      2   magic    bytes  b"SW"
+     2      1   version  u8     wire format version, currently 1
+     3      1   kind     u8     `Kind` (ARRIVED=1 HEADING=2 DROPOUT=3 JOIN=4 HEARTBEAT=5)
+     4      4   mission  u32    mission id; packets for another mission are rejected
+     8      2   sender   u16    drone id of the companion that sent (or relayed) it
+    10      8   seq      u64    sender's sequence number, see `replay.py`
+    18     12   payload  !iii   the three signed 32-bit integers of the report
+    30      8   tag      bytes  HMAC-SHA256(key, bytes 0..29) truncated to 64 bits
+
+What the three integers mean per kind is defined in `reports.py`::
+
+    ARRIVED   (drone, waypoint, reading)    reading: value*1000, or NO_READING = INT32_MIN
+    HEADING   (drone, waypoint, version)
+    DROPOUT   (drone, version, cause)
+    JOIN      (drone, version, 0)
+    HEARTBEAT (weight, digest, facts)        anti-entropy summary of the sender's view
+
+`decode` checks, in this order, and raises `PacketError` with `reason` set to the first
+failure: short, long, magic, version, kind, tag, mission, payload, replay / stale. Only what
+the tag vouches for reaches the mission or replay checks, and the replay guard records a
+sequence only once everything else has passed.
+"""
+
+from __future__ import annotations
+
+import enum
+import hashlib
+import hmac
+import struct
+from dataclasses import dataclass
+
+from .replay import ReplayGuard
+from .reports import Kind, Report, report_from_payload
+
+MAGIC = b"SW"
+WIRE_VERSION = 1
+TAG_SIZE = 8  # bytes; 64 bits is the floor the design allows
+HEADER = struct.Struct("!2sBBIHQ")
+PAYLOAD = struct.Struct("!iii")
+SIGNED_SIZE = HEADER.size + PAYLOAD.size
+PACKET_SIZE = SIGNED_SIZE + TAG_SIZE
+_SIGNED = struct.Struct("!2sBBIHQiii")
+_KINDS = {int(k): k for k in Kind}
+
+assert PACKET_SIZE == 38
+
+
+class Reason(str, enum.Enum):
+    """Why a datagram was rejected. A str enum so counters and logs print plain words."""
+
+    SHORT = "short"
+    LONG = "long"
+    MAGIC = "magic"
+    VERSION = "version"
+    KIND = "kind"
+    TAG = "tag"
+    MISSION = "mission"
+    PAYLOAD = "payload"
+    REPLAY = "replay"
+    STALE = "stale"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class PacketError(ValueError):
+    """Any invalid datagram. `reason` says which check failed."""
+
+    def __init__(self, reason: Reason, detail: str = "") -> None:
+        super().__init__(f"{reason.value}: {detail}" if detail else reason.value)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Packet:
+    """A decoded, authenticated datagram."""
+
+    mission: int
+    sender: int
+    seq: int
+    report: Report
+
+    @property
+    def kind(self) -> Kind:
+        return self.report.kind
+
+
+def _tag(key: bytes, signed: bytes) -> bytes:
+    return hmac.digest(key, signed, hashlib.sha256)[:TAG_SIZE]
+
+
+def encode(report: Report, *, key: bytes, mission: int, sender: int, seq: int) -> bytes:
+    """Serialize and sign `report` as sent by drone `sender` with sequence `seq`."""
+    try:
+        signed = _SIGNED.pack(MAGIC, WIRE_VERSION, report.kind, mission, sender, seq, *report.payload())
+    except struct.error as exc:
+        raise ValueError(f"cannot encode {report!r}: {exc}") from None
+    return signed + _tag(key, signed)
+
+
+def decode(
+    data: bytes,
+    key: bytes,
+    *,
+    mission: int | None = None,
+    replay: ReplayGuard | None = None,
+) -> Packet:
+    """Verify and parse one datagram; raise `PacketError` for anything invalid.
+
+    With `mission`, packets for another mission id are rejected. With `replay`, sequence
+    numbers are checked against and then recorded in that guard.
+    """
+    size = len(data)
+    if size < PACKET_SIZE:
+        raise PacketError(Reason.SHORT, f"{size} bytes")
+    if size > PACKET_SIZE:
+        raise PacketError(Reason.LONG, f"{size} bytes")
+    data = bytes(data)
+    if data[:2] != MAGIC:
+        raise PacketError(Reason.MAGIC)
+    if data[2] != WIRE_VERSION:
+        raise PacketError(Reason.VERSION, f"version {data[2]}")
+    kind = _KINDS.get(data[3])
+    if kind is None:
+        raise PacketError(Reason.KIND, f"kind {data[3]}")
+    signed = data[:SIGNED_SIZE]
+    if not hmac.compare_digest(_tag(key, signed), data[SIGNED_SIZE:]):
+        raise PacketError(Reason.TAG)
+    _, _, _, packet_mission, sender, seq, a, b, c = _SIGNED.unpack(signed)
+    if mission is not None and packet_mission != mission:
+        raise PacketError(Reason.MISSION, f"mission {packet_mission}, expected {mission}")
+    try:
+        report = report_from_payload(kind, a, b, c)
+    except ValueError as exc:
+        raise PacketError(Reason.PAYLOAD, str(exc)) from None
+    if replay is not None:
+        verdict = replay.check(sender, seq)
+        if verdict is not None:
+            raise PacketError(Reason(verdict), f"sender {sender} seq {seq}")
+        replay.accept(sender, seq)
+    return Packet(packet_mission, sender, seq, report)

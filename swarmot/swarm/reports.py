@@ -1,0 +1,201 @@
+"""The typed reports a swarm exchanges, and how each maps onto exactly three int32s.
+
+Every report is one fact about the mission that fits the paper's "three integers" budget.
+This module knows nothing about bytes, keys or sockets: it only says which integers mean what
+and which values are legal, so the codec (`packet.py`) and the replicated state (`state.py`)
+share one definition.
+
+Readings are fixed point: ``raw = round(value * READING_SCALE)`` (milli-units), so a reading
+must lie within ±2,147,483.647. ``NO_READING`` (INT32_MIN) is an explicit sentinel for "the
+drone arrived but has no sensor value"; it can never be produced by `reading_to_raw` from a
+number, so "no reading" is never a made-up value.
+
+Status reports (JOIN, HEADING, DROPOUT) carry a per-drone ``version``: the drone's own counter,
+bumped on every status it issues. Replicas keep, for each drone, only the status with the
+highest version, which makes status reports commutative and idempotent (see `state.py`).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Union
+
+INT32_MIN = -(2**31)
+INT32_MAX = 2**31 - 1
+DRONE_ID_MAX = 0xFFFF  # drone ids share the u16 "sender" header field
+READING_SCALE = 1000
+NO_READING = INT32_MIN
+
+
+class Kind(enum.IntEnum):
+    """The packet kind byte. Values are part of the wire format: never renumber."""
+
+    ARRIVED = 1
+    HEADING = 2
+    DROPOUT = 3
+    JOIN = 4
+    HEARTBEAT = 5
+
+
+class DropCause(enum.IntEnum):
+    """Why a drone left. SILENT is issued by peers that stopped hearing it."""
+
+    UNSPECIFIED = 0
+    LOW_BATTERY = 1
+    OPERATOR = 2
+    FAULT = 3
+    SILENT = 4
+    MISSION_COMPLETE = 5
+
+
+def reading_to_raw(value: float | None) -> int:
+    """Fixed-point encode a sensor reading; None becomes NO_READING. Raises ValueError."""
+    if value is None:
+        return NO_READING
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"reading must be a finite number or None, got {value!r}")
+    raw = round(value * READING_SCALE)
+    if not INT32_MIN < raw <= INT32_MAX:
+        raise ValueError(f"reading {value!r} is outside ±{INT32_MAX / READING_SCALE}")
+    return raw
+
+
+def raw_to_reading(raw: int) -> float | None:
+    """Inverse of `reading_to_raw`: NO_READING becomes None."""
+    return None if raw == NO_READING else raw / READING_SCALE
+
+
+def _check_drone(drone: int) -> None:
+    if not 0 <= drone <= DRONE_ID_MAX:
+        raise ValueError(f"drone id {drone} outside 0..{DRONE_ID_MAX}")
+
+
+def _check_nonneg(name: str, value: int) -> None:
+    if not 0 <= value <= INT32_MAX:
+        raise ValueError(f"{name} {value} outside 0..{INT32_MAX}")
+
+
+@dataclass(frozen=True, order=True)
+class Arrived:
+    """Drone `drone` reached `waypoint` and read `reading` (raw fixed point, or NO_READING)."""
+
+    drone: int
+    waypoint: int
+    reading: int = NO_READING
+
+    kind = Kind.ARRIVED
+
+    def __post_init__(self) -> None:
+        _check_drone(self.drone)
+        _check_nonneg("waypoint", self.waypoint)
+        if not INT32_MIN <= self.reading <= INT32_MAX:
+            raise ValueError(f"raw reading {self.reading} is not an int32")
+
+    @property
+    def value(self) -> float | None:
+        return raw_to_reading(self.reading)
+
+    def payload(self) -> tuple[int, int, int]:
+        return (self.drone, self.waypoint, self.reading)
+
+
+@dataclass(frozen=True, order=True)
+class Heading:
+    """Drone `drone` (status version `version`) is flying to, i.e. has reserved, `waypoint`."""
+
+    drone: int
+    waypoint: int
+    version: int
+
+    kind = Kind.HEADING
+
+    def __post_init__(self) -> None:
+        _check_drone(self.drone)
+        _check_nonneg("waypoint", self.waypoint)
+        _check_nonneg("version", self.version)
+
+    def payload(self) -> tuple[int, int, int]:
+        return (self.drone, self.waypoint, self.version)
+
+
+@dataclass(frozen=True, order=True)
+class Dropout:
+    """Drone `drone` left the mission at status version `version` (its reservation is released)."""
+
+    drone: int
+    version: int
+    cause: int = DropCause.UNSPECIFIED
+
+    kind = Kind.DROPOUT
+
+    def __post_init__(self) -> None:
+        _check_drone(self.drone)
+        _check_nonneg("version", self.version)
+        _check_nonneg("cause", self.cause)
+
+    def payload(self) -> tuple[int, int, int]:
+        return (self.drone, self.version, int(self.cause))
+
+
+@dataclass(frozen=True, order=True)
+class Join:
+    """Drone `drone` is (again) an active member, at status version `version`, with no reservation."""
+
+    drone: int
+    version: int
+
+    kind = Kind.JOIN
+
+    def __post_init__(self) -> None:
+        _check_drone(self.drone)
+        _check_nonneg("version", self.version)
+
+    def payload(self) -> tuple[int, int, int]:
+        return (self.drone, self.version, 0)
+
+
+@dataclass(frozen=True, order=True)
+class Heartbeat:
+    """"I am alive, and my view is (weight, digest, facts)": the anti-entropy summary.
+
+    `weight` is monotone under merging (see `MissionState.weight`), `digest` a 32-bit hash of
+    the canonical fact set, `facts` its size. The sender is the packet's header sender.
+    """
+
+    weight: int
+    digest: int
+    facts: int
+
+    kind = Kind.HEARTBEAT
+
+    def __post_init__(self) -> None:
+        _check_nonneg("weight", self.weight)
+        _check_nonneg("facts", self.facts)
+        if not INT32_MIN <= self.digest <= INT32_MAX:
+            raise ValueError(f"digest {self.digest} is not an int32")
+
+    def payload(self) -> tuple[int, int, int]:
+        return (self.weight, self.digest, self.facts)
+
+
+Report = Union[Arrived, Heading, Dropout, Join, Heartbeat]
+StatusReport = Union[Heading, Dropout, Join]
+
+
+def report_from_payload(kind: Kind, a: int, b: int, c: int) -> Report:
+    """Build the typed report for `kind` from its three integers. Raises ValueError if illegal."""
+    if kind is Kind.ARRIVED:
+        return Arrived(a, b, c)
+    if kind is Kind.HEADING:
+        return Heading(a, b, c)
+    if kind is Kind.DROPOUT:
+        return Dropout(a, b, c)
+    if kind is Kind.JOIN:
+        if c != 0:
+            raise ValueError("JOIN's third integer is reserved and must be 0")
+        return Join(a, b)
+    if kind is Kind.HEARTBEAT:
+        return Heartbeat(a, b, c)
+    raise ValueError(f"unknown kind {kind!r}")
