@@ -278,7 +278,7 @@ def _parse_world(t: _Table, frame: LocalFrame) -> World:
                        f"NAMED_VALUE_FLOAT name), got {name!r}")
     sensor = Sensor(
         name=name,
-        rate_hz=s.number("rate_hz", 2.0, lo=0.0, hi=100.0, lo_open=True),
+        rate_hz=s.number("rate_hz", 2.0, lo=0.0, hi=50.0, lo_open=True),
         model=s.string("model", "binary", choices=SENSOR_MODELS),
     )
     s.finish()
