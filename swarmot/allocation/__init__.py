@@ -1,0 +1,101 @@
+"""The allocator: drones x waypoints by the paper's dynamic, distributed ADMM optimal transport.
+
+`solve` is the one-shot entry point; `DynamicAllocator` is the long-lived solver a companion
+runs (Alg. 2). Reference solvers (`linear_sum_assignment`, HiGHS) are selectable by `method`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
+from swarmot.allocation.certificate import Certificate, certify
+from swarmot.allocation.dynamic import DynamicAllocator
+from swarmot.allocation.exact import solve_assignment, solve_highs
+from swarmot.allocation.greedy import greedy_routes
+from swarmot.allocation.problem import BoolArray, Problem, make_problem
+
+METHODS = ("admm", "assignment", "highs")
+
+__all__ = [
+    "AllocationResult",
+    "DynamicAllocator",
+    "METHODS",
+    "Problem",
+    "greedy_routes",
+    "make_problem",
+    "solve",
+]
+
+
+@dataclass(frozen=True)
+class AllocationResult:
+    """An allocation: `assignment[i]` is drone i's waypoint (-1: none), `matrix` the full 0/1 plan.
+
+    For ADMM, `converged` means certified (gap <= tolerance, see `certificate.py`); the exact
+    methods are converged by construction, with `iterations` 0 and gap 0.
+    """
+
+    assignment: np.ndarray
+    matrix: BoolArray
+    value: float
+    iterations: int
+    converged: bool
+    gap: float
+    bound: float
+    method: str
+    seconds: float
+    plan: np.ndarray | None = None
+
+
+def solve(
+    gamma: ArrayLike,
+    delta: ArrayLike | None = None,
+    *,
+    method: str = "admm",
+    row_bounds: ArrayLike | None = None,
+    col_bounds: ArrayLike | None = None,
+    edges: ArrayLike | None = None,
+    eta: float = PAPER_ETA,
+    max_iterations: int = 20_000,
+    tolerance: float | None = None,
+) -> AllocationResult:
+    """Allocate drones (rows) to waypoints (columns) maximising sum (gamma + delta) * plan."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if not (isinstance(eta, (int, float)) and np.isfinite(eta) and eta > 0):
+        raise ValueError(f"eta must be a positive number, got {eta!r}")
+    problem = make_problem(gamma, delta, row_bounds=row_bounds, col_bounds=col_bounds, edges=edges)
+    started = time.perf_counter()
+    if method == "admm":
+        state = ADMMState.zeros(problem.shape)
+        cert: Certificate | None = None
+        iterations = 0
+        while iterations < max_iterations:
+            state = admm_step(problem, state, eta)
+            iterations += 1
+            cert = certify(problem, state.plan, state.alpha, tolerance)
+            if cert.certified:
+                break
+        assert cert is not None
+        return _result(problem, cert.matrix, iterations, cert.certified, cert.gap, cert.bound,
+                       method, started, state.plan)
+    matrix = solve_assignment(problem) if method == "assignment" else solve_highs(problem)
+    value = problem.value(matrix)
+    return _result(problem, matrix, 0, True, 0.0, value, method, started, None)
+
+
+def _result(
+    problem: Problem, matrix: BoolArray, iterations: int, converged: bool, gap: float,
+    bound: float, method: str, started: float, plan: np.ndarray | None,
+) -> AllocationResult:
+    assignment = np.where(matrix.any(axis=1), np.argmax(matrix, axis=1), -1)
+    return AllocationResult(
+        assignment=assignment, matrix=matrix, value=problem.value(matrix), iterations=iterations,
+        converged=converged, gap=gap, bound=bound, method=method,
+        seconds=time.perf_counter() - started, plan=plan,
+    )

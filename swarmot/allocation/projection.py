@@ -1,0 +1,71 @@
+"""Exact Euclidean projection onto a node's feasible set: 0 <= p <= 1, lo <= sum(p) <= hi.
+
+This is the whole of one node's ADMM step with linear utilities (paper eq. 5-6 in closed
+form). Edge flows are capped at 1 because a drone visits a waypoint at most once; with the
+paper's one-to-one bounds the cap is implied anyway. The projection is clip(v - tau, 0, 1)
+for the shift tau that meets the violated bound; tau is found exactly by walking the sorted
+breakpoints of the piecewise-linear sum, never by an inner iterative solver.
+
+One batched function serves both forms of the algorithm: the vectorised solver passes all rows
+at once, a single drone (or waypoint) passes its own row as a (1, L) array. Row-wise numpy
+operations on a 2-D array do the same floating-point work as on one row, so both forms give
+bit-identical numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmot.allocation.problem import BoolArray, FloatArray
+
+
+def project_capped_simplex(
+    values: FloatArray, mask: BoolArray, lower: FloatArray, upper: FloatArray
+) -> FloatArray:
+    """Project each row of `values` onto {p : 0 <= p <= 1, p = 0 off `mask`, lo <= sum p <= hi}.
+
+    `values`, `mask`: (k, L); `lower`, `upper`: (k,). Rows whose clipped sum already lies in
+    the bounds (the common case once ADMM settles) skip the sort.
+    """
+    clipped = np.where(mask, np.clip(values, 0.0, 1.0), 0.0)
+    total = np.cumsum(clipped, axis=1)[:, -1]
+    over = total > upper
+    under = total < lower
+    todo = np.flatnonzero(over | under)
+    if todo.size == 0:
+        return clipped
+    target = np.where(over[todo], upper[todo], lower[todo])
+    tau = _shift(values[todo], mask[todo], target)
+    result = clipped.copy()
+    result[todo] = np.where(mask[todo], np.clip(values[todo] - tau[:, None], 0.0, 1.0), 0.0)
+    return result
+
+
+def _shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArray:
+    """tau per row with sum(clip(v - tau, 0, 1)) = target, over the masked entries.
+
+    f(tau) = sum clip(v - tau, 0, 1) grows as tau falls, with slope changing by +1 at each v and
+    by -1 at each v - 1. Walk the breakpoints from the top, accumulate f, and interpolate on the
+    segment where f reaches the target.
+    """
+    k, width = values.shape
+    masked_min = np.min(np.where(mask, values, np.inf), axis=1, initial=np.inf)
+    masked_min = np.where(np.isfinite(masked_min), masked_min, 0.0)
+    # Entries off the mask sit far enough below every in-mask breakpoint never to be reached.
+    v = np.where(mask, values, (masked_min - 3.0)[:, None])
+    points = np.concatenate([v, v - 1.0], axis=1)
+    slopes = np.concatenate([np.ones((k, width)), -np.ones((k, width))], axis=1)
+    order = np.argsort(-points, axis=1, kind="stable")
+    points = np.take_along_axis(points, order, axis=1)
+    slope_after = np.cumsum(np.take_along_axis(slopes, order, axis=1), axis=1)
+    gains = slope_after[:, :-1] * (points[:, :-1] - points[:, 1:])
+    f_at = np.concatenate([np.zeros((k, 1)), np.cumsum(gains, axis=1)], axis=1)
+    # Targets are whole numbers; the slack absorbs rounding in the running sum.
+    reached = f_at >= target[:, None] - 1e-9
+    first = np.argmax(reached, axis=1)
+    rows = np.arange(k)
+    tau = points[rows, first].copy()
+    inner = first > 0
+    seg_slope = slope_after[rows[inner], first[inner] - 1]
+    tau[inner] += (f_at[rows[inner], first[inner]] - target[inner]) / seg_slope
+    return tau
