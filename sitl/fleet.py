@@ -1,0 +1,196 @@
+"""Many vehicles in one asyncio loop: the process shell around endpoints and the model.
+
+From Python (tests, benchmarks, the mission runner)::
+
+    from sitl.fleet import Fleet, FleetConfig
+    cfg = FleetConfig(vehicles=3, base_port=24540, control_port=24600)
+    async with Fleet(cfg) as fleet:      # vehicle i sends to 127.0.0.1:base_port + i
+        await fleet.run_until(stop_event)  # or just keep the loop busy with your own work
+
+Vehicle ``first_id + k`` has system id ``first_id + k``, starts ``k * spacing`` metres east of
+``home`` (default spacing 0: all on the same spot, fine since nothing collides), binds an
+ephemeral UDP port on ``bind_host`` and replies to whoever talks to it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sitl.control import ControlProtocol
+from sitl.endpoint import VehicleEndpoint
+from sitl.scenario import Scenario
+from sitl.tlog import TlogWriter
+from sitl.truth import TruthRecorder
+from sitl.vehicle import Vehicle, VehicleConfig
+from swarmot.geo import GeoPoint, LocalFrame
+
+DEFAULT_HOME = GeoPoint(47.397742, 8.545594, 488.0)  # PX4 SITL's default (Zurich)
+
+
+@dataclass
+class FleetConfig:
+    vehicles: int = 1
+    first_id: int = 1
+    home: GeoPoint = DEFAULT_HOME
+    spacing: float = 0.0
+    base_port: int = 14540
+    target_host: str = "127.0.0.1"
+    bind_host: str = "127.0.0.1"
+    gcs_port: int | None = None
+    control_port: int | None = None
+    tick_hz: float = 50.0
+    truth_dir: Path | None = None
+    truth_rate_hz: float = 5.0
+    tlog_dir: Path | None = None
+    scenario: Scenario = field(default_factory=Scenario)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+
+    def validate(self) -> None:
+        if not 1 <= self.vehicles <= 250 or not 1 <= self.first_id <= 255 - self.vehicles:
+            raise ValueError("vehicles and first id must keep system ids within 1..254")
+        if not (1 <= self.base_port + self.first_id and self.base_port + self.first_id + self.vehicles <= 65535):
+            raise ValueError("base port + system id must be a valid UDP port")
+        if not 1.0 <= self.tick_hz <= 1000.0:
+            raise ValueError("tick rate must be within 1..1000 Hz")
+        if not 0.1 <= self.truth_rate_hz <= 100.0:
+            raise ValueError("truth rate must be within 0.1..100 Hz")
+
+
+@dataclass
+class TickStats:
+    """Loop health: how late ticks fire compared with their schedule (seconds)."""
+
+    ticks: int = 0
+    late_sum: float = 0.0
+    late_max: float = 0.0
+    lates: list[float] = field(default_factory=list)
+
+    def add(self, late: float) -> None:
+        self.ticks += 1
+        self.late_sum += late
+        self.late_max = max(self.late_max, late)
+        if len(self.lates) < 100_000:
+            self.lates.append(late)
+
+
+class Fleet:
+    def __init__(self, config: FleetConfig) -> None:
+        config.validate()
+        self.config = config
+        self.frame = LocalFrame(config.home)
+        self._endpoints: dict[int, VehicleEndpoint] = {}
+        self._truth: dict[int, TruthRecorder] = {}
+        self._tlogs: list[TlogWriter] = []
+        self._control_transport = None
+        self._task: asyncio.Task | None = None
+        self.start_time = time.monotonic()
+        self.stats = TickStats()
+        self._step_error_reported = False
+
+    @property
+    def vehicle_ids(self) -> list[int]:
+        return list(self._endpoints)
+
+    def endpoint(self, vehicle_id: int) -> VehicleEndpoint:
+        return self._endpoints[vehicle_id]
+
+    def vehicle(self, vehicle_id: int) -> Vehicle:
+        return self._endpoints[vehicle_id].vehicle
+
+    def local_port(self, vehicle_id: int) -> int | None:
+        return self._endpoints[vehicle_id].local_port
+
+    async def start(self) -> None:
+        cfg = self.config
+        loop = asyncio.get_running_loop()
+        for k in range(cfg.vehicles):
+            sysid = cfg.first_id + k
+            vehicle = Vehicle(sysid, self.frame, cfg.vehicle, start_east=k * cfg.spacing)
+            tlog = None
+            if cfg.tlog_dir is not None:
+                tlog = TlogWriter(Path(cfg.tlog_dir) / f"vehicle_{sysid}.tlog")
+                self._tlogs.append(tlog)
+            extra = [(cfg.target_host, cfg.gcs_port)] if cfg.gcs_port else []
+            endpoint = VehicleEndpoint(
+                vehicle, (cfg.target_host, cfg.base_port + sysid), cfg.scenario, extra, tlog
+            )
+            await loop.create_datagram_endpoint(lambda e=endpoint: e, local_addr=(cfg.bind_host, 0))
+            self._endpoints[sysid] = endpoint
+            if cfg.truth_dir is not None:
+                self._truth[sysid] = TruthRecorder(Path(cfg.truth_dir) / f"vehicle_{sysid}.jsonl", 1.0 / cfg.truth_rate_hz)
+        if cfg.control_port is not None:
+            self._control_transport, _ = await loop.create_datagram_endpoint(
+                lambda: ControlProtocol(self), local_addr=("127.0.0.1", cfg.control_port)
+            )
+        self.start_time = time.monotonic()
+        self._task = asyncio.create_task(self._run())
+
+    async def _run(self) -> None:
+        period = 1.0 / self.config.tick_hz
+        last = time.monotonic()
+        next_tick = last + period
+        next_flush = last + 1.0
+        while True:
+            delay = next_tick - time.monotonic()
+            if delay > 0:
+                await asyncio.sleep(delay)
+            now = time.monotonic()
+            self.stats.add(max(0.0, now - next_tick))
+            try:
+                self.step(now - last, now)
+            except Exception as exc:  # a model bug must not silence the whole fleet
+                if not self._step_error_reported:
+                    self._step_error_reported = True
+                    print(f"swarmot-sitl: step failed: {exc!r}", file=sys.stderr)
+            last = now
+            if now >= next_flush:
+                next_flush = now + 1.0
+                for tlog in self._tlogs:
+                    tlog.flush()
+            next_tick += period
+            if next_tick < now - 5 * period:  # far behind: drop ticks rather than burst
+                next_tick = now + period
+
+    def step(self, dt: float, now: float) -> None:
+        """Advance every vehicle by dt (real seconds) and emit due telemetry and truth."""
+        t = now - self.start_time
+        for sysid, endpoint in self._endpoints.items():
+            endpoint.vehicle.step(dt)
+            endpoint.tick(now)
+            recorder = self._truth.get(sysid)
+            if recorder is not None:
+                recorder.maybe_record(endpoint.vehicle, t)
+
+    async def run_until(self, stop: asyncio.Event) -> None:
+        await stop.wait()
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            try:
+                await self._task
+            except asyncio.CancelledError:
+                pass
+            self._task = None
+        t = time.monotonic() - self.start_time
+        for sysid, recorder in self._truth.items():
+            recorder.maybe_record(self._endpoints[sysid].vehicle, t, force=True)
+            recorder.close()
+        for endpoint in self._endpoints.values():
+            if endpoint.transport is not None:
+                endpoint.transport.close()
+        for tlog in self._tlogs:
+            tlog.close()
+        if self._control_transport is not None:
+            self._control_transport.close()
+
+    async def __aenter__(self) -> "Fleet":
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.stop()
