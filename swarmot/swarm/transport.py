@@ -1,0 +1,213 @@
+"""UDP broadcast / multicast transport for swarm datagrams (asyncio): the only module with sockets.
+
+Every companion binds the same port with SO_REUSEADDR and SO_REUSEPORT and sends to a
+broadcast address or a multicast group on that port, so each datagram reaches every companion
+on the subnet, including several companions on one host.
+
+What works on Linux loopback (measured on this project's CI machine):
+
+* **broadcast**: bind ``0.0.0.0`` (or the broadcast address itself) and send to
+  ``127.255.255.255`` with SO_BROADCAST; every socket sharing the port receives a copy.
+  Binding ``127.0.0.1`` receives no broadcasts.
+* **multicast**: bind ``0.0.0.0``, join the group (e.g. ``239.255.42.99``) on interface
+  ``127.0.0.1`` and send with IP_MULTICAST_IF ``127.0.0.1`` and IP_MULTICAST_LOOP on; every
+  member receives a copy.
+* plain unicast to ``127.0.0.1`` with SO_REUSEPORT is load-balanced to *one* of the sockets,
+  so it is not a way to reach several companions.
+
+On a real mesh radio use the subnet's broadcast address (e.g. ``10.42.255.255``) with ``bind``
+left at ``0.0.0.0``, or a multicast group with ``interface`` set to the radio's address.
+Each node also receives its own broadcasts; `SwarmNode` ignores them.
+
+Fault injection (`FaultConfig`) is applied on the sending side: a dropped datagram is never
+sent, a duplicate is sent twice, a delayed one later via the event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ipaddress
+import socket
+import struct
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Callable
+
+from .faults import FaultConfig, plan_delivery
+from .node import Event, SwarmNode
+
+DEFAULT_PORT = 14650
+DEFAULT_GROUP = "239.255.42.99"
+
+
+@dataclass(frozen=True)
+class TransportConfig:
+    """Where swarm datagrams go and how the socket is set up."""
+
+    address: str = "255.255.255.255"  # broadcast address or multicast group to send to
+    port: int = DEFAULT_PORT
+    bind: str = "0.0.0.0"  # local address to bind (0.0.0.0 is needed to receive broadcasts)
+    interface: str | None = None  # multicast: address of the interface to join and send on
+    ttl: int = 1  # multicast hops
+    loop: bool = True  # multicast loopback, needed for several companions on one host
+    faults: FaultConfig = field(default_factory=FaultConfig)
+
+    @property
+    def multicast(self) -> bool:
+        return ipaddress.ip_address(self.address).is_multicast
+
+    @classmethod
+    def loopback_broadcast(cls, port: int, faults: FaultConfig = FaultConfig()) -> "TransportConfig":
+        return cls(address="127.255.255.255", port=port, faults=faults)
+
+    @classmethod
+    def loopback_multicast(cls, port: int, group: str = DEFAULT_GROUP, faults: FaultConfig = FaultConfig()) -> "TransportConfig":
+        return cls(address=group, port=port, interface="127.0.0.1", faults=faults)
+
+
+def open_socket(config: TransportConfig) -> socket.socket:
+    """A non-blocking UDP socket bound and configured for `config`."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        if hasattr(socket, "SO_REUSEPORT"):
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+        if config.multicast:
+            interface = socket.inet_aton(config.interface or "0.0.0.0")
+            sock.bind((config.bind, config.port))
+            membership = struct.pack("4s4s", socket.inet_aton(config.address), interface)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, interface)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, config.ttl)
+            sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, int(config.loop))
+        else:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+            sock.bind((config.bind, config.port))
+        sock.setblocking(False)
+    except BaseException:
+        sock.close()
+        raise
+    return sock
+
+
+class _Protocol(asyncio.DatagramProtocol):
+    def __init__(self, owner: "SwarmTransport") -> None:
+        self._owner = owner
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self._owner.stats["received"] += 1
+        self._owner._on_datagram(data)
+
+    def error_received(self, exc: Exception) -> None:
+        self._owner.stats["errors"] += 1
+
+
+class SwarmTransport:
+    """Sends datagrams to the configured broadcast address / group; hands received ones to a callback."""
+
+    def __init__(self, config: TransportConfig, on_datagram: Callable[[bytes], None]) -> None:
+        self.config = config
+        self._on_datagram = on_datagram
+        self._rng = config.faults.rng()
+        self._transport: asyncio.DatagramTransport | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._delayed: set[asyncio.TimerHandle] = set()
+        self.stats: Counter[str] = Counter()
+
+    @classmethod
+    async def open(cls, config: TransportConfig, on_datagram: Callable[[bytes], None]) -> "SwarmTransport":
+        self = cls(config, on_datagram)
+        self._loop = asyncio.get_running_loop()
+        transport, _ = await self._loop.create_datagram_endpoint(lambda: _Protocol(self), sock=open_socket(config))
+        self._transport = transport  # type: ignore[assignment]
+        return self
+
+    def send(self, data: bytes) -> None:
+        """Broadcast one datagram, subject to the configured faults."""
+        delays = plan_delivery(self.config.faults, self._rng) if self.config.faults.active else [0.0]
+        if not delays:
+            self.stats["dropped"] += 1
+        if len(delays) > 1:
+            self.stats["duplicated"] += 1
+        for delay in delays:
+            if delay > 0 and self._loop is not None:
+                self.stats["delayed"] += 1
+                handle = self._loop.call_later(delay, self._send_now, data)
+                self._delayed.add(handle)
+            else:
+                self._send_now(data)
+
+    def _send_now(self, data: bytes) -> None:
+        if self._transport is None or self._transport.is_closing():
+            return
+        self._transport.sendto(data, (self.config.address, self.config.port))
+        self.stats["sent"] += 1
+
+    def close(self) -> None:
+        for handle in self._delayed:
+            handle.cancel()
+        self._delayed.clear()
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+
+class SwarmEndpoint:
+    """Glue: one `SwarmNode` on one `SwarmTransport`, ticked on a timer. Events go to a queue."""
+
+    def __init__(
+        self,
+        node: SwarmNode,
+        config: TransportConfig,
+        *,
+        tick_interval: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.node = node
+        self.config = config
+        self.tick_interval = tick_interval
+        self.clock = clock
+        self.events: asyncio.Queue[Event] = asyncio.Queue()
+        self.transport: SwarmTransport | None = None
+        self._task: asyncio.Task[None] | None = None
+
+    async def start(self) -> None:
+        self.transport = await SwarmTransport.open(self.config, self._received)
+        self._task = asyncio.create_task(self._run(), name=f"swarm-node-{self.node.drone}")
+
+    def flush(self) -> None:
+        """Send whatever the node has queued (call after local reports for low latency)."""
+        if self.transport is not None:
+            for data in self.node.datagrams_to_send(self.clock()):
+                self.transport.send(data)
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            try:
+                await self._task
+            except asyncio.CancelledError:
+                pass
+            self._task = None
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
+
+    async def __aenter__(self) -> "SwarmEndpoint":
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.stop()
+
+    def _received(self, data: bytes) -> None:
+        for event in self.node.receive_datagram(data, self.clock()):
+            self.events.put_nowait(event)
+
+    async def _run(self) -> None:
+        while True:
+            for event in self.node.tick(self.clock()):
+                self.events.put_nowait(event)
+            self.flush()
+            await asyncio.sleep(self.tick_interval)

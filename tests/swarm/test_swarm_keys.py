@@ -1,0 +1,59 @@
+"""Mission key loading: file or environment, with clear errors."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import pytest
+
+from swarmot.swarm import KeyLoadError, generate_key_file, load_key
+
+
+def test_generated_key_file_loads_back_and_is_private(tmp_path):
+    path = tmp_path / "mission.key"
+    key = generate_key_file(path)
+    assert len(key) == 32
+    assert load_key(path) == key
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
+
+
+def test_generate_refuses_to_overwrite_unless_asked(tmp_path):
+    path = tmp_path / "mission.key"
+    first = generate_key_file(path)
+    with pytest.raises(KeyLoadError, match="already exists"):
+        generate_key_file(path)
+    assert generate_key_file(path, overwrite=True) != first
+
+
+def test_key_from_environment(monkeypatch):
+    monkeypatch.setenv("SWARMOT_KEY", "ab" * 16)
+    assert load_key() == bytes([0xAB]) * 16
+    monkeypatch.setenv("OTHER_KEY_VAR", " " + "cd" * 20 + "\n")
+    assert load_key(env="OTHER_KEY_VAR") == bytes([0xCD]) * 20
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [("", "empty"), ("  \n", "empty"), ("abcd", "at least 16"), ("zz" * 16, "not hex"), ("abc", "not hex")],
+)
+def test_bad_key_files(tmp_path, content, message):
+    path = tmp_path / "k"
+    path.write_text(content)
+    with pytest.raises(KeyLoadError, match=message):
+        load_key(path)
+
+
+def test_missing_file_and_missing_env(tmp_path, monkeypatch):
+    with pytest.raises(KeyLoadError, match="does not exist"):
+        load_key(tmp_path / "nope")
+    monkeypatch.delenv("SWARMOT_KEY", raising=False)
+    with pytest.raises(KeyLoadError, match=r"\$SWARMOT_KEY"):
+        load_key()
+    monkeypatch.setenv("SWARMOT_KEY", "")
+    with pytest.raises(KeyLoadError, match="empty"):
+        load_key()
+
+
+def test_key_errors_are_value_errors_for_the_cli():
+    assert issubclass(KeyLoadError, ValueError)
