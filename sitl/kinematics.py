@@ -10,6 +10,13 @@ from __future__ import annotations
 import math
 
 
+def braking_speed(dist: float, accel: float, dt: float) -> float:
+    """Highest speed from which braking at ``accel`` in steps of ``dt`` stops within ``dist``
+    (the discrete form of sqrt(2 a d), which would overshoot by up to a step)."""
+    half = 0.5 * accel * dt
+    return min(math.sqrt(2.0 * accel * dist + half * half) - half, dist / dt)
+
+
 def approach_2d(
     pos: tuple[float, float],
     vel: tuple[float, float],
@@ -18,13 +25,17 @@ def approach_2d(
     accel: float,
     dt: float,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """One step of horizontal motion; returns (new position, new velocity)."""
+    """One step of horizontal motion; returns (new position, new velocity).
+
+    The final snap onto the target removes at most 2 * accel * dt of speed, so the step
+    never exceeds twice the acceleration limit and never oscillates around the target.
+    """
     dx, dy = target[0] - pos[0], target[1] - pos[1]
     dist = math.hypot(dx, dy)
     speed_now = math.hypot(*vel)
     if dist < 1e-6 and speed_now < 1e-6:
         return target, (0.0, 0.0)
-    desired_speed = min(max_speed, math.sqrt(2.0 * accel * dist)) if dist > 0 else 0.0
+    desired_speed = min(max_speed, braking_speed(dist, accel, dt)) if dist > 0 else 0.0
     ux, uy = (dx / dist, dy / dist) if dist > 0 else (0.0, 0.0)
     want = (ux * desired_speed, uy * desired_speed)
     dvx, dvy = want[0] - vel[0], want[1] - vel[1]
@@ -35,7 +46,7 @@ def approach_2d(
     vx, vy = vel[0] + dvx, vel[1] + dvy
     step = math.hypot(vx, vy) * dt
     # Arrive exactly rather than oscillate when the remaining distance fits in one step.
-    if dist <= step and dist <= max(accel * dt * dt, 0.5 * max_speed * dt, 0.05):
+    if dist <= step and math.hypot(vx, vy) <= 2.0 * accel * dt or dist < 1e-4:
         return target, (0.0, 0.0)
     return (pos[0] + vx * dt, pos[1] + vy * dt), (vx, vy)
 
@@ -48,9 +59,9 @@ def approach_1d(
     if abs(d) < 1e-6 and abs(vel) < 1e-6:
         return target, 0.0
     limit = max_up if d > 0 else max_down
-    desired = math.copysign(min(limit, math.sqrt(2.0 * accel * abs(d))), d)
+    desired = math.copysign(min(limit, braking_speed(abs(d), accel, dt)), d)
     dv = max(-accel * dt, min(accel * dt, desired - vel))
     vel += dv
-    if abs(d) <= abs(vel) * dt and abs(d) <= max(accel * dt * dt, 0.5 * limit * dt, 0.02):
+    if abs(d) <= abs(vel) * dt and abs(vel) <= 2.0 * accel * dt or abs(d) < 1e-4:
         return target, 0.0
     return pos + vel * dt, vel
