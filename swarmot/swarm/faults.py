@@ -53,23 +53,18 @@ class FaultConfig:
                 raise ValueError(f"fault {item.strip()!r} is not NAME=VALUE")
             if name in fields or (name == "delay" and "delay_max" in fields):
                 raise ValueError(f"fault {name!r} given twice")
-            try:
-                if name in ("drop", "dup"):
-                    fields[name] = float(value)
-                elif name == "delay":
-                    fraction, colon, seconds = value.partition(":")
-                    if not colon:
-                        raise ValueError
-                    fields["delay"], fields["delay_max"] = float(fraction), float(seconds)
-                elif name == "seed":
-                    fields["seed"] = int(value)
-                else:
-                    raise ValueError(f"unknown fault {name!r} (expected drop, dup, delay, seed)")
-            except ValueError as exc:
-                if exc.args:
-                    raise
-                hint = "P:SECONDS" if name == "delay" else "a number"
-                raise ValueError(f"fault {name}={value!r} must be {hint}") from None
+            if name in ("drop", "dup"):
+                fields[name] = _number(name, value, float)
+            elif name == "delay":
+                fraction, colon, seconds = value.partition(":")
+                if not colon:
+                    raise ValueError(f"fault delay={value!r} must be P:SECONDS")
+                fields["delay"] = _number(name, fraction, float)
+                fields["delay_max"] = _number(name, seconds, float)
+            elif name == "seed":
+                fields["seed"] = _number(name, value, int)
+            else:
+                raise ValueError(f"unknown fault {name!r} (expected drop, dup, delay, seed)")
         return cls(**fields)  # type: ignore[arg-type]
 
     def __str__(self) -> str:
@@ -80,6 +75,13 @@ class FaultConfig:
 
     def rng(self) -> random.Random:
         return random.Random(self.seed)
+
+
+def _number(name: str, text: str, cast: type) -> float | int:
+    try:
+        return cast(text.strip())
+    except ValueError:
+        raise ValueError(f"fault {name}: {text.strip()!r} is not a number") from None
 
 
 def plan_delivery(config: FaultConfig, rng: random.Random) -> list[float]:

@@ -1,0 +1,50 @@
+"""N replicas over a lossy, duplicating, reordering in-memory bus end equal and complete."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarmot.swarm import Arrived, FaultConfig
+from swarmot.swarm.simulation import LossyBus, run_mission, script
+
+import random
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    n_drones=st.integers(2, 6),
+    n_waypoints=st.integers(3, 16),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_replicas_converge_under_30_percent_loss(n_drones, n_waypoints, seed):
+    faults = FaultConfig(drop=0.3, dup=0.1, delay=0.2, delay_max=2.0, seed=seed)
+    run = run_mission(n_drones, n_waypoints, faults, seed=seed, max_rounds=80)
+    assert run.converged, f"not converged after {run.rounds} rounds"
+    truth = run.truth
+    # complete: every scripted arrival is known everywhere, and nothing else
+    assert truth.visited() == frozenset(range(n_waypoints))
+    assert all(state == truth for state in run.states)
+    # the contested waypoint went to the lowest id, on every replica
+    (contested,) = truth.reservations().values()
+    assert contested >= n_waypoints and truth.reservations() == {min(truth.active_drones()): contested}
+
+
+def test_convergence_is_fast_without_loss_and_bounded_at_30_percent():
+    clean = run_mission(4, 12, FaultConfig(), seed=3)
+    lossy = run_mission(4, 12, FaultConfig(drop=0.3, dup=0.1, delay=0.1, delay_max=2.0, seed=3), seed=3)
+    assert clean.converged and lossy.converged
+    last_scripted_round = max(script(4, 12, random.Random(3)))
+    assert clean.rounds <= last_scripted_round + 3
+    assert lossy.rounds <= last_scripted_round + 30
+
+
+def test_bus_drops_duplicates_and_reorders():
+    bus = LossyBus(FaultConfig(drop=0.3, dup=0.2, seed=1), random.Random(1), jitter=1.0)
+    for i in range(2000):
+        bus.broadcast(0, [0, 1], bytes([i % 256, i // 256]), 0.0)
+    delivered = [data for _, data in bus.due(10.0)]
+    assert 0.6 * 2000 < len(set(delivered)) < 0.8 * 2000
+    assert len(delivered) > len(set(delivered))  # duplicates
+    assert delivered != sorted(delivered, key=lambda d: d[1] * 256 + d[0])  # reordered
+    assert all(receiver == 1 for receiver, _ in bus.due(10.0)) and len(bus) == 0

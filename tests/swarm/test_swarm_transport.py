@@ -1,0 +1,111 @@
+"""Real sockets, loopback only: several endpoints on 127.0.0.1 share a port and converge."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+
+import pytest
+
+from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
+from swarmot.swarm.transport import SwarmEndpoint, SwarmTransport, TransportConfig
+from swarm_strategies import KEY, MISSION
+
+FAST = NodeConfig(heartbeat_interval=0.1, resync_interval=0.2, silence_timeout=None)
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("0.0.0.0", 0))
+        return probe.getsockname()[1]
+
+
+def loopback_configs():
+    return [
+        pytest.param(TransportConfig.loopback_broadcast, id="broadcast-127.255.255.255"),
+        pytest.param(TransportConfig.loopback_multicast, id="multicast-on-lo"),
+    ]
+
+
+@pytest.mark.timeout(20)
+@pytest.mark.parametrize("make_config", loopback_configs())
+def test_every_endpoint_receives_every_datagram(make_config):
+    async def main():
+        config = make_config(free_udp_port())
+        inboxes: list[list[bytes]] = [[], [], []]
+        transports = [await SwarmTransport.open(config, inbox.append) for inbox in inboxes]
+        try:
+            for i in range(5):
+                transports[0].send(b"hello %d" % i)
+            for _ in range(100):
+                if all(len(inbox) >= 5 for inbox in inboxes):
+                    break
+                await asyncio.sleep(0.02)
+        finally:
+            for t in transports:
+                t.close()
+        return inboxes
+
+    inboxes = asyncio.run(main())
+    for inbox in inboxes:  # the sender hears its own broadcast too
+        assert sorted(inbox) == [b"hello %d" % i for i in range(5)]
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize(
+    "make_config, faults",
+    [
+        (TransportConfig.loopback_broadcast, FaultConfig()),
+        (TransportConfig.loopback_multicast, FaultConfig(drop=0.3, dup=0.1, delay=0.1, delay_max=0.05, seed=5)),
+    ],
+    ids=["broadcast-clean", "multicast-30pct-loss"],
+)
+def test_three_companions_on_loopback_converge(make_config, faults):
+    async def main():
+        config = make_config(free_udp_port(), faults=faults)
+        nodes = [
+            SwarmNode(d, mission=MISSION, key=KEY, sequence=SequenceSource(10_000 + d), config=FAST)
+            for d in (1, 2, 3)
+        ]
+        endpoints = [SwarmEndpoint(n, config, tick_interval=0.02) for n in nodes]
+        for e in endpoints:
+            await e.start()
+        try:
+            loop = asyncio.get_running_loop()
+            now = loop.time()
+            for n in nodes:
+                n.join(now)
+            nodes[0].head_to(11, now)
+            nodes[1].head_to(11, now)  # conflict: drone 1 wins
+            nodes[2].arrived(5, 0.75, now)
+            for e in endpoints:
+                e.flush()
+            deadline = loop.time() + 10
+            while loop.time() < deadline:
+                states = [n.state for n in nodes]
+                if all(s == states[0] for s in states) and states[0].fact_count() == 4:
+                    break
+                await asyncio.sleep(0.05)
+        finally:
+            stats = [dict(e.transport.stats) for e in endpoints]
+            for e in endpoints:
+                await e.stop()
+        return nodes, stats
+
+    nodes, stats = asyncio.run(main())
+    states = [n.state for n in nodes]
+    assert all(s == states[0] for s in states)
+    assert states[0].reservations() == {1: 11}
+    assert states[0].readings() == {5: 0.75}
+    assert states[0].active_drones() == (1, 2, 3)
+    for n in nodes:
+        assert not n.rejections  # no replays, no tag failures on the wire
+        assert n.stats["own_echo"] > 0
+    if faults.active:
+        assert sum(s.get("dropped", 0) for s in stats) > 0
+
+
+def test_transport_config_knows_multicast_from_broadcast():
+    assert TransportConfig.loopback_multicast(1).multicast
+    assert not TransportConfig.loopback_broadcast(1).multicast
+    assert not TransportConfig().multicast
