@@ -37,7 +37,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, NoReturn
 
-from swarmot.geo import GeoPoint, LocalFrame, horizontal_distance
+from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.mission.model import (
     SENSOR_MODELS,
     STRATEGIES,
@@ -410,11 +410,3 @@ def load_mission(path: str | Path, *, drone_count: int = 3) -> Mission:
         return parse_mission(document, str(path), path.parent)
     return parse_mission_toml(read_text(path), str(path), path.parent)
 
-
-def nearest_distance(points: list[tuple[float, float]]) -> float:
-    """Smallest pairwise ground distance (inf for fewer than two points); used by summaries."""
-    best = math.inf
-    for i, a in enumerate(points):
-        for b in points[i + 1:]:
-            best = min(best, horizontal_distance(a, b))
-    return best

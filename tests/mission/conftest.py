@@ -1,4 +1,4 @@
-"""Shared helpers: a minimal valid mission and a writer for variants of it."""
+"""Shared fixture: write variants of a mission file next to a valid key file."""
 
 from __future__ import annotations
 
@@ -6,46 +6,7 @@ from pathlib import Path
 
 import pytest
 
-KEY_HEX = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff"
-
-VALID = """\
-[mission]
-name = "t"
-id = 7
-
-[home]
-lat = 41.39
-lon = -73.95
-alt = 50.0
-
-[drones]
-count = 2
-
-[[waypoints]]
-east = 10.0
-north = 20.0
-
-[[waypoints]]
-lat = 41.3905
-lon = -73.9505
-name = "corner"
-importance = 2.5
-
-[[waypoints]]
-east = -30.0
-north = 40.0
-
-[world.sensor]
-name = "CHEM"
-
-[[world.sources]]
-east = 10.0
-north = 22.0
-radius_m = 5.0
-
-[swarm]
-key_file = "k.key"
-"""
+from mission_texts import KEY_HEX
 
 
 @pytest.fixture
