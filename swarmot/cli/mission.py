@@ -14,6 +14,7 @@ from pathlib import Path
 
 from swarmot.geo import GeoPoint
 from swarmot.mission import (
+    ImportedPlan,
     MissionError,
     import_plan_file,
     load_mission,
@@ -80,12 +81,13 @@ def _import(args: argparse.Namespace) -> int:
     name = args.name or args.file.stem
     if output is not None and output.exists() and not args.force:
         raise MissionError(f"{output}: already exists (use --force to overwrite)")
+    doc = plan_document(plan, name=name, drone_count=args.drones)
+    # Validate before writing anything, with the same code that will load the file later
+    # (the key file is added afterwards: it does not exist yet).
+    parse_mission(doc, str(args.file), args.file.parent)
     key_path = output.with_suffix(".key") if output is not None else None
-    doc = plan_document(plan, name=name, drone_count=args.drones,
-                        key_file=key_path.name if key_path is not None else None)
-    # Validate before writing anything, with the same code that will load the file later.
-    parse_mission({**doc, "swarm": {k: v for k, v in doc["swarm"].items() if k != "key_file"}},
-                  str(args.file), args.file.parent)
+    if key_path is not None:
+        doc["swarm"]["key_file"] = key_path.name
     text = _import_header(plan, args.file) + toml_document(doc)
     if output is None:
         sys.stdout.write(text)
@@ -100,7 +102,7 @@ def _import(args: argparse.Namespace) -> int:
     return 0
 
 
-def _import_header(plan, source: Path) -> str:
+def _import_header(plan: ImportedPlan, source: Path) -> str:
     return (f"# Imported from {source.name} ({plan.format}) by `swarmot mission import`.\n"
             f"# Skipped items: {plan.describe_skipped()}. Schema: missions/README.md\n\n")
 

@@ -1,5 +1,5 @@
-"""Read waypoints out of other planners' mission files (pure parsing, no defaults, no I/O
-beyond `import_plan_file`).
+"""Read waypoints out of other planners' mission files (pure parsers; `import_plan_file` is
+the only function that touches the disk).
 
 Two formats:
 
@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmot.geo import GeoPoint
+from swarmot.mission.files import read_text
 from swarmot.mission.model import MissionError
 
 NAV_WAYPOINT = 16
@@ -261,8 +262,6 @@ def parse_wpl(text: str, source: str, home: GeoPoint | None = None) -> ImportedP
 
 def import_plan_file(path: str | Path, home: GeoPoint | None = None) -> ImportedPlan:
     """Read and parse a `.plan` or WPL (`.waypoints`, `.txt`) file by its suffix."""
-    from swarmot.mission.loader import read_text
-
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix in PLAN_SUFFIXES:

@@ -38,6 +38,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.mission.files import read_text
+from swarmot.mission.importers import IMPORT_SUFFIXES, import_plan_file
 from swarmot.mission.model import (
     SENSOR_MODELS,
     STRATEGIES,
@@ -50,6 +52,7 @@ from swarmot.mission.model import (
     Waypoint,
     World,
 )
+from swarmot.mission.writer import plan_document
 
 MAX_DISTANCE_FROM_HOME_M = 10_000.0
 MIN_KEY_BYTES = 16
@@ -58,16 +61,18 @@ _REQUIRED = object()
 
 
 def _describe(value: Any) -> str:
-    """How a wrong value is shown in a message: its TOML type and value."""
-    kinds = {bool: "boolean", str: "string", int: "integer", float: "number", list: "array", dict: "table"}
-    kind = kinds.get(type(value), type(value).__name__)
-    if isinstance(value, dict):
-        return "a table"
+    """How a wrong value is shown in a message, e.g. `string 'abc'`, `boolean True`, `12.5`."""
+    if isinstance(value, bool):
+        return f"boolean {value!r}"
+    if isinstance(value, (int, float)):
+        return repr(value)
     if isinstance(value, str):
         return f"string {value!r}"
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return repr(value)
-    return f"{kind} {value!r}"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"array {value!r}"
+    return f"{type(value).__name__} {value!r}"
 
 
 def _number_range(lo: float | None, hi: float | None, lo_open: bool) -> str:
@@ -384,29 +389,15 @@ def parse_mission_toml(text: str, source: str, base_dir: Path) -> Mission:
     return parse_mission(data, source, base_dir)
 
 
-def read_text(path: Path) -> str:
-    """The file's text, or a MissionError naming it."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionError(f"{path}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise MissionError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise MissionError(f"{path}: cannot read: {exc.strerror or exc}") from None
-
-
 def load_mission(path: str | Path, *, drone_count: int = 3) -> Mission:
     """Load a mission file; `.plan` and `.waypoints` files are imported with defaults.
 
     `drone_count` only applies to imported plans (a TOML mission names its own drones).
     """
     path = Path(path)
-    from swarmot.mission import importers, writer  # importers need the schema, not vice versa
-
-    if path.suffix.lower() in importers.IMPORT_SUFFIXES:
-        plan = importers.import_plan_file(path)
-        document = writer.plan_document(plan, name=path.stem, drone_count=drone_count)
+    if path.suffix.lower() in IMPORT_SUFFIXES:
+        plan = import_plan_file(path)
+        document = plan_document(plan, name=path.stem, drone_count=drone_count)
         return parse_mission(document, str(path), path.parent)
     return parse_mission_toml(read_text(path), str(path), path.parent)
 

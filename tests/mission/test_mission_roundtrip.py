@@ -5,6 +5,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -84,3 +85,13 @@ def test_random_waypoint_sets_round_trip_through_toml(home: GeoPoint, points) ->
     assert [(w.geo.lat, w.geo.lon, w.name) for w in mission.waypoints] == [(w.lat, w.lon, w.name) for w in waypoints]
     assert mission.home == home
     assert all(w.geo.alt == home.alt + 30.0 for w in mission.waypoints)
+
+
+def test_simulator_reads_the_default_world_as_designed() -> None:
+    """Contract with sitl/: its scenario parser accepts our file and exactly WP5, 7, 8 read 1."""
+    scenario = pytest.importorskip("sitl.scenario")
+    mission = load_mission(MISSIONS / "default.toml")
+    world = scenario.parse_scenario(tomllib.loads(world_scenario_toml(mission)))
+    readings = {w.id: world.sample(w.east, w.north) for w in mission.waypoints}
+    assert [i for i, r in readings.items() if r == 1.0] == [5, 7, 8]
+    assert all(r in (0.0, 1.0) for r in readings.values())
