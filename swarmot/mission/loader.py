@@ -26,6 +26,7 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
 Decisions: a mission needs at least one waypoint and no more drones than waypoints, because
 every drone's first hop is fixed (drone k flies to waypoint k, paper §V-A). Waypoints and
 sources must lie within 10 km of home: beyond that the flat local frame is no longer accurate.
+Two waypoints closer than acceptance_radius_m are rejected (they are one place to a drone).
 """
 
 from __future__ import annotations
@@ -255,7 +256,8 @@ def _battery(t: _Table, base: dict[str, float | None]) -> dict[str, float | None
     return {"start_percent": start, "dropout_percent": dropout, "reserve_percent": reserve}
 
 
-def _parse_waypoints(top: _Table, frame: LocalFrame, altitude_m: float) -> tuple[Waypoint, ...]:
+def _parse_waypoints(top: _Table, frame: LocalFrame, altitude_m: float,
+                     acceptance_radius_m: float) -> tuple[Waypoint, ...]:
     tables = top.tables("waypoints")
     if not tables:
         top.fail("waypoints", "no waypoints (add at least one [[waypoints]] table)")
@@ -272,7 +274,24 @@ def _parse_waypoints(top: _Table, frame: LocalFrame, altitude_m: float) -> tuple
         importance = t.number("importance", 1.0, lo=0.0)
         t.finish()
         waypoints.append(Waypoint(id=number, name=name, geo=geo, enu=enu, importance=importance))
+    _reject_overlapping(top, waypoints, acceptance_radius_m)
     return tuple(waypoints)
+
+
+def _reject_overlapping(top: _Table, waypoints: list[Waypoint], radius: float) -> None:
+    """Two waypoints within the acceptance radius are one place: arriving at one would also
+    'arrive' at the other. A sweep along east keeps this cheap for thousands of waypoints."""
+    by_east = sorted(waypoints, key=lambda w: w.east)
+    for i, a in enumerate(by_east):
+        for b in by_east[i + 1:]:
+            if b.east - a.east > radius:
+                break
+            if math.hypot(a.east - b.east, a.north - b.north) <= radius:
+                first, second = sorted((a, b), key=lambda w: w.id)
+                top.fail(f"waypoints[{second.id}]",
+                         f"is {math.hypot(a.east - b.east, a.north - b.north):.2f} m from "
+                         f"waypoints[{first.id}] ({first.name!r}), within acceptance_radius_m "
+                         f"({radius:g}); merge them or move one")
 
 
 def _parse_world(t: _Table, frame: LocalFrame) -> World:
@@ -366,7 +385,7 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     frame = LocalFrame(home)
 
     drones = _parse_drones(top.table("drones", required=True))
-    waypoints = _parse_waypoints(top, frame, altitude_m)
+    waypoints = _parse_waypoints(top, frame, altitude_m, acceptance)
     if len(drones) > len(waypoints):
         top.fail("drones", f"{len(drones)} drones but only {len(waypoints)} waypoints; every drone "
                            "needs its own first waypoint (drone k flies to waypoint k)")

@@ -69,17 +69,20 @@ def test_world_scenario_without_sources_is_still_valid() -> None:
 
 
 # Waypoints within a few km of a home anywhere but the poles; names with awkward characters.
-homes = st.builds(GeoPoint, st.floats(-80, 80), st.floats(-179, 179), st.floats(-100, 3000))
-offsets = st.tuples(st.floats(-0.02, 0.02), st.floats(-0.02, 0.02))
+# Points sit on a 2e-4 degree grid (>= 7 m apart below 70 degrees latitude) plus jitter, so no
+# two fall within the 2 m acceptance radius.
+homes = st.builds(GeoPoint, st.floats(-70, 70), st.floats(-179, 179), st.floats(-100, 3000))
+cells = st.tuples(st.integers(-100, 100), st.integers(-100, 100))
+jitter = st.floats(-4e-5, 4e-5)
 names = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=12).filter(str.strip)
 
 
 @settings(max_examples=60, deadline=None)
-@given(home=homes, points=st.lists(st.tuples(offsets, names), min_size=1, max_size=40,
-                                   unique_by=lambda p: p[1]))
+@given(home=homes, points=st.lists(st.tuples(cells, jitter, jitter, names), min_size=1, max_size=40,
+                                   unique_by=(lambda p: p[0], lambda p: p[3])))
 def test_random_waypoint_sets_round_trip_through_toml(home: GeoPoint, points) -> None:
-    waypoints = tuple(ImportedWaypoint(home.lat + dlat, home.lon + dlon, 30.0, name)
-                      for (dlat, dlon), name in points)
+    waypoints = tuple(ImportedWaypoint(home.lat + i * 2e-4 + dlat, home.lon + j * 2e-4 + dlon, 30.0, name)
+                      for (i, j), dlat, dlon, name in points)
     plan = ImportedPlan("gen", "generated", home, waypoints)
     mission = parse_mission_toml(toml_document(plan_document(plan, name="h", drone_count=1)), "gen.toml", Path("."))
     assert [(w.geo.lat, w.geo.lon, w.name) for w in mission.waypoints] == [(w.lat, w.lon, w.name) for w in waypoints]

@@ -52,6 +52,8 @@ CASES = [
     ("half a position", "east = -30.0\nnorth = 40.0", "east = -30.0", "waypoints[3].north", "missing"),
     ("no position", "east = -30.0\nnorth = 40.0", 'name = "x"', "waypoints[3]", "missing position"),
     ("too far from home", "east = -30.0", "east = -30000.0", "waypoints[3].east", "km from home"),
+    ("overlapping waypoints", "east = -30.0\nnorth = 40.0", "east = 11.0\nnorth = 20.5", "waypoints[3]",
+     "is 1.12 m from waypoints[1] ('WP1'), within acceptance_radius_m (2)"),
     ("duplicate names", 'name = "corner"', 'name = "WP1"', "waypoints[2].name", "already the name of waypoints[1]"),
     ("negative importance", "importance = 2.5", "importance = -1", "waypoints[2].importance", "at least 0"),
     ("sensor name too long", 'name = "CHEM"', 'name = "CHEMICALSENS"', "world.sensor.name", "1 to 10"),
