@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     check = actions.add_parser("check", help="validate a mission file and print a summary")
     check.add_argument("file", type=Path, help="mission .toml (or a .plan / .waypoints file)")
-    check.add_argument("--drones", type=int, default=3, help="drones for a .plan/.waypoints file (3)")
+    check.add_argument("--drones", type=int, help="drones for a .plan/.waypoints file (default 3)")
     check.set_defaults(func=run, action=_check)
 
     imp = actions.add_parser("import", help="convert a QGroundControl .plan or QGC WPL 110 "

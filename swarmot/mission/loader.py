@@ -18,7 +18,8 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
                start_percent [100.0] · dropout_percent [25.0] · reserve_percent [unset]
                [[drones.overrides]] id (required) + any of the three battery keys
     [[waypoints]]  lat+lon or east+north (metres from home), name ["WP<id>"], importance [1.0] >= 0
-    [world]    [world.sensor] name ["CHEM"] <= 10 ASCII chars · rate_hz [2.0] · model ["binary"]
+    [world]    [world.sensor] name ["CHEM"] <= 10 ASCII chars · rate_hz [2.0] 0 < x <= 50
+               · model ["binary"] | "concentration"
                [[world.sources]] lat+lon or east+north · radius_m (required) > 0 · strength [1.0] > 0
     [swarm]    address ["127.255.255.255"] · port [14900] · key_file [unset] (relative to the
                mission file; hex, >= 16 bytes) · heartbeat_s [1.0] · silence_timeout_s [5.0]
@@ -408,15 +409,16 @@ def parse_mission_toml(text: str, source: str, base_dir: Path) -> Mission:
     return parse_mission(data, source, base_dir)
 
 
-def load_mission(path: str | Path, *, drone_count: int = 3) -> Mission:
+def load_mission(path: str | Path, *, drone_count: int | None = None) -> Mission:
     """Load a mission file; `.plan` and `.waypoints` files are imported with defaults.
 
-    `drone_count` only applies to imported plans (a TOML mission names its own drones).
+    `drone_count` only applies to imported plans (a TOML mission names its own drones); by
+    default they get 3 drones, or one per waypoint if the plan has fewer than 3.
     """
     path = Path(path)
     if path.suffix.lower() in IMPORT_SUFFIXES:
         plan = import_plan_file(path)
-        document = plan_document(plan, name=path.stem, drone_count=drone_count)
+        count = drone_count if drone_count is not None else min(3, len(plan.waypoints))
+        document = plan_document(plan, name=path.stem, drone_count=count)
         return parse_mission(document, str(path), path.parent)
     return parse_mission_toml(read_text(path), str(path), path.parent)
-

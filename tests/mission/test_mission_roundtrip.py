@@ -98,3 +98,12 @@ def test_simulator_reads_the_default_world_as_designed() -> None:
     readings = {w.id: world.sample(w.east, w.north) for w in mission.waypoints}
     assert [i for i, r in readings.items() if r == 1.0] == [5, 7, 8]
     assert all(r in (0.0, 1.0) for r in readings.values())
+
+
+def test_direct_load_of_a_small_plan_uses_one_drone_per_waypoint(tmp_path: Path) -> None:
+    wpl = tmp_path / "two.waypoints"
+    wpl.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t41.39\t-73.95\t50\t1\n"
+                   "1\t0\t3\t16\t0\t0\t0\t0\t41.3905\t-73.95\t20\t1\n"
+                   "2\t0\t3\t16\t0\t0\t0\t0\t41.391\t-73.95\t20\t1\n")
+    assert len(load_mission(wpl).drones) == 2
+    assert len(load_mission(wpl, drone_count=1).drones) == 1
