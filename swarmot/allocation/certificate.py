@@ -12,6 +12,12 @@ this is an upper bound for every alpha; it is the dual function of the consensus
 plan_d = plan_s, and ADMM's multipliers converge to a minimiser where it equals the optimum.
 Each term is one node's own closed-form maximum, so a swarm can sum it like any other scalar.
 
+Two roundings compete and the better valid one is kept. The greedy one reads the plan. With
+tied optima the plan can settle inside the optimal face, where greedy rounding may miss, so the
+second reads the multipliers: by complementary slackness each node knows which of its own edges
+an optimal plan may use (`may`) or must use (`must`), and how many it takes; any integral flow
+on edges allowed by both ends is optimal, and one is found exactly (`flow.py`).
+
 `gap = bound - value(assignment) >= 0`. The assignment is certified optimal when the gap is at
 most the tolerance (absolute, in utility units). With utilities that are multiples of some g
 (the paper's integers: g = 1), any tolerance below g certifies exact optimality.
@@ -153,8 +159,66 @@ def certify(
     problem: Problem, plan: FloatArray, alpha: FloatArray, tolerance: float | None = None
 ) -> Certificate:
     """Round `plan`, value it, and bound the optimum with `alpha`."""
+    tol = default_tolerance(problem) if tolerance is None else float(tolerance)
+    bound = dual_bound(problem, alpha)
     matrix = round_plan(problem, plan)
     value = problem.value(matrix)
-    bound = dual_bound(problem, alpha)
-    tol = default_tolerance(problem) if tolerance is None else float(tolerance)
+    if bound - value > tol:
+        assigned = max(1.0, min(problem.row_bounds[:, 1].sum(), problem.col_bounds[:, 1].sum()))
+        slack = tol / (4.0 * assigned)
+        tight = round_by_multipliers(problem, alpha, slack)
+        if tight is not None and problem.value(tight) > value:
+            matrix, value = tight, problem.value(tight)
     return Certificate(matrix, value, bound, max(bound - value, 0.0), tol)
+
+
+def tight_sets(
+    values: FloatArray, mask: BoolArray, lower: FloatArray, upper: FloatArray, slack: float
+) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray]:
+    """Per row: edges any maximiser of v . p must use, edges it may use, and its count range.
+
+    A maximiser over {0 <= p <= 1, lower <= sum p <= upper} takes the top-c entries for some c
+    in [c_min, c_max]: at least `lower`, every clearly positive one up to `upper`, never a
+    clearly negative one beyond `lower`. Values within `slack` count as equal.
+    """
+    k, width = values.shape
+    masked = np.where(mask, values, -np.inf)
+    ordered = -np.sort(-masked, axis=1)
+    positive = np.sum(masked > slack, axis=1)
+    nonnegative = np.sum(masked >= -slack, axis=1)
+    c_min = np.maximum(lower, np.minimum(positive, upper))
+    c_max = np.minimum(upper, np.maximum(lower, nonnegative))
+    rows = np.arange(k)
+    padded = np.concatenate([ordered, np.full((k, 1), -np.inf)], axis=1)
+    first_out = padded[rows, c_min.astype(int)]  # the (c_min + 1)-th largest
+    last_in = np.where(c_max >= 1, padded[rows, np.maximum(c_max.astype(int) - 1, 0)], np.inf)
+    must = mask & (masked > first_out[:, None] + slack)
+    may = mask & (masked >= last_in[:, None] - slack)
+    return must, may, c_min, c_max
+
+
+def round_by_multipliers(problem: Problem, alpha: FloatArray, slack: float) -> BoolArray | None:
+    """An integral plan using only edges both ends may use, or None if the multipliers are not
+    yet accurate enough for one to exist."""
+    d_must, d_may, d_min, d_max = tight_sets(
+        problem.gamma - alpha, problem.edges, problem.row_bounds[:, 0], problem.row_bounds[:, 1], slack
+    )
+    s_must, s_may, s_min, s_max = tight_sets(
+        (problem.delta + alpha).T, problem.edges.T, problem.col_bounds[:, 0], problem.col_bounds[:, 1], slack
+    )
+    allowed = d_may & s_may.T
+    forced = d_must | s_must.T
+    if np.any(forced & ~allowed):
+        return None
+    rows = np.stack([d_min, d_max], axis=1) - forced.sum(axis=1)[:, None]
+    cols = np.stack([s_min, s_max], axis=1) - forced.sum(axis=0)[:, None]
+    if np.any(rows[:, 1] < 0) or np.any(cols[:, 1] < 0):
+        return None
+    rows[:, 0] = np.maximum(rows[:, 0], 0)
+    cols[:, 0] = np.maximum(cols[:, 0], 0)
+    free = allowed & ~forced
+    if not free.any():
+        ok = not rows[:, 0].any() and not cols[:, 0].any()
+        return forced.copy() if ok else None
+    extra = feasible_flow(rows, cols, free)
+    return None if extra is None else forced | extra

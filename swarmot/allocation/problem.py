@@ -157,8 +157,9 @@ def _bounds(
 def _check_feasible(rows: FloatArray, cols: FloatArray, edges: BoolArray) -> None:
     """Reject bounds that no plan can satisfy, with the reason a user can act on."""
     n, m = edges.shape
-    row_reach = edges @ cols[:, 1]  # most flow drone i could place
-    col_reach = rows[:, 1] @ edges  # most flow waypoint j could receive
+    # Each edge carries at most one visit, so a node reaches at most one unit per neighbour.
+    row_reach = edges @ np.minimum(cols[:, 1], 1.0)
+    col_reach = np.minimum(rows[:, 1], 1.0) @ edges
     for i in np.flatnonzero(rows[:, 0] > row_reach):
         raise ValueError(
             f"infeasible: drone {i} must take at least {rows[i, 0]:g} waypoint(s) "
@@ -181,8 +182,18 @@ def _check_feasible(rows: FloatArray, cols: FloatArray, edges: BoolArray) -> Non
             f"infeasible: the {m} waypoints need at least {need_cols:g} visits in total "
             f"but the {n} drones can make at most {cap_rows:g}"
         )
-    if not edges.all() or rows[:, 0].any() and cols[:, 0].any():
+    if not _obviously_feasible(rows, cols, edges):
         _check_flow_feasible(rows, cols, edges)
+
+
+def _obviously_feasible(rows: FloatArray, cols: FloatArray, edges: BoolArray) -> bool:
+    """The everyday case (full edges, drones need at most one, waypoints optional) in O(n + m)."""
+    return bool(
+        edges.all()
+        and not cols[:, 0].any()
+        and np.all(rows[:, 0] <= 1)
+        and np.count_nonzero(rows[:, 0]) <= np.count_nonzero(cols[:, 1] >= 1)
+    )
 
 
 def _check_flow_feasible(rows: FloatArray, cols: FloatArray, edges: BoolArray) -> None:

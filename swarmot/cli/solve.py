@@ -1,0 +1,132 @@
+"""`swarmot solve`: allocate drones to waypoints from a utility file, or replay the paper's §IV."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmot.allocation import METHODS, AllocationResult, solve
+from swarmot.allocation import case_study
+from swarmot.allocation.admm import PAPER_ETA
+from swarmot.cli import CliError
+
+HELP = """Input files: JSON {"gamma": [[...]], "delta": [[...]], "row_bounds": [[lo, hi], ...],
+"col_bounds": [...], "edges": [[true, ...]]} (only gamma is required), or CSV: one row per
+drone, one column per waypoint, holding gamma (add --delta FILE.csv for delta).
+Drones and waypoints are printed one-based, as in the paper."""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("solve", help="allocate drones to waypoints from utilities",
+                       description=__doc__, epilog=HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", nargs="?", type=Path, help="utilities as JSON or CSV")
+    p.add_argument("--delta", type=Path, help="CSV of waypoint-side utilities delta")
+    p.add_argument("--case-study", action="store_true", help="reproduce the paper's §IV case study")
+    p.add_argument("--method", choices=METHODS, default="admm")
+    p.add_argument("--eta", type=float, default=PAPER_ETA, help="ADMM penalty (paper: 10)")
+    p.add_argument("--max-iterations", type=int, default=20_000)
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.case_study == (args.file is not None):
+        raise CliError("give a utility file or --case-study (one of the two)")
+    if args.case_study:
+        return _case_study(args)
+    inputs = _read_inputs(args.file, args.delta)
+    result = solve(**inputs, method=args.method, eta=args.eta, max_iterations=args.max_iterations)
+    if args.json:
+        print(json.dumps(_as_json(result), indent=2))
+    else:
+        _print_result(f"{args.file.name} ({args.method})", result)
+    return 0 if result.converged else 1
+
+
+def _case_study(args: argparse.Namespace) -> int:
+    runs = {
+        "printed delta + gamma matrix": dict(gamma=case_study.PRINTED_SUM),
+        "printed delta and gamma": dict(gamma=case_study.GAMMA, delta=case_study.DELTA),
+    }
+    out: dict[str, Any] = {}
+    for title, inputs in runs.items():
+        result = solve(**inputs, method=args.method, eta=args.eta, max_iterations=args.max_iterations)
+        exact = solve(**inputs, method="assignment")
+        out[title] = {**_as_json(result), "exact_value": exact.value}
+        if not args.json:
+            _print_result(f"Case study, {title} ({args.method}, eta={args.eta:g})", result)
+            print(f"  exact optimum (linear_sum_assignment): {exact.value:g}")
+            if title.startswith("printed delta +"):
+                paper = ", ".join(f"{i + 1}->{j + 1}" for i, j in enumerate(case_study.PAPER_ASSIGNMENT))
+                match = tuple(result.assignment) == case_study.PAPER_ASSIGNMENT
+                print(f"  paper reports UAV->waypoint {paper}: {'reproduced' if match else 'NOT reproduced'}")
+            else:
+                print("  (the printed delta + gamma is not their sum; this reading has tied optima)")
+            print()
+    if args.json:
+        print(json.dumps(out, indent=2))
+    return 0
+
+
+def _print_result(title: str, result: AllocationResult) -> None:
+    print(title)
+    for i, j in enumerate(result.assignment):
+        print(f"  drone {i + 1} -> " + (f"waypoint {j + 1}" if j >= 0 else "no waypoint"))
+    status = "certified optimal" if result.converged else "NOT converged"
+    print(f"  utility {result.value:g}, {status} (gap {result.gap:.2e}), "
+          f"{result.iterations} iterations, {result.seconds * 1e3:.1f} ms")
+
+
+def _as_json(result: AllocationResult) -> dict[str, Any]:
+    return {
+        "assignment": [int(j) for j in result.assignment],
+        "value": result.value, "iterations": result.iterations, "converged": result.converged,
+        "gap": result.gap, "bound": result.bound, "method": result.method, "seconds": result.seconds,
+    }
+
+
+def _read_inputs(path: Path, delta_path: Path | None) -> dict[str, Any]:
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        if delta_path is not None:
+            raise CliError("--delta is for CSV input; put delta in the JSON file")
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise CliError(f"{path}: not valid JSON: {exc}") from None
+        if not isinstance(data, dict) or "gamma" not in data:
+            raise CliError(f'{path}: expected a JSON object with at least "gamma"')
+        allowed = {"gamma", "delta", "row_bounds", "col_bounds", "edges"}
+        unknown = set(data) - allowed
+        if unknown:
+            raise CliError(f"{path}: unknown field(s) {', '.join(sorted(unknown))}; allowed: {', '.join(sorted(allowed))}")
+        return {k: data[k] for k in allowed if k in data}
+    if suffix == ".csv":
+        inputs: dict[str, Any] = {"gamma": _read_csv(path)}
+        if delta_path is not None:
+            inputs["delta"] = _read_csv(delta_path)
+        return inputs
+    raise CliError(f"{path}: unsupported file type {suffix or '(none)'}; use .json or .csv")
+
+
+def _read_csv(path: Path) -> np.ndarray:
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    if not rows:
+        raise CliError(f"{path}: empty CSV")
+    width = len(rows[0])
+    values = []
+    for line, row in enumerate(rows, start=1):
+        if len(row) != width:
+            raise CliError(f"{path}: row {line} has {len(row)} columns, row 1 has {width}")
+        try:
+            values.append([float(c) for c in row])
+        except ValueError:
+            raise CliError(f"{path}: row {line} holds a value that is not a number: {row}") from None
+    return np.array(values)

@@ -1,0 +1,72 @@
+"""The dynamic solver (Alg. 2) re-converges warm to the new exact optimum."""
+
+import numpy as np
+import pytest
+
+from swarmot.allocation import DynamicAllocator, solve
+
+
+def _event(rng, gamma, delta, visited):
+    g = np.delete(gamma, visited, axis=1)
+    d = np.delete(delta, visited, axis=1)
+    g[0] = rng.uniform(1, 10, g.shape[1])  # the drone that arrived has new distances
+    return g, d
+
+
+@pytest.mark.parametrize("shape", [(3, 12), (4, 40), (10, 100)])
+def test_warm_reconverges_to_new_optimum_faster_than_cold(shape):
+    rng = np.random.default_rng(7)
+    warm_total = cold_total = 0
+    for _ in range(6):
+        gamma, delta = rng.uniform(1, 10, shape), rng.uniform(1, 10, shape)
+        dyn = DynamicAllocator(range(shape[0]), range(shape[1]), gamma, delta)
+        assert dyn.run()
+        visited = dyn.waypoints.index(dyn.assignment()[0])
+        g, d = _event(rng, gamma, delta, visited)
+        dyn.remove_waypoint(dyn.waypoints[visited])
+        dyn.set_utilities(gamma=g)
+        assert not dyn.converged
+        assert dyn.run()
+        assert dyn.certificate.value == pytest.approx(solve(g, d, method="assignment").value, abs=1e-4)
+        warm_total += dyn.iterations_since_change
+        cold_total += solve(g, d).iterations
+    assert warm_total < cold_total
+
+
+def test_nodes_come_and_go_by_id():
+    rng = np.random.default_rng(8)
+    dyn = DynamicAllocator([10, 20, 30], ["a", "b", "c", "d", "e"], rng.uniform(1, 10, (3, 5)))
+    assert dyn.run()
+    dyn.remove_drone(20)
+    assert dyn.run() and set(dyn.assignment()) == {10, 30}
+    dyn.add_drone(40, rng.uniform(1, 10, 5))
+    dyn.add_waypoint("f", [100.0, 100.0, 100.0])  # hugely attractive to everyone
+    assert dyn.run()
+    a = dyn.assignment()
+    assert set(a) == {10, 30, 40} and "f" in a.values()
+    assert len(set(a.values())) == 3
+
+
+def test_idle_once_certified():
+    dyn = DynamicAllocator([1, 2], [1, 2, 3], [[1, 2, 3], [3, 2, 1]])
+    assert dyn.run()
+    before = dyn.iterations
+    for _ in range(100):
+        dyn.step()
+    assert dyn.iterations == before
+
+
+def test_more_drones_than_waypoints_leaves_some_idle():
+    dyn = DynamicAllocator([1, 2, 3], [7], [[1.0], [5.0], [2.0]])
+    assert dyn.run()
+    assert dyn.assignment() == {1: None, 2: 7, 3: None}
+
+
+def test_bad_updates_are_named():
+    dyn = DynamicAllocator([1], [1, 2], [[1, 2]])
+    with pytest.raises(ValueError, match="already in the network"):
+        dyn.add_drone(1, [1, 2])
+    with pytest.raises(ValueError, match=r"gamma must have shape \(1, 2\)"):
+        dyn.set_utilities(gamma=[[1, 2, 3]])
+    with pytest.raises(ValueError, match="unique"):
+        DynamicAllocator([1, 1], [1, 2], np.ones((2, 2)))
