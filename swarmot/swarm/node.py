@@ -28,7 +28,7 @@ Silence and refutation
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 from typing import Iterable, Union
 
@@ -48,6 +48,9 @@ class NodeConfig:
     resync_interval: float = 2.0
     silence_timeout: float | None = 10.0
     refute_silence: bool = True
+    mismatches_before_push: int = 2  # consecutive differing heartbeats from one peer
+    full_push_after: int = 6  # ... and after this many, re-broadcast every fact
+    report_repeats: int = 1  # extra copies of each own report, one per following heartbeat
 
 
 # -- events ---------------------------------------------------------------------------------
@@ -91,6 +94,13 @@ class PacketRejected:
 Event = Union[ReportApplied, ReservationLost, PeerSilent, SilenceRefuted, PacketRejected]
 
 
+def _fact_key(report: Report) -> tuple[int, ...]:
+    """Identity of the fact a report updates: one per drone status, one per (waypoint, drone)."""
+    if isinstance(report, Arrived):
+        return (0, report.waypoint, report.drone)
+    return (1, getattr(report, "drone", -1))
+
+
 class SwarmNode:
     """Replicated mission state plus the gossip that keeps it equal on every drone."""
 
@@ -119,6 +129,12 @@ class SwarmNode:
         self._next_heartbeat: float | None = None
         self._next_push = float("-inf")
         self._push_pending = False
+        self._push_level = 0
+        self._push_full = False
+        self._mismatches: dict[int, int] = {}
+        self._changed_at: dict[tuple[int, ...], float] = {}
+        self._digest_history: deque[tuple[float, int]] = deque()
+        self._repeats: list[tuple[Report, int]] = []
         self.rejections: Counter[str] = Counter()
         self.stats: Counter[str] = Counter()
 
@@ -138,6 +154,8 @@ class SwarmNode:
         if isinstance(report, (Join, Heading, Dropout)) and report.drone == self.drone:
             self._intent = report
         self._outbox.append(self._encode(report))
+        if self.config.report_repeats > 0:
+            self._repeats.append((report, self.config.report_repeats))
         return events
 
     def join(self, now: float) -> list[Event]:
@@ -173,8 +191,7 @@ class SwarmNode:
         report = packet.report
         if isinstance(report, Heartbeat):
             self.stats["heartbeats"] += 1
-            if report.digest != self.state.digest() and report.weight <= self.state.weight():
-                self._push_pending = True
+            self._note_peer_view(packet.sender, report, now)
             return []
         return self._apply(report, packet.sender, now)
 
@@ -187,14 +204,16 @@ class SwarmNode:
             state = self.state
             self._outbox.append(self._encode(Heartbeat(state.weight(), state.digest(), state.fact_count())))
             self._next_heartbeat = now + self.config.heartbeat_interval
+            self._send_repeats()
         if self.config.silence_timeout is not None:
             events += self._declare_silent(now)
         if self._push_pending and now >= self._next_push:
-            facts = self.state.facts()
+            facts = self._facts_to_push(now)
             self._outbox.extend(self._encode(fact) for fact in facts)
             self.stats["pushes"] += 1
             self.stats["pushed_facts"] += len(facts)
-            self._push_pending = False
+            self._push_pending = self._push_full = False
+            self._push_level = 0
             self._next_push = now + self.config.resync_interval
         return events
 
@@ -239,12 +258,69 @@ class SwarmNode:
             self.stats["duplicates"] += 1
             return []
         self.stats["applied"] += 1
+        self._changed_at[_fact_key(report)] = now
+        self._remember_digest(now)
         events: list[Event] = [ReportApplied(report, sender)]
         if drone is not None and not was_active and drone in self.state.active_drones():
             self._last_heard[drone] = max(self._last_heard.get(drone, now), now)  # grace on (re)join
         events += self._refute_if_declared_silent(now)
         events += self._check_reservation()
         return events
+
+    def _send_repeats(self) -> None:
+        """Re-send own recent reports that are still current (fresh sequence numbers)."""
+        kept = []
+        for report, remaining in self._repeats:
+            if report in self.state.facts():
+                self._outbox.append(self._encode(report))
+                self.stats["repeats"] += 1
+                if remaining > 1:
+                    kept.append((report, remaining - 1))
+        self._repeats = kept
+
+    def _remember_digest(self, now: float) -> None:
+        history = self._digest_history
+        history.append((now, self.state.digest()))
+        horizon = now - 2 * self.config.heartbeat_interval
+        while len(history) > 1 and history[0][0] < horizon:
+            history.popleft()
+
+    def _note_peer_view(self, peer: int, heartbeat: Heartbeat, now: float) -> None:
+        """Schedule a push once a peer's view has differed from ours for several heartbeats.
+
+        A peer whose digest equals ours, or one we had in the last two heartbeat intervals, is
+        only missing reports still in flight: no push. Otherwise each further differing
+        heartbeat from that peer doubles the window of recent facts the next push re-sends,
+        up to a full re-broadcast after `full_push_after` of them.
+        """
+        horizon = now - 2 * self.config.heartbeat_interval
+        if heartbeat.digest == self.state.digest() or any(
+            t >= horizon and d == heartbeat.digest for t, d in self._digest_history
+        ):
+            self._mismatches.pop(peer, None)
+            return
+        count = self._mismatches[peer] = self._mismatches.get(peer, 0) + 1
+        if count >= self.config.mismatches_before_push and heartbeat.weight <= self.state.weight():
+            self._push_pending = True
+            self._push_level = max(self._push_level, count - self.config.mismatches_before_push)
+            if heartbeat.facts == 0 or count >= self.config.full_push_after:
+                self._push_full = True  # a peer that knows nothing, or long out of step
+
+    def _facts_to_push(self, now: float) -> list[Report]:
+        """Facts changed between half a heartbeat and `window` ago, or all of them.
+
+        Lost reports are almost always recent ones, so a push is usually a handful of
+        datagrams; facts younger than half a heartbeat are probably still in flight.
+        """
+        if self._push_full:
+            return self.state.facts()
+        window = self.config.heartbeat_interval * 2 ** (self._push_level + 2)
+        newest = now - self.config.heartbeat_interval / 2
+        changed = self._changed_at
+        return [
+            f for f in self.state.facts()
+            if now - window <= changed.get(_fact_key(f), float("-inf")) <= newest
+        ]
 
     def _refute_if_declared_silent(self, now: float) -> list[Event]:
         own = self.state.status(self.drone)
@@ -265,6 +341,8 @@ class SwarmNode:
             report = Join(self.drone, version)
         self._intent = report
         self.state.apply(report)
+        self._changed_at[_fact_key(report)] = now
+        self._remember_digest(now)
         self._outbox.append(self._encode(report))
         self.stats["refutations"] += 1
         return [SilenceRefuted(version)]

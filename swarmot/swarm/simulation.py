@@ -61,7 +61,8 @@ class LossyBus:
 @dataclass
 class MissionRun:
     converged: bool
-    rounds: int
+    rounds: int  # simulated rounds until every replica equalled the truth (script included)
+    settle_rounds: int  # of which after the last scripted report
     datagrams: int
     states: list[MissionState]
     truth: MissionState
@@ -94,9 +95,14 @@ def run_mission(
     *,
     seed: int = 0,
     max_rounds: int = 200,
+    pace: int = 1,
     config: NodeConfig = NodeConfig(heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=None),
 ) -> MissionRun:
-    """Play `script` over a `LossyBus`; one round is one simulated second, ticked at 4 Hz."""
+    """Play `script` over a `LossyBus`; one round is one simulated second, ticked at 4 Hz.
+
+    `pace` spreads the script out: one scripted step every `pace` rounds (1 is a stress test
+    with every drone reporting every round).
+    """
     rng = random.Random(seed)
     bus = LossyBus(faults, random.Random(rng.random()))
     ids = list(range(1, n_drones + 1))
@@ -104,7 +110,7 @@ def run_mission(
         d: SwarmNode(d, mission=SIM_MISSION, key=SIM_KEY, sequence=SequenceSource(1_000 + d), config=config)
         for d in ids
     }
-    actions = script(n_drones, n_waypoints, rng)
+    actions = {pace * t: steps for t, steps in script(n_drones, n_waypoints, rng).items()}
     last_action = max(actions)
     published: list[Report] = []
     datagrams = 0
@@ -134,25 +140,36 @@ def run_mission(
             truth = MissionState.from_reports(published)
             states = [nodes[d].state for d in ids]
             if all(s == truth for s in states):
-                return MissionRun(True, round_ + 1, datagrams, states, truth)
+                return MissionRun(True, round_ + 1, round_ + 1 - last_action, datagrams, states, truth)
     truth = MissionState.from_reports(f for node in nodes.values() for f in node.export_reports())
-    return MissionRun(False, max_rounds, datagrams, [nodes[d].state for d in ids], truth)
+    return MissionRun(False, max_rounds, max_rounds - last_action, datagrams, [nodes[d].state for d in ids], truth)
 
 
-def sweep(losses: list[float], seeds: int, n_drones: int, n_waypoints: int, max_rounds: int) -> list[tuple[float, int, float, int]]:
-    """For each loss rate: (loss, runs converged, mean rounds of converged runs, worst rounds)."""
+@dataclass
+class SweepRow:
+    loss: float
+    runs: int
+    converged: int
+    mean_settle: float  # rounds after the last scripted report, converged runs only
+    worst_settle: int
+    mean_datagrams: float
+
+
+def sweep(
+    losses: list[float], seeds: int, n_drones: int, n_waypoints: int, max_rounds: int, pace: int = 1
+) -> list[SweepRow]:
+    """Run the mission `seeds` times per loss rate (10 % duplicates, 10 % delayed up to 2 s)."""
     rows = []
     for loss in losses:
-        rounds = []
+        settles, datagrams = [], []
         for seed in range(seeds):
-            run = run_mission(
-                n_drones, n_waypoints, FaultConfig(drop=loss, dup=0.1, delay=0.1, delay_max=2.0, seed=seed),
-                seed=seed, max_rounds=max_rounds,
-            )
+            faults = FaultConfig(drop=loss, dup=0.1, delay=0.1, delay_max=2.0, seed=seed)
+            run = run_mission(n_drones, n_waypoints, faults, seed=seed, max_rounds=max_rounds, pace=pace)
+            datagrams.append(run.datagrams)
             if run.converged:
-                rounds.append(run.rounds)
-        mean = sum(rounds) / len(rounds) if rounds else float("nan")
-        rows.append((loss, len(rounds), mean, max(rounds) if rounds else -1))
+                settles.append(run.settle_rounds)
+        mean = sum(settles) / len(settles) if settles else float("nan")
+        rows.append(SweepRow(loss, seeds, len(settles), mean, max(settles, default=-1), sum(datagrams) / seeds))
     return rows
 
 
@@ -161,15 +178,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--drones", type=int, default=5)
     parser.add_argument("--waypoints", type=int, default=20)
-    parser.add_argument("--max-rounds", type=int, default=120)
+    parser.add_argument("--max-rounds", type=int, default=200)
+    parser.add_argument("--pace", type=int, default=1, help="rounds per scripted step (1 = stress)")
     parser.add_argument("--losses", default="0,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9")
     args = parser.parse_args(argv)
     losses = [float(x) for x in args.losses.split(",")]
     print(f"{args.drones} drones, {args.waypoints} waypoints, dup 10%, 10% delayed up to 2 s, "
-          f"{args.seeds} seeds, budget {args.max_rounds} rounds")
-    print("loss  converged  mean rounds  worst rounds")
-    for loss, ok, mean, worst in sweep(losses, args.seeds, args.drones, args.waypoints, args.max_rounds):
-        print(f"{loss:4.0%}  {ok:3d}/{args.seeds:<3d}    {mean:8.1f}     {worst:6d}")
+          f"{args.seeds} seeds, pace {args.pace}, budget {args.max_rounds} rounds (1 round = 1 heartbeat)")
+    print("| loss | converged | rounds to settle (mean / worst) | datagrams per run |")
+    print("|---:|---:|---:|---:|")
+    for row in sweep(losses, args.seeds, args.drones, args.waypoints, args.max_rounds, args.pace):
+        print(f"| {row.loss:.0%} | {row.converged}/{row.runs} | {row.mean_settle:.1f} / {row.worst_settle} "
+              f"| {row.mean_datagrams:.0f} |")
     return 0
 
 

@@ -85,16 +85,35 @@ def test_send_report_returns_signed_bytes_and_applies_locally():
 
 
 def test_heartbeat_digest_mismatch_makes_the_heavier_node_rebroadcast():
-    a, b = make(1), make(2)
+    quiet = NodeConfig(heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=None, report_repeats=0)
+    a, b = make(1, config=quiet), make(2, config=quiet)
     for report in (Join(1, 1), Heading(1, 3, 2), Arrived(1, 3, 100), Join(3, 1)):
         a.publish(report, 0.0)
     a.datagrams_to_send(0.0)  # all lost
     assert b.state == MissionState()
-    exchange([a, b], 1.0)  # heartbeats cross: b is behind
+    exchange([a, b], 1.0)  # heartbeats cross: b is behind, one mismatch may be in-flight news
+    exchange([a, b], 2.0)  # a second differing heartbeat: a schedules a push
     assert a.stats["pushes"] == 0
-    exchange([a, b], 2.0)  # a pushes its facts on this tick
+    exchange([a, b], 3.0)  # a pushes its recent facts on this tick
     assert a.stats["pushes"] == 1 and b.stats["pushes"] == 0
+    assert a.stats["pushed_facts"] == a.state.fact_count() == 3  # drone 1, drone 3, one arrival
     assert b.state == a.state
+
+
+def test_own_reports_are_repeated_once_so_a_single_loss_heals_without_a_push():
+    a, b = make(1), make(2)
+    a.join(0.0)
+    a.datagrams_to_send(0.0)  # lost
+    exchange([a, b], 1.0)
+    assert b.state == a.state and a.stats["repeats"] == 1 and a.stats["pushes"] == 0
+
+
+def test_peer_that_knows_nothing_gets_every_fact_even_old_ones():
+    log = [Join(1, 1), Arrived(1, 3, 100), Arrived(2, 4, 0), Join(2, 1)]
+    a, b = make(1, reports=log), make(2)  # a restored its facts from a durable log
+    for t in range(1, 4):
+        exchange([a, b], float(t))
+    assert b.state == a.state and a.stats["pushed_facts"] == 4
 
 
 def test_incomparable_views_converge_both_ways():
