@@ -22,14 +22,14 @@ NAMED_VALUE_FLOAT = 251
 # message id -> default interval in seconds (None: only on request)
 DEFAULT_INTERVALS: dict[int, float | None] = {
     HEARTBEAT: 1.0,
-    SYS_STATUS: 1.0,
+    SYS_STATUS: 0.5,
     GPS_RAW_INT: 1.0,
     ATTITUDE: 0.2,
     LOCAL_POSITION_NED: None,
     GLOBAL_POSITION_INT: 0.1,
     VFR_HUD: None,
-    BATTERY_STATUS: 1.0,
-    HOME_POSITION: 2.0,
+    BATTERY_STATUS: 0.5,
+    HOME_POSITION: 1.0,
     EXTENDED_SYS_STATE: 0.5,
     AUTOPILOT_VERSION: None,
 }

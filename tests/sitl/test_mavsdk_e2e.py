@@ -1,0 +1,101 @@
+"""End to end with the real mavsdk 4 package: the simulator must fly like a PX4 vehicle."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from conftest import FAST, REPO
+from mavsdk_flight import fly, wait_for
+
+
+def test_full_flight_one_vehicle(sim_factory, tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[sensor]\nname = "CHEM"\nrate_hz = 5.0\nmodel = "binary"\n'
+                        "[[sources]]\neast = 0.0\nnorth = 100.0\nradius_m = 10.0\n")
+    sim = sim_factory([*FAST, "--drain-multiplier", "20", "--truth-dir", str(tmp_path / "truth"),
+                       "--scenario", str(scenario)])
+    out = asyncio.run(asyncio.wait_for(fly(sim.port(1), 1, 100.0, sensor_name="CHEM"), 60))
+    assert out["system_id"] == 1
+    assert out["takeoff_alt_param"] == pytest.approx(10.0)
+    assert out["takeoff_rel_alt"] == pytest.approx(10.0, abs=0.5)
+    assert out["goto_s"] <= out["goto_bound_s"] + 1.0  # position stream 10 Hz, plus latency
+    assert out["flight_mode_at_goal"] == "HOLD"
+    assert out["sensor"] == 1.0  # inside the source's radius at the goal
+    assert out["battery_after"] < out["battery_start"] and 12.0 < out["voltage"] < 17.0
+    assert out["landed_offset_m"] < 1.0
+    assert out["disarmed"]
+    sim.stop()
+    from sitl import truth
+
+    records = truth.load(tmp_path / "truth" / "vehicle_1.jsonl")
+    assert records[0]["armed"] is False and records[-1]["in_air"] is False
+    assert max(r["up"] for r in records) == pytest.approx(20.0, abs=0.5)  # RTL_RETURN_ALT
+    assert truth.flown_distance(records) == pytest.approx(200.0, abs=3.0)  # out and back
+
+
+def test_five_vehicles_at_once_each_in_its_own_mavsdk_process(sim_factory):
+    n = 5
+    sim = sim_factory([*FAST, "--spacing", "5"], vehicles=n)
+    worker = REPO / "tests" / "sitl" / "mavsdk_flight.py"
+    procs = [
+        subprocess.Popen([sys.executable, str(worker), str(sim.port(i)), str(i), str(60 + 10 * i)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for i in range(1, n + 1)
+    ]
+    results = []
+    for p in procs:
+        stdout, stderr = p.communicate(timeout=90)
+        assert p.returncode == 0, stderr[-2000:]
+        results.append(json.loads(stdout.strip().splitlines()[-1]))
+    assert sorted(r["system_id"] for r in results) == list(range(1, n + 1))
+    homes = sorted(r["home"][1] for r in results)
+    assert all(b > a for a, b in zip(homes, homes[1:]))  # --spacing puts them 5 m apart east
+    for r in results:
+        assert r["goto_s"] <= r["goto_bound_s"] + 1.5
+        assert r["landed_offset_m"] < 1.0 and r["disarmed"]
+
+
+def test_denied_and_rejected_actions_surface_in_mavsdk(sim_factory):
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
+    from mavsdk.asyncio.plugins.param import ParamAsync
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    from conftest import quiet_mavsdk
+
+    quiet_mavsdk()
+    sim = sim_factory(FAST)
+
+    async def scenario():
+        async with Mavsdk(Configuration.create_manual(245, 190, True)) as mavsdk:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{sim.port(1)}")
+            system = await mavsdk.first_autopilot(timeout_s=10)
+            act, tel, param = ActionAsync(system), TelemetryAsync(system), ParamAsync(system)
+            await wait_for(tel.subscribe_position(), lambda p: math.isfinite(p.latitude_deg), 5)
+            errors = {}
+            for name, call in [("takeoff_disarmed", act.takeoff()),
+                               ("goto_landed", act.goto_location(47.4, 8.55, 500.0, 0.0)),
+                               ("rtl_landed", act.return_to_launch())]:
+                try:
+                    await call
+                    errors[name] = None
+                except ActionError as exc:
+                    errors[name] = str(exc)
+            cruise = await param.get_param_float("MPC_XY_CRUISE")
+            await param.set_param_float("MPC_XY_CRUISE", 12.5)
+            cruise_after = await param.get_param_float("MPC_XY_CRUISE")
+            sysid_param = await param.get_param_int("MAV_SYS_ID")
+            return errors, cruise, cruise_after, sysid_param
+
+    errors, cruise, cruise_after, sysid_param = asyncio.run(asyncio.wait_for(scenario(), 40))
+    for name, err in errors.items():
+        assert err is not None and "DENIED" in err.upper(), (name, err)
+    assert cruise == pytest.approx(40.0)
+    assert cruise_after == pytest.approx(12.5)
+    assert sysid_param == 1
