@@ -5,18 +5,30 @@ feeds it datagrams with `receive_datagram(data, now)`, calls `tick(now)` periodi
 sends whatever `datagrams_to_send(now)` returns. Local reports (`join`, `head_to`,
 `arrived`, `drop_out`) are applied to the node's own `state` at once and queued for broadcast.
 
-Anti-entropy (push on a heartbeat mismatch)
+Reliability of own reports
+    Each own report is broadcast at once and repeated `report_repeats` times (default once),
+    one copy per following heartbeat, with fresh sequence numbers, while it is still current.
+    At 30 % loss a peer then misses a report with probability 0.09 instead of 0.3; anti-entropy
+    catches the rest.
+
+Anti-entropy (push on a persistent heartbeat mismatch)
     Every `heartbeat_interval` the node broadcasts HEARTBEAT(weight, digest, facts) of its
-    state. A node that hears a heartbeat whose digest differs from its own, and whose weight is
-    not larger than its own, re-broadcasts its whole minimal fact list (`state.facts()`, one
-    report per drone status and per arrival) at its next tick, at most once per
-    `resync_interval`. Weight never decreases when facts are joined in, so a node that holds a
-    superset always has at least the weight of the peer and is the one that pushes; if two
-    views are incomparable, the lighter one learns the heavier one's facts first, becomes the
-    heavier, and pushes back on the next heartbeat. Loss only delays this: any missing fact is
-    re-sent every resync round while digests differ, so the replicas converge under any loss
-    rate below 100 % (measured in `simulation.py`). Relayed reports are signed by the relaying
-    node with its own sequence numbers, so they are never mistaken for replays.
+    state. When a peer's heartbeat digest differs from ours -- and is not one of the digests we
+    ourselves had in the last two heartbeat intervals, which only means our latest news is still
+    in flight to it -- we count a mismatch for that peer. After `mismatches_before_push` of
+    them in a row, and only if the peer's weight is not larger than ours, the next tick
+    re-broadcasts facts (`state.facts()`: one report per drone status and per arrival) that
+    changed in a recent window: 4 heartbeat intervals, doubling with every further mismatch,
+    and all facts after `full_push_after` mismatches or when the peer knows nothing (restart).
+    Pushes are rate-limited to one per `resync_interval`.
+
+    Why it converges: weight never decreases when facts are joined in, so a node holding a
+    superset of a peer's facts has at least its weight and is the one that pushes. If two views
+    are incomparable, the lighter learns the heavier's facts first, becomes the heavier, and
+    pushes back. While digests differ, pushes repeat with a widening window until a full
+    re-broadcast, so every missing fact is re-sent infinitely often and any loss rate below
+    100 % only delays convergence (measured in `simulation.py`). Relayed reports are signed by
+    the relaying node with its own sequence numbers, so they are never mistaken for replays.
 
 Silence and refutation
     Peers last heard more than `silence_timeout` ago (by header sender, any kind) and still
@@ -141,18 +153,16 @@ class SwarmNode:
     # -- local reports ------------------------------------------------------------------------
 
     def send_report(self, report: Report, now: float) -> bytes:
-        """Apply `report` locally and return it signed, for the caller to send itself."""
-        events = self._apply(report, self.drone, now)
-        del events  # local changes are known to the caller
-        if isinstance(report, (Join, Heading, Dropout)) and report.drone == self.drone:
-            self._intent = report
+        """Apply `report` locally and return it signed, for a caller that sends it itself.
+
+        Unlike `publish`, nothing is queued and the report is not repeated.
+        """
+        self._local(report, now)
         return self._encode(report)
 
     def publish(self, report: Report, now: float) -> list[Event]:
-        """Apply `report` locally and queue it for broadcast. Returns events it caused."""
-        events = self._apply(report, self.drone, now)
-        if isinstance(report, (Join, Heading, Dropout)) and report.drone == self.drone:
-            self._intent = report
+        """Apply `report` locally and queue it (and its repeats) for broadcast."""
+        events = self._local(report, now)
         self._outbox.append(self._encode(report))
         if self.config.report_repeats > 0:
             self._repeats.append((report, self.config.report_repeats))
@@ -209,9 +219,10 @@ class SwarmNode:
             events += self._declare_silent(now)
         if self._push_pending and now >= self._next_push:
             facts = self._facts_to_push(now)
-            self._outbox.extend(self._encode(fact) for fact in facts)
-            self.stats["pushes"] += 1
-            self.stats["pushed_facts"] += len(facts)
+            if facts:
+                self._outbox.extend(self._encode(fact) for fact in facts)
+                self.stats["pushes"] += 1
+                self.stats["pushed_facts"] += len(facts)
             self._push_pending = self._push_full = False
             self._push_level = 0
             self._next_push = now + self.config.resync_interval
@@ -231,7 +242,10 @@ class SwarmNode:
         return self.state.facts()
 
     def silent_drones(self, now: float) -> frozenset[int]:
-        """Active peers not heard for longer than the silence timeout."""
+        """Active peers not heard for longer than the silence timeout.
+
+        A drone never heard yet starts its silence clock at the first call that sees it.
+        """
         timeout = self.config.silence_timeout
         if timeout is None:
             return frozenset()
@@ -250,6 +264,12 @@ class SwarmNode:
 
     def _encode(self, report: Report) -> bytes:
         return encode(report, key=self._key, mission=self.mission, sender=self.drone, seq=self._sequence.next())
+
+    def _local(self, report: Report, now: float) -> list[Event]:
+        events = self._apply(report, self.drone, now)
+        if isinstance(report, (Join, Heading, Dropout)) and report.drone == self.drone:
+            self._intent = report
+        return events
 
     def _apply(self, report: Report, sender: int, now: float) -> list[Event]:
         drone = getattr(report, "drone", None)

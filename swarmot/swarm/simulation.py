@@ -13,6 +13,7 @@ quoted in `swarmot/swarm/README.md`.
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 import heapq
 import itertools
 import random
@@ -66,6 +67,14 @@ class MissionRun:
     datagrams: int
     states: list[MissionState]
     truth: MissionState
+    stats: Counter[str]  # summed `SwarmNode.stats` of the final nodes
+
+
+def _stats(nodes: dict[int, SwarmNode]) -> Counter[str]:
+    total: Counter[str] = Counter()
+    for node in nodes.values():
+        total.update(node.stats)
+    return total
 
 
 def script(n_drones: int, n_waypoints: int, rng: random.Random) -> dict[int, list[tuple[int, str, int]]]:
@@ -96,12 +105,15 @@ def run_mission(
     seed: int = 0,
     max_rounds: int = 200,
     pace: int = 1,
+    restart: tuple[int, int] | None = None,
     config: NodeConfig = NodeConfig(heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=None),
 ) -> MissionRun:
     """Play `script` over a `LossyBus`; one round is one simulated second, ticked at 4 Hz.
 
     `pace` spreads the script out: one scripted step every `pace` rounds (1 is a stress test
-    with every drone reporting every round).
+    with every drone reporting every round). `restart=(drone, round)` SIGKILLs that drone's
+    companion at the start of that round (its queued datagrams are lost) and restarts it from
+    its durable log, i.e. `export_reports()`, with a later boot epoch.
     """
     rng = random.Random(seed)
     bus = LossyBus(faults, random.Random(rng.random()))
@@ -116,6 +128,12 @@ def run_mission(
     datagrams = 0
     steps_per_round = 4
     for round_ in range(max_rounds):
+        if restart is not None and restart[1] == round_:
+            dead = nodes[restart[0]]
+            nodes[restart[0]] = SwarmNode(
+                dead.drone, mission=SIM_MISSION, key=SIM_KEY, config=config,
+                sequence=SequenceSource(1_000 + dead.drone + round_ + 1), reports=dead.export_reports(),
+            )
         for d, action, waypoint in actions.get(round_, []):
             node, now = nodes[d], float(round_)
             if action == "join":
@@ -140,9 +158,9 @@ def run_mission(
             truth = MissionState.from_reports(published)
             states = [nodes[d].state for d in ids]
             if all(s == truth for s in states):
-                return MissionRun(True, round_ + 1, round_ + 1 - last_action, datagrams, states, truth)
+                return MissionRun(True, round_ + 1, round_ + 1 - last_action, datagrams, states, truth, _stats(nodes))
     truth = MissionState.from_reports(f for node in nodes.values() for f in node.export_reports())
-    return MissionRun(False, max_rounds, max_rounds - last_action, datagrams, [nodes[d].state for d in ids], truth)
+    return MissionRun(False, max_rounds, max_rounds - last_action, datagrams, [nodes[d].state for d in ids], truth, _stats(nodes))
 
 
 @dataclass

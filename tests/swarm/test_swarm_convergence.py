@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmot.swarm import Arrived, FaultConfig
+from swarmot.swarm import FaultConfig, NodeConfig
 from swarmot.swarm.simulation import LossyBus, run_mission, script
 
 import random
@@ -48,3 +48,37 @@ def test_bus_drops_duplicates_and_reorders():
     assert len(delivered) > len(set(delivered))  # duplicates
     assert delivered != sorted(delivered, key=lambda d: d[1] * 256 + d[0])  # reordered
     assert all(receiver == 1 for receiver, _ in bus.due(10.0)) and len(bus) == 0
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_drones=st.integers(2, 5), when=st.integers(1, 12))
+def test_sigkilled_and_restarted_companion_rejoins_the_converged_state(seed, n_drones, when):
+    faults = FaultConfig(drop=0.3, dup=0.1, delay=0.1, delay_max=1.0, seed=seed)
+    run = run_mission(n_drones, 10, faults, seed=seed, max_rounds=80, restart=(1, when))
+    assert run.converged
+    assert run.truth.visited() == frozenset(range(10))
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_converges_with_silence_detection_on_under_50_percent_loss(seed):
+    """False "silent" verdicts under heavy loss are refuted and still end in one state."""
+    config = NodeConfig(heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=3.0)
+    faults = FaultConfig(drop=0.5, dup=0.1, seed=seed)
+    run = run_mission(4, 10, faults, seed=seed, max_rounds=120, config=config)
+    assert run.converged
+    assert run.truth.visited() == frozenset(range(10))
+    assert run.truth.active_drones() == (1, 2, 3, 4)  # nobody was really silent
+
+
+def test_paced_mission_without_loss_needs_no_pushes():
+    run = run_mission(5, 20, FaultConfig(), seed=1, pace=5, max_rounds=400)
+    assert run.converged and run.settle_rounds <= 2
+    assert run.stats["pushes"] == 0
+
+
+def test_silence_refutation_really_happens_under_heavy_loss():
+    config = NodeConfig(heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=2.0)
+    runs = [run_mission(4, 10, FaultConfig(drop=0.6, seed=s), seed=s, max_rounds=150, config=config) for s in range(5)]
+    assert all(r.converged for r in runs)
+    assert sum(r.stats["refutations"] for r in runs) > 0
