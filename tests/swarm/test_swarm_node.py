@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from swarmot.swarm import (
     Arrived,
-    Dropout,
     Heading,
     Join,
     MissionState,

@@ -1,0 +1,39 @@
+"""Pure cores stay pure: only the transport module touches sockets or an event loop."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import swarmot.swarm
+
+PACKAGE = Path(swarmot.swarm.__file__).parent
+IO_MODULES = {"socket", "asyncio", "selectors", "time"}
+
+
+def imported_roots(path: Path) -> set[str]:
+    roots = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            roots |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            roots.add(node.module.split(".")[0])
+    return roots
+
+
+def test_only_transport_does_io():
+    for path in sorted(PACKAGE.glob("*.py")):
+        io = imported_roots(path) & IO_MODULES
+        if path.name == "transport.py":
+            assert "socket" in io
+        else:
+            assert not io, f"{path.name} imports {io}"
+
+
+def test_package_uses_the_standard_library_only():
+    allowed_third_party: set[str] = set()
+    import sys
+
+    for path in sorted(PACKAGE.glob("*.py")):
+        for root in imported_roots(path):
+            assert root in sys.stdlib_module_names or root in allowed_third_party or root == "swarmot", (path.name, root)
