@@ -62,7 +62,9 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
         self.clock = clock
         self.boot_time = clock()
         self.mav = mavlink.MAVLink(None, srcSystem=vehicle.system_id, srcComponent=AUTOPILOT_COMPONENT)
-        self.mav.robust_parsing = True
+        # A separate parser: inbound state must not disturb outbound sequence numbers.
+        self.parser = mavlink.MAVLink(None, srcSystem=vehicle.system_id, srcComponent=AUTOPILOT_COMPONENT)
+        self.parser.robust_parsing = True
         self.schedule = streams.StreamSchedule(start=self.boot_time)
         self.schedule.defaults[streams.NAMED_VALUE_FLOAT] = 1.0 / scenario.sensor.rate_hz
         self.schedule.intervals[streams.NAMED_VALUE_FLOAT] = 1.0 / scenario.sensor.rate_hz
@@ -100,12 +102,13 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: Address) -> None:  # type: ignore[override]
         if not self.link_up:
             return
+        # UDP keeps frames whole, so a datagram never continues the last one: start clean, or a
+        # truncated frame in one datagram would swallow the valid frames of the next.
+        self._reset_parser()
         try:
-            messages = self.mav.parse_buffer(data) or []
+            messages = self.parser.parse_buffer(data) or []
         except Exception:
             self.garbage_count += 1
-            self.mav.buf = bytearray()
-            self.mav.buf_index = 0
             return
         for msg in messages:
             try:
@@ -120,6 +123,13 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
                 self._handle(msg, addr)
             except Exception:
                 self.garbage_count += 1
+
+    def _reset_parser(self) -> None:
+        p = self.parser
+        p.buf = bytearray()
+        p.buf_index = 0
+        p.expected_length = mavlink.HEADER_LEN_V1 + 2
+        p.have_prefix_error = False
 
     # ----- sending ---------------------------------------------------------------------------
 
