@@ -75,6 +75,8 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
         self.transport: asyncio.DatagramTransport | None = None
         self.link_down_until = 0.0
         self.garbage_count = 0
+        self.encode_errors = 0
+        self.last_encode_error = ""
         self.received_count = 0
         self.sent_count = 0
 
@@ -166,9 +168,13 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
             return
         addrs = self._telemetry_addresses(now)
         for mid in due:
-            msg = self._build(mid)
-            if msg is not None:
-                self._send_to(msg, addrs)
+            try:
+                msg = self._build(mid)
+                if msg is not None:
+                    self._send_to(msg, addrs)
+            except Exception as exc:  # one bad field must not stop the other streams
+                self.encode_errors += 1
+                self.last_encode_error = repr(exc)
 
     # ----- inbound handling ------------------------------------------------------------------
 

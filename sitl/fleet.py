@@ -140,12 +140,7 @@ class Fleet:
                 await asyncio.sleep(delay)
             now = time.monotonic()
             self.stats.add(max(0.0, now - next_tick))
-            try:
-                self.step(now - last, now)
-            except Exception as exc:  # a model bug must not silence the whole fleet
-                if not self._step_error_reported:
-                    self._step_error_reported = True
-                    print(f"swarmot-sitl: step failed: {exc!r}", file=sys.stderr)
+            self.step(now - last, now)
             last = now
             if now >= next_flush:
                 next_flush = now + 1.0
@@ -159,11 +154,16 @@ class Fleet:
         """Advance every vehicle by dt (real seconds) and emit due telemetry and truth."""
         t = now - self.start_time
         for sysid, endpoint in self._endpoints.items():
-            endpoint.vehicle.step(dt)
-            endpoint.tick(now)
-            recorder = self._truth.get(sysid)
-            if recorder is not None:
-                recorder.maybe_record(endpoint.vehicle, t)
+            try:
+                endpoint.vehicle.step(dt)
+                endpoint.tick(now)
+                recorder = self._truth.get(sysid)
+                if recorder is not None:
+                    recorder.maybe_record(endpoint.vehicle, t)
+            except Exception as exc:  # a bug in one vehicle must not freeze the others
+                if not self._step_error_reported:
+                    self._step_error_reported = True
+                    print(f"swarmot-sitl: vehicle {sysid} step failed: {exc!r}", file=sys.stderr, flush=True)
 
     async def run_until(self, stop: asyncio.Event) -> None:
         await stop.wait()

@@ -42,6 +42,13 @@ SENSORS = (
 UINT16_MAX = 65535
 
 
+def _clamp(value: float, low: int, high: int) -> int:
+    """Fit a value into a MAVLink integer field (a huge drain multiplier must not overflow)."""
+    if value != value:  # NaN
+        return low
+    return int(max(low, min(high, value)))
+
+
 class TelemetryContext:
     """What a message builder needs besides the vehicle."""
 
@@ -79,7 +86,8 @@ def _sys_status(c: TelemetryContext):
     b = v.battery
     return c.mav.sys_status_encode(
         SENSORS, SENSORS, health, 200,
-        int(b.voltage_v * 1000), int(b.current_a * b.drain_multiplier * 100), int(round(b.percent)),
+        _clamp(b.voltage_v * 1000, 0, 65534), _clamp(b.current_a * b.drain_multiplier * 100, 0, 32767),
+        _clamp(round(b.percent), 0, 100),
         0, 0, 0, 0, 0, 0,
     )
 
@@ -128,11 +136,12 @@ def _vfr_hud(c: TelemetryContext):
 
 def _battery_status(c: TelemetryContext):
     b = c.vehicle.battery
-    cell_mv = int(b.voltage_v / 4 * 1000)
+    cell_mv = _clamp(b.voltage_v / 4 * 1000, 0, 65534)
     voltages = [cell_mv] * 4 + [UINT16_MAX] * 6
     return c.mav.battery_status_encode(
         0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767, voltages,
-        int(b.current_a * b.drain_multiplier * 100), int(b.consumed_mah), -1, int(round(b.percent)),
+        _clamp(b.current_a * b.drain_multiplier * 100, 0, 32767), _clamp(b.consumed_mah, 0, 2**31 - 1), -1,
+        _clamp(round(b.percent), 0, 100),
     )
 
 
