@@ -60,7 +60,7 @@ class NodeConfig:
     resync_interval: float = 2.0
     silence_timeout: float | None = 10.0
     refute_silence: bool = True
-    mismatches_before_push: int = 2  # consecutive differing heartbeats from one peer
+    mismatches_before_push: int = 3  # consecutive differing heartbeats from one peer
     full_push_after: int = 6  # ... and after this many, re-broadcast every fact
     report_repeats: int = 1  # extra copies of each own report, one per following heartbeat
 
@@ -141,12 +141,17 @@ class SwarmNode:
         self._next_heartbeat: float | None = None
         self._next_push = float("-inf")
         self._push_pending = False
+        self._push_due = float("-inf")
+        self._heard_push = False
+        self._suppressed_last = False
         self._push_level = 0
         self._push_full = False
         self._mismatches: dict[int, int] = {}
         self._changed_at: dict[tuple[int, ...], float] = {}
         self._digest_history: deque[tuple[float, int]] = deque()
         self._repeats: list[tuple[Report, int]] = []
+        # a per-drone delay in [0, heartbeat) so that nodes ahead do not all push at once
+        self._stagger = (drone * 0.6180339887) % 1.0 * config.heartbeat_interval
         self.rejections: Counter[str] = Counter()
         self.stats: Counter[str] = Counter()
 
@@ -199,6 +204,8 @@ class SwarmNode:
             return [PacketRejected(exc.reason)]
         self._last_heard[packet.sender] = now
         report = packet.report
+        if getattr(report, "drone", packet.sender) != packet.sender:
+            self._heard_push = True  # a relayed fact: another node is re-broadcasting
         if isinstance(report, Heartbeat):
             self.stats["heartbeats"] += 1
             self._note_peer_view(packet.sender, report, now)
@@ -217,7 +224,14 @@ class SwarmNode:
             self._send_repeats()
         if self.config.silence_timeout is not None:
             events += self._declare_silent(now)
-        if self._push_pending and now >= self._next_push:
+        if self._push_pending and now >= max(self._next_push, self._push_due):
+            if self._heard_push and not self._suppressed_last:
+                # someone else just re-broadcast: give it a heartbeat to work (Trickle-style)
+                self._push_pending = self._push_full = False
+                self._suppressed_last = True
+                self.stats["suppressed_pushes"] += 1
+                return events
+            self._suppressed_last = False
             facts = self._facts_to_push(now)
             if facts:
                 self._outbox.extend(self._encode(fact) for fact in facts)
@@ -321,6 +335,9 @@ class SwarmNode:
             return
         count = self._mismatches[peer] = self._mismatches.get(peer, 0) + 1
         if count >= self.config.mismatches_before_push and heartbeat.weight <= self.state.weight():
+            if not self._push_pending:
+                self._push_pending, self._heard_push = True, False
+                self._push_due = now + self._stagger
             self._push_pending = True
             self._push_level = max(self._push_level, count - self.config.mismatches_before_push)
             if heartbeat.facts == 0 or count >= self.config.full_push_after:
@@ -364,6 +381,8 @@ class SwarmNode:
         self._changed_at[_fact_key(report)] = now
         self._remember_digest(now)
         self._outbox.append(self._encode(report))
+        if self.config.report_repeats > 0:
+            self._repeats.append((report, self.config.report_repeats))
         self.stats["refutations"] += 1
         return [SilenceRefuted(version)]
 

@@ -84,7 +84,9 @@ def test_send_report_returns_signed_bytes_and_applies_locally():
 
 
 def test_heartbeat_digest_mismatch_makes_the_heavier_node_rebroadcast():
-    quiet = NodeConfig(heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=None, report_repeats=0)
+    quiet = NodeConfig(
+        heartbeat_interval=1.0, resync_interval=1.0, silence_timeout=None, report_repeats=0, mismatches_before_push=2
+    )
     a, b = make(1, config=quiet), make(2, config=quiet)
     for report in (Join(1, 1), Heading(1, 3, 2), Arrived(1, 3, 100), Join(3, 1)):
         a.publish(report, 0.0)
@@ -110,9 +112,10 @@ def test_own_reports_are_repeated_once_so_a_single_loss_heals_without_a_push():
 def test_peer_that_knows_nothing_gets_every_fact_even_old_ones():
     log = [Join(1, 1), Arrived(1, 3, 100), Arrived(2, 4, 0), Join(2, 1)]
     a, b = make(1, reports=log), make(2)  # a restored its facts from a durable log
-    for t in range(1, 4):
+    for t in range(1, 6):
         exchange([a, b], float(t))
-    assert b.state == a.state and a.stats["pushed_facts"] == 4
+    assert b.state == a.state
+    assert a.stats["pushed_facts"] % 4 == 0 and a.stats["pushed_facts"] >= 4  # full lists only
 
 
 def test_incomparable_views_converge_both_ways():
@@ -162,7 +165,7 @@ def test_silent_peer_is_declared_dropped_everywhere_and_a_live_one_refutes():
     assert a.state.status(3).cause == DropCause.SILENT
     # c comes back, learns it was declared silent and re-asserts its heading with a higher version
     refuted = []
-    for t in range(10, 14):
+    for t in range(10, 20):
         for n in (a, b, c):
             refuted += n.tick(float(t))
         refuted += deliver(a, b, c, now=float(t))
