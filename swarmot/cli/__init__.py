@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["solve", "mission"]
+SUBCOMMANDS = ["solve", "mission", "companion"]
 
 
 class CliError(Exception):

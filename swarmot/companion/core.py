@@ -1,0 +1,531 @@
+"""The companion's decision core: events in, actions out (pure: no clock, no sockets, no MAVSDK).
+
+The shell feeds it vehicle telemetry, command results, sensor readings, swarm datagrams and
+the time; it answers with actions: vehicle commands, datagrams to broadcast, log records and,
+at the end, an exit. It owns the sans-IO `SwarmNode` (replicated state) and the `Planner`
+(warm allocator), so every decision is reproducible from its inputs.
+
+Flight, for one drone (paper Alg. 2, our reading in DESIGN.md §3):
+
+    preflight -> arming -> takeoff -> deciding -> flying -> dwelling -> deciding -> ...
+        ... -> returning -> landed (mission complete: done)
+
+- deciding: the first hop is fixed (the k-th drone by id flies to the k-th waypoint); later
+  hops are the allocator's choice for this drone once certified (or after `decide_timeout_s`,
+  the best rounding so far). Nothing left for this drone: return to launch.
+- flying: a lost reservation (a lower id claimed the same waypoint, or it got visited) sends
+  the drone back to deciding.
+- dwelling: hover `dwell_s`, then report ARRIVED with the last sensor reading taken during the
+  dwell, or explicitly no reading if none came within `reading_timeout_s`.
+- battery: at or below the dropout threshold, or when the next hop plus the way home would end
+  below it at the drain rate observed so far, report DROPOUT, return and land. Landed with a
+  fresh battery (a swap), JOIN again and carry on. A drone that landed because nothing was left
+  for it rejoins the same way if waypoints are released later (e.g. by a peer's dropout).
+- restart: all of the above is derived from the replicated state plus the vehicle's telemetry,
+  so a companion restarted from its log resumes where the swarm and its vehicle are.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from dataclasses import dataclass
+from typing import Any, Union
+
+from swarmot.companion.planner import Planner
+from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.swarm import (
+    DropCause, PeerSilent, Report, ReportApplied, ReservationLost, SilenceRefuted, SwarmNode,
+)
+from swarmot.swarm.state import StatusKind
+
+
+class Phase(enum.Enum):
+    PREFLIGHT = "preflight"
+    ARMING = "arming"
+    TAKEOFF = "takeoff"
+    DECIDING = "deciding"
+    FLYING = "flying"
+    DWELLING = "dwelling"
+    RETURNING = "returning"
+    LANDED = "landed"
+    DONE = "done"
+
+
+# --- inputs ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One snapshot of the vehicle, as the link merged it."""
+
+    lat: float
+    lon: float
+    alt_amsl: float
+    relative_alt: float
+    in_air: bool
+    armed: bool
+    battery_percent: float | None
+    healthy: bool
+    home: GeoPoint | None
+
+
+@dataclass(frozen=True)
+class CommandDone:
+    command: "VehicleCommand"
+    ok: bool
+    detail: str = ""
+
+
+# --- outputs --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Arm:
+    pass
+
+
+@dataclass(frozen=True)
+class Takeoff:
+    altitude_m: float
+
+
+@dataclass(frozen=True)
+class Goto:
+    waypoint: int
+    lat: float
+    lon: float
+    alt_amsl: float
+
+
+@dataclass(frozen=True)
+class ReturnToLaunch:
+    pass
+
+
+VehicleCommand = Union[Arm, Takeoff, Goto, ReturnToLaunch]
+
+
+@dataclass(frozen=True)
+class Command:
+    """Execute this on the vehicle, then feed back a `CommandDone`."""
+
+    command: VehicleCommand
+
+
+@dataclass(frozen=True)
+class Broadcast:
+    datagram: bytes
+
+
+@dataclass(frozen=True)
+class Record:
+    """Append to the durable log."""
+
+    kind: str
+    fields: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Exit:
+    code: int
+    reason: str
+
+
+Action = Union[Command, Broadcast, Record, Exit]
+
+
+@dataclass(frozen=True)
+class CoreSettings:
+    altitude_m: float = 20.0
+    cruise_speed_m_s: float = 5.0
+    acceptance_radius_m: float = 2.0
+    dwell_s: float = 2.0
+    reading_timeout_s: float = 3.0
+    decide_timeout_s: float = 2.0
+    dropout_percent: float = 25.0
+    reserve_percent: float | None = None
+    rejoin_percent: float = 90.0
+    command_retry_s: float = 1.0
+    link_timeout_s: float = 3.0
+    strategy: str = "ot"  # or "greedy": a fixed route, no allocator
+    greedy_route: tuple[int, ...] = ()
+
+
+@dataclass
+class _Battery:
+    """Drain rate observed in flight, in percent per second."""
+
+    start: tuple[float, float] | None = None
+    last: tuple[float, float] | None = None
+
+    def note(self, now: float, percent: float, in_air: bool) -> None:
+        if not in_air:
+            self.start = None
+            return
+        if self.start is None or percent > self.start[1] + 1.0:  # new flight or swapped battery
+            self.start = (now, percent)
+        self.last = (now, percent)
+
+    def rate(self) -> float | None:
+        if self.start is None or self.last is None or self.last[0] - self.start[0] < 5.0:
+            return None
+        return max(self.start[1] - self.last[1], 0.0) / (self.last[0] - self.start[0])
+
+
+@dataclass
+class _Pending:
+    command: VehicleCommand
+    sent_at: float
+
+
+class CompanionCore:
+    """One drone's decisions. Feed it with the `on_*` methods; each returns actions."""
+
+    def __init__(
+        self,
+        drone: int,
+        node: SwarmNode,
+        planner: Planner,
+        frame: LocalFrame,
+        first_hop: int | None,
+        settings: CoreSettings = CoreSettings(),
+    ) -> None:
+        self.drone = drone
+        self.node = node
+        self.planner = planner
+        self.frame = frame
+        self.first_hop = first_hop
+        self.settings = settings
+        self.phase = Phase.PREFLIGHT
+        self.target: int | None = None
+        self.telemetry: Telemetry | None = None
+        self._telemetry_at = -math.inf
+        self._pending: _Pending | None = None
+        self._retry_at = -math.inf
+        self._dwell_start: float | None = None
+        self._dwell_reading: float | None = None
+        self._deciding_since: float | None = None
+        self._battery = _Battery()
+        self._link_lost = False
+        self._flown_first_hop = False
+        self._resumed = False
+
+    # --- inputs -----------------------------------------------------------------------------
+
+    def on_start(self, now: float) -> list[Action]:
+        """Announce ourselves (JOIN) unless the replicated state already knows us as active."""
+        out: list[Action] = [Record("start", {"drone": self.drone, "phase": self.phase.value})]
+        status = self.node.state.status(self.drone)
+        if status is None or not status.active:
+            out += self._publish(self.node.join(now), "join", now)
+        return out + self._flush(now)
+
+    def on_telemetry(self, t: Telemetry, now: float) -> list[Action]:
+        self.telemetry = t
+        self._telemetry_at = now
+        out: list[Action] = []
+        if self._link_lost:
+            self._link_lost = False
+            out.append(Record("vehicle_link", {"state": "restored"}))
+            if self.phase is Phase.FLYING and self.target is not None:
+                self._pending = None
+                out += self._goto(self.target, now)  # the command may have been lost
+        if t.battery_percent is not None:
+            self._battery.note(now, t.battery_percent, t.in_air)
+        return out + self._advance(now)
+
+    def on_command_done(self, done: CommandDone, now: float) -> list[Action]:
+        out: list[Action] = [Record("command_result", {
+            "command": _describe(done.command), "ok": done.ok, "detail": done.detail})]
+        if self._pending is not None and self._pending.command == done.command:
+            self._pending = None
+            if not done.ok:
+                self._retry_at = now + self.settings.command_retry_s
+        return out + self._advance(now)
+
+    def on_reading(self, value: float, now: float) -> list[Action]:
+        if self.phase is Phase.DWELLING:
+            self._dwell_reading = value
+        return []
+
+    def on_datagram(self, data: bytes, now: float) -> list[Action]:
+        events = self.node.receive_datagram(data, now)
+        return self._swarm_events(events, now) + self._advance(now)
+
+    def on_tick(self, now: float) -> list[Action]:
+        out = self._swarm_events(self.node.tick(now), now)
+        if not self._link_lost and now - self._telemetry_at > self.settings.link_timeout_s \
+                and self._telemetry_at > -math.inf:
+            self._link_lost = True
+            out.append(Record("vehicle_link", {"state": "lost",
+                                               "silent_s": round(now - self._telemetry_at, 2)}))
+        return out + self._advance(now) + self._flush(now)
+
+    def stop(self, now: float) -> list[Action]:
+        """Operator stop: leave the swarm, come home and land (nothing to do on the ground)."""
+        if self.phase in (Phase.DONE, Phase.LANDED, Phase.PREFLIGHT, Phase.RETURNING):
+            return []
+        return self._drop_out(now, DropCause.OPERATOR) + self._flush(now)
+
+    @property
+    def busy(self) -> bool:
+        """A vehicle command is in flight."""
+        return self._pending is not None
+
+    def think(self, rounds: int) -> bool:
+        """Run allocator rounds; True if certified (idle: costs nothing then)."""
+        if self.settings.strategy != "ot":
+            return True
+        return self.planner.step(rounds)
+
+    # --- the state machine ------------------------------------------------------------------
+
+    def _advance(self, now: float) -> list[Action]:
+        t = self.telemetry
+        if t is None or self._pending is not None or now < self._retry_at or self.phase is Phase.DONE:
+            return self._flush(now) if t is not None else []
+        if not self._resumed:
+            self._resumed = True
+            out = self._resume(t, now)
+            if out:
+                return out + self._flush(now)
+        out: list[Action] = []
+        phase = self.phase
+        if phase is Phase.PREFLIGHT:
+            if self._mission_complete():
+                out += self._set_phase(Phase.DONE, now) + [Exit(0, "mission complete")]
+            elif t.healthy and t.home is not None and self._may_fly(t):
+                out += self._set_phase(Phase.ARMING, now)
+                out += self._send(Arm(), now)
+        elif phase is Phase.ARMING:
+            if t.armed:
+                out += self._set_phase(Phase.TAKEOFF, now)
+                out += self._send(Takeoff(self.settings.altitude_m), now)
+            else:
+                out += self._send(Arm(), now)
+        elif phase is Phase.TAKEOFF:
+            if t.in_air and t.relative_alt >= 0.9 * self.settings.altitude_m:
+                out += self._set_phase(Phase.DECIDING, now)
+                out += self._decide(now)
+            elif not t.armed:  # auto-disarmed before the takeoff took: start again
+                out += self._set_phase(Phase.ARMING, now)
+        elif phase is Phase.DECIDING:
+            out += self._decide(now)
+        elif phase is Phase.FLYING:
+            out += self._check_battery(now)
+            if self.phase is Phase.FLYING and self._at_target(t):
+                self._dwell_start, self._dwell_reading = now, None
+                out += self._set_phase(Phase.DWELLING, now)
+        elif phase is Phase.DWELLING:
+            out += self._dwell(now)
+        elif phase is Phase.RETURNING:
+            if not t.in_air and not t.armed:
+                out += self._set_phase(Phase.LANDED, now)
+        elif phase is Phase.LANDED:
+            out += self._landed(t, now)
+        return out + self._flush(now)
+
+    def _resume(self, t: Telemetry, now: float) -> list[Action]:
+        """After a restart, pick up from the replicated state and the vehicle's own state."""
+        if not t.in_air:
+            return []
+        status = self.node.state.status(self.drone)
+        out: list[Action] = [Record("resume", {"in_air": True, "status": repr(status)})]
+        if status is None or not status.active:
+            out += self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
+        elif status.kind is StatusKind.HEADING and self.node.state.reservations().get(self.drone) == status.waypoint:
+            self._flown_first_hop = True
+            self.target = status.waypoint
+            out += self._set_phase(Phase.FLYING, now) + self._goto(status.waypoint, now)
+        else:
+            self._flown_first_hop = True
+            out += self._set_phase(Phase.DECIDING, now)
+        return out
+
+    def _decide(self, now: float) -> list[Action]:
+        if self._deciding_since is None:
+            self._deciding_since = now
+        state = self.node.state
+        if self._low_battery_for(None):
+            return self._drop_out(now, DropCause.LOW_BATTERY)
+        choice = self._next_waypoint(now)
+        if choice is _WAIT:
+            return []
+        self._deciding_since = None
+        if choice is None:
+            return self._finish(now)
+        if self._low_battery_for(choice):
+            return self._drop_out(now, DropCause.LOW_BATTERY)
+        self.target = choice
+        out = self._publish(self.node.head_to(choice, now), "heading", now)
+        if state.reservations().get(self.drone) != choice:
+            self.target = None
+            self._deciding_since = now
+            return out  # a lower id holds it: decide again on the next input
+        return out + self._set_phase(Phase.FLYING, now) + self._goto(choice, now)
+
+    def _next_waypoint(self, now: float) -> int | None | object:
+        state = self.node.state
+        free = state.free_waypoints(self.planner.waypoint_ids)
+        if not free:
+            return None
+        if not self._flown_first_hop:
+            self._flown_first_hop = True
+            if self.first_hop is not None and self.first_hop in free:
+                return self.first_hop
+        if self.settings.strategy == "greedy":
+            return next((w for w in self.settings.greedy_route if w in free), None)
+        self.planner.sync(state)
+        waited = now - (self._deciding_since or now)
+        if not self.planner.converged and waited < self.settings.decide_timeout_s:
+            return _WAIT
+        choice = self.planner.choice(self.drone)
+        return choice if choice in free else None
+
+    def _dwell(self, now: float) -> list[Action]:
+        assert self._dwell_start is not None and self.target is not None
+        elapsed = now - self._dwell_start
+        if elapsed < self.settings.dwell_s:
+            return []
+        if self._dwell_reading is None and elapsed < self.settings.dwell_s + self.settings.reading_timeout_s:
+            return []
+        reading = self._dwell_reading
+        waypoint, self.target = self.target, None
+        out: list[Action] = [Record("reading", {"waypoint": waypoint, "value": reading,
+                                                "no_reading": reading is None})]
+        events = self.node.arrived(waypoint, reading, now)
+        raw = self.node.state.arrivals().get(waypoint, {}).get(self.drone)
+        out += self._publish(events, "arrived", now, waypoint=waypoint, reading=raw)
+        out += self._set_phase(Phase.DECIDING, now)
+        return out + self._decide(now)
+
+    def _landed(self, t: Telemetry, now: float) -> list[Action]:
+        if self._mission_complete():
+            return self._set_phase(Phase.DONE, now) + [Exit(0, "mission complete")]
+        status = self.node.state.status(self.drone)
+        free = self.node.state.free_waypoints(self.planner.waypoint_ids)
+        if free and self._may_fly(t) and self.settings.strategy == "ot":
+            out = [Record("rejoin", {"battery_percent": t.battery_percent, "free": list(free)})]
+            if status is None or not status.active:
+                out += self._publish(self.node.join(now), "join", now)
+            return out + self._set_phase(Phase.PREFLIGHT, now)
+        return []
+
+    def _finish(self, now: float) -> list[Action]:
+        """Nothing left for this drone: home and land, announcing it so peers don't wait."""
+        out = self._publish(self.node.drop_out(now, DropCause.MISSION_COMPLETE), "dropout", now)
+        return out + self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
+
+    def _drop_out(self, now: float, cause: DropCause) -> list[Action]:
+        out: list[Action] = [Record("dropout", {
+            "cause": cause.name,
+            "battery_percent": self.telemetry.battery_percent if self.telemetry else None,
+            "rate_percent_per_s": self._battery.rate(), "target": self.target})]
+        self.target = None
+        out += self._publish(self.node.drop_out(now, cause), "dropout", now)
+        return out + self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
+
+    def _check_battery(self, now: float) -> list[Action]:
+        t = self.telemetry
+        if t is not None and t.battery_percent is not None and t.battery_percent <= self.settings.dropout_percent:
+            return self._drop_out(now, DropCause.LOW_BATTERY)
+        return []
+
+    def _low_battery_for(self, waypoint: int | None) -> bool:
+        """At the threshold now, or predicted below it after `waypoint` and the way home."""
+        t = self.telemetry
+        if t is None or t.battery_percent is None:
+            return False
+        floor = self.settings.reserve_percent or self.settings.dropout_percent
+        if t.battery_percent <= self.settings.dropout_percent:
+            return True
+        rate = self._battery.rate()
+        if waypoint is None or rate is None:
+            return False
+        here = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
+        there = self.planner.position(waypoint)
+        hop = math.hypot(there[0] - here[0], there[1] - here[1])
+        home = math.hypot(there[0], there[1])
+        seconds = (hop + home) / self.settings.cruise_speed_m_s + self.settings.dwell_s \
+            + self.settings.altitude_m / 1.0  # descent at about 1 m/s
+        return t.battery_percent - rate * seconds < floor
+
+    def _may_fly(self, t: Telemetry) -> bool:
+        if t.battery_percent is None:
+            return True
+        status = self.node.state.status(self.drone)
+        swapped_needed = status is not None and not status.active and status.cause == DropCause.LOW_BATTERY
+        need = self.settings.rejoin_percent if swapped_needed else self.settings.dropout_percent
+        return t.battery_percent > need
+
+    def _at_target(self, t: Telemetry) -> bool:
+        if self.target is None:
+            return False
+        here = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
+        there = self.planner.position(self.target)
+        return math.hypot(there[0] - here[0], there[1] - here[1]) <= self.settings.acceptance_radius_m
+
+    def _mission_complete(self) -> bool:
+        return self.node.state.visited() >= frozenset(self.planner.waypoint_ids)
+
+    # --- helpers ----------------------------------------------------------------------------
+
+    def _swarm_events(self, events: list, now: float) -> list[Action]:
+        out: list[Action] = []
+        for ev in events:
+            if isinstance(ev, ReportApplied):
+                out.append(Record("report_received", {"sender": ev.sender, **_report(ev.report)}))
+            elif isinstance(ev, ReservationLost):
+                out.append(Record("reservation_lost", {"waypoint": ev.waypoint, "winner": ev.winner}))
+                if self.phase is Phase.FLYING and self.target == ev.waypoint:
+                    self.target = None
+                    out += self._set_phase(Phase.DECIDING, now)
+            elif isinstance(ev, PeerSilent):
+                out.append(Record("peer_silent", {"drone": ev.drone}))
+            elif isinstance(ev, SilenceRefuted):
+                out.append(Record("silence_refuted", {"version": ev.version}))
+        return out
+
+    def _publish(self, events: list, what: str, now: float, **extra: Any) -> list[Action]:
+        """Log the report this drone just issued (its new status, or its arrival)."""
+        if what == "arrived":
+            fields = {"report": "Arrived", "drone": self.drone, **extra}
+        else:
+            status = self.node.state.status(self.drone)
+            fields = _report(status.to_report(self.drone)) if status is not None else {}
+        sequence = self.node.last_sequence
+        out: list[Action] = [Record("report_sent", {**fields, "sequence": sequence})]
+        return out + self._swarm_events(events, now)
+
+    def _flush(self, now: float) -> list[Action]:
+        return [Broadcast(d) for d in self.node.datagrams_to_send(now)]
+
+    def _goto(self, waypoint: int, now: float) -> list[Action]:
+        east, north = self.planner.position(waypoint)
+        geo = self.frame.to_geo(east, north, self.settings.altitude_m)
+        return self._send(Goto(waypoint, geo.lat, geo.lon, geo.alt), now)
+
+    def _send(self, command: VehicleCommand, now: float) -> list[Action]:
+        self._pending = _Pending(command, now)
+        return [Record("command", {"command": _describe(command)}), Command(command)]
+
+    def _set_phase(self, phase: Phase, now: float) -> list[Action]:
+        if phase is self.phase:
+            return []
+        self.phase = phase
+        return [Record("state", {"phase": phase.value, "target": self.target,
+                                 "battery_percent": self.telemetry.battery_percent if self.telemetry else None})]
+
+
+_WAIT = object()
+
+
+def _describe(command: VehicleCommand) -> dict[str, Any]:
+    return {"name": type(command).__name__, **dataclasses.asdict(command)}
+
+
+def _report(report: Report) -> dict[str, Any]:
+    return {"report": type(report).__name__,
+            **{f.name: int(getattr(report, f.name)) for f in dataclasses.fields(report)}}

@@ -1,0 +1,251 @@
+"""The companion process: one per drone. Moves bytes and MAVSDK calls for the pure core.
+
+Everything that decides lives in `core.py`; this shell only owns the clocks, the sockets, the
+MAVSDK link, the log file and the signals. The allocator runs in small bursts between events
+while it is not certified and not at all once it is, so an idle companion sleeps.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from swarmot.allocation.greedy import greedy_routes
+from swarmot.companion.core import Action, Broadcast, Command, CompanionCore, CoreSettings, Exit, Record
+from swarmot.companion.journal import Journal, recover
+from swarmot.companion.planner import Planner
+from swarmot.companion.vehicle import MavsdkVehicle, VehicleUnreachable
+from swarmot.mission import Mission
+from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
+from swarmot.swarm.transport import SwarmTransport, TransportConfig
+
+TELEMETRY_PERIOD_S = 0.1
+TICK_PERIOD_S = 0.1
+THINK_ROUNDS = 5
+LINGER_S = 3.0
+
+
+@dataclass(frozen=True)
+class CompanionOptions:
+    drone: int
+    connect: str
+    mission: Mission
+    swarm_address: str
+    swarm_port: int
+    key: bytes
+    log_path: Path
+    strategy: str = "ot"
+    speed_m_s: float | None = None
+    faults: FaultConfig = FaultConfig()
+    connect_timeout_s: float = 30.0
+    max_mission_s: float | None = None
+    bind: str = "0.0.0.0"
+    interface: str | None = None
+
+
+def build_core(opts: CompanionOptions, node: SwarmNode) -> CompanionCore:
+    """The pure core for this drone and mission: first hop, greedy route, battery rules."""
+    mission = opts.mission
+    drone = next(d for d in mission.drones if d.id == opts.drone)
+    drone_ids = sorted(d.id for d in mission.drones)
+    waypoint_ids = sorted(w.id for w in mission.waypoints)
+    rank = drone_ids.index(opts.drone)
+    positions = {w.id: (w.east, w.north) for w in mission.waypoints}
+    planner = Planner(positions, {w.id: w.importance for w in mission.waypoints}, home=(0.0, 0.0))
+    route: tuple[int, ...] = ()
+    first_hop = waypoint_ids[rank] if rank < len(waypoint_ids) else None
+    if opts.strategy == "greedy":
+        routes = greedy_routes([(0.0, 0.0)] * len(drone_ids), [positions[w] for w in waypoint_ids])
+        route = tuple(waypoint_ids[j] for j in routes[rank])
+        first_hop = route[0] if route else None
+    settings = CoreSettings(
+        altitude_m=mission.altitude_m,
+        cruise_speed_m_s=opts.speed_m_s or mission.cruise_speed_m_s,
+        acceptance_radius_m=mission.acceptance_radius_m,
+        dwell_s=mission.dwell_s,
+        dropout_percent=drone.dropout_percent,
+        reserve_percent=drone.reserve_percent,
+        strategy=opts.strategy,
+        greedy_route=route,
+    )
+    return CompanionCore(opts.drone, node, planner, mission.frame, first_hop, settings)
+
+
+class Companion:
+    """The running process: call `run()`; returns the exit code."""
+
+    def __init__(self, opts: CompanionOptions) -> None:
+        self.opts = opts
+        recovered = recover(opts.log_path)
+        self.journal = Journal(opts.log_path)
+        self.journal.write("boot", {
+            "drone": opts.drone, "strategy": opts.strategy, "mission": opts.mission.name,
+            "recovered_records": recovered.records, "recovered_reports": len(recovered.reports),
+            "torn_lines": recovered.torn_lines})
+        mission = opts.mission
+        node = SwarmNode(
+            opts.drone, mission=mission.id, key=opts.key,
+            sequence=SequenceSource(boot_ms=int(time.time() * 1000), floor=recovered.last_sequence),
+            config=NodeConfig(heartbeat_interval=mission.swarm.heartbeat_s,
+                              silence_timeout=mission.swarm.silence_timeout_s),
+            reports=recovered.reports,
+        )
+        self.core = build_core(opts, node)
+        self.vehicle = MavsdkVehicle(opts.connect)
+        self.transport: SwarmTransport | None = None
+        self._exit: Exit | None = None
+        self._wake = asyncio.Event()
+        self._command_task: asyncio.Task | None = None
+        self._stopping = False
+
+    async def run(self) -> int:
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, self._on_signal, sig)
+        try:
+            try:
+                await self.vehicle.connect(self.opts.connect_timeout_s)
+            except VehicleUnreachable as exc:
+                self.journal.write("fatal", {"error": str(exc)})
+                print(f"swarmot companion {self.opts.drone}: error: {exc}", file=sys.stderr)
+                return 3
+            self.journal.write("vehicle_connected", {"url": self.opts.connect})
+            cfg = TransportConfig(address=self.opts.swarm_address, port=self.opts.swarm_port,
+                                  bind=self.opts.bind, interface=self.opts.interface, faults=self.opts.faults)
+            self.transport = await SwarmTransport.open(cfg, self._on_datagram)
+            self._dispatch(self.core.on_start(loop.time()))
+            return await self._main_loop()
+        finally:
+            await self._shutdown()
+
+    async def _main_loop(self) -> int:
+        loop = asyncio.get_running_loop()
+        sensor_task = loop.create_task(self._pump_sensor())
+        started = loop.time()
+        last_tel = -1.0
+        next_tick = next_tel = loop.time()
+        try:
+            while self._exit is None:
+                now = loop.time()
+                if now >= next_tel:
+                    snap = self.vehicle.snapshot()
+                    if snap is not None and snap[1] != last_tel:
+                        last_tel = snap[1]
+                        self._dispatch(self.core.on_telemetry(snap[0], now))
+                    next_tel = now + TELEMETRY_PERIOD_S
+                if now >= next_tick:
+                    self._dispatch(self.core.on_tick(now))
+                    next_tick = now + TICK_PERIOD_S
+                    max_s = self.opts.max_mission_s
+                    if max_s is not None and now - started > max_s and not self._stopping:
+                        self.journal.write("timeout", {"after_s": max_s})
+                        self._begin_stop("mission time limit")
+                        self._exit_later(4, "mission time limit reached", 10.0)
+                if not self.core.think(THINK_ROUNDS):
+                    await asyncio.sleep(0)  # stay responsive between allocator bursts
+                    continue
+                self._wake.clear()
+                timeout = max(min(next_tick, next_tel) - loop.time(), 0.0)
+                try:
+                    await asyncio.wait_for(self._wake.wait(), timeout)
+                except asyncio.TimeoutError:
+                    pass
+            await self._linger()
+            return self._exit.code
+        finally:
+            sensor_task.cancel()
+            await asyncio.gather(sensor_task, return_exceptions=True)
+
+    async def _linger(self) -> None:
+        """Keep gossiping briefly so peers receive our last reports before we go quiet."""
+        loop = asyncio.get_running_loop()
+        end = loop.time() + (LINGER_S if self._exit and self._exit.code == 0 else 0.5)
+        while loop.time() < end:
+            self._dispatch(self.core.on_tick(loop.time()))
+            await asyncio.sleep(TICK_PERIOD_S)
+        self.journal.write("exit", {"code": self._exit.code, "reason": self._exit.reason})
+
+    # --- actions -------------------------------------------------------------------------------
+
+    def _dispatch(self, actions: list[Action]) -> None:
+        for action in actions:
+            if isinstance(action, Broadcast):
+                if self.transport is not None:
+                    self.transport.send(action.datagram)
+            elif isinstance(action, Record):
+                self.journal.write(action.kind, action.fields)
+            elif isinstance(action, Command):
+                self._command_task = asyncio.get_running_loop().create_task(self._execute(action))
+            elif isinstance(action, Exit) and self._exit is None:
+                self._exit = action
+        self._wake.set()
+
+    async def _execute(self, action: Command) -> None:
+        done = await self.vehicle.execute(action.command)
+        self._dispatch(self.core.on_command_done(done, asyncio.get_running_loop().time()))
+
+    def _on_datagram(self, data: bytes) -> None:
+        self._dispatch(self.core.on_datagram(data, asyncio.get_running_loop().time()))
+
+    async def _pump_sensor(self) -> None:
+        name = self.opts.mission.world.sensor.name
+        while True:
+            try:
+                async for value in self.vehicle.sensor(name):
+                    self._dispatch(self.core.on_reading(value, asyncio.get_running_loop().time()))
+            except asyncio.CancelledError:
+                raise
+            except Exception:  # noqa: BLE001 - resubscribe whatever MAVSDK throws
+                await asyncio.sleep(0.5)
+
+    # --- stopping ------------------------------------------------------------------------------
+
+    def _on_signal(self, sig: signal.Signals) -> None:
+        self.journal.write("signal", {"signal": sig.name})
+        if self._stopping:
+            self._exit = self._exit or Exit(130, f"second {sig.name}")
+            self._wake.set()
+            return
+        self._begin_stop(sig.name)
+        self._exit_later(130, f"stopped by {sig.name}", 8.0)
+
+    def _begin_stop(self, why: str) -> None:
+        """Tell the drone to come home and land; the swarm hears that we left."""
+        self._stopping = True
+        self._dispatch(self.core.stop(asyncio.get_running_loop().time()))
+        self.journal.write("stopping", {"why": why})
+
+    def _exit_later(self, code: int, reason: str, after_s: float) -> None:
+        loop = asyncio.get_running_loop()
+
+        def fire() -> None:
+            if self._exit is None:
+                self._exit = Exit(code, reason)
+                self._wake.set()
+
+        loop.call_later(after_s, fire)
+        # Exit sooner once the RTL command has been accepted.
+        async def when_commanded() -> None:
+            while self._exit is None:
+                if not self.core.busy:
+                    fire()
+                    return
+                await asyncio.sleep(0.1)
+
+        loop.create_task(when_commanded())
+
+    async def _shutdown(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+        if self._command_task is not None and not self._command_task.done():
+            self._command_task.cancel()
+        try:
+            await asyncio.wait_for(self.vehicle.close(), 3.0)
+        except (asyncio.TimeoutError, Exception):  # noqa: BLE001 - closing must not raise
+            pass
+        self.journal.close()
+
