@@ -32,6 +32,8 @@ from .reports import (
     Join,
     Kind,
     Report,
+    format_report,
+    parse_report,
     raw_to_reading,
     reading_to_raw,
 )
@@ -42,6 +44,6 @@ __all__ = [
     "KeyLoadError", "Kind", "MemberStatus", "MissionState", "NO_READING", "NodeConfig",
     "PACKET_SIZE", "Packet", "PacketError", "PacketRejected", "PeerSilent", "READING_SCALE",
     "Reason", "ReplayGuard", "Report", "ReportApplied", "ReservationLost", "SequenceSource",
-    "SilenceRefuted", "StatusKind", "SwarmNode", "decode", "encode", "generate_key_file",
-    "load_key", "plan_delivery", "raw_to_reading", "reading_to_raw",
+    "SilenceRefuted", "StatusKind", "SwarmNode", "decode", "encode", "format_report", "generate_key_file",
+    "load_key", "parse_report", "plan_delivery", "raw_to_reading", "reading_to_raw",
 ]

@@ -20,7 +20,10 @@ Anti-entropy (push on a persistent heartbeat mismatch)
     re-broadcasts facts (`state.facts()`: one report per drone status and per arrival) that
     changed in a recent window: 4 heartbeat intervals, doubling with every further mismatch,
     and all facts after `full_push_after` mismatches or when the peer knows nothing (restart).
-    Pushes are rate-limited to one per `resync_interval`.
+    Pushes are rate-limited to one per `resync_interval`, staggered by a per-drone delay
+    within one heartbeat, and a node that hears another node relaying facts while its own push
+    waits skips that push once (Trickle-style suppression; never twice in a row, so a node
+    holding a fact nobody else has cannot be starved).
 
     Why it converges: weight never decreases when facts are joined in, so a node holding a
     superset of a peer's facts has at least its weight and is the one that pushes. If two views
@@ -268,6 +271,10 @@ class SwarmNode:
             for d in self.state.active_drones()
             if d != self.drone and now - self._last_heard.setdefault(d, now) > timeout
         )
+
+    def peer_sequence(self, sender: int) -> int | None:
+        """Highest sequence number accepted from `sender` (None if never heard)."""
+        return self._guard.highest(sender)
 
     @property
     def last_sequence(self) -> int | None:

@@ -199,3 +199,18 @@ def report_from_payload(kind: Kind, a: int, b: int, c: int) -> Report:
     if kind is Kind.HEARTBEAT:
         return Heartbeat(a, b, c)
     raise ValueError(f"unknown kind {kind!r}")
+
+
+def format_report(report: Report) -> str:
+    """One report as a text line, e.g. ``ARRIVED 3 7 1500`` (for durable logs and debugging)."""
+    a, b, c = report.payload()
+    return f"{report.kind.name} {a} {b} {c}"
+
+
+def parse_report(line: str) -> Report:
+    """Inverse of `format_report`. Raises ValueError for anything malformed."""
+    parts = line.split()
+    if len(parts) != 4 or parts[0] not in Kind.__members__:
+        raise ValueError(f"not a report line: {line.strip()!r}")
+    a, b, c = (int(p) for p in parts[1:])
+    return report_from_payload(Kind[parts[0]], a, b, c)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import asyncio
 import ipaddress
+import random
 import socket
 import struct
 import time
@@ -106,18 +107,23 @@ class _Protocol(asyncio.DatagramProtocol):
 class SwarmTransport:
     """Sends datagrams to the configured broadcast address / group; hands received ones to a callback."""
 
-    def __init__(self, config: TransportConfig, on_datagram: Callable[[bytes], None]) -> None:
+    def __init__(
+        self, config: TransportConfig, on_datagram: Callable[[bytes], None], *, rng: random.Random | None = None
+    ) -> None:
         self.config = config
         self._on_datagram = on_datagram
-        self._rng = config.faults.rng()
+        self._rng = rng if rng is not None else config.faults.rng()
         self._transport: asyncio.DatagramTransport | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._delayed: set[asyncio.TimerHandle] = set()
         self.stats: Counter[str] = Counter()
 
     @classmethod
-    async def open(cls, config: TransportConfig, on_datagram: Callable[[bytes], None]) -> "SwarmTransport":
-        self = cls(config, on_datagram)
+    async def open(
+        cls, config: TransportConfig, on_datagram: Callable[[bytes], None], *, rng: random.Random | None = None
+    ) -> "SwarmTransport":
+        """Bind the socket and start receiving. `rng` overrides the faults' seeded RNG."""
+        self = cls(config, on_datagram, rng=rng)
         self._loop = asyncio.get_running_loop()
         transport, _ = await self._loop.create_datagram_endpoint(lambda: _Protocol(self), sock=open_socket(config))
         self._transport = transport  # type: ignore[assignment]
@@ -173,7 +179,9 @@ class SwarmEndpoint:
         self._task: asyncio.Task[None] | None = None
 
     async def start(self) -> None:
-        self.transport = await SwarmTransport.open(self.config, self._received)
+        seed = self.config.faults.seed
+        rng = random.Random(f"{seed}:{self.node.drone}") if seed is not None else None  # per drone
+        self.transport = await SwarmTransport.open(self.config, self._received, rng=rng)
         self._task = asyncio.create_task(self._run(), name=f"swarm-node-{self.node.drone}")
 
     def flush(self) -> None:

@@ -29,7 +29,7 @@ from swarmot.swarm import (
     raw_to_reading,
     reading_to_raw,
 )
-from swarm_strategies import KEY, MISSION, OTHER_KEY, arrived, dropout, heading, heartbeat, join
+from swarm_strategies import KEY, MISSION, OTHER_KEY, any_report, arrived, dropout, heading, heartbeat, join
 
 seqs = st.integers(0, 2**64 - 1)
 senders = st.integers(0, 0xFFFF)
@@ -211,3 +211,16 @@ def test_fuzz_decode_only_raises_packet_error_and_counts_every_rejection():
     for reason in ("short", "long", "magic", "tag", "replay"):
         assert rejected[reason] > 0, rejected
     assert elapsed < 10, elapsed
+
+
+@given(any_report)
+def test_report_text_lines_round_trip(report):
+    line = swarm.format_report(report)
+    assert swarm.parse_report(line) == report
+    assert line.split()[0] == report.kind.name
+
+
+@pytest.mark.parametrize("line", ["", "ARRIVED 1 2", "BOGUS 1 2 3", "JOIN 1 2 3", "HEADING 1 -2 3", "ARRIVED a b c"])
+def test_bad_report_lines_are_value_errors(line):
+    with pytest.raises(ValueError):
+        swarm.parse_report(line)

@@ -99,7 +99,8 @@ def test_three_companions_on_loopback_converge(make_config, faults):
     assert states[0].readings() == {5: 0.75}
     assert states[0].active_drones() == (1, 2, 3)
     for n in nodes:
-        assert not n.rejections  # no replays, no tag failures on the wire
+        # nothing forged or corrupted on the wire; injected duplicates are caught as replays
+        assert set(n.rejections) <= ({"replay"} if faults.dup else set())
         assert n.stats["own_echo"] > 0
     if faults.active:
         assert sum(s.get("dropped", 0) for s in stats) > 0
@@ -109,3 +110,66 @@ def test_transport_config_knows_multicast_from_broadcast():
     assert TransportConfig.loopback_multicast(1).multicast
     assert not TransportConfig.loopback_broadcast(1).multicast
     assert not TransportConfig().multicast
+
+
+@pytest.mark.timeout(40)
+def test_sigkilled_companion_restarts_from_its_log_and_is_not_taken_for_a_replay(tmp_path):
+    """A real process on loopback: kill -9 it mid-mission, restart it, peers accept it at once."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from swarmot.swarm.state import StatusKind
+
+    child = Path(__file__).with_name("swarm_companion_child.py")
+    log = tmp_path / "drone2.log"
+
+    async def main():
+        port = free_udp_port()
+        observer = SwarmNode(1, mission=MISSION, key=KEY, sequence=SequenceSource(10_000), config=FAST)
+        endpoint = SwarmEndpoint(observer, TransportConfig.loopback_broadcast(port), tick_interval=0.02)
+        await endpoint.start()
+        loop = asyncio.get_running_loop()
+        observer.join(loop.time())
+
+        async def wait_for_heading(waypoint: int) -> None:
+            deadline = loop.time() + 10
+            while loop.time() < deadline:
+                status = observer.state.status(2)
+                if status is not None and status.kind is StatusKind.HEADING and status.waypoint == waypoint:
+                    return
+                await asyncio.sleep(0.05)
+            raise AssertionError(f"drone 2 never seen heading to {waypoint}: {observer.state!r}")
+
+        def spawn(waypoint: int) -> subprocess.Popen:
+            return subprocess.Popen(
+                [sys.executable, str(child), str(port), str(log), str(waypoint)],
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            )
+
+        first = spawn(5)
+        try:
+            await wait_for_heading(5)
+            version_before = observer.state.version_of(2)
+            seq_before = observer.peer_sequence(2)
+            await asyncio.sleep(0.2)  # let it write its log
+            first.kill()  # SIGKILL: no cleanup, no goodbye
+            first.wait(timeout=5)
+            second = spawn(6)
+            try:
+                await wait_for_heading(6)
+                await asyncio.sleep(0.3)  # heartbeats from the new incarnation keep arriving
+            finally:
+                second.kill()
+                second.wait(timeout=5)
+        finally:
+            if first.poll() is None:
+                first.kill()
+            await endpoint.stop()
+        return observer, version_before, seq_before
+
+    observer, version_before, seq_before = asyncio.run(main())
+    assert observer.state.version_of(2) == version_before + 1  # continued from its log
+    assert observer.peer_sequence(2) > seq_before
+    assert not observer.rejections, observer.rejections  # no "replay" / "stale" for the new boot
+    assert observer.state.active_drones() == (1, 2)
