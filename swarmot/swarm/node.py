@@ -302,6 +302,9 @@ class SwarmNode:
         self._changed_at[_fact_key(report)] = now
         self._remember_digest(now)
         events: list[Event] = [ReportApplied(report, sender)]
+        own = self.state.status(self.drone)
+        if drone == self.drone and own is not None and own.cause != DropCause.SILENT:
+            self._intent = own.to_report(self.drone)  # e.g. restored from an older log: follow peers
         if drone is not None and not was_active and drone in self.state.active_drones():
             self._last_heard[drone] = max(self._last_heard.get(drone, now), now)  # grace on (re)join
         events += self._refute_if_declared_silent(now)
@@ -345,7 +348,6 @@ class SwarmNode:
             if not self._push_pending:
                 self._push_pending, self._heard_push = True, False
                 self._push_due = now + self._stagger
-            self._push_pending = True
             self._push_level = max(self._push_level, count - self.config.mismatches_before_push)
             if heartbeat.facts == 0 or count >= self.config.full_push_after:
                 self._push_full = True  # a peer that knows nothing, or long out of step
@@ -399,7 +401,7 @@ class SwarmNode:
             return []
         waypoint = intent.waypoint
         if self.state.is_visited(waypoint):
-            if self.drone in self.state.arrivals()[waypoint]:
+            if self.drone in self.state.arrivals_at(waypoint):
                 return []
             self._lost_notified = intent.version
             return [ReservationLost(waypoint, None)]

@@ -201,6 +201,11 @@ class MissionState:
         """waypoint -> {drone: raw reading}, both ascending; raw may be NO_READING."""
         return {w: {d: self._arrivals[w][d] for d in sorted(self._arrivals[w])} for w in sorted(self._arrivals)}
 
+    def arrivals_at(self, waypoint: int) -> dict[int, int]:
+        """{drone: raw reading} of the drones that reported arriving at `waypoint` (maybe empty)."""
+        readings = self._arrivals.get(waypoint, {})
+        return {d: readings[d] for d in sorted(readings)}
+
     def readings(self) -> dict[int, float | None]:
         """waypoint -> its reading (largest real one if several drones reported), ascending."""
         out: dict[int, float | None] = {}

@@ -207,3 +207,15 @@ def test_restart_rebuilds_state_from_exported_reports_and_peers_accept_fresh_pac
     assert not any(isinstance(e, PacketRejected) for e in events)
     assert b.state.reservations() == {1: 9}
     assert restarted.last_sequence > a.last_sequence
+
+
+def test_restart_from_an_older_log_follows_the_newer_own_status_peers_know():
+    restarted = make(1, reports=[Join(1, 1)])  # its log missed the last heading
+    peer = make(5, reports=[Join(1, 1), Heading(1, 4, 3)])
+    data = peer.send_report(Heading(1, 4, 3), 0.0)  # e.g. part of an anti-entropy push
+    restarted.receive_datagram(data, 0.0)
+    assert restarted.state.version_of(1) == 3
+    events = restarted.receive_datagram(peer.send_report(Heading(0, 4, 1), 0.0), 0.0)
+    assert ReservationLost(4, 0) in events  # it knows the heading was its own
+    restarted.head_to(6, 1.0)
+    assert restarted.state.status(1).version == 4
