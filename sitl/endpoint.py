@@ -197,6 +197,11 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
         elif kind == "PARAM_SET":
             if self._addressed_to_us(msg):
                 self._handle_param_set(msg, addr)
+        elif kind == "PING":
+            # MAVSDK pings every few seconds; PX4 answers a broadcast ping (target 0/0).
+            if msg.target_system == 0 and msg.target_component == 0:
+                reply = self.mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent())
+                self._send_to(reply, [addr])
 
     def _handle_command(self, msg, addr: Address) -> None:
         if msg.get_type() == "COMMAND_LONG":

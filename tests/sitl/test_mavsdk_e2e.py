@@ -99,3 +99,42 @@ def test_denied_and_rejected_actions_surface_in_mavsdk(sim_factory):
     assert cruise == pytest.approx(40.0)
     assert cruise_after == pytest.approx(12.5)
     assert sysid_param == 1
+
+
+def test_link_cut_is_a_telemetry_gap_in_mavsdk(sim_factory):
+    """MAVSDK 4.1 keeps is_connected() True on UDP during an outage (its UDP links are
+    'always connected'), so a companion must watch telemetry age; this shows the gap it sees."""
+    import time
+
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    from conftest import quiet_mavsdk
+    from sitl.control import send_command
+
+    quiet_mavsdk()
+    sim = sim_factory(FAST)
+
+    async def scenario():
+        async with Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION)) as mavsdk:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{sim.port(1)}")
+            system = await mavsdk.first_autopilot(timeout_s=10)
+            tel = TelemetryAsync(system)
+            stamps = []
+
+            async def collect():
+                async for _ in tel.subscribe_position():
+                    stamps.append(time.monotonic())
+
+            task = asyncio.create_task(collect())
+            await asyncio.sleep(1.0)
+            cut_at = time.monotonic()
+            assert send_command(sim.control_port, 1, "link_cut", seconds=2.0)["ok"]
+            await asyncio.sleep(3.5)
+            task.cancel()
+            gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+            return cut_at, stamps, max(gaps)
+
+    cut_at, stamps, biggest_gap = asyncio.run(asyncio.wait_for(scenario(), 20))
+    assert 1.8 < biggest_gap < 2.6
+    assert stamps[-1] > cut_at + 2.0  # and it comes back
