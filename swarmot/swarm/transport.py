@@ -54,9 +54,32 @@ class TransportConfig:
     loop: bool = True  # multicast loopback, needed for several companions on one host
     faults: FaultConfig = field(default_factory=FaultConfig)
 
+    def __post_init__(self) -> None:
+        for name in ("address", "bind") + (("interface",) if self.interface else ()):
+            try:
+                ipaddress.IPv4Address(getattr(self, name))
+            except ValueError:
+                raise ValueError(f"swarm {name} {getattr(self, name)!r} is not an IPv4 address") from None
+        if not 0 < self.port < 65536:
+            raise ValueError(f"swarm port {self.port} outside 1..65535")
+        if not 0 <= self.ttl <= 255:
+            raise ValueError(f"multicast ttl {self.ttl} outside 0..255")
+
     @property
     def multicast(self) -> bool:
         return ipaddress.ip_address(self.address).is_multicast
+
+    @classmethod
+    def from_cli(
+        cls, address: str, *, interface: str | None = None, bind: str = "0.0.0.0", faults: str = ""
+    ) -> "TransportConfig":
+        """Build from CLI strings: ``ADDRESS[:PORT]`` plus a fault string such as ``drop=0.3``."""
+        host, colon, port = address.rpartition(":") if ":" in address else (address, "", "")
+        try:
+            port_number = int(port) if colon else DEFAULT_PORT
+        except ValueError:
+            raise ValueError(f"swarm port {port!r} is not a number") from None
+        return cls(address=host, port=port_number, bind=bind, interface=interface, faults=FaultConfig.parse(faults))
 
     @classmethod
     def loopback_broadcast(cls, port: int, faults: FaultConfig = FaultConfig()) -> "TransportConfig":
