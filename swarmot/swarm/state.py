@@ -222,6 +222,19 @@ class MissionState:
             if s.kind is StatusKind.HEADING and s.waypoint not in self._arrivals
         }
 
+    def anchors(self) -> dict[int, int | None]:
+        """Active drone -> the waypoint it is flying to or hovering at, None if it has had none.
+
+        This is the reference position for γ (design §3): the waypoint of the drone's latest
+        HEADING, reserved or already reached (then visited). A JOIN resets it to None (e.g.
+        back at launch after a battery swap).
+        """
+        return {
+            d: (s.waypoint if s.kind is StatusKind.HEADING else None)
+            for d, s in sorted(self._status.items())
+            if s.active
+        }
+
     def _claimants(self) -> dict[int, list[int]]:
         by_waypoint: dict[int, list[int]] = {}
         for drone, waypoint in self.claims().items():

@@ -82,3 +82,11 @@ def test_silence_refutation_really_happens_under_heavy_loss():
     runs = [run_mission(4, 10, FaultConfig(drop=0.5, seed=s), seed=s, max_rounds=150, config=config) for s in range(5)]
     assert all(r.converged for r in runs)
     assert sum(r.stats["refutations"] for r in runs) > 0
+
+
+def test_loss_sweep_script_prints_a_table(capsys):
+    from swarmot.swarm import simulation
+
+    assert simulation.main(["--seeds", "2", "--losses", "0,0.3", "--drones", "3", "--waypoints", "6"]) == 0
+    out = capsys.readouterr().out
+    assert "| 30% | 2/2 |" in out and "| 0% | 2/2 |" in out

@@ -57,3 +57,12 @@ def test_missing_file_and_missing_env(tmp_path, monkeypatch):
 
 def test_key_errors_are_value_errors_for_the_cli():
     assert issubclass(KeyLoadError, ValueError)
+
+
+def test_unreadable_and_binary_key_files(tmp_path):
+    with pytest.raises(KeyLoadError, match="cannot read"):
+        load_key(tmp_path)  # a directory
+    binary = tmp_path / "bin"
+    binary.write_bytes(b"\xff\xfe" * 20)
+    with pytest.raises(KeyLoadError, match="not hex"):
+        load_key(binary)

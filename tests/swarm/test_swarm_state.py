@@ -130,3 +130,11 @@ def test_equality_is_semantic():
     assert MissionState.from_reports([Join(1, 1), Join(1, 2)]) == MissionState.from_reports([Join(1, 2)])
     assert MissionState.from_reports([Join(1, 1)]) != MissionState.from_reports([Join(1, 2)])
     assert MissionState() != object()
+
+
+def test_anchors_give_each_active_drone_its_reference_waypoint():
+    state = MissionState.from_reports(
+        [Join(1, 1), Heading(2, 4, 1), Arrived(2, 4, 0), Heading(3, 5, 1), Dropout(4, 1)]
+    )
+    # 1 has not flown yet, 2 hovers at visited 4, 3 flies to 5, 4 dropped out
+    assert state.anchors() == {1: None, 2: 4, 3: 5}
