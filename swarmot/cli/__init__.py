@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["solve", "mission", "companion"]
+SUBCOMMANDS = ["solve", "mission", "companion", "run"]
 
 
 class CliError(Exception):

@@ -1,0 +1,425 @@
+"""Results of a run (pure): simulator ground truth, swarm reports and companion logs in, the
+paper's Table I and a `results.json` document out.
+
+Two distances per drone, both horizontal and both from the simulator's ground truth (never from
+the companions' own telemetry):
+
+* **between waypoints** — the paper's Table I measure ("the distances each UAV traveled
+  between waypoints"): the truth path from the drone's first arrival at its first waypoint to
+  its arrival at its last one. A drone that visited fewer than two waypoints flew 0 m here.
+* **flown** — the whole flight, take-off to touch-down, including the legs from and back to
+  home (`sitl.truth.flown_distance`).
+
+Times: the simulator's truth clock starts when it printed "ready" (`sim_start`, unix seconds,
+measured by the runner); mission start is the first take-off of any drone, mission end the last
+touch-down. Visit and chemical-find times are seconds since mission start.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from sitl.truth import flown_distance
+from swarmot.mission.model import Mission
+from swarmot.mission.summary import waypoints_in_sources
+from swarmot.swarm.reports import NO_READING, READING_SCALE
+
+PAPER_TABLE_I = {"greedy": {1: 255.0, 2: 122.0, 3: 49.0, "total": 426.0},
+                 "ot": {1: 108.0, 2: 59.0, 3: 179.0, "total": 346.0}}
+PAPER_RATIO = PAPER_TABLE_I["ot"]["total"] / PAPER_TABLE_I["greedy"]["total"]
+STRATEGY_TITLES = {"ot": "OT", "greedy": "greedy"}
+
+
+@dataclass(frozen=True)
+class Visit:
+    """`drone` reached `waypoint` at unix time `t` and read `reading` (None: no sensor value)."""
+
+    drone: int
+    waypoint: int
+    t: float
+    reading: float | None = None
+    source: str = "swarm"  # "swarm" (observer) or "log" (companion log)
+
+
+@dataclass
+class DroneRun:
+    drone: int
+    truth: list[dict] = field(default_factory=list)
+    exit_code: int | None = None
+    log_events: list[dict] = field(default_factory=list)
+    stderr_tail: str = ""
+
+
+@dataclass
+class StrategyRun:
+    """Everything the runner collected for one strategy (no file or socket handles)."""
+
+    strategy: str
+    drones: dict[int, DroneRun]
+    visits: list[Visit] = field(default_factory=list)  # from the swarm observer
+    sim_start: float | None = None  # unix time of truth t = 0
+    launched_at: float | None = None  # unix time the companions were started
+    ended_at: float | None = None
+    timeout_s: float | None = None
+    timed_out: bool = False
+    interrupted: bool = False
+    errors: list[str] = field(default_factory=list)
+    files: dict[str, Any] = field(default_factory=dict)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- companion logs
+
+
+def read_jsonl(path: str | Path) -> list[dict]:
+    """Objects of a JSON-lines file; torn or non-object lines are skipped, a missing file is []."""
+    out = []
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            for line in f:
+                line = line.strip()
+                if not line:
+                    continue
+                try:
+                    obj = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                if isinstance(obj, dict):
+                    out.append(obj)
+    except OSError:
+        return []
+    return out
+
+
+def _int(value: Any) -> int | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int):
+        return value
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return None
+
+
+def _reading(value: Any) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return None
+    return float(value)
+
+
+def _is_arrived(event: Mapping[str, Any]) -> bool:
+    value = event.get("report")
+    return isinstance(value, str) and value.upper() == "ARRIVED"
+
+
+def visits_from_log(drone: int, events: Iterable[Mapping[str, Any]]) -> list[Visit]:
+    """The drone's own ARRIVED reports from its companion log.
+
+    The companion writes `{"t": .., "kind": "report_sent", "report": "Arrived", "drone": D,
+    "waypoint": W, "reading": RAW, ...}` where RAW is the report's third integer (the reading in
+    fixed point, x1000; INT32_MIN for "no reading"), as on the wire.
+    """
+    out: list[Visit] = []
+    seen: set[int] = set()
+    for event in events:
+        if event.get("kind") != "report_sent" or not _is_arrived(event):
+            continue
+        t = _reading(event.get("t"))
+        waypoint = _int(event.get("waypoint"))
+        sender = _int(event.get("drone", drone))
+        if t is None or waypoint is None or sender != drone or waypoint in seen:
+            continue
+        raw = _int(event.get("reading"))
+        reading = None if raw is None or raw == NO_READING else raw / READING_SCALE
+        seen.add(waypoint)
+        out.append(Visit(drone, waypoint, t, reading, source="log"))
+    return out
+
+
+def merge_visits(swarm: Iterable[Visit], logs: Iterable[Visit]) -> list[Visit]:
+    """One visit per (drone, waypoint): the earliest time, a real reading over None."""
+    best: dict[tuple[int, int], Visit] = {}
+    for v in [*swarm, *logs]:
+        key = (v.drone, v.waypoint)
+        old = best.get(key)
+        if old is None:
+            best[key] = v
+            continue
+        t = min(old.t, v.t)
+        reading = old.reading if old.reading is not None else v.reading
+        if old.reading is not None and v.reading is not None:
+            reading = max(old.reading, v.reading)
+        source = old.source if old.t <= v.t else v.source
+        best[key] = Visit(v.drone, v.waypoint, t, reading, source)
+    return sorted(best.values(), key=lambda v: (v.t, v.drone, v.waypoint))
+
+
+# --------------------------------------------------------------------------- ground truth
+
+
+def takeoff_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
+    """Truth time of the first record in the air (None if the drone never flew)."""
+    for r in truth:
+        if r.get("in_air"):
+            return float(r["t"])
+    return None
+
+
+def touchdown_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
+    """Truth time of the first record on the ground after the last one in the air.
+
+    None if the drone never flew or was still in the air at the end of the record.
+    """
+    last_air = None
+    for i, r in enumerate(truth):
+        if r.get("in_air"):
+            last_air = i
+    if last_air is None or last_air + 1 >= len(truth):
+        return None
+    return float(truth[last_air + 1]["t"])
+
+
+def landed(truth: Sequence[Mapping[str, Any]]) -> bool:
+    return bool(truth) and takeoff_t(truth) is not None and not truth[-1].get("in_air")
+
+
+def _polyline(truth: Sequence[Mapping[str, Any]], start: int, stop: int) -> float:
+    total = 0.0
+    for a, b in zip(truth[start:stop], truth[start + 1:stop + 1]):
+        total += math.hypot(float(b["east"]) - float(a["east"]), float(b["north"]) - float(a["north"]))
+    return total
+
+
+def arrival_indices(truth: Sequence[Mapping[str, Any]], points: Sequence[tuple[float, float]],
+                    tolerance_m: float) -> list[int | None]:
+    """For each point in visiting order, the first truth index (not before the previous one's)
+    within `tolerance_m` of it horizontally; None from the first point never reached."""
+    out: list[int | None] = []
+    i = 0
+    for east, north in points:
+        found = None
+        for k in range(i, len(truth)):
+            r = truth[k]
+            if math.hypot(float(r["east"]) - east, float(r["north"]) - north) <= tolerance_m:
+                found = k
+                break
+        out.append(found)
+        if found is None:
+            out.extend([None] * (len(points) - len(out)))
+            break
+        i = found
+    return out
+
+
+def between_waypoints_distance(truth: Sequence[Mapping[str, Any]], points: Sequence[tuple[float, float]],
+                               tolerance_m: float) -> float:
+    """Truth path length from arriving at the first of `points` to arriving at the last reached."""
+    if len(points) < 2 or not truth:
+        return 0.0
+    idx = [k for k in arrival_indices(truth, points, tolerance_m) if k is not None]
+    if len(idx) < 2:
+        return 0.0
+    return _polyline(truth, idx[0], idx[-1])
+
+
+def truth_path(truth: Sequence[Mapping[str, Any]]) -> list[tuple[float, float]]:
+    return [(float(r["east"]), float(r["north"])) for r in truth]
+
+
+# --------------------------------------------------------------------------- summaries
+
+
+def mission_waypoints(mission: Mission) -> list[dict[str, Any]]:
+    chemical = {w.id for w in waypoints_in_sources(mission)}
+    return [{"id": w.id, "name": w.name, "east": round(w.east, 3), "north": round(w.north, 3),
+             "chemical": w.id in chemical} for w in mission.waypoints]
+
+
+def _round(value: float | None, digits: int = 1) -> float | None:
+    return None if value is None else round(value, digits)
+
+
+def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
+    """The results.json section of one strategy."""
+    log_visits = [v for d in run.drones.values() for v in visits_from_log(d.drone, d.log_events)]
+    visits = merge_visits(run.visits, log_visits)
+    positions = {w.id: (w.east, w.north) for w in mission.waypoints}
+    names = {w.id: w.name for w in mission.waypoints}
+    tolerance = mission.acceptance_radius_m + 0.5
+
+    takeoffs = [t for d in run.drones.values() if (t := takeoff_t(d.truth)) is not None]
+    touchdowns = [touchdown_t(d.truth) for d in run.drones.values() if takeoff_t(d.truth) is not None]
+    first_takeoff = min(takeoffs) if takeoffs else None
+    if run.sim_start is not None and first_takeoff is not None:
+        start_unix = run.sim_start + first_takeoff
+    else:
+        start_unix = run.launched_at
+    mission_time = None
+    if first_takeoff is not None and touchdowns and all(t is not None for t in touchdowns):
+        mission_time = max(touchdowns) - first_takeoff  # type: ignore[type-var]
+
+    def since(t: float) -> float | None:
+        return None if start_unix is None else round(t - start_unix, 2)
+
+    drones: dict[str, Any] = {}
+    total_flown = 0.0
+    total_between = 0.0
+    for drone_id in sorted(run.drones):
+        d = run.drones[drone_id]
+        own = [v for v in visits if v.drone == drone_id]
+        points = [positions[v.waypoint] for v in own if v.waypoint in positions]
+        flown = flown_distance(d.truth) if d.truth else 0.0
+        between = between_waypoints_distance(d.truth, points, tolerance)
+        total_flown += flown
+        total_between += between
+        last = d.truth[-1] if d.truth else {}
+        drones[str(drone_id)] = {
+            "distance_m": round(flown, 1),
+            "between_waypoints_m": round(between, 1),
+            "visited": [{"waypoint": v.waypoint, "name": names.get(v.waypoint, f"WP{v.waypoint}"),
+                         "t_s": since(v.t), "reading": v.reading} for v in own],
+            "visited_count": len(own),
+            "exit_code": d.exit_code,
+            "landed": landed(d.truth),
+            "battery_end_pct": last.get("battery_pct"),
+            "takeoff_t_s": _round(None if takeoff_t(d.truth) is None or first_takeoff is None
+                                  else takeoff_t(d.truth) - first_takeoff, 2),
+            **({"stderr_tail": d.stderr_tail} if d.stderr_tail and d.exit_code not in (0, None) else {}),
+        }
+    visited_ids = {v.waypoint for v in visits}
+    unvisited = [w.id for w in mission.waypoints if w.id not in visited_ids]
+    finds = []
+    seen: set[int] = set()
+    for v in visits:
+        if v.reading is not None and v.reading > 0 and v.waypoint not in seen:
+            seen.add(v.waypoint)
+            finds.append({"waypoint": v.waypoint, "name": names.get(v.waypoint, f"WP{v.waypoint}"),
+                          "drone": v.drone, "t_s": since(v.t), "reading": v.reading})
+    survey_time = None
+    if visits and start_unix is not None and not unvisited:
+        survey_time = round(max(v.t for v in visits) - start_unix, 2)
+    crashed = [d.drone for d in run.drones.values() if d.exit_code not in (0, None)]
+    complete = (not unvisited and not run.timed_out and not run.interrupted and not crashed
+                and not run.errors and all(d.exit_code == 0 for d in run.drones.values()))
+    return {
+        "strategy": run.strategy,
+        "complete": complete,
+        "timed_out": run.timed_out,
+        "interrupted": run.interrupted,
+        "errors": list(run.errors),
+        "mission_time_s": _round(mission_time, 2),
+        "survey_time_s": survey_time,
+        "timeout_s": _round(run.timeout_s, 1),
+        "started_at": start_unix,
+        "total_distance_m": round(total_flown, 1),
+        "total_between_waypoints_m": round(total_between, 1),
+        "drones": drones,
+        "visit_order": [{"drone": v.drone, "waypoint": v.waypoint, "t_s": since(v.t), "reading": v.reading}
+                        for v in visits],
+        "unvisited": unvisited,
+        "chemical_finds": finds,
+        "crashed_drones": crashed,
+        "settings": dict(run.settings),
+        "files": dict(run.files),
+    }
+
+
+def comparison(strategies: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {"paper": {"ot_m": PAPER_TABLE_I["ot"]["total"], "greedy_m": PAPER_TABLE_I["greedy"]["total"],
+                                     "ratio": round(PAPER_RATIO, 3)}}
+    ot, greedy = strategies.get("ot"), strategies.get("greedy")
+    if ot and greedy:
+        for key, name in (("total_between_waypoints_m", "ratio_between_waypoints"), ("total_distance_m", "ratio_flown")):
+            out[name] = round(ot[key] / greedy[key], 3) if greedy[key] else None
+        if ot.get("mission_time_s") and greedy.get("mission_time_s"):
+            out["ratio_mission_time"] = round(ot["mission_time_s"] / greedy["mission_time_s"], 3)
+    return out
+
+
+def results_document(mission: Mission, runs: Sequence[StrategyRun], extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The whole results.json document."""
+    strategies = {run.strategy: strategy_summary(mission, run) for run in runs}
+    return {
+        "format": "swarmot-run-results/1",
+        "mission": {
+            "name": mission.name, "id": mission.id, "source": mission.source,
+            "home": {"lat": mission.home.lat, "lon": mission.home.lon, "alt": mission.home.alt},
+            "drones": [d.id for d in mission.drones],
+            "waypoints": mission_waypoints(mission),
+            "acceptance_radius_m": mission.acceptance_radius_m,
+        },
+        **(dict(extra) if extra else {}),
+        "strategies": strategies,
+        "comparison": comparison(strategies),
+        "complete": bool(strategies) and all(s["complete"] for s in strategies.values()),
+    }
+
+
+# --------------------------------------------------------------------------- Table I
+
+
+def _m(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f} m"
+
+
+def _s(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f} s"
+
+
+def table_one(results: Mapping[str, Any]) -> str:
+    """The paper's Table I for this run's world, plus mission times and chemical finds."""
+    strategies: Mapping[str, Any] = results.get("strategies", {})
+    order = [s for s in ("greedy", "ot") if s in strategies] + [s for s in strategies if s not in ("greedy", "ot")]
+    if not order:
+        return "no strategy was flown"
+    drones = sorted({int(d) for s in order for d in strategies[s]["drones"]})
+    title = STRATEGY_TITLES
+    col = 11
+    head1 = f"{'':<10}" + f"{'between waypoints':^{col * len(order)}}" + "  " + f"{'flown in total':^{col * len(order)}}"
+    head2 = f"{'UAV':<10}" + "".join(f"{title.get(s, s):>{col}}" for s in order) + "  " + \
+            "".join(f"{title.get(s, s):>{col}}" for s in order)
+    lines = [f"Table I: distance travelled per UAV ({results.get('mission', {}).get('name', '')}; "
+             "simulator ground truth, horizontal)", head1, head2, "-" * len(head2)]
+    for d in drones:
+        cells_b = "".join(f"{_m(strategies[s]['drones'].get(str(d), {}).get('between_waypoints_m')):>{col}}" for s in order)
+        cells_f = "".join(f"{_m(strategies[s]['drones'].get(str(d), {}).get('distance_m')):>{col}}" for s in order)
+        lines.append(f"{d:<10}{cells_b}  {cells_f}")
+    lines.append("-" * len(head2))
+    tot_b = "".join(f"{_m(strategies[s]['total_between_waypoints_m']):>{col}}" for s in order)
+    tot_f = "".join(f"{_m(strategies[s]['total_distance_m']):>{col}}" for s in order)
+    lines.append(f"{'Total':<10}{tot_b}  {tot_f}")
+    comp = results.get("comparison", {})
+    if "ratio_between_waypoints" in comp:
+        rb, rf = comp.get("ratio_between_waypoints"), comp.get("ratio_flown")
+        lines.append(f"OT/greedy: {rb if rb is None else f'{rb:.2f}'} between waypoints, "
+                     f"{rf if rf is None else f'{rf:.2f}'} flown in total "
+                     f"(paper: 346 m / 426 m = {PAPER_RATIO:.2f})")
+    lines.append("")
+    lines.append("Mission time (first take-off to last touch-down): " + ", ".join(
+        f"{title.get(s, s)} {_s(strategies[s]['mission_time_s'])}"
+        + ("" if strategies[s]["complete"] else " (INCOMPLETE)") for s in order))
+    lines.append("Chemical found (seconds after first take-off):")
+    chem = results.get("mission", {}).get("waypoints", [])
+    names = {w["id"]: w["name"] for w in chem}
+    expected = [w["id"] for w in chem if w.get("chemical")]
+    found_ids = sorted({f["waypoint"] for s in order for f in strategies[s]["chemical_finds"]} | set(expected))
+    if not found_ids:
+        lines.append("  none")
+    for wp in found_ids:
+        cells = []
+        for s in order:
+            find = next((f for f in strategies[s]["chemical_finds"] if f["waypoint"] == wp), None)
+            cells.append(f"{title.get(s, s)} " + ("not found" if find is None
+                                                  else f"{_s(find['t_s'])} by UAV {find['drone']}"))
+        lines.append(f"  {names.get(wp, f'WP{wp}'):<6} " + ";  ".join(cells))
+    for s in order:
+        st = strategies[s]
+        if st["unvisited"]:
+            lines.append(f"{title.get(s, s)}: waypoints not visited: {', '.join(map(str, st['unvisited']))}")
+        for err in st["errors"]:
+            lines.append(f"{title.get(s, s)}: {err}")
+    return "\n".join(lines)

@@ -1,0 +1,570 @@
+"""`swarmot run` orchestration: for each strategy, one simulator process hosting every drone,
+one companion process per drone, a passive swarm listener and the simulator's control port
+for progress; then ground truth, logs and reports into the output directory.
+
+The pure parts live elsewhere (`report`, `progress`, `observer.SwarmObserver`, `maps`); this
+module is the shell that owns processes, sockets, files and the clock.
+
+Stopping order matters and is the same for a finished run, a timeout and Ctrl-C: companions
+first (SIGINT: they command RTL / land and exit), then wait for the drones to touch down,
+then the simulator (SIGINT: it flushes truth and tlog files), then SIGKILL for anything left.
+A second Ctrl-C skips the waiting.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import math
+import os
+import shlex
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, TextIO
+
+import swarmot
+from sitl.control import send_command
+from sitl.truth import load as load_truth
+from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
+from swarmot.mission.summary import waypoints_in_sources
+from swarmot.runner import report
+from swarmot.runner.maps import draw_maps
+from swarmot.runner.observer import SwarmListener, SwarmObserver
+from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text
+from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
+from swarmot.swarm.keys import load_key
+
+STRATEGIES = ("ot", "greedy")
+MAX_CRUISE = 30.0  # the mission schema's limit
+SIM_READY = "swarmot-sitl: ready"
+LOOP_S = 0.1
+STATUS_EVERY_S = 1.0
+
+
+class RunError(RuntimeError):
+    """A run cannot go on (simulator failed, ports, files); one line for the user."""
+
+
+@dataclass
+class RunOptions:
+    mission_path: Path
+    strategies: tuple[str, ...] = STRATEGIES
+    speed: float | None = None  # cruise m/s override
+    speed_up: float | None = None  # factor for speeds and rates; dwell divided by it
+    dwell: float | None = None
+    out_dir: Path = Path("runs")
+    timeout_s: float | None = None
+    key_file: Path | None = None
+    companion_command: list[str] | None = None
+    swarm_address: str | None = None
+    maps: bool = True
+    land_wait_s: float = 90.0
+    sim_ready_timeout_s: float = 15.0
+    stream: TextIO = field(default_factory=lambda: sys.stdout)
+    err: TextIO = field(default_factory=lambda: sys.stderr)
+    tty: bool | None = None
+
+
+@dataclass(frozen=True)
+class FlightSettings:
+    """What actually flies: mission values after --speed / --speed-up / --dwell."""
+
+    cruise_m_s: float
+    dwell_s: float
+    climb_m_s: float
+    descent_m_s: float
+    land_m_s: float
+    accel_m_s2: float
+    factor: float
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+def flight_settings(mission: Mission, speed: float | None, speed_up: float | None, dwell: float | None) -> FlightSettings:
+    """Pure: the speeds and dwell to fly. `speed_up` scales cruise, climb, descent and landing
+    speeds and acceleration, and divides the dwell (not below 1 s, so a 2 Hz sensor still has
+    a fresh sample); `speed` and `dwell` set those two directly and win over the factor."""
+    f = float(speed_up) if speed_up else 1.0
+    if not (0 < f <= 20):
+        raise ValueError(f"--speed-up must be within 0..20, got {speed_up}")
+    cruise = speed if speed is not None else mission.cruise_speed_m_s * f
+    if not 0 < cruise:
+        raise ValueError(f"--speed must be positive, got {cruise}")
+    cruise = min(cruise, MAX_CRUISE)
+    if dwell is None:
+        dwell = mission.dwell_s if f == 1 else min(mission.dwell_s, max(mission.dwell_s / f, 1.0))
+    if dwell < 0:
+        raise ValueError(f"--dwell must not be negative, got {dwell}")
+    return FlightSettings(cruise_m_s=round(cruise, 3), dwell_s=round(dwell, 3), climb_m_s=round(3.0 * f, 3),
+                          descent_m_s=round(1.5 * f, 3), land_m_s=round(0.7 * f, 3),
+                          accel_m_s2=round(max(3.0, 3.0 * f), 3), factor=f)
+
+
+def mission_timeout(mission: Mission, fs: FlightSettings) -> float:
+    """Pure: a generous limit for one strategy's flight (seconds).
+
+    An upper bound on the survey work (every waypoint flown to from home and back, shared by
+    the drones), each drone's share of dwells plus slack, take-off and landing, doubled, plus
+    a minute for start-up (MAVSDK discovery, allocator convergence).
+    """
+    n = max(1, len(mission.drones))
+    m = len(mission.waypoints)
+    legs = sum(2.0 * math.hypot(w.east, w.north) for w in mission.waypoints) / n / fs.cruise_m_s
+    dwells = math.ceil(m / n) * (fs.dwell_s + 3.0)
+    vertical = mission.altitude_m / fs.climb_m_s + mission.altitude_m / fs.descent_m_s + 15.0
+    return round(60.0 + 2.0 * (legs + dwells + vertical), 1)
+
+
+def default_out_dir(base: Path = Path("runs")) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = base / stamp
+    k = 2
+    while out.exists():
+        out = base / f"{stamp}-{k}"
+        k += 1
+    return out
+
+
+def _child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    root = str(Path(swarmot.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def default_companion_command() -> list[str]:
+    return [sys.executable, "-m", "swarmot", "companion"]
+
+
+def companion_available() -> bool:
+    try:
+        return importlib.util.find_spec("swarmot.cli.companion") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+class Interrupts:
+    """Counts SIGINT / SIGTERM while installed; the run polls it instead of unwinding."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._old: dict[int, Any] = {}
+
+    def _handle(self, signum, frame) -> None:
+        self.count += 1
+
+    def __enter__(self) -> "Interrupts":
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread
+                pass
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def _sleep(seconds: float, interrupts: Interrupts, at_least: int = 1) -> bool:
+    """Sleep unless interrupted `at_least` times; True if the sleep was cut short."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if interrupts.count >= at_least:
+            return True
+        time.sleep(min(0.05, max(0.0, end - time.monotonic())))
+    return interrupts.count >= at_least
+
+
+# --------------------------------------------------------------------------- one strategy
+
+
+class StrategyFlight:
+    """One strategy: simulator + companions + listener, from start to collected results."""
+
+    def __init__(self, mission: Mission, strategy: str, options: RunOptions, fs: FlightSettings,
+                 out: Path, key_file: Path, key: bytes, interrupts: Interrupts, printer: ProgressPrinter) -> None:
+        self.mission = mission
+        self.strategy = strategy
+        self.options = options
+        self.fs = fs
+        self.dir = out / strategy
+        self.key_file = key_file
+        self.key = key
+        self.interrupts = interrupts
+        self.printer = printer
+        self.ids = [d.id for d in mission.drones]
+        self.sim: Child | None = None
+        self.companions: dict[int, Child] = {}
+        self.listener: SwarmListener | None = None
+        self.observer = SwarmObserver(key, mission.id)
+        self.status: dict[int, dict] = {}
+        self.result = report.StrategyRun(strategy, {i: report.DroneRun(i) for i in self.ids})
+        self.timeout_s = options.timeout_s or mission_timeout(mission, fs)
+        self.result.timeout_s = self.timeout_s
+        self._reported_exit: set[int] = set()
+        self._arrivals_printed = 0
+        self._stop_mark = 10**9
+
+    def log(self, text: str) -> None:
+        self.printer.event(f"[{self.strategy}] {text}")
+
+    # -- setup ------------------------------------------------------------------------------
+
+    def _ports(self) -> tuple[int, int, int]:
+        first, last = min(self.ids), max(self.ids)
+        hosted = list(range(first, last + 1))
+        base = pick_ports(hosted)  # base + id for every hosted vehicle
+        taken = {base + i for i in hosted}
+        control = pick_ports([0], avoid=taken)
+        swarm = pick_ports([0], avoid=taken | {control})
+        return base, control, swarm
+
+    def _swarm_address(self) -> str:
+        if self.options.swarm_address:
+            return self.options.swarm_address
+        import ipaddress
+
+        addr = ipaddress.ip_address(self.mission.swarm.address)
+        if addr.is_loopback or addr.is_multicast:
+            return self.mission.swarm.address
+        self.log(f"swarm address {addr} is not on this host; simulated run uses 127.255.255.255")
+        return "127.255.255.255"
+
+    def _write_inputs(self, swarm_address: str, swarm_port: int) -> tuple[Path, Path]:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        swarm = dataclasses.replace(self.mission.swarm, address=swarm_address, port=swarm_port,
+                                    key_file=self.key_file.resolve(), key=self.key)
+        flown = dataclasses.replace(self.mission, cruise_speed_m_s=self.fs.cruise_m_s, dwell_s=self.fs.dwell_s,
+                                    strategy=self.strategy, swarm=swarm)
+        mission_file = self.dir / "mission.toml"
+        mission_file.write_text(mission_toml(flown, self.dir), encoding="utf-8")
+        load_mission(mission_file)  # what the companions get must load
+        scenario = self.dir / "scenario.toml"
+        scenario.write_text(world_scenario_toml(self.mission), encoding="utf-8")
+        return mission_file, scenario
+
+    def _start_sim(self, base: int, control: int, scenario: Path) -> None:
+        first, last = min(self.ids), max(self.ids)
+        home = self.mission.home
+        starts = {d.start_percent for d in self.mission.drones}
+        argv = [sys.executable, "-m", "sitl", "--vehicles", str(last - first + 1), "--first-id", str(first),
+                "--home", f"{home.lat!r},{home.lon!r},{home.alt!r}", "--base-port", str(base),
+                "--control-port", str(control), "--speed", str(self.fs.cruise_m_s),
+                "--climb-rate", str(self.fs.climb_m_s), "--descent-rate", str(self.fs.descent_m_s),
+                "--land-speed", str(self.fs.land_m_s), "--accel", str(self.fs.accel_m_s2),
+                "--rtl-alt", str(self.mission.altitude_m), "--scenario", str(scenario),
+                "--truth-dir", str(self.dir / "truth"), "--tlog-dir", str(self.dir / "tlog")]
+        if len(starts) == 1:
+            argv += ["--battery-start", str(starts.pop())]
+        if self.fs.factor > 1:
+            argv += ["--disarm-after-land", "1.0"]
+        logs = self.dir / "logs"
+        self.sim = Child("simulator", argv, logs / "sitl.stdout", logs / "sitl.stderr", env=_child_env()).start()
+        deadline = time.monotonic() + self.options.sim_ready_timeout_s
+        while True:
+            if SIM_READY in self.sim.stdout_text():
+                self.result.sim_start = time.time()
+                break
+            if self.sim.poll() is not None:
+                tail = self.sim.stderr_tail(3) or f"exit code {self.sim.returncode}"
+                raise RunError(f"simulator failed to start: {tail.splitlines()[-1]}")
+            if time.monotonic() > deadline or self.interrupts.count:
+                self.sim.stop(signal.SIGINT, 3.0, 2.0)
+                if self.interrupts.count:
+                    raise KeyboardInterrupt
+                raise RunError(f"simulator did not report ready within {self.options.sim_ready_timeout_s:g} s")
+            time.sleep(0.05)
+        for d in self.mission.drones:
+            if len({x.start_percent for x in self.mission.drones}) > 1 and d.start_percent != 100.0:
+                reply = send_command(control, d.id, "battery", percent=d.start_percent)
+                if not reply.get("ok"):
+                    raise RunError(f"simulator refused battery {d.start_percent}% for drone {d.id}: {reply.get('error')}")
+        self.result.files["simulator"] = {"stdout": "logs/sitl.stdout", "stderr": "logs/sitl.stderr"}
+
+    def _start_companions(self, base: int, mission_file: Path, swarm_address: str, swarm_port: int) -> None:
+        command = self.options.companion_command or default_companion_command()
+        logs = self.dir / "logs"
+        for drone in self.ids:
+            argv = [*command, "--id", str(drone), "--connect", f"udpin://127.0.0.1:{base + drone}",
+                    "--mission", str(mission_file.resolve()), "--swarm", f"{swarm_address}:{swarm_port}",
+                    "--key", str(self.key_file.resolve()), "--log", str((logs / f"companion_{drone}.jsonl").resolve()),
+                    "--strategy", self.strategy, "--speed", str(self.fs.cruise_m_s)]
+            self.companions[drone] = Child(f"companion {drone}", argv, logs / f"companion_{drone}.stdout",
+                                           logs / f"companion_{drone}.stderr", env=_child_env()).start()
+        self.result.launched_at = time.time()
+
+    # -- flight -----------------------------------------------------------------------------
+
+    def _poll_status(self, control: int) -> None:
+        for drone in self.ids:
+            try:
+                reply = send_command(control, drone, "status", timeout=0.3)
+            except (TimeoutError, OSError, ValueError):
+                self.status.pop(drone, None)
+                continue
+            if reply.get("ok"):
+                self.status[drone] = reply.get("state", {})
+
+    def _rows(self) -> list[DroneRow]:
+        targets = self.observer.targets()
+        dropped = set(self.observer.dropped())
+        rows = []
+        for drone in self.ids:
+            s = self.status.get(drone)
+            child = self.companions.get(drone)
+            code = None if child is None else child.poll()
+            companion = "starting" if child is None else "running" if code is None else f"exit {code}"
+            if code is None and drone in dropped:
+                companion = "dropped out"
+            rows.append(DroneRow(drone, mode=s.get("mode") if s else None, armed=s.get("armed") if s else None,
+                                 in_air=s.get("in_air") if s else None,
+                                 battery_pct=s.get("battery_pct") if s else None, target=targets.get(drone),
+                                 visited=self.observer.visited_count(drone), companion=companion))
+        return rows
+
+    def _header(self) -> Header:
+        start = self.result.launched_at or time.time()
+        return Header(self.strategy, time.time() - start, len(self.observer.visited()), len(self.mission.waypoints),
+                      self.timeout_s)
+
+    def _print_new_arrivals(self) -> None:
+        names = {w.id: w.name for w in self.mission.waypoints}
+        start = self.result.launched_at or time.time()
+        while self._arrivals_printed < len(self.observer.arrivals):
+            a = self.observer.arrivals[self._arrivals_printed]
+            self._arrivals_printed += 1
+            reading = "no reading" if a.reading is None else f"reading {a.reading:g}"
+            self.log(f"{a.t - start:6.1f} s  UAV {a.drone} arrived at {names.get(a.waypoint, a.waypoint)}, {reading}")
+
+    def _check_companions(self) -> None:
+        for drone, child in self.companions.items():
+            code = child.poll()
+            if code is None or drone in self._reported_exit:
+                continue
+            self._reported_exit.add(drone)
+            if code == 0:
+                self.log(f"UAV {drone}: companion finished (landed)")
+                continue
+            tail = child.stderr_tail(6)
+            self.result.drones[drone].stderr_tail = tail
+            last = tail.splitlines()[-1] if tail else "(no stderr)"
+            self.result.errors.append(f"companion {drone} exited with code {code}: {last}")
+            self.log(f"UAV {drone}: companion exited with code {code}: {last}")
+
+    def _fly(self, control: int) -> None:
+        deadline = time.monotonic() + self.timeout_s
+        next_status = 0.0
+        while True:
+            now = time.monotonic()
+            if self.listener is not None:
+                self.listener.poll(time.time())
+            self._print_new_arrivals()
+            self._check_companions()
+            if self.interrupts.count:
+                self.result.interrupted = True
+                self.log("interrupted: telling the companions to land (Ctrl-C again to stop at once)")
+                return
+            if all(c.poll() is not None for c in self.companions.values()):
+                return
+            if self.sim is not None and self.sim.poll() is not None:
+                tail = self.sim.stderr_tail(3)
+                self.result.errors.append(f"simulator exited with code {self.sim.returncode} during the flight"
+                                          + (f": {tail.splitlines()[-1]}" if tail else ""))
+                self.log(self.result.errors[-1])
+                return
+            if now > deadline:
+                self.result.timed_out = True
+                unvisited = [w.id for w in self.mission.waypoints if w.id not in self.observer.visited()]
+                msg = (f"timeout after {self.timeout_s:.0f} s; waypoints not visited: "
+                       f"{', '.join(map(str, unvisited)) or 'none'}")
+                self.result.errors.append(msg)
+                self.log(msg)
+                return
+            if now >= next_status:
+                next_status = now + STATUS_EVERY_S
+                self._poll_status(control)
+                self.printer.update(self._header(), self._rows(), now)
+            time.sleep(LOOP_S)
+
+    def _wait_landed(self, control: int) -> None:
+        """After the companions are gone: wait for drones whose companion landed them or was
+        told to (not for a crashed companion's drone, which nobody commands any more)."""
+        waiting = [d for d, c in self.companions.items() if c.returncode == 0 or self.result.interrupted
+                   or self.result.timed_out]
+        if not waiting:
+            return
+        deadline = time.monotonic() + self.options.land_wait_s
+        announced = False
+        while time.monotonic() < deadline:
+            if self.listener is not None:
+                self.listener.poll(time.time())
+            self._poll_status(control)
+            flying = [d for d in waiting if self.status.get(d, {}).get("in_air")]
+            if not flying:
+                return
+            if not announced:
+                announced = True
+                self.log(f"waiting for UAV {', '.join(map(str, flying))} to land"
+                         + (" (Ctrl-C again to stop now)" if self.interrupts.count else ""))
+            self.printer.update(self._header(), self._rows(), time.monotonic())
+            if _sleep(0.5, self.interrupts, at_least=self._stop_mark + 1):
+                self.result.interrupted = True
+                return
+
+    def execute(self) -> report.StrategyRun:
+        base, control, swarm_port = self._ports()
+        swarm_address = self._swarm_address()
+        mission_file, scenario = self._write_inputs(swarm_address, swarm_port)
+        self.result.settings = {"base_port": base, "control_port": control, "swarm": f"{swarm_address}:{swarm_port}",
+                                **self.fs.as_dict()}
+        try:
+            self.log(f"simulator: {len(self.ids)} drone(s), cruise {self.fs.cruise_m_s:g} m/s, "
+                     f"dwell {self.fs.dwell_s:g} s; limit {self.timeout_s:.0f} s")
+            self._start_sim(base, control, scenario)
+            try:
+                self.listener = SwarmListener(self.observer, swarm_address, swarm_port)
+            except OSError as exc:
+                raise RunError(f"cannot listen on swarm port {swarm_address}:{swarm_port}: {exc.strerror or exc}") from None
+            self._start_companions(base, mission_file, swarm_address, swarm_port)
+            self._fly(control)
+            self._stop_mark = self.interrupts.count
+            live = [c for c in self.companions.values() if c.running]
+            if live:
+                stop_all(live, signal.SIGINT, grace_s=15.0, term_s=3.0, hurry=self._hurry)
+                self._check_companions()
+            if not self._hurry():
+                self._wait_landed(control)
+        except KeyboardInterrupt:
+            self.result.interrupted = True
+        finally:
+            self._shutdown()
+        return self.result
+
+    def _hurry(self) -> bool:
+        """True once Ctrl-C was pressed (again) after stopping began: skip the waiting."""
+        return self.interrupts.count > self._stop_mark
+
+    def _shutdown(self) -> None:
+        stop_all(list(self.companions.values()), signal.SIGINT, grace_s=10.0, term_s=2.0, hurry=self._hurry)
+        if self.listener is not None:
+            self.listener.poll(time.time())
+            self.listener.close()
+        if self.sim is not None:
+            self.sim.stop(signal.SIGINT, grace_s=5.0, term_s=2.0)  # SIGINT: flush truth and tlog
+        self.result.ended_at = time.time()
+        self._collect()
+
+    def _collect(self) -> None:
+        self.result.visits = [report.Visit(a.drone, a.waypoint, a.t, a.reading) for a in self.observer.arrivals]
+        files: dict[str, Any] = {"mission": "mission.toml", "scenario": "scenario.toml", "drones": {}}
+        for drone in self.ids:
+            d = self.result.drones[drone]
+            truth = self.dir / "truth" / f"vehicle_{drone}.jsonl"
+            d.truth = load_truth(truth) if truth.exists() else []
+            log = self.dir / "logs" / f"companion_{drone}.jsonl"
+            d.log_events = report.read_jsonl(log)
+            child = self.companions.get(drone)
+            d.exit_code = None if child is None else child.returncode
+            if child is not None and d.exit_code not in (0, None) and not d.stderr_tail:
+                d.stderr_tail = child.stderr_tail(6)
+            files["drones"][str(drone)] = {
+                "truth": f"truth/vehicle_{drone}.jsonl", "tlog": f"tlog/vehicle_{drone}.tlog",
+                "log": f"logs/companion_{drone}.jsonl", "stderr": f"logs/companion_{drone}.stderr"}
+        self.result.files = {k: (v if not isinstance(v, str) else f"{self.strategy}/{v}") for k, v in files.items()}
+        self.result.files["drones"] = {k: {n: f"{self.strategy}/{p}" for n, p in v.items()}
+                                       for k, v in files["drones"].items()}
+        self.result.files["observer"] = {"accepted": self.observer.accepted, "rejected": dict(self.observer.rejected)}
+
+
+# --------------------------------------------------------------------------- whole run
+
+
+def write_outputs(mission: Mission, runs: list[report.StrategyRun], out: Path, fs: FlightSettings,
+                  maps: bool) -> dict[str, Any]:
+    doc = report.results_document(mission, runs, {"settings": fs.as_dict()})
+    if maps and runs:
+        panels = {r.strategy: {d: report.truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in runs}
+        distances = {s: {int(d): v["distance_m"] for d, v in doc["strategies"][s]["drones"].items()}
+                     for s in doc["strategies"]}
+        chemical = {w.id for w in waypoints_in_sources(mission)}
+        for s in doc["strategies"].values():
+            chemical |= {f["waypoint"] for f in s["chemical_finds"]}
+        sources = [{"east": s.east, "north": s.north, "radius_m": s.radius_m} for s in mission.world.sources]
+        try:
+            draw_maps(out / "maps.png", doc["mission"]["waypoints"], panels, sorted(chemical), sources, distances,
+                      title=f"{mission.name}: flown paths (simulator ground truth)")
+            doc["files"] = {"maps": "maps.png"}
+        except Exception as exc:  # a drawing problem must not lose the results
+            doc["files"] = {"maps_error": str(exc)}
+    (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return doc
+
+
+def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) -> int:
+    """Fly the mission with each strategy; returns the exit code (0 complete, 1 incomplete,
+    130 interrupted). User errors raise ValueError / RunError with one-line messages."""
+    mission = load_mission(options.mission_path)
+    key_file = options.key_file or mission.swarm.key_file
+    if key_file is None:
+        raise RunError(f"{mission.source}: swarm.key_file is not set; give --key FILE "
+                       "(see missions/README.md, 'Keys')")
+    key = load_key(key_file)
+    if options.companion_command is None and not companion_available():
+        raise RunError("this swarmot has no companion (swarmot.cli.companion); "
+                       "install a version with `swarmot companion` or pass --companion-command")
+    fs = flight_settings(mission, options.speed, options.speed_up, options.dwell)
+    out = options.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    printer = ProgressPrinter(options.stream, tty=options.tty)
+    printer.event(f"swarmot run: mission {mission.name!r} ({mission.source}), {len(mission.drones)} drones x "
+                  f"{len(mission.waypoints)} waypoints, strategies {', '.join(options.strategies)}; output {out}")
+    runs: list[report.StrategyRun] = []
+    fatal: str | None = None
+    with Interrupts() as interrupts:
+        for strategy in options.strategies:
+            if interrupts.count:
+                break
+            flight = StrategyFlight(mission, strategy, options, fs, out, Path(key_file), key, interrupts, printer)
+            try:
+                runs.append(flight.execute())
+            except (RunError, ProcessError, OSError, ValueError) as exc:
+                fatal = str(exc) if not isinstance(exc, OSError) else f"{exc.strerror or exc}"
+                runs.append(flight.result)
+                flight.result.errors.append(fatal)
+                break
+            printer.finish()
+            write_outputs(mission, runs, out, fs, maps=False)  # partial results survive a later crash
+        doc = write_outputs(mission, runs, out, fs, options.maps)
+    printer.finish()
+    table = report.table_one(doc)
+    (out / "table1.txt").write_text(table + "\n", encoding="utf-8")
+    if on_table is not None:
+        on_table(table)
+    else:
+        options.stream.write("\n" + table + "\n")
+        options.stream.write(f"\nresults: {out / 'results.json'}" + (f", maps: {out / 'maps.png'}" if options.maps else "")
+                             + "\n")
+        options.stream.flush()
+    if fatal is not None:
+        raise RunError(fatal)
+    if interrupts.count:
+        return 130
+    return 0 if doc["complete"] else 1
+
+
+def parse_command(text: str) -> list[str]:
+    argv = shlex.split(text)
+    if not argv:
+        raise ValueError("--companion-command must not be empty")
+    return argv
+
+
+__all__ = ["RunOptions", "RunError", "run_all", "flight_settings", "mission_timeout", "tail_text",
+           "default_out_dir", "parse_command", "STRATEGIES"]
