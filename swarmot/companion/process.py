@@ -167,6 +167,14 @@ class Companion:
         while loop.time() < end:
             self._dispatch(self.core.on_tick(loop.time()))
             await asyncio.sleep(TICK_PERIOD_S)
+        state = self.core.node.state
+        self.journal.write("final_state", {
+            "visited": sorted(state.visited()),
+            "arrivals": {str(w): {str(d): raw for d, raw in by.items()} for w, by in state.arrivals().items()},
+            "members": {str(d): repr(s) for d, s in state.members().items()},
+            "rejections": dict(self.core.node.rejections),
+            "allocator_iterations": self.core.planner.iterations,
+        })
         self.journal.write("exit", {"code": self._exit.code, "reason": self._exit.reason})
 
     # --- actions -------------------------------------------------------------------------------

@@ -1,0 +1,177 @@
+"""A whole swarm on loopback for end-to-end tests: one simulator process, one companion each.
+
+Real processes, real MAVSDK, real UDP. The mission is the bundled default with a shorter dwell
+and a faster simulator so a full survey takes well under a minute.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from swarmot.mission import load_mission
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_MISSION = REPO / "missions" / "default.toml"
+SPEED = 20.0
+
+
+def _free(port: int) -> bool:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind(("0.0.0.0", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
+
+
+def free_ports(count: int) -> int:
+    rng = random.Random(os.getpid() ^ time.monotonic_ns())
+    for _ in range(500):
+        base = rng.randrange(21000, 59000)
+        if all(_free(base + k) for k in range(count)):
+            return base
+    raise RuntimeError("no free UDP port block")
+
+
+def fast_mission(tmp: Path, source: Path = DEFAULT_MISSION, **replace: str) -> Path:
+    """A copy of `source` with a short dwell and low altitude, key path made absolute."""
+    text = source.read_text()
+    text = re.sub(r"(?m)^dwell_s = .*$", "dwell_s = 0.5", text)
+    text = re.sub(r"(?m)^altitude_m = .*$", "altitude_m = 8.0", text)
+    text = re.sub(r'(?m)^key_file = "(.*)"$', lambda m: f'key_file = "{(source.parent / m.group(1)).as_posix()}"', text)
+    for key, value in replace.items():
+        text = re.sub(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
+    path = tmp / "mission.toml"
+    path.write_text(text)
+    return path
+
+
+class SwarmRun:
+    """Start with `start()`, then `wait()`; `records(i)` reads companion i's log."""
+
+    def __init__(self, tmp: Path, mission_path: Path, *, companion_args: tuple[str, ...] = ()) -> None:
+        self.tmp = tmp
+        self.mission_path = mission_path
+        self.mission = load_mission(mission_path)
+        self.ids = [d.id for d in self.mission.drones]
+        n = max(self.ids)
+        self.base = free_ports(n + 4)
+        self.control_port = self.base + n + 1
+        self.swarm_port = self.base + n + 2
+        self.companion_args = companion_args
+        self.sim: subprocess.Popen | None = None
+        self.companions: dict[int, subprocess.Popen] = {}
+        self.truth_dir = tmp / "truth"
+
+    def start(self) -> "SwarmRun":
+        scenario = self.tmp / "scenario.toml"
+        from swarmot.mission import world_scenario_toml
+
+        scenario.write_text(world_scenario_toml(self.mission))
+        home = self.mission.home
+        self.sim = subprocess.Popen(
+            [sys.executable, "-m", "sitl", "--vehicles", str(len(self.ids)), "--first-id", str(min(self.ids)),
+             "--home", f"{home.lat},{home.lon},{home.alt}", "--base-port", str(self.base),
+             "--control-port", str(self.control_port), "--speed", str(SPEED), "--accel", "20",
+             "--climb-rate", "8", "--descent-rate", "8", "--land-speed", "5",
+             "--scenario", str(scenario), "--truth-dir", str(self.truth_dir), "--quiet"],
+            cwd=REPO, stdout=subprocess.DEVNULL, stderr=open(self.tmp / "sitl.err", "w"))
+        for drone in self.ids:
+            self.start_companion(drone)
+        return self
+
+    def start_companion(self, drone: int) -> subprocess.Popen:
+        err = open(self.tmp / f"companion{drone}.err", "a")
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "swarmot", "companion", "--id", str(drone),
+             "--connect", f"udpin://127.0.0.1:{self.base + drone}", "--mission", str(self.mission_path),
+             "--swarm", f"127.255.255.255:{self.swarm_port}", "--log", str(self.log_path(drone)),
+             "--speed", str(SPEED), "--max-mission-time", "150", *self.companion_args],
+            cwd=REPO, stdout=subprocess.DEVNULL, stderr=err)
+        self.companions[drone] = proc
+        return proc
+
+    def log_path(self, drone: int) -> Path:
+        return self.tmp / f"drone{drone}.jsonl"
+
+    def records(self, drone: int) -> list[dict]:
+        path = self.log_path(drone)
+        if not path.exists():
+            return []
+        out = []
+        for line in path.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                pass
+        return out
+
+    def wait_for(self, predicate, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.2)
+        raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+
+    def arrivals_sent(self, drone: int) -> list[int]:
+        return [r["waypoint"] for r in self.records(drone)
+                if r["kind"] == "report_sent" and r.get("report") == "Arrived"]
+
+    def control(self, vehicle: int, action: str, **kw) -> dict:
+        from sitl.control import send_command
+
+        return send_command(self.control_port, vehicle, action, **kw)
+
+    def wait(self, timeout: float = 150.0) -> dict[int, int]:
+        deadline = time.monotonic() + timeout
+        codes = {}
+        for drone, proc in self.companions.items():
+            try:
+                codes[drone] = proc.wait(max(deadline - time.monotonic(), 0.1))
+            except subprocess.TimeoutExpired:
+                codes[drone] = None
+        return codes
+
+    def stop(self) -> None:
+        for proc in list(self.companions.values()) + ([self.sim] if self.sim else []):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in list(self.companions.values()) + ([self.sim] if self.sim else []):
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+    def stderr(self, drone: int) -> str:
+        return (self.tmp / f"companion{drone}.err").read_text()
+
+    def assert_mission_complete(self, codes: dict[int, int | None]) -> None:
+        """Every waypoint visited exactly once; every surviving log knows every reading."""
+        assert all(c == 0 for c in codes.values()), (codes, {d: self.stderr(d)[-2000:] for d in codes})
+        waypoints = sorted(w.id for w in self.mission.waypoints)
+        visits = sorted(w for d in self.ids for w in self.arrivals_sent(d))
+        assert visits == waypoints, f"visits {visits}"
+        readings = {}
+        for d in self.ids:
+            for r in self.records(d):
+                if r["kind"] == "report_sent" and r.get("report") == "Arrived":
+                    readings[str(r["waypoint"])] = {str(d): r["reading"]}
+        for d in self.ids:
+            final = [r for r in self.records(d) if r["kind"] == "final_state"][-1]
+            assert final["visited"] == waypoints
+            for wp, by in readings.items():
+                for drone, raw in by.items():
+                    assert final["arrivals"][wp][drone] == raw, (d, wp, drone)
