@@ -211,6 +211,7 @@ class CompanionCore:
         self._link_lost = False
         self._flown_first_hop = False
         self._resumed = False
+        self._last_sent_at = -math.inf
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -303,8 +304,8 @@ class CompanionCore:
             if t.armed:
                 out += self._set_phase(Phase.TAKEOFF, now)
                 out += self._send(Takeoff(self.settings.altitude_m), now)
-            else:
-                out += self._send(Arm(), now)
+            elif now - self._last_sent_at >= 2 * self.settings.command_retry_s:
+                out += self._send(Arm(), now)  # accepted but not armed yet: ask again, not at once
         elif phase is Phase.TAKEOFF:
             if t.in_air and t.relative_alt >= 0.9 * self.settings.altitude_m:
                 out += self._set_phase(Phase.DECIDING, now)
@@ -509,6 +510,7 @@ class CompanionCore:
 
     def _send(self, command: VehicleCommand, now: float) -> list[Action]:
         self._pending = _Pending(command, now)
+        self._last_sent_at = now
         return [Record("command", {"command": _describe(command)}), Command(command)]
 
     def _set_phase(self, phase: Phase, now: float) -> list[Action]:

@@ -1,0 +1,220 @@
+"""The decision core without I/O: scripted telemetry, peers' datagrams and time in, actions out."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from swarmot.companion.core import (
+    Arm, Broadcast, Command, CommandDone, CompanionCore, CoreSettings, Exit, Goto, Phase, Record,
+    ReturnToLaunch, Takeoff, Telemetry,
+)
+from swarmot.companion.journal import Journal, recover, report_from_record
+from swarmot.companion.planner import Planner
+from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.swarm import Arrived, Heading, Join, NO_READING, SequenceSource, SwarmNode, encode
+
+KEY = b"k" * 32
+HOME = GeoPoint(41.39, -73.957, 55.0)
+FRAME = LocalFrame(HOME)
+WAYPOINTS = {1: (0.0, 50.0), 2: (50.0, 50.0), 3: (-50.0, 50.0), 4: (0.0, 80.0)}
+
+
+def make_core(drone=1, first_hop=1, **settings) -> CompanionCore:
+    node = SwarmNode(drone, mission=7, key=KEY, sequence=SequenceSource(boot_ms=1))
+    planner = Planner(WAYPOINTS, {}, home=(0.0, 0.0))
+    base = dict(altitude_m=10.0, dwell_s=1.0, reading_timeout_s=1.0, decide_timeout_s=0.5)
+    return CompanionCore(drone, node, planner, FRAME, first_hop, CoreSettings(**{**base, **settings}))
+
+
+def at(east, north, *, alt=10.0, in_air=True, armed=True, battery=90.0) -> Telemetry:
+    g = FRAME.to_geo(east, north, alt)
+    return Telemetry(g.lat, g.lon, g.alt, alt, in_air, armed, battery, True, HOME)
+
+
+def commands(actions) -> list:
+    return [a.command for a in actions if isinstance(a, Command)]
+
+
+def ok(core, actions, now):
+    """Acknowledge every command in `actions` (as a compliant vehicle would)."""
+    out = []
+    for c in commands(actions):
+        out += core.on_command_done(CommandDone(c, True), now)
+    return out
+
+
+def peer_packet(sender, report, seq):
+    return encode(report, key=KEY, mission=7, sender=sender, seq=seq)
+
+
+def fly_to_first_hop(core) -> float:
+    core.on_start(0.0)
+    a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1)
+    assert commands(a) == [Arm()]
+    a = ok(core, a, 0.2) + core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=True), 0.3)
+    assert Takeoff(10.0) in commands(a)
+    ok(core, a, 0.4)
+    a = core.on_telemetry(at(0, 0, alt=9.5), 1.0)
+    goto = commands(a)
+    assert len(goto) == 1 and isinstance(goto[0], Goto) and goto[0].waypoint == 1
+    ok(core, a, 1.1)
+    assert core.phase is Phase.FLYING and core.node.state.reservations() == {1: 1}
+    return 1.1
+
+
+def test_takeoff_then_fixed_first_hop_then_allocated_hops():
+    core = make_core()
+    now = fly_to_first_hop(core)
+    core.on_telemetry(at(0, 50), now + 1)
+    assert core.phase is Phase.DWELLING
+    core.on_reading(0.0, now + 1.5)
+    a = core.on_telemetry(at(0, 50), now + 2.1)
+    sent = [r for r in a if isinstance(r, Record) and r.kind == "report_sent"]
+    assert sent[0].fields["report"] == "Arrived" and sent[0].fields["reading"] == 0
+    assert core.node.state.visited() == {1}
+    while core.phase is Phase.DECIDING:
+        core.think(50)
+        a = core.on_tick(now + 2.2)
+    goto = [c for c in commands(a) if isinstance(c, Goto)]
+    assert core.phase is Phase.FLYING and goto and goto[0].waypoint == 4  # nearest from (0, 50)
+    assert any(isinstance(x, Broadcast) for x in a)
+
+
+def test_no_reading_is_reported_as_such_never_invented():
+    core = make_core()
+    now = fly_to_first_hop(core)
+    core.on_telemetry(at(0, 50), now + 1)
+    assert core.on_telemetry(at(0, 50), now + 2.5) == [] or core.phase is Phase.DWELLING
+    a = core.on_telemetry(at(0, 50), now + 3.1)  # dwell 1 s + reading timeout 1 s passed
+    rec = [r for r in a if isinstance(r, Record) and r.kind == "reading"][0]
+    assert rec.fields["no_reading"] is True and rec.fields["value"] is None
+    assert core.node.state.arrivals()[1][1] == NO_READING
+
+
+def test_losing_a_reservation_to_a_lower_id_replans():
+    core = make_core(drone=2, first_hop=2)
+    now = fly_to_first_hop_as(core, 2)
+    a = core.on_datagram(peer_packet(1, Heading(1, 2, 5), 1 << 21), now + 0.5)
+    assert any(isinstance(r, Record) and r.kind == "reservation_lost" for r in a)
+    for k in range(20):
+        core.think(50)
+        a = core.on_tick(now + 1 + k * 0.1)
+        if core.phase is Phase.FLYING:
+            break
+    assert core.phase is Phase.FLYING and core.target not in (None, 2)
+
+
+def fly_to_first_hop_as(core, hop) -> float:
+    core.on_start(0.0)
+    ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1), 0.2)
+    ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=True), 0.3), 0.4)
+    a = core.on_telemetry(at(0, 0, alt=9.5), 1.0)
+    assert commands(a)[0].waypoint == hop
+    ok(core, a, 1.1)
+    return 1.1
+
+
+def test_battery_below_threshold_drops_out_and_returns():
+    core = make_core(dropout_percent=25.0)
+    now = fly_to_first_hop(core)
+    a = core.on_telemetry(at(0, 20, battery=24.0), now + 1)
+    assert ReturnToLaunch() in commands(a)
+    assert core.phase is Phase.RETURNING
+    assert not core.node.state.status(1).active and core.node.state.reservations() == {}
+
+
+def test_predicted_shortfall_drops_out_before_the_next_hop():
+    core = make_core(dropout_percent=25.0, cruise_speed_m_s=5.0)
+    now = fly_to_first_hop(core)
+    for k in range(11):  # observed drain: 1 %/s in flight
+        core.on_telemetry(at(0, 10 + 4 * k, battery=60.0 - k), now + k)
+    assert core.phase is Phase.DWELLING
+    a = core.on_reading(0.0, now + 11) + core.on_telemetry(at(0, 50, battery=48.0), now + 12.5)
+    for k in range(20):
+        core.think(50)
+        a += core.on_tick(now + 12.6 + 0.1 * k)
+    # 48 % left, but the next hop (30 m), the way home (80 m), dwell and descent take ~33 s
+    # at ~1 %/s: the drone would land below 25 %, so it leaves now.
+    assert ReturnToLaunch() in commands(a)
+    assert not any(isinstance(c, Goto) for c in commands(a))
+
+
+def test_rejoins_after_battery_swap_when_waypoints_remain():
+    core = make_core(dropout_percent=25.0, rejoin_percent=90.0)
+    now = fly_to_first_hop(core)
+    ok(core, core.on_telemetry(at(0, 20, battery=20.0), now + 1), now + 1.1)
+    core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False, battery=20.0), now + 20)
+    assert core.phase is Phase.LANDED
+    assert commands(core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False, battery=20.0), now + 21)) == []
+    a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False, battery=100.0), now + 30)
+    a += core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False, battery=100.0), now + 30.1)
+    assert core.node.state.status(1).active and Arm() in commands(a)
+
+
+def test_mission_complete_exits_after_landing():
+    core = make_core()
+    core.on_start(0.0)
+    for w, seq in zip(WAYPOINTS, range(1, 5)):
+        core.on_datagram(peer_packet(9, Arrived(9, w, 0), (1 << 21) + seq), 0.1)
+    a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.2)
+    assert any(isinstance(x, Exit) and x.code == 0 for x in a)
+
+
+def test_greedy_flies_its_fixed_route():
+    core = make_core(first_hop=3, strategy="greedy", greedy_route=(3, 4))
+    core.on_start(0.0)
+    ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1), 0.2)
+    ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=True), 0.3), 0.4)
+    assert commands(core.on_telemetry(at(0, 0, alt=9.5), 1.0))[0].waypoint == 3
+
+
+def test_restart_in_air_resumes_the_reserved_waypoint():
+    first = make_core()
+    fly_to_first_hop(first)
+    reports = first.node.export_reports()
+    node = SwarmNode(1, mission=7, key=KEY, sequence=SequenceSource(boot_ms=2), reports=reports)
+    core = CompanionCore(1, node, Planner(WAYPOINTS, {}, home=(0, 0)), FRAME, 1, CoreSettings(altitude_m=10))
+    core.on_start(5.0)
+    a = core.on_telemetry(at(0, 25), 5.1)
+    assert [c.waypoint for c in commands(a) if isinstance(c, Goto)] == [1]
+    assert core.phase is Phase.FLYING
+
+
+def test_garbage_datagrams_are_counted_not_fatal():
+    core = make_core()
+    core.on_start(0.0)
+    for junk in (b"", b"\x00" * 38, b"garbage" * 10):
+        core.on_datagram(junk, 0.1)
+    assert sum(core.node.rejections.values()) == 3
+
+
+def test_journal_survives_a_torn_line_and_recovers_reports(tmp_path: Path):
+    log = tmp_path / "d.jsonl"
+    j = Journal(log, fsync=False)
+    j.write("report_sent", {"report": "Join", "drone": 1, "version": 1, "sequence": 42})
+    j.write("report_received", {"report": "Arrived", "drone": 2, "waypoint": 3, "reading": 1000, "sender": 2})
+    j.close()
+    with log.open("a") as fh:
+        fh.write('{"t": 1, "kind": "report_sent", "rep')  # killed mid-write
+    again = Journal(log, fsync=False)
+    again.write("boot", {})
+    again.close()
+    rec = recover(log)
+    assert rec.torn_lines == 1 and rec.last_sequence == 42
+    assert rec.reports == [Join(1, 1), Arrived(2, 3, 1000)]
+    assert report_from_record({"kind": "report_sent", "report": "Heading", "drone": "x"}) is None
+    assert recover(tmp_path / "missing.jsonl").records == 0
+
+
+def test_planner_network_is_canonical_whatever_the_report_order():
+    reports = [Join(2, 1), Join(1, 1), Heading(1, 1, 2), Arrived(1, 1, 0), Heading(2, 3, 2)]
+    a, b = SwarmNode(5, mission=7, key=KEY, sequence=SequenceSource(boot_ms=1), reports=reports), \
+        SwarmNode(6, mission=7, key=KEY, sequence=SequenceSource(boot_ms=1), reports=reports[::-1])
+    p = Planner(WAYPOINTS, {}, home=(0, 0))
+    na, nb = p.network(a.state), p.network(b.state)
+    assert na.drones == nb.drones == (1, 2) and na.waypoints == nb.waypoints == (2, 4)
+    assert (na.gamma == nb.gamma).all() and (na.delta == nb.delta).all()
+    with pytest.raises(KeyError):
+        p.position(99)
