@@ -27,7 +27,9 @@ class DroneRow:
             return "?"
         if self.in_air:
             return self.mode.lower()
-        return "armed" if self.armed else "landed" if self.visited else "ground"
+        if self.visited:
+            return "landed"
+        return "armed" if self.armed else "ground"
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
 from swarmot.swarm.keys import load_key
+from swarmot.swarm.reports import DropCause
 
 STRATEGIES = ("ot", "greedy")
 MAX_CRUISE = 30.0  # the mission schema's limit
@@ -314,15 +315,16 @@ class StrategyFlight:
 
     def _rows(self) -> list[DroneRow]:
         targets = self.observer.targets()
-        dropped = set(self.observer.dropped())
+        members = self.observer.state.members()
         rows = []
         for drone in self.ids:
             s = self.status.get(drone)
             child = self.companions.get(drone)
             code = None if child is None else child.poll()
             companion = "starting" if child is None else "running" if code is None else f"exit {code}"
-            if code is None and drone in dropped:
-                companion = "dropped out"
+            status = members.get(drone)
+            if code is None and status is not None and not status.active:
+                companion = "done, returning" if status.cause == DropCause.MISSION_COMPLETE else "dropped out"
             rows.append(DroneRow(drone, mode=s.get("mode") if s else None, armed=s.get("armed") if s else None,
                                  in_air=s.get("in_air") if s else None,
                                  battery_pct=s.get("battery_pct") if s else None, target=targets.get(drone),
@@ -490,7 +492,8 @@ def write_outputs(mission: Mission, runs: list[report.StrategyRun], out: Path, f
                   maps: bool) -> dict[str, Any]:
     doc = report.results_document(mission, runs, {"settings": fs.as_dict()})
     if maps and runs:
-        panels = {r.strategy: {d: report.truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in runs}
+        ordered = sorted(runs, key=lambda r: STRATEGIES[::-1].index(r.strategy) if r.strategy in STRATEGIES else 9)
+        panels = {r.strategy: {d: report.truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in ordered}
         distances = {s: {int(d): v["distance_m"] for d, v in doc["strategies"][s]["drones"].items()}
                      for s in doc["strategies"]}
         chemical = {w.id for w in waypoints_in_sources(mission)}

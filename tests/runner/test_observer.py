@@ -1,0 +1,95 @@
+"""The passive swarm listener: real signed packets over loopback broadcast, never a send."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+
+from swarmot.runner.observer import SwarmListener, SwarmObserver
+from swarmot.runner.processes import pick_ports
+from swarmot.swarm import Arrived, DropCause, Dropout, Heading, Heartbeat, encode, reading_to_raw
+
+KEY = bytes(range(32))
+MISSION = 7
+
+
+def packet(report, sender=None, seq=[0], key=KEY, mission=MISSION):
+    seq[0] += 1
+    return encode(report, key=key, mission=mission, sender=sender if sender is not None else report.payload()[0],
+                  seq=seq[0])
+
+
+def test_pure_observer_state_arrivals_and_rejections():
+    obs = SwarmObserver(KEY, MISSION)
+    assert obs.feed(packet(Heading(1, 4, 1)), 10.0) is not None
+    obs.feed(packet(Heading(2, 4, 1)), 10.1)  # conflict: the lower id holds it
+    assert obs.targets() == {1: 4}
+    obs.feed(packet(Arrived(1, 4, reading_to_raw(None))), 12.0)
+    obs.feed(packet(Arrived(1, 4, reading_to_raw(1.0))), 12.5)  # same arrival, now with a reading
+    obs.feed(packet(Arrived(1, 4, reading_to_raw(1.0))), 13.0)  # duplicate
+    obs.feed(packet(Heading(2, 6, 2)), 13.1)
+    obs.feed(packet(Heartbeat(5, 123, 4), sender=2), 13.2)
+    assert obs.visited() == {4}
+    assert [(a.t, a.drone, a.waypoint, a.reading) for a in obs.arrivals] == [(12.0, 1, 4, 1.0)]
+    assert obs.visited_count(1) == 1 and obs.visited_count(2) == 0
+    assert obs.targets() == {2: 6}
+    assert [a.waypoint for a in obs.positive_finds()] == [4]
+    assert obs.last_heard == {1: 13.0, 2: 13.2}
+    # rejected: wrong key, other mission, garbage
+    assert obs.feed(packet(Arrived(2, 6, 0), key=bytes(32)), 14.0) is None
+    assert obs.feed(packet(Arrived(2, 6, 0), mission=8), 14.0) is None
+    assert obs.feed(b"hello", 14.0) is None
+    assert dict(obs.rejected) == {"tag": 1, "mission": 1, "short": 1}
+    assert obs.visited() == {4}
+    obs.feed(packet(Dropout(2, 3, DropCause.MISSION_COMPLETE)), 15.0)
+    assert obs.dropped() == (2,) and obs.targets() == {}
+
+
+def test_listener_receives_loopback_broadcast_from_several_senders():
+    port = pick_ports([0])
+    obs = SwarmObserver(KEY, MISSION)
+    listener = SwarmListener(obs, "127.255.255.255", port)
+    # a second socket on the same port (as a companion would) still gets every datagram too
+    from swarmot.swarm.transport import TransportConfig, open_socket
+
+    peer = open_socket(TransportConfig(address="127.255.255.255", port=port))
+    senders = []
+    try:
+        for drone in (1, 2, 3):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+            senders.append(s)
+            s.sendto(packet(Heading(drone, drone, 1)), ("127.255.255.255", port))
+            s.sendto(packet(Arrived(drone, 10 + drone, reading_to_raw(float(drone == 2)))), ("127.255.255.255", port))
+        s.sendto(packet(Arrived(3, 20, 0), key=b"x" * 32), ("127.255.255.255", port))
+        deadline = time.monotonic() + 3
+        got = 0
+        while got < 7 and time.monotonic() < deadline:
+            got += listener.poll(time.time())
+            time.sleep(0.02)
+        assert got == 7
+        assert obs.visited() == {11, 12, 13}
+        assert [a.waypoint for a in obs.positive_finds()] == [12]
+        assert obs.rejected["tag"] == 1
+        peer_got = 0
+        while True:
+            try:
+                peer.recvfrom(100)
+                peer_got += 1
+            except BlockingIOError:
+                break
+        assert peer_got == 7
+        assert listener.poll(time.time()) == 0  # drained; the listener itself never sent
+    finally:
+        listener.close()
+        peer.close()
+        for s in senders:
+            s.close()
+    assert listener.poll(time.time()) == 0  # closed: no error
+
+
+def test_listener_reports_a_bad_address():
+    with pytest.raises(ValueError):
+        SwarmListener(SwarmObserver(KEY, MISSION), "not-an-address", 5000)

@@ -1,0 +1,172 @@
+"""The pure report core: synthetic truth records and companion logs -> Table I and results."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from swarmot.mission import load_mission
+from swarmot.runner import report
+from swarmot.runner.report import DroneRun, StrategyRun, Visit
+from swarmot.swarm.reports import NO_READING
+
+
+def rec(t, east, north, in_air=True, up=10.0, armed=True, battery=90.0):
+    return {"t": t, "east": east, "north": north, "up": up if in_air else 0.0, "mode": "HOLD",
+            "armed": armed, "in_air": in_air, "battery_pct": battery, "killed": False}
+
+
+def line(points, t0=0.0, dt=1.0, step=1.0):
+    """Records every `step` metres along straight segments through `points`, all in the air."""
+    out, t = [], t0
+    for (e0, n0), (e1, n1) in zip(points, points[1:]):
+        n = max(1, int(math.hypot(e1 - e0, n1 - n0) / step))
+        for k in range(n):
+            out.append(rec(t, e0 + (e1 - e0) * k / n, n0 + (n1 - n0) * k / n))
+            t += dt
+    out.append(rec(t, *points[-1]))
+    return out
+
+
+def flight(points, t0=1.0):
+    """On the ground at home, fly `points`, land: like a truth file."""
+    air = line(points, t0=t0)
+    ground_before = [rec(0.0, *points[0], in_air=False, armed=False)]
+    ground_after = [rec(air[-1]["t"] + 1, *points[-1], in_air=False)]
+    return ground_before + air + ground_after
+
+
+def test_takeoff_touchdown_and_landed():
+    truth = flight([(0, 0), (0, 30), (0, 0)])
+    assert report.takeoff_t(truth) == 1.0
+    assert report.touchdown_t(truth) == truth[-1]["t"]
+    assert report.landed(truth)
+    still_flying = truth[:-1]
+    assert report.touchdown_t(still_flying) is None and not report.landed(still_flying)
+    assert report.takeoff_t([rec(0, 0, 0, in_air=False)]) is None
+
+
+def test_between_waypoints_measures_from_first_to_last_arrival():
+    # home -> A(0,30) -> B(40,30) -> C(40,0) -> home: 30 + 40 + 30 + 40
+    truth = flight([(0, 0), (0, 30), (40, 30), (40, 0), (0, 0)])
+    points = [(0, 30), (40, 30), (40, 0)]
+    assert report.between_waypoints_distance(truth, points, 0.5) == pytest.approx(70.0, abs=1e-6)
+    assert report.between_waypoints_distance(truth, points[:1], 0.5) == 0.0
+    assert report.between_waypoints_distance([], points, 0.5) == 0.0
+    # the whole flight is flown_distance
+    from sitl.truth import flown_distance
+
+    assert flown_distance(truth) == pytest.approx(140.0, abs=1e-6)
+
+
+def test_arrival_indices_respect_visit_order():
+    # passes B on the way to A, then comes back to B: B's arrival must be the later one
+    truth = flight([(0, 0), (10, 0), (20, 0), (10, 0)])
+    idx = report.arrival_indices(truth, [(20, 0), (10, 0)], 0.5)
+    assert truth[idx[0]]["east"] == pytest.approx(20.0)
+    assert idx[1] > idx[0] and truth[idx[1]]["east"] == pytest.approx(10.0)
+    assert report.arrival_indices(truth, [(99, 99), (10, 0)], 0.5) == [None, None]
+
+
+def test_visits_from_companion_log_use_raw_fixed_point_readings():
+    events = [
+        {"t": 100.0, "kind": "boot", "drone": 2},
+        {"t": 101.0, "kind": "report_sent", "report": "Heading", "drone": 2, "waypoint": 2, "version": 1},
+        {"t": 105.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 2, "reading": 1000},
+        {"t": 106.0, "kind": "report_received", "report": "Arrived", "drone": 1, "waypoint": 1, "reading": 0},
+        {"t": 109.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 5, "reading": NO_READING},
+        {"t": 110.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 5, "reading": 0},
+        {"t": "bad", "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 6, "reading": 0},
+    ]
+    visits = report.visits_from_log(2, events)
+    assert visits == [Visit(2, 2, 105.0, 1.0, "log"), Visit(2, 5, 109.0, None, "log")]
+
+
+def test_read_jsonl_skips_torn_lines(tmp_path):
+    path = tmp_path / "log.jsonl"
+    path.write_text('{"t": 1, "kind": "a"}\n[1, 2]\nnot json\n{"t": 2, "kind": "b"}\n{"t": 3, "ki')
+    assert [e["kind"] for e in report.read_jsonl(path)] == ["a", "b"]
+    assert report.read_jsonl(tmp_path / "missing.jsonl") == []
+
+
+def test_merge_visits_keeps_earliest_time_and_real_reading():
+    swarm = [Visit(1, 3, 10.2, None), Visit(2, 4, 12.0, 0.0)]
+    logs = [Visit(1, 3, 10.0, 1.0, "log"), Visit(1, 5, 15.0, 0.0, "log")]
+    merged = report.merge_visits(swarm, logs)
+    assert [(v.drone, v.waypoint, v.t, v.reading) for v in merged] == [
+        (1, 3, 10.0, 1.0), (2, 4, 12.0, 0.0), (1, 5, 15.0, 0.0)]
+
+
+@pytest.fixture
+def mission(small_mission):
+    return load_mission(small_mission)
+
+
+def _run(strategy, mission, routes, sim_start=1000.0, errors=(), exit_codes=None):
+    """A StrategyRun where drone d flies home -> its route -> home, one metre per second."""
+    pos = {w.id: (w.east, w.north) for w in mission.waypoints}
+    drones, visits = {}, []
+    for d, route in routes.items():
+        truth = flight([(0.0, 0.0), *[pos[w] for w in route], (0.0, 0.0)])
+        drones[d] = DroneRun(d, truth=truth, exit_code=(exit_codes or {}).get(d, 0))
+        for w, k in zip(route, report.arrival_indices(truth, [pos[w] for w in route], 0.5)):
+            chem = 1.0 if w == 3 else 0.0
+            visits.append(Visit(d, w, sim_start + truth[k]["t"] + 0.05, chem))
+    return StrategyRun(strategy, drones, visits=visits, sim_start=sim_start, launched_at=sim_start - 2,
+                       errors=list(errors))
+
+
+def test_strategy_summary_distances_times_and_finds(mission):
+    run = _run("ot", mission, {1: [1, 3], 2: [2]})
+    s = report.strategy_summary(mission, run)
+    d1 = s["drones"]["1"]
+    leg = math.hypot(20, 20)  # WP1 (-20, 20) -> WP3 (0, 40)
+    assert d1["between_waypoints_m"] == pytest.approx(leg, abs=0.2)
+    assert d1["distance_m"] == pytest.approx(leg * 2 + 40.0, abs=0.2)  # + home legs (28.3 + 40)
+    assert s["drones"]["2"]["between_waypoints_m"] == 0.0
+    assert [v["waypoint"] for v in d1["visited"]] == [1, 3]
+    assert d1["visited"][0]["t_s"] == pytest.approx(math.hypot(20, 20), abs=1.2)
+    assert s["complete"] and s["unvisited"] == []
+    assert [f["waypoint"] for f in s["chemical_finds"]] == [3]
+    assert s["chemical_finds"][0]["drone"] == 1
+    assert s["mission_time_s"] > s["survey_time_s"] > 0
+    assert s["total_distance_m"] == pytest.approx(d1["distance_m"] + s["drones"]["2"]["distance_m"], abs=0.2)
+
+
+def test_incomplete_when_a_waypoint_is_missing_or_a_companion_crashed(mission):
+    s = report.strategy_summary(mission, _run("ot", mission, {1: [1], 2: [2]}))
+    assert not s["complete"] and s["unvisited"] == [3] and s["chemical_finds"] == []
+    crashed = _run("ot", mission, {1: [1, 3], 2: [2]}, exit_codes={2: 1})
+    crashed.drones[2].stderr_tail = "boom"
+    s = report.strategy_summary(mission, crashed)
+    assert not s["complete"] and s["crashed_drones"] == [2] and s["drones"]["2"]["stderr_tail"] == "boom"
+
+
+def test_results_document_table_and_ratio(mission):
+    runs = [_run("ot", mission, {1: [1, 3], 2: [2]}), _run("greedy", mission, {1: [1, 2], 2: [3]})]
+    doc = report.results_document(mission, runs)
+    json.dumps(doc)  # serialisable
+    ot, greedy = doc["strategies"]["ot"], doc["strategies"]["greedy"]
+    assert doc["comparison"]["ratio_flown"] == pytest.approx(ot["total_distance_m"] / greedy["total_distance_m"], abs=1e-3)
+    assert doc["comparison"]["ratio_between_waypoints"] == pytest.approx(
+        ot["total_between_waypoints_m"] / greedy["total_between_waypoints_m"], abs=1e-3)
+    assert doc["complete"]
+    assert [w["chemical"] for w in doc["mission"]["waypoints"]] == [False, False, True]
+    table = report.table_one(doc)
+    lines = table.splitlines()
+    assert "greedy" in lines[2] and "OT" in lines[2]
+    assert any(l.startswith("Total") for l in lines)
+    assert "OT/greedy:" in table and "paper: 346 m / 426 m = 0.81" in table
+    assert "WP3" in table and "by UAV 1" in table and "by UAV 2" in table
+    row1 = next(l for l in lines if l.startswith("1 "))
+    assert f"{greedy['drones']['1']['between_waypoints_m']:.0f} m" in row1
+
+
+def test_table_for_one_strategy_and_for_nothing(mission):
+    doc = report.results_document(mission, [_run("greedy", mission, {1: [1], 2: [2]})])
+    table = report.table_one(doc)
+    assert "OT/greedy" not in table and "INCOMPLETE" in table and "not visited: 3" in table
+    assert "not found" in table
+    assert report.table_one({"strategies": {}}) == "no strategy was flown"
