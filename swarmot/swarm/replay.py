@@ -33,9 +33,9 @@ WINDOW = 256
 class SequenceSource:
     """Hands out strictly increasing 64-bit sequence numbers for one companion boot."""
 
-    def __init__(self, boot_ms: int, floor: int = 0) -> None:
-        floor_epoch = floor >> COUNTER_BITS
-        self._epoch = max(int(boot_ms), floor_epoch + 1 if floor else 0)
+    def __init__(self, boot_ms: int, floor: int | None = None) -> None:
+        """`floor`: the last sequence a previous boot used, if known (None / 0: unknown)."""
+        self._epoch = max(int(boot_ms), (floor >> COUNTER_BITS) + 1 if floor else 0)
         self._counter = 0
         self.last: int | None = None
 

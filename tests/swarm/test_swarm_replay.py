@@ -63,3 +63,7 @@ def test_senders_have_independent_windows():
     assert guard.check(2, 100) is None
     assert guard.check(1, 100) == "replay"
     assert guard.check(1, 101) is None
+
+
+def test_unknown_floor_is_accepted():
+    assert SequenceSource(7, floor=None).epoch == SequenceSource(7).epoch == 7
