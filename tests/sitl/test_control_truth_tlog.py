@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from conftest import FAST, REPO, free_port_block
+from sitl_support import FAST, REPO, free_port_block
 from mav_client import Client, mavlink, mavutil
 from sitl import truth
 from sitl.control import send_command

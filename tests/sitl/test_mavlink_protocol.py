@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from conftest import FAST
+from sitl_support import FAST
 from mav_client import Client, mavlink
 from sitl.px4_modes import FlightMode
 
@@ -183,7 +183,7 @@ def test_garbage_never_crashes(sim, client):
 
 
 def test_second_client_via_gcs_port_alongside_first(sim_factory):
-    from conftest import free_port_block
+    from sitl_support import free_port_block
 
     gcs = free_port_block(1)
     sim = sim_factory([*FAST, "--gcs-port", str(gcs)], vehicles=2)

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from conftest import FAST, REPO
+from sitl_support import FAST, REPO
 from mavsdk_flight import fly, wait_for
 
 
@@ -67,7 +67,7 @@ def test_denied_and_rejected_actions_surface_in_mavsdk(sim_factory):
     from mavsdk.asyncio.plugins.param import ParamAsync
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-    from conftest import quiet_mavsdk
+    from sitl_support import quiet_mavsdk
 
     quiet_mavsdk()
     sim = sim_factory(FAST)
@@ -109,7 +109,7 @@ def test_link_cut_is_a_telemetry_gap_in_mavsdk(sim_factory):
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-    from conftest import quiet_mavsdk
+    from sitl_support import quiet_mavsdk
     from sitl.control import send_command
 
     quiet_mavsdk()
