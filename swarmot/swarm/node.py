@@ -66,6 +66,7 @@ class NodeConfig:
     mismatches_before_push: int = 3  # consecutive differing heartbeats from one peer
     full_push_after: int = 6  # ... and after this many, re-broadcast every fact
     report_repeats: int = 1  # extra copies of each own report, one per following heartbeat
+    max_suppressed_pushes: int = 1  # pushes a node may skip in a row after hearing another's
 
 
 # -- events ---------------------------------------------------------------------------------
@@ -146,7 +147,7 @@ class SwarmNode:
         self._push_pending = False
         self._push_due = float("-inf")
         self._heard_push = False
-        self._suppressed_last = False
+        self._suppressed = 0  # pushes skipped in a row
         self._push_level = 0
         self._push_full = False
         self._mismatches: dict[int, int] = {}
@@ -228,13 +229,13 @@ class SwarmNode:
         if self.config.silence_timeout is not None:
             events += self._declare_silent(now)
         if self._push_pending and now >= max(self._next_push, self._push_due):
-            if self._heard_push and not self._suppressed_last:
+            if self._heard_push and self._suppressed < self.config.max_suppressed_pushes:
                 # someone else just re-broadcast: give it a heartbeat to work (Trickle-style)
                 self._push_pending = self._push_full = False
-                self._suppressed_last = True
+                self._suppressed += 1
                 self.stats["suppressed_pushes"] += 1
                 return events
-            self._suppressed_last = False
+            self._suppressed = 0
             facts = self._facts_to_push(now)
             if facts:
                 self._outbox.extend(self._encode(fact) for fact in facts)
