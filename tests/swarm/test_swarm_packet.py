@@ -223,3 +223,16 @@ def test_fuzz_decode_only_raises_packet_error_and_counts_every_rejection():
     assert len(valid) + 1 <= accepted <= len(valid) + len(old_and_new)
     assert set(rejected) == {r.value for r in Reason}, rejected  # every reason is reachable
     assert elapsed < 10, elapsed
+
+
+@given(any_report)
+def test_report_text_lines_round_trip(report):
+    line = swarm.format_report(report)
+    assert swarm.parse_report(line) == report
+    assert line.split()[0] == report.kind.name
+
+
+@pytest.mark.parametrize("line", ["", "ARRIVED 1 2", "BOGUS 1 2 3", "JOIN 1 2 3", "HEADING 1 -2 3", "ARRIVED a b c"])
+def test_bad_report_lines_are_value_errors(line):
+    with pytest.raises(ValueError):
+        swarm.parse_report(line)
