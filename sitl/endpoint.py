@@ -139,6 +139,8 @@ class VehicleEndpoint(asyncio.DatagramProtocol):
         if self.transport is None or not self.link_up:
             return
         packet = bytes(msg.pack(self.mav))
+        # pymavlink's pack() stamps the sequence number but only send() advances it.
+        self.mav.seq = (self.mav.seq + 1) % 256
         if self.tlog is not None:
             self.tlog.write(packet)
         for addr in addrs:

@@ -97,3 +97,11 @@ def test_link_cut_and_kill_silence_the_endpoint():
     now[0] = 200.0
     endpoint.tick(now[0])
     assert transport.sent == []
+
+
+def test_outgoing_sequence_numbers_advance():
+    endpoint, transport = make_endpoint()
+    endpoint.tick(1000.0)
+    endpoint.tick(1001.0)
+    seqs = [m.get_seq() for m in decode(transport)]
+    assert len(seqs) > 5 and seqs == [k % 256 for k in range(len(seqs))]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import socket
 import time
 
@@ -34,8 +33,7 @@ def test_heartbeat_and_telemetry_fields(client):
     assert hb.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     assert hb.custom_mode == FlightMode.HOLD.custom_mode
-    assert hb.get_header().mlen if hasattr(hb.get_header(), "mlen") else True
-    assert client.conn.WIRE_PROTOCOL_VERSION == "2.0"
+    assert hb.get_msgbuf()[0] == 0xFD  # MAVLink 2 framing
     pos = client.recv("GLOBAL_POSITION_INT")
     assert (pos.lat, pos.lon, pos.alt, pos.relative_alt) == (470000000, 80000000, 400000, 0)
     status = client.recv("SYS_STATUS")
