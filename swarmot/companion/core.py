@@ -212,6 +212,7 @@ class CompanionCore:
         self._flown_first_hop = False
         self._resumed = False
         self._last_sent_at = -math.inf
+        self._synced_digest: int | None = None
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -276,9 +277,17 @@ class CompanionCore:
         return self._pending is not None
 
     def think(self, rounds: int) -> bool:
-        """Run allocator rounds; True if certified (idle: costs nothing then)."""
+        """Run allocator rounds on the current network; True once certified (then idle).
+
+        The allocator follows every change of the replicated state as it happens (Alg. 2),
+        so by the time this drone arrives its next hop is usually certified already.
+        """
         if self.settings.strategy != "ot":
             return True
+        digest = self.node.state.digest()
+        if digest != self._synced_digest:
+            self._synced_digest = digest
+            self.planner.sync(self.node.state)
         return self.planner.step(rounds)
 
     # --- the state machine ------------------------------------------------------------------
@@ -405,9 +414,15 @@ class CompanionCore:
     def _landed(self, t: Telemetry, now: float) -> list[Action]:
         if self._mission_complete():
             return self._set_phase(Phase.DONE, now) + [Exit(0, "mission complete")]
-        status = self.node.state.status(self.drone)
-        free = self.node.state.free_waypoints(self.planner.waypoint_ids)
-        if free and self._may_fly(t) and self.settings.strategy == "ot":
+        state = self.node.state
+        status = state.status(self.drone)
+        free = state.free_waypoints(self.planner.waypoint_ids)
+        finished = status is not None and status.cause == DropCause.MISSION_COMPLETE
+        others_active = [d for d in state.active_drones() if d != self.drone]
+        # A drone that landed because nothing was left rejoins only if nobody else is left
+        # to fly the free waypoints; a drone back from a battery swap adds capacity at once.
+        needed = free and (not finished or not others_active)
+        if needed and self._may_fly(t) and self.settings.strategy == "ot":
             out = [Record("rejoin", {"battery_percent": t.battery_percent, "free": list(free)})]
             if status is None or not status.active:
                 out += self._publish(self.node.join(now), "join", now)
@@ -416,7 +431,9 @@ class CompanionCore:
 
     def _finish(self, now: float) -> list[Action]:
         """Nothing left for this drone: home and land, announcing it so peers don't wait."""
-        out = self._publish(self.node.drop_out(now, DropCause.MISSION_COMPLETE), "dropout", now)
+        out: list[Action] = [Record("finished", {"free": list(self.node.state.free_waypoints(
+            self.planner.waypoint_ids))})]
+        out += self._publish(self.node.drop_out(now, DropCause.MISSION_COMPLETE), "dropout", now)
         return out + self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
 
     def _drop_out(self, now: float, cause: DropCause) -> list[Action]:

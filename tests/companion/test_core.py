@@ -218,3 +218,19 @@ def test_planner_network_is_canonical_whatever_the_report_order():
     assert (na.gamma == nb.gamma).all() and (na.delta == nb.delta).all()
     with pytest.raises(KeyError):
         p.position(99)
+
+
+def test_finished_drone_rejoins_only_when_nobody_else_can_fly():
+    from swarmot.swarm import Dropout, DropCause
+
+    core = make_core()
+    now = fly_to_first_hop(core)
+    core.on_datagram(peer_packet(2, Join(2, 1), (1 << 21) + 1), now)
+    ok(core, core._finish(now + 1), now + 1.1)  # nothing left for drone 1, as if allocated
+    landed = at(0, 0, alt=0, in_air=False, armed=False, battery=80.0)
+    core.on_telemetry(landed, now + 20)
+    assert core.phase is Phase.LANDED
+    assert Arm() not in commands(core.on_telemetry(landed, now + 21))  # drone 2 is still active
+    core.on_datagram(peer_packet(2, Dropout(2, 2, DropCause.LOW_BATTERY), (1 << 21) + 2), now + 22)
+    a = core.on_telemetry(landed, now + 23) + core.on_telemetry(landed, now + 23.1)
+    assert core.node.state.status(1).active and Arm() in commands(a)
