@@ -1,7 +1,13 @@
 """The allocator: drones x waypoints by the paper's dynamic, distributed ADMM optimal transport.
 
 `solve` is the one-shot entry point; `DynamicAllocator` is the long-lived solver a companion
-runs (Alg. 2). Reference solvers (`linear_sum_assignment`, HiGHS) are selectable by `method`.
+runs (Alg. 2). Methods:
+
+- "fast" (default): the paper's ADMM, accelerated (`fast.py`: exact pruning, drone-priced
+  start, scale-free penalty, over-relaxation, price certificate); `eta` is relative (0.1).
+- "admm": the paper's plain ADMM (Alg. 1, eta = 10 absolute), as published.
+- "auction": Bertsekas' distributed auction with eps-scaling (`auction.py`), a baseline.
+- "assignment", "highs": exact central references (`exact.py`).
 """
 
 from __future__ import annotations
@@ -13,13 +19,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
-from swarmot.allocation.certificate import Certificate, certify
+from swarmot.allocation.auction import solve_auction
+from swarmot.allocation.certificate import Certificate, certify, default_tolerance
 from swarmot.allocation.dynamic import DynamicAllocator
 from swarmot.allocation.exact import solve_assignment, solve_highs
+from swarmot.allocation.fast import DEFAULT_ETA, FastADMM
 from swarmot.allocation.greedy import greedy_routes
 from swarmot.allocation.problem import BoolArray, Problem, make_problem
 
-METHODS = ("admm", "assignment", "highs")
+METHODS = ("fast", "admm", "auction", "assignment", "highs")
 
 __all__ = [
     "AllocationResult",
@@ -56,21 +64,49 @@ def solve(
     gamma: ArrayLike,
     delta: ArrayLike | None = None,
     *,
-    method: str = "admm",
+    method: str = "fast",
     row_bounds: ArrayLike | None = None,
     col_bounds: ArrayLike | None = None,
     edges: ArrayLike | None = None,
-    eta: float = PAPER_ETA,
+    eta: float | None = None,
     max_iterations: int = 20_000,
     tolerance: float | None = None,
 ) -> AllocationResult:
-    """Allocate drones (rows) to waypoints (columns) maximising sum (gamma + delta) * plan."""
+    """Allocate drones (rows) to waypoints (columns) maximising sum (gamma + delta) * plan.
+
+    `eta`: ADMM penalty; None picks the method's default (fast: 0.1 relative to the
+    utilities' scale; admm: the paper's 10). `max_iterations` caps ADMM iterations and
+    auction rounds; `tolerance` is the certificate's absolute gap (default 1e-6 x scale).
+    """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if eta is None:
+        eta = PAPER_ETA if method == "admm" else DEFAULT_ETA
     if not (isinstance(eta, (int, float)) and np.isfinite(eta) and eta > 0):
         raise ValueError(f"eta must be a positive number, got {eta!r}")
     problem = make_problem(gamma, delta, row_bounds=row_bounds, col_bounds=col_bounds, edges=edges)
     started = time.perf_counter()
+    tol = default_tolerance(problem) if tolerance is None else float(tolerance)
+    if method == "fast":
+        solver = FastADMM(problem, float(eta))
+        fast_state = solver.initial_state()
+        fast_cert: Certificate | None = None
+        iterations = 0
+        while iterations < max_iterations:
+            fast_state = solver.step(fast_state)
+            iterations += 1
+            fast_cert = solver.certify(fast_state, tol)
+            if fast_cert.certified:
+                break
+        if fast_cert is None or not fast_cert.certified:
+            fast_cert = solver.certify(fast_state, tol, always_bound=True)
+        return _result(problem, fast_cert.matrix, iterations, fast_cert.certified, fast_cert.gap,
+                       fast_cert.bound, method, started, solver.layout.dense(fast_state.plan))
+    if method == "auction":
+        auction = solve_auction(problem, tol, max_rounds=max_iterations)
+        c = auction.certificate
+        return _result(problem, c.matrix, auction.rounds, c.certified, c.gap, c.bound, method,
+                       started, None)
     if method == "admm":
         state = ADMMState.zeros(problem.shape)
         cert: Certificate | None = None

@@ -3,13 +3,20 @@
 This is the whole of one node's ADMM step with linear utilities (paper eq. 5-6 in closed
 form). Edge flows are capped at 1 because a drone visits a waypoint at most once; with the
 paper's one-to-one bounds the cap is implied anyway. The projection is clip(v - tau, 0, 1)
-for the shift tau that meets the violated bound; tau is found exactly by walking the sorted
-breakpoints of the piecewise-linear sum, never by an inner iterative solver.
+for the shift tau that meets the violated bound; tau is found exactly, never by an inner
+iterative solver:
+
+- target sum <= 1 (every one-to-one node, the everyday case): the cap cannot bind, because
+  at tau = max(v) - 1 the largest entry alone already gives 1 >= target. So the answer is
+  the classic simplex projection max(v - tau, 0): one sort of the row, one running sum.
+- larger targets (general bounds): walk the sorted breakpoints of the piecewise-linear sum.
+
+Rows whose clipped sum already meets the bounds skip the sort altogether.
 
 One batched function serves both forms of the algorithm: the vectorised solver passes all rows
-at once, a single drone (or waypoint) passes its own row as a (1, L) array. Row-wise numpy
-operations on a 2-D array do the same floating-point work as on one row, so both forms give
-bit-identical numbers.
+at once, a single drone (or waypoint) passes its own row as a (1, L) array. Every operation
+is row-wise (sorts along a row, running sums, which numpy computes sequentially), so both
+forms give bit-identical numbers.
 """
 
 from __future__ import annotations
@@ -24,21 +31,54 @@ def project_capped_simplex(
 ) -> FloatArray:
     """Project each row of `values` onto {p : 0 <= p <= 1, p = 0 off `mask`, lo <= sum p <= hi}.
 
-    `values`, `mask`: (k, L); `lower`, `upper`: (k,). Rows whose clipped sum already lies in
-    the bounds (the common case once ADMM settles) skip the sort.
+    `values`, `mask`: (k, L); `lower`, `upper`: (k,).
     """
     clipped = np.where(mask, np.clip(values, 0.0, 1.0), 0.0)
-    total = np.cumsum(clipped, axis=1)[:, -1]
+    total = row_sums(clipped)
     over = total > upper
     under = total < lower
     todo = np.flatnonzero(over | under)
     if todo.size == 0:
         return clipped
     target = np.where(over[todo], upper[todo], lower[todo])
-    tau = _shift(values[todo], mask[todo], target)
     result = clipped.copy()
-    result[todo] = np.where(mask[todo], np.clip(values[todo] - tau[:, None], 0.0, 1.0), 0.0)
+    small = target <= 1.0
+    for rows, shift in ((todo[small], _simplex_shift), (todo[~small], _shift)):
+        if rows.size:
+            tau = shift(values[rows], mask[rows], target[small] if shift is _simplex_shift
+                        else target[~small])
+            result[rows] = np.where(mask[rows], np.clip(values[rows] - tau[:, None], 0.0, 1.0), 0.0)
     return result
+
+
+def row_sums(values: FloatArray) -> FloatArray:
+    """Left-to-right sums of each row: the same bits for a row alone or inside a batch.
+
+    A running sum (`cumsum`, an accumulate) is sequential by definition, unlike `sum`, whose
+    pairwise order depends on the array's layout. Accumulating down the columns of the
+    transpose does the same additions in the same order, vectorised across rows.
+    """
+    if values.shape[1] == 0:
+        return np.zeros(values.shape[0])
+    return np.cumsum(np.ascontiguousarray(values.T), axis=0)[-1]
+
+
+def _simplex_shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArray:
+    """tau per row with sum(max(v - tau, 0)) = target <= 1 over the masked entries.
+
+    Sorted descending, u_1 >= u_2 >= ...; the k-th entry is positive after the shift exactly
+    while u_k > (u_1 + ... + u_k - target) / k, a condition that holds for a prefix of k.
+    Entries off the mask are filled below max(v) - 1 <= tau, so they never count.
+    """
+    top = np.max(np.where(mask, values, -np.inf), axis=1)
+    top = np.where(np.isfinite(top), top, 0.0)
+    filled = np.where(mask, values, (top - 2.0)[:, None])
+    ordered = -np.sort(-filled, axis=1)
+    running = np.cumsum(ordered.T, axis=0).T
+    ranks = np.arange(1, ordered.shape[1] + 1)
+    count = np.sum(ordered * ranks > running - target[:, None], axis=1)
+    count = np.maximum(count, 1)
+    return (running[np.arange(len(count)), count - 1] - target) / count
 
 
 def _shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArray:

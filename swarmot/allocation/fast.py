@@ -1,0 +1,168 @@
+"""The accelerated ADMM: the paper's Alg. 1, on pruned edges, drone-priced, scaled, over-relaxed.
+
+Every round is still the paper's round: drone i projects its own row, waypoint j its own
+column, edge (i, j) averages the two proposals and moves its multiplier. What changes:
+
+1. Pruned edges (`pruning.py`): each drone keeps only its N best waypoints, which provably
+   loses no optimum; at 100 x 1,000 that is a tenth of the edges, and the waypoints no drone
+   wants drop out of the competition instead of slowly being priced out of it.
+2. Drone-priced start: alpha_ij = w_j - delta_ij with waypoint prices w (0 for a cold start).
+   The waypoint side then starts indifferent and every drone sees its full utility, exactly
+   an auction's opening position; most waypoints are never contested and their multipliers
+   are right from round one, instead of having to drift from 0 to -delta over hundreds of
+   rounds. A warm start passes the current prices, so new edges join consistent with them.
+3. Scale-free penalty: eta = eta_rel * s, with s the mean spread of a drone's kept utilities
+   (a sum every drone can agree on by sum-consensus). Multiplying the utilities by any factor
+   multiplies s and leaves every iterate's plan unchanged, so eta_rel needs no tuning.
+4. Over-relaxation (Boyd et al. 2011, §3.4.3): the edge update uses
+   relax * proposal + (1 - relax) * plan, relax = 1.6; elementwise, so still per edge.
+5. Early stop by certificate (`prices.py`): the round's assignment is proven optimal over the
+   full network from the waypoints' prices, usually on the round it first appears.
+
+Per-node and vectorised forms run the same row-wise code on the same padded rows, so they are
+bit-identical (tested). Bounds other than one-to-one keep working: no pruning unless it is
+exact, and the general dual certificate of `certificate.py` (with dropped edges priced).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmot.allocation.admm import drone_proposal, waypoint_proposal
+from swarmot.allocation.certificate import Certificate, certify
+from swarmot.allocation.prices import (
+    PriceCertifier, greedy_assignment, round_assignment, uncertified, waypoint_prices,
+)
+from swarmot.allocation.problem import FloatArray, Problem
+from swarmot.allocation.projection import project_capped_simplex
+from swarmot.allocation.pruning import EdgeLayout, kept_edges
+
+DEFAULT_ETA = 0.1
+RELAXATION = 1.6
+
+
+@dataclass
+class FastState:
+    """Plan and multipliers on the kept edges, drone-major (see `EdgeLayout`)."""
+
+    plan: FloatArray
+    alpha: FloatArray
+
+
+def penalty_scale(problem: Problem, layout: EdgeLayout) -> float:
+    """Mean spread (max - min) of each drone's kept utilities; a fallback for flat rows."""
+    kept = layout.gather(problem.utility)
+    top = np.max(np.where(layout.drone_mask, kept, -np.inf), axis=1)
+    low = np.min(np.where(layout.drone_mask, kept, np.inf), axis=1)
+    spread = np.where(np.isfinite(top) & np.isfinite(low), top - low, 0.0)
+    scale = float(spread.mean()) if spread.size else 0.0
+    return scale if scale > 0 else problem.scale()
+
+
+def relaxed_edge_update(
+    plan_d: FloatArray, plan_s: FloatArray, plan: FloatArray, alpha: FloatArray,
+    eta: float, relax: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Eq. (7-8) with over-relaxation; elementwise, so any edge can do its own."""
+    mixed_d = relax * plan_d + (1.0 - relax) * plan
+    mixed_s = relax * plan_s + (1.0 - relax) * plan
+    return (mixed_d + mixed_s) / 2.0, alpha + eta / 2.0 * (mixed_d - mixed_s)
+
+
+class FastADMM:
+    """The accelerated solver bound to one problem (layout, scale and certifier precomputed)."""
+
+    def __init__(
+        self, problem: Problem, eta: float = DEFAULT_ETA, relaxation: float = RELAXATION
+    ) -> None:
+        self.problem = problem
+        self.layout = EdgeLayout.build(kept_edges(problem))
+        self.eta = float(eta) * penalty_scale(problem, self.layout)
+        self.relaxation = float(relaxation)
+        self.gamma = self.layout.gather(problem.gamma)
+        self.delta = self.layout.gather(problem.delta)
+        self.certifier = PriceCertifier(problem, self.layout) if problem.is_one_to_one else None
+
+    def initial_state(self, prices: FloatArray | None = None) -> FastState:
+        """Drone-priced start: alpha = w - delta on every kept edge, plan 0."""
+        w = np.zeros(self.problem.shape[1]) if prices is None else np.nan_to_num(prices, posinf=0.0)
+        alpha = np.where(self.layout.drone_mask, w[self.layout.cols] - self.delta, 0.0)
+        return FastState(np.zeros_like(alpha), alpha)
+
+    # --- one round ---------------------------------------------------------------------
+
+    def step(self, state: FastState) -> FastState:
+        """One synchronous round, vectorised over all nodes."""
+        layout, eta = self.layout, self.eta
+        rows, cols = self.problem.row_bounds, self.problem.col_bounds
+        plan_d = project_capped_simplex(
+            state.plan + (self.gamma - state.alpha) / eta, layout.drone_mask, rows[:, 0], rows[:, 1])
+        target_s = layout.to_waypoints(state.plan + (self.delta + state.alpha) / eta)
+        plan_s = layout.from_waypoints(
+            project_capped_simplex(target_s, layout.waypoint_mask, cols[:, 0], cols[:, 1]))
+        plan, alpha = relaxed_edge_update(plan_d, plan_s, state.plan, state.alpha, eta, self.relaxation)
+        return FastState(plan, alpha)
+
+    def step_per_node(self, state: FastState) -> FastState:
+        """The same round node by node: each uses only its own row and its edges' values."""
+        layout, eta = self.layout, self.eta
+        n, m = self.problem.shape
+        plan_d = np.zeros_like(state.plan)
+        for i in range(n):
+            plan_d[i] = drone_proposal(
+                state.plan[i], self.gamma[i], state.alpha[i], layout.drone_mask[i],
+                self.problem.row_bounds[i], eta)
+        flat_plan = np.append(state.plan.ravel(), 0.0)
+        flat_delta = np.append(self.delta.ravel(), 0.0)
+        flat_alpha = np.append(state.alpha.ravel(), 0.0)
+        view_s = np.zeros(layout.slots.shape)
+        for j in range(m):
+            mine = layout.slots[j]  # this waypoint's edges (padding reads a zero)
+            view_s[j] = waypoint_proposal(
+                flat_plan[mine], flat_delta[mine], flat_alpha[mine], layout.waypoint_mask[j],
+                self.problem.col_bounds[j], eta)
+        plan_s = layout.from_waypoints(view_s)
+        plan, alpha = relaxed_edge_update(plan_d, plan_s, state.plan, state.alpha, eta, self.relaxation)
+        return FastState(plan, alpha)
+
+    # --- convergence -------------------------------------------------------------------
+
+    def prices(self, state: FastState) -> FloatArray:
+        """Each waypoint's price: its own term of the dual bound."""
+        return waypoint_prices(self.problem, self.layout, self.delta + state.alpha)
+
+    def certify(self, state: FastState, tolerance: float, always_bound: bool = False) -> Certificate:
+        """Round the plan and prove (or not) the result optimal over the full network."""
+        problem, layout = self.problem, self.layout
+        if self.certifier is not None:
+            assignment = round_assignment(problem, layout, state.plan)
+            if assignment is None:
+                # Two drones still want one waypoint: settle it greedily, which is often
+                # already the optimum (the prices then prove it).
+                assignment = greedy_assignment(problem, layout, state.plan)
+            return self.certifier.certify(
+                assignment, self.prices(state), tolerance, always_bound=always_bound)
+        prices = self.prices(state)
+        return certify(problem, layout.dense(state.plan), self.full_alpha(state, prices), tolerance)
+
+    def full_alpha(self, state: FastState, prices: FloatArray) -> FloatArray:
+        """Multipliers on every edge: kept ones as iterated, dropped ones priced by the waypoint."""
+        problem = self.problem
+        finite = np.isfinite(prices)
+        priced = np.where(finite[None, :], np.where(finite, prices, 0.0)[None, :] - problem.delta, 1e30)
+        keep = self.layout.keep_matrix()
+        return np.where(keep, self.layout.dense(state.alpha), priced)
+
+    def export(self, state: FastState) -> tuple[FloatArray, FloatArray]:
+        """Plan and multipliers as (n, m) matrices, NaN off the kept edges (for warm restarts)."""
+        return self.layout.dense(state.plan, np.nan), self.layout.dense(state.alpha, np.nan)
+
+    def warm_state(self, plan: FloatArray, alpha: FloatArray, prices: FloatArray) -> FastState:
+        """Carry (n, m) plan/multipliers over; NaN entries start drone-priced."""
+        fresh = self.initial_state(prices)
+        carried_plan = self.layout.gather(np.nan_to_num(plan, nan=0.0))
+        known = self.layout.drone_mask & ~np.isnan(self.layout.gather(alpha))
+        carried_alpha = np.where(known, self.layout.gather(np.nan_to_num(alpha, nan=0.0)), fresh.alpha)
+        return FastState(np.where(known, carried_plan, 0.0), carried_alpha)

@@ -1,0 +1,199 @@
+"""A cheap, exact certificate for one-to-one problems: node prices read off the multipliers.
+
+Every waypoint j gets a price w_j; setting the edge multipliers to alpha_ij = w_j - delta_ij
+turns the dual bound of `certificate.py` into
+
+    bound(w) = sum_i best_i(u_i - w)  +  sum_j col_j(w_j)
+
+(u = gamma + delta; best_i: drone i's best surplus max_j (u_ij - w_j), or that and 0 when it
+may stay idle; col_j: w_j, or max(w_j, 0) when the waypoint is optional). It is the dual
+function at a particular alpha, so it bounds the optimum for *any* prices. Crucially the
+drone terms run over the drone's whole row of allowed edges, pruned ones included: a dropped
+edge is priced by its waypoint's price, so the bound covers the full network (`pruning.py`).
+
+Where the prices come from. ADMM's waypoint j already computes its own term,
+w_j = max_i (delta_ij + alpha_ij) (with 0 if optional): that is its price. Two local
+refinements make the bound exact as soon as the rounded assignment is optimal:
+
+- an optional waypoint no drone takes charges nothing (w_j = 0), as complementary
+  slackness requires;
+- a few price-repair passes: each assigned drone i lowers the price of its own waypoint to
+  u_i,own - (its best alternative surplus), the most it can charge while i still wants it
+  (a dropped edge counts at its utility less the lowest price, an upper bound on its surplus).
+  This is one Bellman-Ford relaxation of the shortest-path optimality conditions of an
+  assignment, done by each drone from its neighbours' prices; when the assignment is optimal
+  and the ADMM prices are close, a couple of passes reach prices at which every drone is
+  happy, and then bound == value exactly.
+
+Only when the bound over the kept edges already meets the tolerance is the full-network term
+checked, and even that is a few rows at most (a pruned edge can only matter when its
+utility, less the lowest price, beats the kept best).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmot.allocation.certificate import Certificate, round_plan
+from swarmot.allocation.problem import BoolArray, FloatArray, Problem
+from swarmot.allocation.pruning import EdgeLayout
+
+REPAIR_PASSES = 4
+
+
+def waypoint_prices(problem: Problem, layout: EdgeLayout, delta_plus_alpha: FloatArray) -> FloatArray:
+    """Each waypoint's own term max_i (delta + alpha) over its kept edges (and 0 if optional)."""
+    view = layout.to_waypoints(delta_plus_alpha)
+    top = np.max(np.where(layout.waypoint_mask, view, -np.inf), axis=1)
+    optional = problem.col_bounds[:, 0] < 1
+    prices = np.where(optional, np.maximum(top, 0.0), top)
+    prices = np.where(np.isfinite(prices), prices, 0.0)
+    # A waypoint of capacity 0 takes no drone whatever it charges: price it out of reach.
+    return np.where(problem.col_bounds[:, 1] >= 1, prices, np.inf)
+
+
+def _column_terms(problem: Problem, prices: FloatArray) -> FloatArray:
+    lo, hi = problem.col_bounds[:, 0], problem.col_bounds[:, 1]
+    return np.where(hi < 1, 0.0, np.where(lo >= 1, prices, np.maximum(prices, 0.0)))
+
+
+def _drone_terms(problem: Problem, surplus_best: FloatArray) -> FloatArray:
+    lo, hi = problem.row_bounds[:, 0], problem.row_bounds[:, 1]
+    best = np.where(np.isfinite(surplus_best), surplus_best, 0.0)
+    return np.where(hi < 1, 0.0, np.where(lo >= 1, best, np.maximum(best, 0.0)))
+
+
+class PriceCertifier:
+    """Certifies assignments of one problem; precomputes what does not change between checks."""
+
+    def __init__(self, problem: Problem, layout: EdgeLayout) -> None:
+        if not problem.is_one_to_one:
+            raise ValueError("price certificates need one-to-one bounds")
+        self.problem = problem
+        self.layout = layout
+        self.kept_utility = layout.gather(problem.utility)
+        # Usable columns only: a waypoint of capacity 0 never takes a drone.
+        self.usable = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
+        dropped = self.usable & ~layout.keep_matrix()
+        self.best_dropped = np.max(np.where(dropped, problem.utility, -np.inf), axis=1)
+        self.capacity = problem.col_bounds[:, 1] >= 1
+
+    def certify(
+        self, assignment: np.ndarray, prices: FloatArray, tolerance: float,
+        passes: int = REPAIR_PASSES, always_bound: bool = False,
+    ) -> Certificate:
+        """Certificate for `assignment` (waypoint per drone, -1: none) from starting `prices`."""
+        problem, layout = self.problem, self.layout
+        n, m = problem.shape
+        rows = np.arange(n)
+        assigned = assignment >= 0
+        taken = np.zeros(m, dtype=bool)
+        taken[assignment[assigned]] = True
+        optional = problem.col_bounds[:, 0] < 1
+        w = np.where(~taken & optional, 0.0, prices)
+        own_slot = np.argmax(layout.cols == assignment[:, None], axis=1)
+        on_kept = assigned & layout.drone_mask[rows, own_slot] & (
+            layout.cols[rows, own_slot] == assignment)
+        mine = rows[on_kept]
+        slot = own_slot[on_kept]
+        own_utility = self.kept_utility[mine, slot]
+        idle_ok = problem.row_bounds[mine, 0] < 1
+        for _ in range(passes):
+            surplus = np.where(layout.drone_mask[mine], self.kept_utility[mine] - w[layout.cols[mine]], -np.inf)
+            surplus[np.arange(mine.size), slot] = -np.inf
+            alternative = np.max(surplus, axis=1, initial=-np.inf)
+            # A dropped edge is worth at most its utility less the lowest price anywhere.
+            lowest = float(np.min(np.where(self.capacity, w, np.inf), initial=np.inf))
+            if np.isfinite(lowest):
+                alternative = np.maximum(alternative, self.best_dropped[mine] - lowest)
+            alternative = np.where(idle_ok, np.maximum(alternative, 0.0), alternative)
+            lowered = np.minimum(w[assignment[mine]], own_utility - alternative)
+            if np.array_equal(lowered, w[assignment[mine]]):
+                break
+            w[assignment[mine]] = lowered
+        matrix = np.zeros((n, m), dtype=bool)
+        matrix[rows[assigned], assignment[assigned]] = True
+        value = float(problem.utility[rows[assigned], assignment[assigned]].sum())
+        kept_best = np.max(
+            np.where(layout.drone_mask, self.kept_utility - w[layout.cols], -np.inf), axis=1)
+        column_sum = float(_column_terms(problem, w).sum())
+        kept_bound = float(_drone_terms(problem, kept_best).sum()) + column_sum
+        if kept_bound - value > tolerance and not always_bound:
+            # Not certifiable: the kept-edge bound is a lower estimate of the full one, and the
+            # full one is only worth computing when it could pass. Report the estimate as
+            # unbounded so nothing mistakes it for a proof.
+            return Certificate(matrix, value, np.inf, np.inf, tolerance)
+        return Certificate(matrix, value, *self._full_bound(w, kept_best, column_sum, value), tolerance)
+
+    def _full_bound(
+        self, w: FloatArray, kept_best: FloatArray, column_sum: float, value: float
+    ) -> tuple[float, float]:
+        """Add the dropped edges, priced by their waypoints: exact, touching only rows that could change."""
+        lowest = float(np.min(np.where(self.capacity, w, np.inf), initial=np.inf))
+        lowest = lowest if np.isfinite(lowest) else 0.0
+        could_change = np.flatnonzero(self.best_dropped - lowest > kept_best)
+        best = kept_best.copy()
+        if could_change.size:
+            sub = self.usable[could_change]
+            full = np.where(sub, self.problem.utility[could_change] - w[None, :], -np.inf)
+            best[could_change] = np.max(full, axis=1)
+        bound = float(_drone_terms(self.problem, best).sum()) + column_sum
+        return bound, max(bound - value, 0.0)
+
+
+def round_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) -> np.ndarray | None:
+    """Each drone's waypoint from a one-to-one plan: its largest entry, if all are distinct.
+
+    None when two drones' largest entries collide or a required drone has no entry of at
+    least one half; the caller then falls back to the general greedy rounding.
+    """
+    n = problem.shape[0]
+    masked = np.where(layout.drone_mask, plan, -np.inf)
+    slot = np.argmax(masked, axis=1)
+    rows = np.arange(n)
+    strong = masked[rows, slot] >= 0.5
+    choice = np.where(strong & (problem.row_bounds[:, 1] >= 1), layout.cols[rows, slot], -1)
+    if np.any((choice < 0) & (problem.row_bounds[:, 0] >= 1)):
+        return None
+    chosen = choice[choice >= 0]
+    if np.unique(chosen).size != chosen.size:
+        return None
+    return choice
+
+
+def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) -> np.ndarray:
+    """`certificate.round_plan` on the kept edges: entries >= 1/2 largest first (ties to the
+    lower drone, then waypoint), then required drones take their best free kept edge; the
+    dense general rounding only if that still leaves one short."""
+    n, m = problem.shape
+    ii, kk = np.nonzero(layout.drone_mask & (plan >= 0.5))
+    jj = layout.cols[ii, kk]
+    order = np.lexsort((jj, ii, -plan[ii, kk]))
+    choice = np.full(n, -1)
+    taken = np.zeros(m, dtype=bool)
+    open_row = problem.row_bounds[:, 1] >= 1
+    for e in order:
+        i, j = ii[e], jj[e]
+        if choice[i] < 0 and open_row[i] and not taken[j]:
+            choice[i], taken[j] = j, True
+    for i in np.flatnonzero((choice < 0) & (problem.row_bounds[:, 0] >= 1)):
+        free = layout.drone_mask[i] & ~taken[layout.cols[i]]
+        if not free.any():
+            return assignment_of(round_plan(problem, layout.dense(plan)))
+        j = layout.cols[i, int(np.argmax(np.where(free, plan[i], -np.inf)))]
+        choice[i], taken[j] = j, True
+    return choice
+
+
+def assignment_of(matrix: BoolArray) -> np.ndarray:
+    return np.where(matrix.any(axis=1), np.argmax(matrix, axis=1), -1)
+
+
+def uncertified(problem: Problem, assignment: np.ndarray, tolerance: float) -> Certificate:
+    """A valid assignment with no proof yet (the quick tests said the bound cannot pass)."""
+    n, m = problem.shape
+    rows = np.flatnonzero(assignment >= 0)
+    matrix = np.zeros((n, m), dtype=bool)
+    matrix[rows, assignment[rows]] = True
+    value = float(problem.utility[rows, assignment[rows]].sum())
+    return Certificate(matrix, value, np.inf, np.inf, tolerance)

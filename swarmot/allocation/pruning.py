@@ -1,0 +1,128 @@
+"""Exact edge pruning and the padded edge tables the accelerated ADMM iterates on.
+
+Why pruning is exact. Let every waypoint take at most one drone and need none (col bounds
+(0, <= 1)), and let drone i take at most hi_i waypoints. Keep, for each drone i, only its
+K_i = sum_k hi_k best allowed edges by utility gamma + delta (waypoints with capacity 0
+excluded; ties broken by the lower waypoint index). Take any optimal plan in which drone i
+uses a dropped edge (i, j). The other drones use at most sum_{k != i} hi_k waypoints and
+drone i itself at most hi_i - 1 others, so one of i's K_i kept waypoints is free. Moving i
+from j to it keeps every bound and loses nothing (its utility is at least u_ij); repeating
+this for each dropped edge gives an optimal plan on kept edges only. So the pruned problem has
+the same optimum as the full one. With the paper's one-to-one bounds K_i = N, the number of
+drones: at 100 x 1,000 a tenth of the edges.
+
+The certificate still bounds the full network: it prices every dropped edge with the
+waypoint's price (see `prices.py`), so pruning never makes a wrong answer look certified.
+
+Each drone decides its own kept list from its own row of utilities and the count of drones
+(a sum every drone can agree on); a waypoint's edges are the drones that kept it.
+
+Layout. Edge values live in a drone-major table (n, Kd): row i holds drone i's kept edges,
+sorted by waypoint index, padded to the widest drone. The waypoint view is a gather into
+(m, Ks) (each waypoint's drones, in drone order, padded); `back` scatters it home. Both
+views are plain 2-D arrays, so a node's step is the same row-wise code in batch or alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmot.allocation.problem import BoolArray, FloatArray, Problem
+
+IntArray = NDArray[np.intp]
+
+
+def can_prune(problem: Problem) -> bool:
+    """Pruning is exact when waypoints take at most one drone and none is required."""
+    cols = problem.col_bounds
+    return bool(np.all(cols[:, 1] <= 1) and not np.any(cols[:, 0] > 0))
+
+
+def kept_edges(problem: Problem) -> BoolArray:
+    """The edges an optimal plan needs (module docstring); all allowed edges if not prunable."""
+    edges = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
+    if not can_prune(problem):
+        return edges
+    n, m = problem.shape
+    keep_count = int(min(problem.row_bounds[:, 1].sum(), m))
+    if keep_count >= m:
+        return edges
+    ranked = np.where(edges, problem.utility, -np.inf)
+    # Stable sort on -utility: among equal utilities the lower waypoint index ranks first.
+    order = np.argsort(-ranked, axis=1, kind="stable")[:, :keep_count]
+    keep = np.zeros((n, m), dtype=bool)
+    np.put_along_axis(keep, order, True, axis=1)
+    return keep & edges
+
+
+@dataclass(frozen=True, eq=False)
+class EdgeLayout:
+    """Kept edges as a drone-major table and a waypoint-major gather of it."""
+
+    shape: tuple[int, int]
+    cols: IntArray          # (n, Kd) waypoint of each drone slot (0 on padding)
+    drone_mask: BoolArray   # (n, Kd)
+    slots: IntArray         # (m, Ks) flat drone-slot index of each waypoint slot (pad: n*Kd)
+    waypoint_mask: BoolArray  # (m, Ks)
+    back: IntArray          # (n, Kd) flat waypoint-slot index of each drone slot (pad: 0)
+    edge_rows: IntArray     # (E,) drone of each kept edge ...
+    edge_slots: IntArray    # (E,) ... and its slot in the drone's row
+
+    @classmethod
+    def build(cls, keep: BoolArray) -> "EdgeLayout":
+        n, m = keep.shape
+        degree = keep.sum(axis=1)
+        width = max(int(degree.max(initial=0)), 1)
+        rank = np.cumsum(keep, axis=1) - 1  # slot of each kept edge within its drone row
+        ii, jj = np.nonzero(keep)  # row-major: drone order, then waypoint order
+        cols = np.zeros((n, width), dtype=np.intp)
+        drone_mask = np.zeros((n, width), dtype=bool)
+        cols[ii, rank[ii, jj]] = jj
+        drone_mask[ii, rank[ii, jj]] = True
+        flat = ii * width + rank[ii, jj]
+        by_waypoint = np.lexsort((ii, jj))
+        jj_w, flat_w = jj[by_waypoint], flat[by_waypoint]
+        in_degree = np.bincount(jj, minlength=m)
+        w_width = max(int(in_degree.max(initial=0)), 1)
+        starts = np.concatenate([[0], np.cumsum(in_degree)[:-1]])
+        w_rank = np.arange(jj_w.size) - starts[jj_w]
+        slots = np.full((m, w_width), n * width, dtype=np.intp)
+        waypoint_mask = np.zeros((m, w_width), dtype=bool)
+        slots[jj_w, w_rank] = flat_w
+        waypoint_mask[jj_w, w_rank] = True
+        back = np.zeros(n * width, dtype=np.intp)
+        back[flat_w] = jj_w * w_width + w_rank
+        return cls((n, m), cols, drone_mask, slots, waypoint_mask, back.reshape(n, width),
+                   ii, rank[ii, jj])
+
+    @property
+    def edge_count(self) -> int:
+        return int(self.drone_mask.sum())
+
+    def gather(self, matrix: FloatArray) -> FloatArray:
+        """A dense (n, m) matrix read into the drone-major table (0 on padding)."""
+        rows = np.arange(self.shape[0])[:, None]
+        return np.where(self.drone_mask, matrix[rows, self.cols], 0.0)
+
+    def to_waypoints(self, values: FloatArray) -> FloatArray:
+        """Drone-major values (n, Kd) as the waypoint view (m, Ks) (0 on padding)."""
+        return np.append(values.ravel(), 0.0)[self.slots]
+
+    def from_waypoints(self, values: FloatArray) -> FloatArray:
+        """The waypoint view (m, Ks) scattered back to drone-major (n, Kd) (0 on padding)."""
+        return np.where(self.drone_mask, values.ravel()[self.back], 0.0)
+
+    def dense(self, values: FloatArray, fill: float = 0.0) -> FloatArray:
+        """Drone-major values as an (n, m) matrix, `fill` off the kept edges."""
+        out = np.full(self.shape, fill)
+        ii, kk = self.edge_rows, self.edge_slots
+        out[ii, self.cols[ii, kk]] = values[ii, kk]
+        return out
+
+    def keep_matrix(self) -> BoolArray:
+        out = np.zeros(self.shape, dtype=bool)
+        out[self.edge_rows, self.cols[self.edge_rows, self.edge_slots]] = True
+        return out
