@@ -221,3 +221,25 @@ def test_companion_contract_arguments(tmp_path, small_mission):
     scenario = (out / "greedy" / "scenario.toml").read_text()
     assert "[[sources]]" in scenario
     assert_nothing_left(out)
+
+
+def test_bundled_lookup_in_an_installed_prefix(tmp_path, monkeypatch):
+    """A non-editable install has no missions/ next to the package: <prefix>/share is used."""
+    import swarmot
+
+    share = tmp_path / "prefix" / "share" / "swarmot" / "missions"
+    share.mkdir(parents=True)
+    (share / "default.toml").write_text("")
+    (share / "large.toml").write_text("")
+    monkeypatch.delenv("SWARMOT_MISSIONS", raising=False)
+    monkeypatch.setattr(swarmot, "__file__", str(tmp_path / "site-packages" / "swarmot" / "__init__.py"))
+    monkeypatch.setattr(sys, "prefix", str(tmp_path / "prefix"))
+    assert resolve_mission(None) == share / "default.toml"
+    assert resolve_mission("large") == share / "large.toml"
+    monkeypatch.setattr(sys, "prefix", str(tmp_path / "elsewhere"))
+    monkeypatch.setattr(sys, "base_prefix", str(tmp_path / "elsewhere"))
+    import site
+
+    monkeypatch.setattr(site, "getuserbase", lambda: str(tmp_path / "elsewhere"))
+    with pytest.raises(MissionNotFound, match="bundled default mission not found"):
+        resolve_mission(None)
