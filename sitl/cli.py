@@ -17,10 +17,11 @@ import signal
 import sys
 from pathlib import Path
 
-from sitl.fleet import DEFAULT_HOME, Fleet, FleetConfig
-from sitl.scenario import Scenario, ScenarioError, load_scenario
-from sitl.vehicle import VehicleConfig
+from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME
 from swarmot.geo import GeoPoint, LocalFrame
+
+# The fleet (and pymavlink) is imported inside main(), after SIGTERM/SIGINT already mean
+# "exit 0", so a launcher that stops us during start-up still sees a clean exit.
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,7 +61,7 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--home", type=_home, default=DEFAULT_HOME, help="LAT,LON,ALT of the fleet home (AMSL metres)")
     p.add_argument("--spacing", type=_bounded(float, 0, 10_000, "--spacing"), default=0.0,
                    help="metres east between vehicles' start points (default 0: all at home)")
-    p.add_argument("--base-port", type=_bounded(int, 1, 65000, "--base-port"), default=14540,
+    p.add_argument("--base-port", type=_bounded(int, 1, 65000, "--base-port"), default=DEFAULT_BASE_PORT,
                    help="vehicle i sends to 127.0.0.1:(base+i), PX4's convention")
     p.add_argument("--target-host", default="127.0.0.1", help="where vehicles send telemetry")
     p.add_argument("--bind-host", default="127.0.0.1", help="address vehicle sockets bind to")
@@ -119,7 +120,12 @@ def _ctl(argv: list[str]) -> int:
     return 0 if reply.get("ok") else 1
 
 
-def config_from_args(args: argparse.Namespace) -> FleetConfig:
+def config_from_args(args: argparse.Namespace):
+    """The FleetConfig the parsed arguments describe (ScenarioError/ValueError if bad)."""
+    from sitl.fleet import FleetConfig
+    from sitl.scenario import Scenario, load_scenario
+    from sitl.vehicle import VehicleConfig
+
     frame = LocalFrame(args.home)
     scenario = load_scenario(args.scenario, frame) if args.scenario else Scenario()
     vehicle = VehicleConfig(
@@ -140,7 +146,9 @@ def config_from_args(args: argparse.Namespace) -> FleetConfig:
     return cfg
 
 
-async def _serve(cfg: FleetConfig, quiet: bool) -> None:
+async def _serve(cfg, quiet: bool) -> None:
+    from sitl.fleet import Fleet
+
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -156,11 +164,31 @@ async def _serve(cfg: FleetConfig, quiet: bool) -> None:
         await fleet.run_until(stop)
 
 
+class _Stop(Exception):
+    """A signal arrived before the event loop took over signal handling."""
+
+
+def _early_stop(signum, frame) -> None:
+    raise _Stop()
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "ctl":
         return _ctl(argv[1:])
     args = build_run_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _early_stop)
+    try:
+        return _run(args)
+    except (_Stop, KeyboardInterrupt):
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from sitl.scenario import ScenarioError
+
     try:
         cfg = config_from_args(args)
     except (ScenarioError, ValueError) as exc:
@@ -171,8 +199,6 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"swarmot-sitl: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        pass
     return 0
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from sitl.control import ControlProtocol
+from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME
 from sitl.endpoint import VehicleEndpoint
 from sitl.scenario import Scenario
 from sitl.tlog import TlogWriter
@@ -28,7 +29,6 @@ from sitl.truth import TruthRecorder
 from sitl.vehicle import Vehicle, VehicleConfig
 from swarmot.geo import GeoPoint, LocalFrame
 
-DEFAULT_HOME = GeoPoint(47.397742, 8.545594, 488.0)  # PX4 SITL's default (Zurich)
 
 
 @dataclass
@@ -37,7 +37,7 @@ class FleetConfig:
     first_id: int = 1
     home: GeoPoint = DEFAULT_HOME
     spacing: float = 0.0
-    base_port: int = 14540
+    base_port: int = DEFAULT_BASE_PORT
     target_host: str = "127.0.0.1"
     bind_host: str = "127.0.0.1"
     gcs_port: int | None = None
