@@ -105,3 +105,25 @@ def test_outgoing_sequence_numbers_advance():
     endpoint.tick(1001.0)
     seqs = [m.get_seq() for m in decode(transport)]
     assert len(seqs) > 5 and seqs == [k % 256 for k in range(len(seqs))]
+
+
+names = st.one_of(st.sampled_from(["MIS_TAKEOFF_ALT", "MPC_XY_CRUISE", "MAV_SYS_ID", "COM_DISARM_LAND", ""]),
+                  st.text(alphabet="ABCDEFGHIJKLMNOPQRSTUVWXYZ_", max_size=16))
+
+
+@settings(max_examples=300, deadline=None)
+@given(names, floats, st.integers(0, 20), st.integers(-5, 40))
+def test_param_requests_never_raise_and_echo_known_names(name, value, ptype, index):
+    endpoint, transport = make_endpoint()
+    client = mavlink.MAVLink(None, srcSystem=245, srcComponent=190)
+    raw = name.encode()[:16]
+    endpoint.datagram_received(bytes(client.param_set_encode(1, 1, raw, value, ptype).pack(client)), PEER)
+    endpoint.datagram_received(bytes(client.param_request_read_encode(1, 1, raw, index).pack(client)), PEER)
+    replies = [m for m in decode(transport) if m.get_type() == "PARAM_VALUE"]
+    params = endpoint.vehicle.params
+    if name in params:
+        assert replies and replies[0].param_id == name
+        p = params.get(name)
+        assert p.minimum <= p.value <= p.maximum and math.isfinite(p.value)
+    for r in replies:
+        assert r.param_count == len(params)
