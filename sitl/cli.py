@@ -41,6 +41,23 @@ def _home(text: str) -> GeoPoint:
     return GeoPoint(parts[0], parts[1], parts[2] if len(parts) == 3 else 0.0)
 
 
+def _param(text: str) -> tuple[str, float]:
+    from sitl.params import ParamTable
+
+    name, sep, value = text.partition("=")
+    table = ParamTable()
+    if not sep or name not in table:
+        raise argparse.ArgumentTypeError(f"--param must be NAME=VALUE with NAME one of {', '.join(table.names())}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--param {name}: value must be a number, got {value!r}") from None
+    if not table.set(name, number):
+        p = table.get(name)
+        raise argparse.ArgumentTypeError(f"--param {name}: value must be within {p.minimum:g}..{p.maximum:g}")
+    return name, number
+
+
 def _bounded(kind, low: float, high: float, name: str):
     def parse(text: str):
         try:
@@ -81,6 +98,8 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--battery-start", type=_bounded(float, 0, 100, "--battery-start"), default=100.0, help="percent")
     p.add_argument("--drain-multiplier", type=_bounded(float, 0, 100_000, "--drain-multiplier"), default=1.0)
     p.add_argument("--capacity-mah", type=_bounded(float, 1, 1_000_000, "--capacity-mah"), default=5000.0)
+    p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="set a vehicle parameter at start, e.g. COM_LOW_BAT_ACT=0 (repeatable)")
     p.add_argument("--scenario", type=Path, default=None, help="sensor scenario TOML (see sitl/scenario.py)")
     p.add_argument("--truth-dir", type=Path, default=None, help="write vehicle_<id>.jsonl ground truth here")
     p.add_argument("--truth-rate", type=_bounded(float, 0.1, 100, "--truth-rate"), default=5.0, help="truth records per second")
@@ -133,6 +152,7 @@ def config_from_args(args: argparse.Namespace):
         land_speed=args.land_speed, accel=args.accel, takeoff_alt=args.takeoff_alt,
         rtl_return_alt=args.rtl_alt, disarm_after_land_s=args.disarm_after_land,
         battery_start_pct=args.battery_start, drain_multiplier=args.drain_multiplier,
+        extra_params=dict(args.param),
     )
     vehicle.battery.capacity_mah = args.capacity_mah
     cfg = FleetConfig(

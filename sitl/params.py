@@ -40,6 +40,8 @@ _DEFAULTS: dict[str, tuple[float, int, float, float]] = {
     "BAT_LOW_THR": (0.15, PARAM_TYPE_REAL32, 0.0, 0.5),
     "BAT_CRIT_THR": (0.07, PARAM_TYPE_REAL32, 0.0, 0.5),
     "BAT_EMERGEN_THR": (0.05, PARAM_TYPE_REAL32, 0.0, 0.5),
+    # 0 warn only, 2 land at critical, 3 return at critical and land at emergency (PX4 default)
+    "COM_LOW_BAT_ACT": (3, PARAM_TYPE_INT32, 0, 3),
     "MAV_SYS_ID": (1, PARAM_TYPE_INT32, 1, 250),
     "MAV_TYPE": (2, PARAM_TYPE_INT32, 0, 100),
     "SYS_AUTOSTART": (4001, PARAM_TYPE_INT32, 0, 9_999_999),

@@ -11,7 +11,9 @@ Rules follow PX4 where the companion depends on them:
 - take-off, reposition (goto) and RTL need an armed vehicle; goto and RTL need it airborne;
 - after landing the vehicle disarms itself after COM_DISARM_LAND seconds, and an armed vehicle
   that never takes off disarms after COM_DISARM_PRFLT seconds;
-- an empty battery forces LAND.
+- battery failsafe as PX4's COM_LOW_BAT_ACT (default 3): RTL once the charge falls below
+  BAT_CRIT_THR, LAND below BAT_EMERGEN_THR, each once per crossing so the companion can still
+  override; an empty battery always forces LAND.
 """
 
 from __future__ import annotations
@@ -62,8 +64,12 @@ class VehicleConfig:
     battery_start_pct: float = 100.0
     drain_multiplier: float = 1.0
     battery: BatteryConfig = field(default_factory=BatteryConfig)
+    extra_params: dict[str, float] = field(default_factory=dict)  # any PX4-named override
 
     def to_params(self) -> dict[str, float]:
+        return {**self._limits(), **self.extra_params}
+
+    def _limits(self) -> dict[str, float]:
         return {
             "MPC_XY_CRUISE": self.cruise_speed,
             "MPC_XY_VEL_MAX": max(12.0, self.cruise_speed),
@@ -112,6 +118,7 @@ class Vehicle:
         self._rtl_phase = ""
         self._on_ground_armed_s = 0.0
         self._falling = False
+        self._failsafe_level = 0  # 0 none, 1 critical handled, 2 emergency handled
 
     # ----- derived state -------------------------------------------------------------------
 
@@ -275,7 +282,7 @@ class Vehicle:
         """Advance the vehicle by ``dt`` seconds."""
         if dt <= 0:
             return
-        dt = min(dt, 1.0)
+        dt = min(dt, 1.0)  # a stalled host loses time rather than teleporting the vehicle
         self.time_s += dt
         if self._falling:
             self._fall(dt)
@@ -353,9 +360,31 @@ class Vehicle:
         self._on_ground_armed_s = 0.0
         self.landed_state = LandedState.ON_GROUND
 
-    def _automatic_transitions(self, dt: float) -> None:
-        if self.armed and self.battery.empty and self.in_air and self.mode is not FlightMode.LAND:
+    def _battery_failsafe(self) -> None:
+        fraction = self.battery.fraction
+        if fraction >= self.params["BAT_CRIT_THR"]:
+            self._failsafe_level = 0
+        if not (self.armed and self.in_air):
+            return
+        if self.battery.empty and self.mode is not FlightMode.LAND:
             self.land()
+            return
+        action = int(self.params["COM_LOW_BAT_ACT"])
+        if action == 0:
+            return
+        if fraction < self.params["BAT_EMERGEN_THR"] and action == 3 and self._failsafe_level < 2:
+            self._failsafe_level = 2
+            if self.mode is not FlightMode.LAND:
+                self.land()
+        elif fraction < self.params["BAT_CRIT_THR"] and self._failsafe_level < 1:
+            self._failsafe_level = 1
+            if action == 3 and self.mode not in (FlightMode.RTL, FlightMode.LAND):
+                self.return_to_launch()
+            elif action == 2 and self.mode is not FlightMode.LAND:
+                self.land()
+
+    def _automatic_transitions(self, dt: float) -> None:
+        self._battery_failsafe()
         if self.armed and not self.in_air:
             self._on_ground_armed_s += dt
             landed_after_flight = self.mode in (FlightMode.LAND, FlightMode.RTL)

@@ -83,7 +83,7 @@ def test_link_cut_then_kill(sim_factory):
 
 
 def test_battery_swap_only_landed_and_disarmed(sim_factory):
-    sim = sim_factory([*FAST, "--battery-start", "30"])
+    sim = sim_factory([*FAST, "--battery-start", "30", "--param", "COM_LOW_BAT_ACT=0", "--param", "NAV_ACC_RAD=3"])
     client = Client(f"udpin:127.0.0.1:{sim.port(1)}")
     try:
         client.recv("HEARTBEAT", 3)
@@ -93,6 +93,8 @@ def test_battery_swap_only_landed_and_disarmed(sim_factory):
         client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
         reply = send_command(sim.control_port, 1, "battery_swap")
         assert reply["ok"] and reply["state"]["battery_pct"] == 100.0
+        client.mav.param_request_read_send(1, 1, b"NAV_ACC_RAD", -1)
+        assert client.recv("PARAM_VALUE", 2, lambda m: m.param_id == "NAV_ACC_RAD").param_value == 3.0  # --param
     finally:
         client.close()
 
@@ -158,6 +160,8 @@ def test_sigterm_and_sigint_exit_cleanly_with_truth_and_tlog(tmp_path):
         (["--scenario", "/nonexistent/s.toml"], "cannot read"),
         (["--first-id", "250", "--vehicles", "10"], "system ids"),
         (["--no-such-flag"], "unrecognized arguments"),
+        (["--param", "NOPE=1"], "--param must be NAME=VALUE"),
+        (["--param", "COM_LOW_BAT_ACT=9"], "must be within 0..3"),
     ],
 )
 def test_bad_arguments_give_one_clear_line(args, message):

@@ -259,6 +259,27 @@ def test_empty_battery_forces_land():
     assert v.mode is FlightMode.LAND
 
 
+def test_battery_failsafe_like_px4_default():
+    v = airborne()
+    target = FRAME.to_geo(0.0, 100.0, v.up)
+    v.goto(target.lat, target.lon, target.alt)
+    run(v, 2)
+    v.battery.set_percent(6.5)  # below BAT_CRIT_THR (7 %)
+    v.step(DT)
+    assert v.mode is FlightMode.RTL
+    v.goto(target.lat, target.lon, target.alt)  # the companion may override once
+    v.step(DT)
+    assert v.mode is FlightMode.HOLD
+    v.battery.set_percent(4.0)  # below BAT_EMERGEN_THR (5 %)
+    v.step(DT)
+    assert v.mode is FlightMode.LAND
+    w = airborne()
+    w.params.set("COM_LOW_BAT_ACT", 0)  # warn only
+    w.battery.set_percent(3.0)
+    run(w, 0.5)
+    assert w.mode is FlightMode.HOLD
+
+
 def test_kill_and_battery_swap():
     v = airborne()
     assert not v.swap_battery()  # flying
