@@ -1,12 +1,26 @@
-"""Allocator benchmark: iterations and time to a certified optimum, against the exact references.
+"""Allocator benchmark: rounds and time to a certified optimum, every method on the same instances.
 
-    python3 benchmarks/allocator.py [--instances K] [--sizes 3x12,4x40,...] [--max-iterations N]
+    python3 benchmarks/allocator.py [--instances K] [--large-instances K] [--sizes 4x40,...]
+                                    [--suites uniform,distance,ties] [--workers 2]
 
-For each size, K random instances (gamma, delta uniform in [1, 10], as in the paper's §IV) are
-solved by the paper's plain ADMM (eta = 10) until certified, by `linear_sum_assignment` and by
-HiGHS, in the same run. "warm" re-solves after one event (the drone at row 0 visits its
-waypoint, which leaves the network, and its distances change) from the previous iterate.
-Optimality is checked for every instance: ADMM's value must equal the exact optimum.
+Suites (all with each drone taking exactly one waypoint, waypoints optional):
+
+- uniform:  gamma, delta ~ U[1, 10] (the paper's §IV);
+- distance: drones and waypoints uniform in a 1 km square, gamma from distance
+            (`utilities.gamma_from_distance`, scale = the square's diagonal), delta from a
+            per-waypoint importance U[0, 1] (`delta_from_importance`, weight 2);
+- ties:     gamma, delta integers in [1, 10], so optima are massively tied.
+
+Methods: the paper's plain ADMM (eta = 10, iterations capped: "not certified within cap" is
+reported as such), the accelerated ADMM (`method="fast"`, the default), the distributed
+auction baseline (Bertsekas, eps-scaling, synchronous rounds) and `linear_sum_assignment`.
+Iterations are synchronous rounds (one exchange of messages in the swarm). Every result is
+checked: "optimal" counts instances whose value equals the exact optimum (LSA).
+
+Warm: after the cold solve, three events in turn, each re-solved from the previous iterate
+(`DynamicAllocator`; the auction from its previous prices): "visit" (drone 0 reaches its
+waypoint, which leaves the network; drone 0's utilities change as it now starts there),
+"change" (another drone's utilities change) and "leave" (a drone drops out).
 """
 
 from __future__ import annotations
@@ -15,78 +29,211 @@ import argparse
 import statistics
 import sys
 import time
+from multiprocessing import Pool
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from swarmot.allocation import DynamicAllocator, solve  # noqa: E402
+from swarmot.allocation import DynamicAllocator, make_problem, solve  # noqa: E402
+from swarmot.allocation.auction import EPS_FACTOR, solve_auction  # noqa: E402
+from swarmot.allocation.certificate import default_tolerance  # noqa: E402
+from swarmot.allocation.fast import FastADMM, penalty_scale  # noqa: E402
+from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance  # noqa: E402
 
-DEFAULT_SIZES = "3x12,4x40,10x100,30x300,100x1000"
+DEFAULT_SIZES = "4x40,10x100,30x300,100x1000"
+SUITES = ("uniform", "distance", "ties")
+SIDE = 1000.0
+EVENTS = ("visit", "change", "leave")
 
 
-def _timed(fn):
-    start = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - start
+class Instance:
+    """One random instance that can replay the events (positions kept for the distance suite)."""
+
+    def __init__(self, suite: str, n: int, m: int, rng: np.random.Generator) -> None:
+        self.suite, self.rng = suite, rng
+        if suite == "distance":
+            self.drones = rng.uniform(0, SIDE, (n, 2))
+            self.waypoints = rng.uniform(0, SIDE, (m, 2))
+            self.gamma = gamma_from_distance(self.drones, self.waypoints, distance_scale=SIDE * np.sqrt(2))
+            self.delta = delta_from_importance(n, rng.uniform(0, 1, m), importance_weight=2.0)
+        else:
+            self.gamma, self.delta = self.row(n, m), self.row(n, m)
+
+    def row(self, n: int, m: int) -> np.ndarray:
+        if self.suite == "ties":
+            return self.rng.integers(1, 11, (n, m)).astype(float)
+        return self.rng.uniform(1, 10, (n, m))
+
+    def new_gamma_row(self, i: int, position: np.ndarray | None = None) -> np.ndarray:
+        m = self.gamma.shape[1]
+        if self.suite != "distance":
+            return self.row(1, m)[0]
+        self.drones[i] = self.rng.uniform(0, SIDE, 2) if position is None else position
+        return gamma_from_distance(self.drones[i : i + 1], self.waypoints, distance_scale=SIDE * np.sqrt(2))[0]
+
+    def remove_waypoint(self, j: int) -> None:
+        self.gamma, self.delta = np.delete(self.gamma, j, axis=1), np.delete(self.delta, j, axis=1)
+        if self.suite == "distance":
+            self.waypoints = np.delete(self.waypoints, j, axis=0)
+
+    def remove_drone(self, i: int) -> None:
+        self.gamma, self.delta = np.delete(self.gamma, i, axis=0), np.delete(self.delta, i, axis=0)
+        if self.suite == "distance":
+            self.drones = np.delete(self.drones, i, axis=0)
 
 
-def bench_size(n: int, m: int, instances: int, max_iterations: int, seed: int) -> dict:
+def _exact(gamma: np.ndarray, delta: np.ndarray) -> tuple[float, float]:
+    result = solve(gamma, delta, method="assignment")
+    return result.value, result.seconds
+
+
+def _is_optimal(value: float, exact: float, gamma: np.ndarray, delta: np.ndarray) -> bool:
+    return abs(value - exact) <= 1e-6 * max(1.0, float(np.max(np.abs(gamma + delta))))
+
+
+def run_instance(task: tuple[str, int, int, int, int]) -> dict:
+    suite, n, m, seed, admm_cap = task
     rng = np.random.default_rng(seed)
-    rows: dict[str, list[float]] = {k: [] for k in (
-        "iters", "admm_s", "lsa_s", "highs_s", "warm_iters", "warm_s", "cold_iters")}
-    optimal = certified = 0
-    for _ in range(instances):
-        gamma, delta = rng.uniform(1, 10, (n, m)), rng.uniform(1, 10, (n, m))
-        exact, lsa_s = _timed(lambda: solve(gamma, delta, method="assignment"))
-        _, highs_s = _timed(lambda: solve(gamma, delta, method="highs"))
-        dyn = DynamicAllocator(range(n), range(m), gamma, delta)
-        ok, admm_s = _timed(lambda: dyn.run(max_iterations))
-        certified += ok
-        optimal += abs(dyn.certificate.value - exact.value) <= 1e-6 * 20
-        rows["iters"].append(dyn.iterations)
-        rows["admm_s"].append(admm_s)
-        rows["lsa_s"].append(lsa_s)
-        rows["highs_s"].append(highs_s)
-        # one event: drone 0 arrives at its waypoint; that column leaves, its gammas change
-        visited = dyn.assignment()[0]
-        j = dyn.waypoints.index(visited)
-        g2, d2 = np.delete(gamma, j, axis=1), np.delete(delta, j, axis=1)
-        g2[0] = rng.uniform(1, 10, m - 1)
-        dyn.remove_waypoint(visited)
-        dyn.set_utilities(gamma=g2)
-        _, warm_s = _timed(lambda: dyn.run(max_iterations))
-        rows["warm_iters"].append(dyn.iterations_since_change)
-        rows["warm_s"].append(warm_s)
-        cold = solve(g2, d2, max_iterations=max_iterations)
-        rows["cold_iters"].append(cold.iterations)
-    med = {k: statistics.median(v) for k, v in rows.items()}
-    med.update(n=n, m=m, instances=instances, optimal=optimal, certified=certified,
-               max_iters=max(rows["iters"]), ms_per_iter=1e3 * sum(rows["admm_s"]) / sum(rows["iters"]))
-    return med
+    inst = Instance(suite, n, m, rng)
+    out: dict = {}
+    exact, lsa_s = _exact(inst.gamma, inst.delta)
+    out["lsa"] = dict(iters=0, certified=True, optimal=True, seconds=lsa_s, warm={})
+    for method in ("admm", "fast", "auction"):
+        r = solve(inst.gamma, inst.delta, method=method, max_iterations=admm_cap if method == "admm" else 20_000)
+        out[method] = dict(iters=r.iterations, certified=r.converged, seconds=r.seconds,
+                           optimal=r.converged and _is_optimal(r.value, exact, inst.gamma, inst.delta), warm={})
+    # Warm re-solves: the fast method (and the paper's, capped) through DynamicAllocator, the
+    # auction from its previous prices.
+    dyn = {k: DynamicAllocator(range(n), range(m), inst.gamma, inst.delta, method=k) for k in ("fast", "admm")}
+    for k, d in dyn.items():
+        d.run(admm_cap if k == "admm" else 20_000)
+    problem = make_problem(inst.gamma, inst.delta)
+    prices = solve_auction(problem, default_tolerance(problem)).prices
+    for event in EVENTS:
+        assignment = dyn["fast"].assignment()
+        drones, waypoints = dyn["fast"].drones, dyn["fast"].waypoints
+        if event == "visit":
+            visited = assignment[drones[0]]
+            j = waypoints.index(visited)
+            position = inst.waypoints[j].copy() if suite == "distance" else None
+            inst.remove_waypoint(j)
+            prices = np.delete(prices, j)
+            inst.gamma[0] = inst.new_gamma_row(0, position)
+            apply = lambda d: (d.remove_waypoint(visited), d.set_utilities(gamma=inst.gamma))  # noqa: E731
+        elif event == "change":
+            i = int(rng.integers(1, len(drones)))
+            inst.gamma[i] = inst.new_gamma_row(i)
+            apply = lambda d: d.set_utilities(gamma=inst.gamma)  # noqa: E731
+        else:
+            i = int(rng.integers(1, len(drones)))
+            leaving = drones[i]
+            inst.remove_drone(i)
+            apply = lambda d: d.remove_drone(leaving)  # noqa: E731
+        exact, _ = _exact(inst.gamma, inst.delta)
+        for k, d in dyn.items():
+            if k == "admm" and event != "visit":
+                continue
+            if k == "admm" and not d.converged:
+                continue
+            apply(d)
+            started = time.perf_counter()
+            d.run(admm_cap if k == "admm" else 20_000)
+            seconds = time.perf_counter() - started
+            cert = d.certificate
+            out[k]["warm"][event] = dict(
+                iters=d.iterations_since_change, seconds=seconds, certified=d.converged,
+                optimal=d.converged and _is_optimal(cert.value, exact, inst.gamma, inst.delta))
+        problem = make_problem(inst.gamma, inst.delta)
+        tol = default_tolerance(problem)
+        eps_start = penalty_scale(problem, FastADMM(problem).layout) / EPS_FACTOR**3
+        started = time.perf_counter()
+        auction = solve_auction(problem, tol, prices=prices, eps_start=eps_start)
+        prices = auction.prices
+        out["auction"]["warm"][event] = dict(
+            iters=auction.rounds, seconds=time.perf_counter() - started,
+            certified=auction.certificate.certified,
+            optimal=auction.certificate.certified and _is_optimal(auction.certificate.value, exact, inst.gamma, inst.delta))
+    return dict(suite=suite, n=n, m=m, results=out)
+
+
+def _median(values: list[float]) -> float:
+    return statistics.median(values) if values else float("nan")
+
+
+def summarise(rows: list[dict], cap: int) -> list[str]:
+    lines = []
+    names = {"admm": "paper ADMM", "fast": "fast ADMM", "auction": "auction", "lsa": "LSA (exact)"}
+    for method in ("admm", "fast", "auction", "lsa"):
+        res = [r["results"][method] for r in rows]
+        k = len(res)
+        cert = sum(r["certified"] for r in res)
+        opt = sum(r["optimal"] for r in res)
+        iters = [r["iters"] for r in res]
+        seconds = [r["seconds"] for r in res]
+        if method == "lsa":
+            cold = f"{'-':>7} {'-':>6} {k:>3}/{k:<3} {k:>3}/{k:<3} {'-':>6} {1e3 * _median(seconds):>8.2f}"
+        else:
+            ms_it = 1e3 * sum(seconds) / max(sum(iters), 1)
+            cold = (f"{_median(iters):>7.0f} {max(iters):>6d} {cert:>3}/{k:<3} {opt:>3}/{k:<3} "
+                    f"{ms_it:>6.2f} {1e3 * _median(seconds):>8.1f}")
+            if cert < k:
+                cold += f"  ({k - cert} not certified within cap {cap})" if method == "admm" else f"  ({k - cert} NOT CERTIFIED)"
+        warm_parts = []
+        for event in EVENTS:
+            w = [r["warm"][event] for r in res if event in r["warm"]]
+            if not w:
+                warm_parts.append(f"{'-':>6}")
+                continue
+            ok = all(x["optimal"] for x in w)
+            mark = "" if ok else "!"
+            warm_parts.append(f"{_median([x['iters'] for x in w]):>5.0f}{mark:1}")
+        warm_all = [x for r in res for x in r["warm"].values()]
+        warm_ms = f"{1e3 * _median([x['seconds'] for x in warm_all]):>7.1f}" if warm_all else f"{'-':>7}"
+        warm_ok = f"{sum(x['optimal'] for x in warm_all):>3}/{len(warm_all):<3}" if warm_all else f"{'-':>7}"
+        lines.append(f"{'':>10}{names[method]:<12} {cold} | {' '.join(warm_parts)} {warm_ms} {warm_ok}")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--instances", type=int, default=5)
+    ap.add_argument("--instances", type=int, default=5, help="instances per size below 100x1000")
+    ap.add_argument("--large-instances", type=int, default=3, help="instances at 100x1000 and up")
     ap.add_argument("--sizes", default=DEFAULT_SIZES)
-    ap.add_argument("--max-iterations", type=int, default=20_000)
+    ap.add_argument("--suites", default=",".join(SUITES))
+    ap.add_argument("--admm-cap", type=int, default=3000, help="iteration cap for the paper's ADMM")
+    ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=2024)
     args = ap.parse_args(argv)
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
-    print(f"Paper ADMM (eta=10) vs exact references; medians over {args.instances} instances "
-          "(gamma, delta ~ U[1,10])")
-    header = (f"{'size':>9} | {'iters':>6} {'max':>6} {'ms/it':>6} {'ADMM ms':>9} | {'LSA ms':>7} "
-              f"{'HiGHS ms':>8} | {'warm it':>7} {'cold it':>7} {'warm ms':>8} | {'optimal':>8}")
-    print(header)
-    print("-" * len(header))
-    for n, m in sizes:
-        r = bench_size(n, m, args.instances, args.max_iterations, args.seed + n)
-        print(f"{n:>4}x{m:<4} | {r['iters']:>6.0f} {r['max_iters']:>6.0f} {r['ms_per_iter']:>6.2f} "
-              f"{1e3 * r['admm_s']:>9.1f} | {1e3 * r['lsa_s']:>7.2f} {1e3 * r['highs_s']:>8.1f} | "
-              f"{r['warm_iters']:>7.0f} {r['cold_iters']:>7.0f} {1e3 * r['warm_s']:>8.1f} | "
-              f"{r['optimal']:>3}/{r['instances']:<4}", flush=True)
+    suites = args.suites.split(",")
+    tasks = []
+    for suite in suites:
+        for n, m in sizes:
+            count = args.large_instances if n * m >= 100_000 else args.instances
+            tasks += [(suite, n, m, args.seed + 1000 * n + k, args.admm_cap) for k in range(count)]
+    started = time.perf_counter()
+    with Pool(args.workers) as pool:
+        done = pool.map(run_instance, sorted(tasks, key=lambda t: -t[1] * t[2]), chunksize=1)
+    print("Allocator benchmark: rounds (synchronous iterations) and time to a CERTIFIED optimum;")
+    print("medians over instances; 'cert' = certified, 'opt' = value equals the LSA optimum;")
+    print("warm = rounds to re-certify after one event (visit / change / leave; '!' = a non-optimal result);")
+    print(f"paper ADMM: eta = 10, cap {args.admm_cap} iterations, warm shown for 'visit' only.")
+    header = (f"{'size':>9} {'method':<12} {'cold it':>7} {'max':>6} {'cert':>7} {'opt':>7} {'ms/it':>6} "
+              f"{'cold ms':>8} | {'visit':>6} {'change':>6} {'leave':>6} {'warm ms':>7} {'warm ok':>7}")
+    for suite in suites:
+        print()
+        print(f"suite: {suite}")
+        print(header)
+        print("-" * len(header))
+        for n, m in sizes:
+            rows = [d for d in done if d["suite"] == suite and (d["n"], d["m"]) == (n, m)]
+            lines = summarise(rows, args.admm_cap)
+            lines[0] = f"{n:>4}x{m:<4}" + lines[0][9:]
+            lines[0] = lines[0][:10] + lines[0][10:]
+            print("\n".join(lines), flush=True)
+    print(f"\n{len(tasks)} instances in {time.perf_counter() - started:.0f} s on {args.workers} worker(s)")
     return 0
 
 

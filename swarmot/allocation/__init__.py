@@ -25,6 +25,7 @@ from swarmot.allocation.dynamic import DynamicAllocator
 from swarmot.allocation.exact import solve_assignment, solve_highs
 from swarmot.allocation.fast import DEFAULT_ETA, FastADMM
 from swarmot.allocation.greedy import greedy_routes
+from swarmot.allocation.prices import DenseCertifier
 from swarmot.allocation.problem import BoolArray, Problem, make_problem
 
 METHODS = ("fast", "admm", "auction", "assignment", "highs")
@@ -111,13 +112,19 @@ def solve(
         state = ADMMState.zeros(problem.shape)
         cert: Certificate | None = None
         iterations = 0
+        checker = DenseCertifier(problem) if problem.is_one_to_one else None
         while iterations < max_iterations:
             state = admm_step(problem, state, eta)
             iterations += 1
-            cert = certify(problem, state.plan, state.alpha, tolerance)
+            if checker is not None:
+                cert = checker.certify(state.plan, state.alpha, tol)
+            else:
+                cert = certify(problem, state.plan, state.alpha, tol)
             if cert.certified:
                 break
         assert cert is not None
+        if not cert.certified:
+            cert = certify(problem, state.plan, state.alpha, tol)
         return _result(problem, cert.matrix, iterations, cert.certified, cert.gap, cert.bound,
                        method, started, state.plan)
     matrix = solve_assignment(problem) if method == "assignment" else solve_highs(problem)

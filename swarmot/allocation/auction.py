@@ -52,9 +52,13 @@ def auction_supported(problem: Problem) -> bool:
 
 def solve_auction(
     problem: Problem, tolerance: float, max_rounds: int = 100_000,
-    prices: FloatArray | None = None,
+    prices: FloatArray | None = None, eps_start: float | None = None,
 ) -> AuctionResult:
-    """Run eps-scaled synchronous auction rounds until certified or `max_rounds`."""
+    """Run eps-scaled synchronous auction rounds until certified or `max_rounds`.
+
+    A warm start passes the previous `prices` (and a smaller `eps_start`, as prices near the
+    optimum need only fine bids); a cold one starts from zero prices and eps = scale / 5.
+    """
     if not auction_supported(problem):
         raise ValueError(
             "the auction baseline needs every drone to take exactly one waypoint and waypoints "
@@ -66,7 +70,7 @@ def solve_auction(
     utility = layout.gather(problem.utility)
     scale = penalty_scale(problem, layout)
     eps_final = tolerance / (n + 1)
-    eps = max(scale / EPS_FACTOR, eps_final)
+    eps = max(scale / EPS_FACTOR if eps_start is None else eps_start, eps_final)
     usable = problem.col_bounds[:, 1] >= 1
     price = np.zeros(m) if prices is None else np.where(usable, np.nan_to_num(prices, posinf=0.0), 0.0)
     price = np.where(usable, price, np.inf)

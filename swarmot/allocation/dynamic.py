@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
 from swarmot.allocation.certificate import Certificate, certify, default_tolerance
 from swarmot.allocation.fast import DEFAULT_ETA, FastADMM, FastState
+from swarmot.allocation.prices import DenseCertifier
 from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
 
 NodeId = Hashable
@@ -68,6 +69,7 @@ class DynamicAllocator:
         self._prices = np.zeros(len(self._waypoints))
         self._fast: FastADMM | None = None
         self._fast_state: FastState | None = None
+        self._dense_checker: DenseCertifier | None = None
         self._problem: Problem | None = None
         self._certificate: Certificate | None = None
         self.iterations = 0
@@ -160,7 +162,13 @@ class DynamicAllocator:
             self._certificate = solver.certify(self._fast_state, self._tolerance(problem))
         else:
             self._state = admm_step(problem, self._state, self.eta)
-            self._certificate = certify(problem, self._state.plan, self._state.alpha, self.tolerance)
+            if problem.is_one_to_one:
+                if self._dense_checker is None:
+                    self._dense_checker = DenseCertifier(problem)
+                self._certificate = self._dense_checker.certify(
+                    self._state.plan, self._state.alpha, self._tolerance(problem))
+            else:
+                self._certificate = certify(problem, self._state.plan, self._state.alpha, self.tolerance)
         self.iterations += 1
         self.iterations_since_change += 1
         return self._certificate
@@ -213,6 +221,7 @@ class DynamicAllocator:
         return certify(self.problem, self._state.plan, self._state.alpha, self.tolerance)
 
     def _changed(self) -> None:
+        self._dense_checker = None
         self._fast = None
         self._fast_state = None
         self._problem = None

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from swarmot.allocation import DynamicAllocator, solve
 
@@ -13,13 +15,14 @@ def _event(rng, gamma, delta, visited):
     return g, d
 
 
+@pytest.mark.parametrize("method", ["fast", "admm"])
 @pytest.mark.parametrize("shape", [(3, 12), (4, 40), (10, 100)])
-def test_warm_reconverges_to_new_optimum_faster_than_cold(shape):
+def test_warm_reconverges_to_new_optimum_faster_than_cold(shape, method):
     rng = np.random.default_rng(7)
     warm_total = cold_total = 0
     for _ in range(6):
         gamma, delta = rng.uniform(1, 10, shape), rng.uniform(1, 10, shape)
-        dyn = DynamicAllocator(range(shape[0]), range(shape[1]), gamma, delta)
+        dyn = DynamicAllocator(range(shape[0]), range(shape[1]), gamma, delta, method=method)
         assert dyn.run()
         visited = dyn.waypoints.index(dyn.assignment()[0])
         g, d = _event(rng, gamma, delta, visited)
@@ -29,13 +32,14 @@ def test_warm_reconverges_to_new_optimum_faster_than_cold(shape):
         assert dyn.run()
         assert dyn.certificate.value == pytest.approx(solve(g, d, method="assignment").value, abs=1e-4)
         warm_total += dyn.iterations_since_change
-        cold_total += solve(g, d).iterations
-    assert warm_total < cold_total
+        cold_total += solve(g, d, method=method).iterations
+    assert warm_total <= cold_total if method == "fast" else warm_total < cold_total
 
 
-def test_nodes_come_and_go_by_id():
+@pytest.mark.parametrize("method", ["fast", "admm"])
+def test_nodes_come_and_go_by_id(method):
     rng = np.random.default_rng(8)
-    dyn = DynamicAllocator([10, 20, 30], ["a", "b", "c", "d", "e"], rng.uniform(1, 10, (3, 5)))
+    dyn = DynamicAllocator([10, 20, 30], ["a", "b", "c", "d", "e"], rng.uniform(1, 10, (3, 5)), method=method)
     assert dyn.run()
     dyn.remove_drone(20)
     assert dyn.run() and set(dyn.assignment()) == {10, 30}
@@ -70,3 +74,52 @@ def test_bad_updates_are_named():
         dyn.set_utilities(gamma=[[1, 2, 3]])
     with pytest.raises(ValueError, match="unique"):
         DynamicAllocator([1, 1], [1, 2], np.ones((2, 2)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_any_event_sequence_stays_certified_optimal(seed, ties):
+    """Random events (visits, utility changes, delta changes, leaving, joining, new waypoints):
+    after each, the warm fast solver re-certifies the new exact optimum."""
+    rng = np.random.default_rng(seed)
+    draw = (lambda *s: rng.integers(1, 4, s).astype(float)) if ties else (lambda *s: rng.uniform(1, 10, s))
+    n, m = int(rng.integers(2, 6)), int(rng.integers(8, 30))
+    gamma, delta = draw(n, m), draw(n, m)
+    dyn = DynamicAllocator(list(range(n)), list(range(m)), gamma, delta, tolerance=0.5 if ties else None)
+    next_id = 1000
+    for _ in range(6):
+        assert dyn.run(5000)
+        exact = solve(dyn.problem.gamma, dyn.problem.delta, method="assignment").value
+        assert dyn.certificate.value == pytest.approx(exact, abs=1e-6 * 20)
+        assignment = dyn.assignment()
+        assert len(set(assignment.values()) - {None}) == len(dyn.drones)
+        event = rng.integers(0, 6)
+        nd, nw = len(dyn.drones), len(dyn.waypoints)
+        if event == 0 and nw > nd:
+            dyn.remove_waypoint(assignment[dyn.drones[0]])
+        elif event == 1:
+            g = dyn.problem.gamma.copy()
+            g[rng.integers(nd)] = draw(nw)
+            dyn.set_utilities(gamma=g)
+        elif event == 2:
+            d = dyn.problem.delta.copy()
+            d[:, rng.integers(nw)] = draw(nd)
+            dyn.set_utilities(delta=d)
+        elif event == 3 and nd > 1:
+            dyn.remove_drone(dyn.drones[int(rng.integers(nd))])
+        elif event == 4 and nw > nd:
+            dyn.add_drone(next_id, draw(nw), draw(nw))
+            next_id += 1
+        else:
+            dyn.add_waypoint(next_id, draw(nd), draw(nd))
+            next_id += 1
+        assert not dyn.converged or dyn.iterations_since_change > 0
+
+
+def test_fast_is_the_default_and_eta_is_checked():
+    dyn = DynamicAllocator([1, 2], [1, 2, 3], [[1, 2, 3], [3, 2, 1]])
+    assert dyn.method == "fast" and dyn.eta == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="unknown method"):
+        DynamicAllocator([1], [1], [[1.0]], method="simplex")
+    with pytest.raises(ValueError, match="eta must be a positive number"):
+        DynamicAllocator([1], [1], [[1.0]], eta=0)

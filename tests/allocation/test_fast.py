@@ -1,0 +1,170 @@
+"""The accelerated ADMM: exact pruning, true certificates, optimal answers, same per node."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarmot.allocation import make_problem, solve
+from swarmot.allocation.exact import optimal_value, solve_highs
+from swarmot.allocation.fast import FastADMM
+from swarmot.allocation.prices import PriceCertifier
+from swarmot.allocation.pruning import EdgeLayout, kept_edges
+from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
+
+seeds = st.integers(0, 2**32 - 1)
+
+
+def _instance(seed, kind, max_n=6, max_m=30):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, max_n + 1))
+    m = int(rng.integers(n, max_m + 1))
+    if kind == "ties":
+        return rng.integers(1, 4, (n, m)).astype(float), rng.integers(1, 4, (n, m)).astype(float)
+    if kind == "distance":
+        drones, wps = rng.uniform(0, 100, (n, 2)), rng.uniform(0, 100, (m, 2))
+        return (gamma_from_distance(drones, wps, distance_scale=150.0),
+                delta_from_importance(n, rng.uniform(0, 1, m), importance_weight=2.0))
+    return rng.uniform(1, 10, (n, m)), rng.uniform(1, 10, (n, m))
+
+
+def _valid_one_to_one(matrix):
+    m = np.asarray(matrix, dtype=int)
+    assert np.all(m.sum(axis=0) <= 1) and np.all(m.sum(axis=1) == 1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds, st.sampled_from(["uniform", "distance", "ties"]))
+def test_fast_reaches_the_exact_optimum_and_certifies_it(seed, kind):
+    gamma, delta = _instance(seed, kind)
+    tolerance = 0.5 if kind == "ties" else None  # integer utilities: a gap below 1 is exact
+    result = solve(gamma, delta, method="fast", tolerance=tolerance)
+    exact = solve(gamma, delta, method="assignment")
+    assert result.converged and result.gap <= (tolerance or 1e-6 * 20)
+    assert result.value == pytest.approx(exact.value, abs=1e-6 * 20)
+    assert result.bound >= exact.value - 1e-9  # the certificate's bound is a true upper bound
+    _valid_one_to_one(result.matrix)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds)
+def test_ties_are_deterministic(seed):
+    gamma, delta = _instance(seed, "ties")
+    a = solve(gamma, delta, tolerance=0.5)
+    b = solve(gamma, delta, tolerance=0.5)
+    assert np.array_equal(a.assignment, b.assignment)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds)
+def test_pruning_keeps_the_optimum(seed):
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(1, 5)), int(rng.integers(2, 16))
+    rows = np.sort(rng.integers(0, 3, (n, 2)), axis=1)
+    cols = np.stack([np.zeros(m), rng.integers(0, 2, m)], axis=1)
+    edges = rng.random((n, m)) < 0.8
+    gamma = rng.integers(0, 4, (n, m)).astype(float) if seed % 2 else rng.normal(0, 5, (n, m))
+    try:
+        problem = make_problem(gamma, row_bounds=rows, col_bounds=cols, edges=edges)
+    except ValueError:
+        return
+    keep = kept_edges(problem)
+    assert not np.any(keep & ~problem.edges)
+    if not keep.any():  # only waypoints of capacity 0 were reachable: nothing can be assigned
+        assert problem.value(solve_highs(problem)) == 0
+        return
+    pruned = make_problem(gamma, row_bounds=rows, col_bounds=cols, edges=keep)
+    assert problem.value(solve_highs(pruned)) == pytest.approx(problem.value(solve_highs(problem)), abs=1e-9)
+
+
+def test_pruning_keeps_n_edges_per_drone_at_scale():
+    problem = make_problem(np.random.default_rng(0).uniform(1, 10, (20, 200)))
+    assert np.all(kept_edges(problem).sum(axis=1) == 20)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds)
+def test_price_bound_covers_the_full_network_for_any_prices(seed):
+    """Whatever the prices and the assignment, the bound is at least the full optimum."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    m = int(rng.integers(n, 40))
+    problem = make_problem(rng.uniform(1, 10, (n, m)), rng.uniform(1, 10, (n, m)))
+    layout = EdgeLayout.build(kept_edges(problem))
+    certifier = PriceCertifier(problem, layout)
+    assignment = rng.permutation(m)[:n]
+    prices = rng.normal(0, 5, m) * (rng.random(m) < 0.7)
+    cert = certifier.certify(assignment, prices, 1e-6, always_bound=True)
+    assert cert.bound >= optimal_value(problem) - 1e-9
+    assert cert.value == pytest.approx(problem.value(cert.matrix))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.floats(0.02, 3.0), st.booleans())
+def test_per_node_form_is_bit_identical_to_vectorised(seed, eta, general):
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(1, 5)), int(rng.integers(4, 12))
+    gamma, delta = rng.uniform(1, 10, (n, m)), rng.uniform(1, 10, (n, m))
+    kwargs = {}
+    if general:
+        kwargs = dict(row_bounds=np.sort(rng.integers(0, 3, (n, 2)), axis=1),
+                      col_bounds=np.sort(rng.integers(0, 2, (m, 2)), axis=1),
+                      edges=rng.random((n, m)) < 0.8)
+    try:
+        problem = make_problem(gamma, delta, **kwargs)
+    except ValueError:
+        return
+    solver = FastADMM(problem, eta)
+    a = b = solver.initial_state()
+    for _ in range(25):
+        a, b = solver.step(a), solver.step_per_node(b)
+        assert np.array_equal(a.plan, b.plan) and np.array_equal(a.alpha, b.alpha)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds)
+def test_general_bounds_match_highs(seed):
+    rng = np.random.default_rng(seed)
+    n, m = rng.integers(1, 5), rng.integers(2, 9)
+    rows = np.sort(rng.integers(0, 4, (n, 2)), axis=1)
+    cols = np.sort(rng.integers(0, 3, (m, 2)), axis=1)
+    edges = rng.random((n, m)) < 0.8
+    gamma = rng.normal(0, 5, (n, m))
+    try:
+        problem = make_problem(gamma, row_bounds=rows, col_bounds=cols, edges=edges)
+    except ValueError:
+        return
+    result = solve(gamma, method="fast", row_bounds=rows, col_bounds=cols, edges=edges)
+    assert result.converged
+    assert result.value == pytest.approx(problem.value(solve_highs(problem)), abs=1e-4)
+    m_int = result.matrix.astype(int)
+    assert np.all(m_int[~edges] == 0)
+    assert np.all((rows[:, 0] <= m_int.sum(1)) & (m_int.sum(1) <= rows[:, 1]))
+    assert np.all((cols[:, 0] <= m_int.sum(0)) & (m_int.sum(0) <= cols[:, 1]))
+
+
+def test_scale_free_and_robust_to_eta():
+    rng = np.random.default_rng(11)
+    gamma, delta = rng.uniform(1, 10, (30, 300)), rng.uniform(1, 10, (30, 300))
+    exact = solve(gamma, delta, method="assignment").value
+    base = solve(gamma, delta)
+    for factor in (1e-3, 1e3):
+        scaled = solve(gamma * factor, delta * factor)
+        assert scaled.converged and np.array_equal(scaled.assignment, base.assignment)
+        assert abs(scaled.iterations - base.iterations) <= 2
+    for eta in (0.02, 0.05, 0.3, 1.0, 3.0):
+        result = solve(gamma, delta, eta=eta, max_iterations=3000)
+        assert result.converged and result.value == pytest.approx(exact, abs=1e-4)
+
+
+def test_more_drones_than_waypoints_and_forbidden_edges():
+    rng = np.random.default_rng(12)
+    gamma = rng.uniform(1, 10, (6, 4))
+    result = solve(gamma, method="fast", row_bounds=[0, 1])
+    assert result.converged and result.value == pytest.approx(solve(gamma, row_bounds=[0, 1], method="assignment").value)
+    edges = rng.random((5, 20)) < 0.5
+    edges[:, :5] |= np.eye(5, dtype=bool)
+    g = rng.uniform(1, 10, (5, 20))
+    result = solve(g, method="fast", edges=edges)
+    assert result.converged and not np.any(result.matrix & ~edges)
+    assert result.value == pytest.approx(solve(g, edges=edges, method="assignment").value)
