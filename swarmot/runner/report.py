@@ -52,6 +52,11 @@ class DroneRun:
     exit_code: int | None = None
     log_events: list[dict] = field(default_factory=list)
     stderr_tail: str = ""
+    stopped: bool = False  # the runner stopped it (timeout, Ctrl-C): its exit code is no crash
+
+    @property
+    def crashed(self) -> bool:
+        return self.exit_code not in (0, None) and not self.stopped
 
 
 @dataclass
@@ -288,7 +293,8 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
             "battery_end_pct": last.get("battery_pct"),
             "takeoff_t_s": _round(None if takeoff_t(d.truth) is None or first_takeoff is None
                                   else takeoff_t(d.truth) - first_takeoff, 2),
-            **({"stderr_tail": d.stderr_tail} if d.stderr_tail and d.exit_code not in (0, None) else {}),
+            "stopped_by_runner": d.stopped,
+            **({"stderr_tail": d.stderr_tail} if d.stderr_tail and d.crashed else {}),
         }
     visited_ids = {v.waypoint for v in visits}
     unvisited = [w.id for w in mission.waypoints if w.id not in visited_ids]
@@ -302,7 +308,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     survey_time = None
     if visits and start_unix is not None and not unvisited:
         survey_time = round(max(v.t for v in visits) - start_unix, 2)
-    crashed = [d.drone for d in run.drones.values() if d.exit_code not in (0, None)]
+    crashed = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.crashed]
     complete = (not unvisited and not run.timed_out and not run.interrupted and not crashed
                 and not run.errors and all(d.exit_code == 0 for d in run.drones.values()))
     return {

@@ -212,6 +212,7 @@ class StrategyFlight:
         self._reported_exit: set[int] = set()
         self._arrivals_printed = 0
         self._stop_mark = 10**9
+        self._stopped: set[int] = set()  # companions the runner itself told to stop
 
     def log(self, text: str) -> None:
         self.printer.event(f"[{self.strategy}] {text}")
@@ -354,6 +355,10 @@ class StrategyFlight:
             if code == 0:
                 self.log(f"UAV {drone}: companion finished (landed)")
                 continue
+            if drone in self._stopped:
+                self.result.drones[drone].stopped = True
+                self.log(f"UAV {drone}: companion stopped (exit code {code})")
+                continue
             tail = child.stderr_tail(6)
             self.result.drones[drone].stderr_tail = tail
             last = tail.splitlines()[-1] if tail else "(no stderr)"
@@ -438,6 +443,7 @@ class StrategyFlight:
             self._fly(control)
             self._stop_mark = self.interrupts.count
             live = [c for c in self.companions.values() if c.running]
+            self._stopped.update(d for d, c in self.companions.items() if c.running)
             if live:
                 stop_all(live, signal.SIGINT, grace_s=15.0, term_s=3.0, hurry=self._hurry)
                 self._check_companions()
@@ -454,7 +460,9 @@ class StrategyFlight:
         return self.interrupts.count > self._stop_mark
 
     def _shutdown(self) -> None:
+        self._stopped.update(d for d, c in self.companions.items() if c.running)
         stop_all(list(self.companions.values()), signal.SIGINT, grace_s=10.0, term_s=2.0, hurry=self._hurry)
+        self._check_companions()
         if self.listener is not None:
             self.listener.poll(time.time())
             self.listener.close()
@@ -524,6 +532,10 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
                        "install a version with `swarmot companion` or pass --companion-command")
     fs = flight_settings(mission, options.speed, options.speed_up, options.dwell)
     out = options.out_dir
+    used = [p for p in (out / "results.json", *(out / s for s in options.strategies)) if p.exists()]
+    if used:
+        # companions append to (and recover from) their logs: never mix two runs in one folder
+        raise RunError(f"output directory {out} already holds a run ({used[0].name}); choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     printer = ProgressPrinter(options.stream, tty=options.tty)
     printer.event(f"swarmot run: mission {mission.name!r} ({mission.source}), {len(mission.drones)} drones x "
@@ -542,6 +554,10 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
                 runs.append(flight.result)
                 flight.result.errors.append(fatal)
                 break
+            except BaseException:  # a bug: keep what was collected, then let it show
+                runs.append(flight.result)
+                write_outputs(mission, runs, out, fs, maps=False)
+                raise
             printer.finish()
             write_outputs(mission, runs, out, fs, maps=False)  # partial results survive a later crash
         doc = write_outputs(mission, runs, out, fs, options.maps)

@@ -149,6 +149,9 @@ def test_timeout_marks_the_run_incomplete(tmp_path, small_mission):
     assert "timeout after 3 s; waypoints not visited: 1, 2, 3" in r.stdout
     doc = json.loads((out / "results.json").read_text())
     assert doc["strategies"]["ot"]["timed_out"] and doc["strategies"]["ot"]["unvisited"] == [1, 2, 3]
+    # stopped by the runner, not crashed
+    assert doc["strategies"]["ot"]["crashed_drones"] == [] and "exited with code" not in r.stdout
+    assert doc["strategies"]["ot"]["drones"]["1"]["stopped_by_runner"]
     assert not doc["complete"] and not (out / "maps.png").exists()
     # the companions were stopped with SIGINT, as the contract says
     for d in (1, 2):
@@ -170,6 +173,7 @@ def test_ctrl_c_stops_everything_and_writes_partial_results(tmp_path, small_miss
     doc = json.loads((out / "results.json").read_text())
     assert list(doc["strategies"]) == ["ot"]  # greedy never started
     assert doc["strategies"]["ot"]["interrupted"] and not doc["complete"]
+    assert doc["strategies"]["ot"]["crashed_drones"] == []
     for d in (1, 2):
         assert '"signal": "SIGINT"' in (out / "ot" / "logs" / f"companion_{d}.jsonl").read_text()
     assert (out / "ot" / "truth" / "vehicle_2.jsonl").read_text().strip()  # flushed by the simulator
@@ -243,3 +247,10 @@ def test_bundled_lookup_in_an_installed_prefix(tmp_path, monkeypatch):
     monkeypatch.setattr(site, "getuserbase", lambda: str(tmp_path / "elsewhere"))
     with pytest.raises(MissionNotFound, match="bundled default mission not found"):
         resolve_mission(None)
+
+
+def test_an_used_output_directory_is_refused(tmp_path, small_mission):
+    out = tmp_path / "out"
+    (out / "ot").mkdir(parents=True)
+    r = swarmot("run", small_mission, "--out", out, "--companion-command", fake_companion_command())
+    assert r.returncode == 2 and "already holds a run" in r.stderr and "Traceback" not in r.stderr
