@@ -15,7 +15,8 @@ Client (what the mission runner and the fault drill call)::
     send_command(P, None, "list")                  # vehicle ids hosted by this process
 
 Every reply has ``"ok"`` (bool); failures add ``"error"`` (str); vehicle actions add
-``"state"`` (the same fields as a truth record). ``send_command`` raises ``TimeoutError`` if
+``"state"`` (the same fields as a truth record), ``"link_up"`` and ``"local_port"`` (the UDP
+port the vehicle sends from and listens on). ``send_command`` raises ``TimeoutError`` if
 the simulator does not answer. CLI form: ``swarmot-sitl ctl --port P --vehicle 2 battery 15``.
 
 Wire format of a request: ``{"vehicle": 2, "action": "battery", "percent": 15}``.
@@ -90,7 +91,13 @@ def handle_request(raw: bytes, fleet) -> dict:
         error = str(exc)
     from sitl.truth import truth_record
 
-    reply: dict[str, Any] = {"ok": error is None, "vehicle": vid, "state": truth_record(vehicle, vehicle.time_s)}
+    reply: dict[str, Any] = {
+        "ok": error is None,
+        "vehicle": vid,
+        "state": truth_record(vehicle, vehicle.time_s),
+        "link_up": endpoint.link_up,
+        "local_port": endpoint.local_port,
+    }
     if error:
         reply["error"] = error
     return reply

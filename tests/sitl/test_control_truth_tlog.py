@@ -62,7 +62,8 @@ def test_link_cut_then_kill(sim_factory):
     client = Client(f"udpin:127.0.0.1:{sim.port(1)}")
     try:
         client.recv("HEARTBEAT", 3)
-        assert send_command(sim.control_port, 1, "link_cut", seconds=1.5)["ok"]
+        reply = send_command(sim.control_port, 1, "link_cut", seconds=1.5)
+        assert reply["ok"] and reply["link_up"] is False and reply["local_port"] == sim.vehicle_local_port(1)
         time.sleep(0.05)
         drain(client)
         t0 = time.monotonic()
