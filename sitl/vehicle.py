@@ -226,7 +226,10 @@ class Vehicle:
         if not self.armed or self.killed:
             return Result.DENIED
         if not self.in_air:
-            return Result.ACCEPTED  # already down; PX4 accepts and disarms shortly
+            # Already down (or a take-off not yet started): cancel it; PX4 then disarms shortly.
+            self.mode = FlightMode.LAND
+            self._target = None
+            return Result.ACCEPTED
         self.mode = FlightMode.LAND
         self._target = (self.east, self.north, self.home_enu[2])
         return Result.ACCEPTED

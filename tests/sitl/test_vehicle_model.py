@@ -166,6 +166,15 @@ def test_land_then_auto_disarm():
     assert t_down > 0
 
 
+def test_land_on_the_ground_cancels_takeoff_and_disarms():
+    v = Vehicle(1, FRAME, fast_config())
+    v.arm()
+    v.takeoff()
+    assert v.land() is Result.ACCEPTED
+    run(v, v.params["COM_DISARM_LAND"] + 0.2)
+    assert not v.in_air and not v.armed
+
+
 def test_rtl_climbs_returns_home_and_lands():
     v = airborne()
     target = FRAME.to_geo(80.0, 60.0, v.up)
