@@ -149,6 +149,7 @@ class CoreSettings:
     rejoin_percent: float = 90.0
     command_retry_s: float = 1.0
     link_timeout_s: float = 3.0
+    max_home_offset_m: float = 1000.0  # a vehicle homed farther from the mission home won't fly
     strategy: str = "ot"  # or "greedy": a fixed route, no allocator
     greedy_route: tuple[int, ...] = ()
 
@@ -304,8 +305,15 @@ class CompanionCore:
         out: list[Action] = []
         phase = self.phase
         if phase is Phase.PREFLIGHT:
+            offset = self._home_offset(t)
             if self._mission_complete():
                 out += self._set_phase(Phase.DONE, now) + [Exit(0, "mission complete")]
+            elif offset is not None and offset > self.settings.max_home_offset_m:
+                reason = (f"vehicle home is {offset:,.0f} m from the mission home "
+                          f"(limit {self.settings.max_home_offset_m:g} m): wrong mission or "
+                          "vehicle; refusing to fly")
+                out += [Record("preflight_failed", {"reason": reason}), Exit(5, reason)]
+                self.phase = Phase.DONE
             elif t.healthy and t.home is not None and self._may_fly(t):
                 out += self._set_phase(Phase.ARMING, now)
                 out += self._send(Arm(), now)
@@ -464,8 +472,9 @@ class CompanionCore:
             return False
         here = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
         there = self.planner.position(waypoint)
+        home_e, home_n, _ = self.frame.to_enu(t.home) if t.home is not None else (0.0, 0.0, 0.0)
         hop = math.hypot(there[0] - here[0], there[1] - here[1])
-        home = math.hypot(there[0], there[1])
+        home = math.hypot(there[0] - home_e, there[1] - home_n)  # RTL goes to the vehicle's home
         seconds = (hop + home) / self.settings.cruise_speed_m_s + self.settings.dwell_s \
             + self.settings.altitude_m / 1.0  # descent at about 1 m/s
         return t.battery_percent - rate * seconds < floor
@@ -484,6 +493,12 @@ class CompanionCore:
         here = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
         there = self.planner.position(self.target)
         return math.hypot(there[0] - here[0], there[1] - here[1]) <= self.settings.acceptance_radius_m
+
+    def _home_offset(self, t: Telemetry) -> float | None:
+        if t.home is None:
+            return None
+        east, north, _ = self.frame.to_enu(t.home)
+        return math.hypot(east, north)
 
     def _mission_complete(self) -> bool:
         return self.node.state.visited() >= frozenset(self.planner.waypoint_ids)

@@ -155,6 +155,8 @@ class Companion:
                 except asyncio.TimeoutError:
                     pass
             await self._linger()
+            if self._exit.code not in (0, 130):
+                print(f"swarmot companion {self.opts.drone}: error: {self._exit.reason}", file=sys.stderr)
             return self._exit.code
         finally:
             sensor_task.cancel()

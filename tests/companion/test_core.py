@@ -234,3 +234,15 @@ def test_finished_drone_rejoins_only_when_nobody_else_can_fly():
     core.on_datagram(peer_packet(2, Dropout(2, 2, DropCause.LOW_BATTERY), (1 << 21) + 2), now + 22)
     a = core.on_telemetry(landed, now + 23) + core.on_telemetry(landed, now + 23.1)
     assert core.node.state.status(1).active and Arm() in commands(a)
+
+
+def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
+    core = make_core()
+    core.on_start(0.0)
+    far = GeoPoint(47.397742, 8.545594, 488.0)  # PX4 SITL's default home, not this mission's
+    g = FRAME.to_geo(0, 0, 0)
+    t = Telemetry(g.lat, g.lon, g.alt, 0.0, False, False, 100.0, True, far)
+    a = core.on_telemetry(t, 0.1)
+    exits = [x for x in a if isinstance(x, Exit)]
+    assert exits and exits[0].code == 5 and "from the mission home" in exits[0].reason
+    assert commands(a) == []
