@@ -31,7 +31,7 @@ def log(kind: str, **fields) -> None:
         f.write(json.dumps({"t": time.time(), "kind": kind, **fields}) + "\n")
 
 
-log("start", drone=int(args.id), mode=mode)
+log("start", drone=int(args.id), mode=mode, argv=sys.argv[1:])
 if mode == "crash":
     print(f"fake companion {args.id}: error: vehicle unreachable at {args.connect}", file=sys.stderr)
     sys.exit(1)

@@ -208,6 +208,8 @@ def test_sigkill_of_the_runner_leaves_no_orphans(tmp_path, small_mission):
 
 def test_companion_contract_arguments(tmp_path, small_mission):
     out = tmp_path / "out"
+    text = small_mission.read_text().replace("count = 2", "count = 2\n\n[[drones.overrides]]\nid = 2\nstart_percent = 60.0")
+    small_mission.write_text(text)
     r = subprocess.run([sys.executable, "-m", "swarmot", "run", small_mission, "--strategy", "greedy", "--speed", "7",
                         "--dwell", "0.5", "--out", out, "--no-maps", "--companion-command", fake_companion_command()],
                        capture_output=True, text=True, cwd=REPO,
@@ -222,6 +224,19 @@ def test_companion_contract_arguments(tmp_path, small_mission):
     assert settings["swarm"].startswith("127.255.255.255:")
     logs = out / "greedy" / "logs"
     assert (logs / "companion_1.jsonl").exists() and (logs / "companion_2.jsonl.pid").exists()
+    # per-drone start charge, set through the simulator's control port
+    from sitl.truth import load
+
+    assert load(out / "greedy" / "truth" / "vehicle_2.jsonl")[-1]["battery_pct"] == pytest.approx(60.0, abs=0.5)
+    assert load(out / "greedy" / "truth" / "vehicle_1.jsonl")[-1]["battery_pct"] == pytest.approx(100.0, abs=0.5)
+    logs_dir = (out / "greedy" / "logs").resolve()
+    for d in (1, 2):  # the companion contract's arguments, exactly
+        start = json.loads((logs / f"companion_{d}.jsonl").read_text().splitlines()[0])
+        assert start["argv"] == [
+            "--id", str(d), "--connect", f"udpin://127.0.0.1:{settings['base_port'] + d}",
+            "--mission", str((out / "greedy" / "mission.toml").resolve()), "--swarm", settings["swarm"],
+            "--key", str((tmp_path / "small.key").resolve()), "--log", str(logs_dir / f"companion_{d}.jsonl"),
+            "--strategy", "greedy", "--speed", "7.0"]
     scenario = (out / "greedy" / "scenario.toml").read_text()
     assert "[[sources]]" in scenario
     assert_nothing_left(out)
