@@ -1,0 +1,102 @@
+"""What the drill's attacker sends (pure: bytes from a seeded RNG, no sockets).
+
+Three kinds of hostile datagram, each sent from its own UDP source port so the drone
+namespaces' nft counters tell them apart (`nft.attack_port`):
+
+* **forged**: well-formed 38-byte packets for the right mission, claiming to come from a real
+  drone, signed with a key that is not the mission's. Their content is marked so that, were one
+  ever applied, the checker finds it: ARRIVED readings are >= `FORGED_READING_MIN` (raw) and
+  HEADING / JOIN / DROPOUT versions are >= `FORGED_VERSION_MIN` (a forged DROPOUT with a huge
+  version would otherwise silently retire a real drone). Sequence numbers are either plausible
+  (the current time's epoch) or huge, to try to poison the replay guard.
+* **replay**: genuine packets captured from the broadcast, re-sent byte for byte later. Their
+  content is genuine, so only the replay guard's counters (reasons "replay" / "stale") show
+  they were refused; the checker compares those with what nft counted.
+* **garbage**: random bytes of random length (0..120), some exactly 38 bytes long, some with
+  the right magic; the sender field of 38-byte ones is 0 (no drone has id 0), so every drone
+  must count every one of them as rejected.
+"""
+
+from __future__ import annotations
+
+import random
+import struct
+
+from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, encode
+from swarmot.swarm.packet import MAGIC, PACKET_SIZE, WIRE_VERSION
+
+FORGED_READING_MIN = 1_500_000_000
+FORGED_VERSION_MIN = 1_500_000_000
+SENDER_OFFSET = 8  # bytes 8..9 of a packet: the u16 sender field
+
+
+def sender_of(packet: bytes) -> int:
+    """The claimed sender of a 38-byte datagram (0 for anything else)."""
+    if len(packet) != PACKET_SIZE:
+        return 0
+    return int.from_bytes(packet[SENDER_OFFSET:SENDER_OFFSET + 2], "big")
+
+
+def forged_packet(rng: random.Random, *, key: bytes, mission: int, drones: list[int],
+                  waypoints: list[int], now_ms: int) -> tuple[int, bytes]:
+    """(claimed sender, datagram): a plausible report signed with the wrong `key`."""
+    drone = rng.choice(drones)
+    kind = rng.randrange(5)
+    if kind == 0:
+        report = Arrived(drone, rng.choice(waypoints), FORGED_READING_MIN + rng.randrange(1_000_000))
+    elif kind == 1:
+        report = Heading(drone, rng.choice(waypoints), FORGED_VERSION_MIN + rng.randrange(1_000_000))
+    elif kind == 2:
+        report = Dropout(drone, FORGED_VERSION_MIN + rng.randrange(1_000_000), rng.randrange(6))
+    elif kind == 3:
+        report = Join(drone, FORGED_VERSION_MIN + rng.randrange(1_000_000))
+    else:
+        report = Heartbeat(rng.randrange(2**31), rng.randrange(-2**31, 2**31), rng.randrange(1000))
+    if rng.random() < 0.5:
+        seq = (now_ms << 20) | rng.randrange(1 << 20)
+    else:
+        seq = rng.randrange(2**62, 2**64)
+    return drone, encode(report, key=key, mission=mission, sender=drone, seq=seq)
+
+
+def garbage_packet(rng: random.Random) -> bytes:
+    """Random bytes; a third are 38 bytes long (half of those with a valid-looking header)."""
+    if rng.random() < 1 / 3:
+        body = bytearray(rng.randbytes(PACKET_SIZE))
+        if rng.random() < 0.5:
+            body[0:4] = MAGIC + bytes([WIRE_VERSION, rng.randrange(1, 6)])
+    else:
+        length = rng.randrange(0, 121)
+        while length == PACKET_SIZE:
+            length = rng.randrange(0, 121)
+        body = bytearray(rng.randbytes(length))
+    if len(body) == PACKET_SIZE:
+        body[SENDER_OFFSET:SENDER_OFFSET + 2] = struct.pack("!H", 0)
+    return bytes(body)
+
+
+def is_forged_content(record: dict) -> bool:
+    """True if a `report_received` log record carries the attacker's marked content."""
+    if record.get("report") == "Arrived":
+        return isinstance(record.get("reading"), int) and record["reading"] >= FORGED_READING_MIN
+    version = record.get("version")
+    return isinstance(version, int) and version >= FORGED_VERSION_MIN
+
+
+class RateLimiter:
+    """Token bucket: `allow(now)` is True at most `rate` times per second (burst of 1/20 s)."""
+
+    def __init__(self, rate: float) -> None:
+        self.rate = float(rate)
+        self.burst = max(self.rate / 20.0, 1.0)
+        self.tokens = self.burst
+        self.at: float | None = None
+
+    def allow(self, now: float) -> bool:
+        if self.at is not None:
+            self.tokens = min(self.burst, self.tokens + (now - self.at) * self.rate)
+        self.at = now
+        if self.tokens >= 1.0:
+            self.tokens -= 1.0
+            return True
+        return False

@@ -1,0 +1,202 @@
+"""The drill's attacker process (thin shell over `attack.py`): run inside its own namespace.
+
+    python3 -m swarmot.drill.attacker --address 10.231.4.255 --port 14900 --bind-ip 10.231.4.254 \
+        --mission-id 1 --drones 1,2,3 --waypoints 1,2,3 --manifest attacker.json
+
+Listens to the swarm broadcast and records genuine packets, re-sends each of them later
+(`--replay-after`), and sends forged and garbage datagrams at the given rates, everything
+together bounded by `--max-rate` (at most 2,000 packets/s). Stops by itself after
+`--duration` seconds, or on SIGTERM / SIGINT. `--manifest` (JSON) says how many packets of
+each kind, per claimed sender, it sent; it is rewritten every second and at exit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import json
+import os
+import random
+import select
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+
+from swarmot.drill.attack import RateLimiter, forged_packet, garbage_packet, sender_of
+from swarmot.drill.nft import attack_port
+
+HARD_MAX_RATE = 2000.0
+TICK_S = 0.005
+
+
+def _ints(text: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one integer")
+    return values
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="swarmot-drill-attacker", description=__doc__.splitlines()[0])
+    p.add_argument("--address", required=True, help="swarm broadcast address")
+    p.add_argument("--port", type=int, required=True)
+    p.add_argument("--bind-ip", required=True, help="the attacker's own address")
+    p.add_argument("--mission-id", type=int, required=True)
+    p.add_argument("--drones", type=_ints, required=True)
+    p.add_argument("--waypoints", type=_ints, required=True)
+    p.add_argument("--forged-rate", type=float, default=300.0)
+    p.add_argument("--garbage-rate", type=float, default=600.0)
+    p.add_argument("--replay-after", type=_floats, default=[1.0, 8.0])
+    p.add_argument("--max-rate", type=float, default=1500.0)
+    p.add_argument("--duration", type=float, default=150.0)
+    p.add_argument("--manifest", type=Path, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    if not 0 < args.max_rate <= HARD_MAX_RATE:
+        p.error(f"--max-rate must be in (0, {HARD_MAX_RATE:g}]")
+    if args.forged_rate < 0 or args.garbage_rate < 0 or args.duration <= 0:
+        p.error("rates must be >= 0 and --duration > 0")
+    return args
+
+
+class Attacker:
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.rng = random.Random(args.seed)
+        self.key = self.rng.randbytes(32)  # not the mission's key: the attacker does not have it
+        self.listen = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.listen.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.listen.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+        self.listen.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+        self.listen.bind(("0.0.0.0", args.port))
+        self.listen.setblocking(False)
+        self.senders: dict[int, socket.socket] = {}
+        self.replays: list[tuple[float, int, bytes]] = []  # (due, tie, packet)
+        self.limiter = RateLimiter(args.max_rate)
+        self.counts: dict[str, dict[str, int]] = {"forged": {}, "replay": {}, "garbage": {}}
+        self.captured = 0
+        self.refused_by_cap = 0
+        self.send_errors = 0
+        self.started = time.time()
+        self.stop = False
+        self._tie = 0
+
+    def _socket(self, port: int) -> socket.socket:
+        sock = self.senders.get(port)
+        if sock is None:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+            sock.bind((self.args.bind_ip, port))
+            self.senders[port] = sock
+        return sock
+
+    def _send(self, kind: str, sender: int, data: bytes, now: float) -> bool:
+        if not self.limiter.allow(now):
+            self.refused_by_cap += 1
+            return False
+        try:
+            self._socket(attack_port(kind, sender)).sendto(data, (self.args.address, self.args.port))
+        except OSError:
+            self.send_errors += 1
+            return True  # not sent; not counted
+        by = self.counts[kind]
+        by[str(sender)] = by.get(str(sender), 0) + 1
+        return True
+
+    def _capture(self, now: float) -> None:
+        while True:
+            try:
+                data, (host, _) = self.listen.recvfrom(2048)
+            except (BlockingIOError, InterruptedError):
+                return
+            if host == self.args.bind_ip or sender_of(data) not in self.args.drones:
+                continue  # our own broadcasts, or not a swarm packet
+            self.captured += 1
+            for after in self.args.replay_after:
+                self._tie += 1
+                heapq.heappush(self.replays, (now + after, self._tie, data))
+
+    def write_manifest(self, final: bool = False) -> None:
+        doc = {
+            "forged": self.counts["forged"], "replay": self.counts["replay"],
+            "garbage": self.counts["garbage"], "captured": self.captured,
+            "forged_total": sum(self.counts["forged"].values()),
+            "replay_total": sum(self.counts["replay"].values()),
+            "garbage_total": sum(self.counts["garbage"].values()),
+            "refused_by_rate_cap": self.refused_by_cap, "send_errors": self.send_errors,
+            "max_rate": self.args.max_rate, "started": self.started, "stopped": time.time() if final else None,
+            "final": final,
+        }
+        tmp = self.args.manifest.with_suffix(".tmp")
+        tmp.write_text(json.dumps(doc, indent=1))
+        os.replace(tmp, self.args.manifest)
+
+    def run(self) -> int:
+        args = self.args
+        start = time.monotonic()
+        forged_due = garbage_due = 0.0
+        next_manifest = start + 1.0
+        waypoints, drones = args.waypoints, args.drones
+        while not self.stop:
+            now = time.monotonic()
+            if now - start >= args.duration:
+                break
+            select.select([self.listen], [], [], TICK_S)
+            now = time.monotonic()
+            self._capture(now)
+            while self.replays and self.replays[0][0] <= now:
+                packet = self.replays[0][2]
+                if not self._send("replay", sender_of(packet), packet, now):
+                    break  # over the cap: keep it for the next tick
+                heapq.heappop(self.replays)
+            elapsed = now - start
+            while forged_due < elapsed * args.forged_rate:
+                sender, data = forged_packet(self.rng, key=self.key, mission=args.mission_id, drones=drones,
+                                             waypoints=waypoints, now_ms=int(time.time() * 1000))
+                forged_due += 1
+                self._send("forged", sender, data, now)
+            while garbage_due < elapsed * args.garbage_rate:
+                garbage_due += 1
+                self._send("garbage", 0, garbage_packet(self.rng), now)
+            if now >= next_manifest:
+                self.write_manifest()
+                next_manifest = now + 1.0
+        self.write_manifest(final=True)
+        return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = parse_args(argv)
+        attacker = Attacker(args)
+    except OSError as exc:
+        print(f"swarmot-drill-attacker: error: {exc}", file=sys.stderr)
+        return 2
+
+    def on_signal(signum, frame) -> None:  # noqa: ARG001
+        attacker.stop = True
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        return attacker.run()
+    except OSError as exc:
+        attacker.write_manifest(final=True)
+        print(f"swarmot-drill-attacker: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,387 @@
+"""The drill's verdict from what the run left behind (pure: records in, verdict out).
+
+Inputs are plain data — the companions' durable logs, the simulator's ground truth, the
+processes' exit codes, the nft counters read from each drone namespace, the kernel's UDP
+receive-error counters, the attacker's manifest and the drill's own event log — so every
+rule here is unit-tested without namespaces or processes.
+
+Mission checks (every scenario):
+
+* every companion ended with "mission complete" (exit record and process code 0);
+* every waypoint was reported ARRIVED exactly once, none is left unvisited, and every
+  surviving companion's final state has every waypoint visited, each by exactly one drone;
+* no reading lost: every reading a drone recorded (its `reading` record and the raw value of
+  its ARRIVED report) is in every surviving companion's final state, unchanged;
+* ground truth agrees: each ARRIVED is backed by a hover of that very vehicle at that waypoint
+  (in the air, within the acceptance radius, nearly still), and no waypoint was hovered at in
+  two separate visits;
+* no forged content was ever applied (the attacker's marked readings / versions never appear
+  in a `report_received` record or a final state).
+
+Scenario checks (`Expect`): measured loss close to the configured one; battery dropout then a
+JOIN and more ARRIVED reports after the swap (or, if the others had already taken every
+waypoint, a note saying so); two boots and a resume after a SIGKILL; vehicle link lost then
+restored; every hostile packet that nft counted into a drone namespace was rejected by that
+drone (replays as "replay" / "stale").
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+from swarmot.drill.attack import FORGED_READING_MIN, is_forged_content
+from swarmot.drill.nft import attack_comment, measured_loss
+from swarmot.drill.scenarios import Scenario
+from swarmot.swarm import reading_to_raw
+
+REPLAY_REASONS = ("replay", "stale")
+HOVER_SPEED_M_S = 1.0
+HOVER_SLACK_M = 0.5
+REJOIN_GRACE_S = 8.0  # swap -> JOIN -> arm -> take off -> first arrival, at drill speeds
+
+
+@dataclass(frozen=True)
+class MissionFacts:
+    waypoints: dict[int, tuple[float, float]]  # id -> (east, north), metres from home
+    drones: tuple[int, ...]
+    dwell_s: float = 0.5
+    acceptance_radius_m: float = 1.5
+
+
+@dataclass
+class RunData:
+    scenario: Scenario  # resolved (drone ids, not ranks)
+    mission: MissionFacts
+    logs: dict[int, list[dict]]
+    truth: dict[int, list[dict]] = field(default_factory=dict)
+    exit_codes: dict[int, int | None] = field(default_factory=dict)
+    counters: dict[int, dict[str, int]] = field(default_factory=dict)
+    udp_errors: dict[int, int] = field(default_factory=dict)
+    attacker: dict | None = None
+    events: list[dict] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    ok: bool
+    detail: str = ""
+
+
+@dataclass
+class Verdict:
+    scenario: str
+    checks: list[Check]
+    metrics: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    def failures(self) -> list[Check]:
+        return [c for c in self.checks if not c.ok]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"scenario": self.scenario, "ok": self.ok, "metrics": self.metrics, "notes": self.notes,
+                "checks": [{"name": c.name, "ok": c.ok, "detail": c.detail} for c in self.checks]}
+
+
+# --- log helpers ----------------------------------------------------------------------------------
+
+
+def _kind(records: list[dict], kind: str) -> list[dict]:
+    return [r for r in records if r.get("kind") == kind]
+
+
+def arrivals_sent(records: list[dict]) -> list[dict]:
+    """A companion's own ARRIVED reports (duplicate log lines collapsed)."""
+    seen, out = set(), []
+    for r in records:
+        if r.get("kind") == "report_sent" and r.get("report") == "Arrived":
+            key = (r.get("drone"), r.get("waypoint"), r.get("sequence"))
+            if key not in seen:
+                seen.add(key)
+                out.append(r)
+    return out
+
+
+def final_state(records: list[dict]) -> dict | None:
+    """The final_state of the companion's last boot (None if that boot wrote none)."""
+    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == "boot"), default=-1)
+    finals = [r for r in records[last_boot + 1:] if r.get("kind") == "final_state"]
+    return finals[-1] if finals else None
+
+
+def exit_record(records: list[dict]) -> dict | None:
+    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == "boot"), default=-1)
+    exits = [r for r in records[last_boot + 1:] if r.get("kind") == "exit"]
+    return exits[-1] if exits else None
+
+
+# --- ground truth ---------------------------------------------------------------------------------
+
+
+def hover_visits(truth: list[dict], waypoints: dict[int, tuple[float, float]], *, radius_m: float,
+                 min_s: float) -> list[tuple[int, float, float]]:
+    """(waypoint, t_start, t_end) for each time the vehicle stopped at a waypoint.
+
+    A visit is a maximal run of samples in the air within `radius_m` (+ slack) of one waypoint
+    horizontally, lasting at least `min_s`, during which the vehicle came (nearly) to a stop
+    (speed between two samples at most `HOVER_SPEED_M_S`). Flying over a waypoint at cruise
+    speed is not a visit.
+    """
+    out: list[tuple[int, float, float]] = []
+    run: list[Any] | None = None  # [waypoint, t_start, t_end, min_speed]
+    prev = None
+
+    def close() -> None:
+        if run is not None and run[2] - run[1] >= min_s and run[3] <= HOVER_SPEED_M_S:
+            out.append((run[0], run[1], run[2]))
+
+    for rec in truth:
+        try:
+            t, e, n = float(rec["t"]), float(rec["east"]), float(rec["north"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        speed = math.inf
+        if prev is not None and t > prev[0]:
+            speed = math.hypot(e - prev[1], n - prev[2]) / (t - prev[0])
+        prev = (t, e, n)
+        at = None
+        if rec.get("in_air"):
+            at = next((w for w, (we, wn) in waypoints.items()
+                       if math.hypot(e - we, n - wn) <= radius_m + HOVER_SLACK_M), None)
+        if run is not None and at == run[0]:
+            run[2], run[3] = t, min(run[3], speed)
+            continue
+        close()
+        run = [at, t, t, speed] if at is not None else None
+    close()
+    return out
+
+
+# --- the verdict ----------------------------------------------------------------------------------
+
+
+def check(run: RunData) -> Verdict:
+    sc, m = run.scenario, run.mission
+    checks: list[Check] = []
+    notes: list[str] = []
+    wps = sorted(m.waypoints)
+
+    # Exit: every companion's last boot ended with mission complete.
+    bad_exit = {}
+    for d in m.drones:
+        rec = exit_record(run.logs.get(d, []))
+        code = run.exit_codes.get(d, rec.get("code") if rec else None)
+        if rec is None or rec.get("code") != 0 or code != 0:
+            bad_exit[d] = (f"process {code}, log " + (f"exit {rec.get('code')} ({rec.get('reason')})" if rec else "no exit record"))
+    checks.append(Check("mission complete", not bad_exit,
+                        "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items()) or "every companion exit 0"))
+
+    # Visits from the companions' own reports.
+    arrivals = {d: arrivals_sent(run.logs.get(d, [])) for d in m.drones}
+    by_wp: dict[int, list[int]] = {w: [] for w in wps}
+    strays = []
+    for d, recs in arrivals.items():
+        for r in recs:
+            if r.get("waypoint") in by_wp:
+                by_wp[r["waypoint"]].append(d)
+            else:
+                strays.append(r.get("waypoint"))
+    once = [w for w in wps if len(by_wp[w]) == 1]
+    never = [w for w in wps if not by_wp[w]]
+    twice = {w: ds for w, ds in by_wp.items() if len(ds) > 1}
+    checks.append(Check("visited exactly once", not twice and not strays,
+                        f"{len(once)}/{len(wps)} once" + (f"; more than once: {twice}" if twice else "")
+                        + (f"; unknown waypoints {strays}" if strays else "")))
+    checks.append(Check("none unvisited", not never, f"unvisited: {never}" if never else "all visited"))
+
+    # Final states of the survivors (every companion whose last boot wrote one).
+    finals = {d: f for d in m.drones if (f := final_state(run.logs.get(d, []))) is not None}
+    missing_final = [d for d in m.drones if d not in finals]
+    problems = []
+    for d, f in finals.items():
+        visited = sorted(f.get("visited", []))
+        if visited != wps:
+            problems.append(f"drone {d} final visited lacks {sorted(set(wps) - set(visited))}")
+        for w, by in (f.get("arrivals") or {}).items():
+            if len(by) != 1:
+                problems.append(f"drone {d} final state: waypoint {w} arrived by {sorted(by)}")
+    checks.append(Check("final states agree", not problems and not missing_final,
+                        "; ".join(problems + [f"drone {d} wrote no final state" for d in missing_final])
+                        or f"{len(finals)} final states, every waypoint visited by one drone"))
+
+    # Readings: everything recorded is in every survivor's final state.
+    recorded: dict[tuple[int, int], int] = {}
+    for d in m.drones:
+        for r in arrivals[d]:
+            recorded[(d, r["waypoint"])] = r.get("reading")
+        for r in _kind(run.logs.get(d, []), "reading"):
+            key = (d, r.get("waypoint"))
+            if key not in recorded:
+                try:
+                    recorded[key] = reading_to_raw(None if r.get("no_reading") else r.get("value"))
+                except ValueError:
+                    recorded[key] = r.get("value")
+    lost = []
+    for (d, w), raw in sorted(recorded.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        for s, f in finals.items():
+            got = (f.get("arrivals") or {}).get(str(w), {}).get(str(d), "missing")
+            if got != raw:
+                lost.append(f"drone {s} lacks wp {w} by {d} ({raw} vs {got})")
+    checks.append(Check("no reading lost", not lost,
+                        "; ".join(lost[:6]) + (" ..." if len(lost) > 6 else "") if lost
+                        else f"{len(recorded)} readings in {len(finals)} final states"))
+
+    # Ground truth.
+    if run.truth:
+        min_s = 0.8 * m.dwell_s
+        hovers: dict[int, list[int]] = {w: [] for w in wps}
+        for d, recs in run.truth.items():
+            for w, _, _ in hover_visits(recs, m.waypoints, radius_m=m.acceptance_radius_m, min_s=min_s):
+                hovers[w].append(d)
+        unbacked = [(d, r["waypoint"]) for d, recs in arrivals.items() for r in recs
+                    if r.get("waypoint") in hovers and d not in hovers[r["waypoint"]]]
+        extra = {w: ds for w, ds in hovers.items() if len(ds) > 1}
+        checks.append(Check("ground truth", not unbacked and not extra,
+                            (f"arrivals without a hover there: {unbacked}; " if unbacked else "")
+                            + (f"waypoints hovered at more than once: {extra}" if extra else "")
+                            or f"{sum(len(v) for v in hovers.values())} hovers, one per waypoint, by the reporter"))
+    else:
+        checks.append(Check("ground truth", False, "no ground-truth records"))
+
+    # Forged content never applied.
+    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), "report_received") if is_forged_content(r)]
+    forged_final = [(d, w) for d, f in finals.items() for w, by in (f.get("arrivals") or {}).items()
+                    if any(isinstance(v, int) and v >= FORGED_READING_MIN for v in by.values())]
+    checks.append(Check("no forged report applied", not applied and not forged_final,
+                        f"applied: {applied[:3]} final: {forged_final[:3]}" if applied or forged_final
+                        else "none"))
+
+    # Rejections by reason (summed over survivors' final states).
+    rejections: Counter[str] = Counter()
+    for f in finals.values():
+        rejections.update({k: int(v) for k, v in (f.get("rejections") or {}).items()})
+
+    # Drill steps all happened.
+    timeouts = [e for e in run.events if e.get("status") == "timeout" or e.get("ok") is False]
+    checks.append(Check("drill steps carried out", not timeouts,
+                        "; ".join(f"{e.get('step')}: {e.get('detail', e.get('status'))}" for e in timeouts)
+                        or f"{len([e for e in run.events if e.get('status') == 'done'])} steps"))
+
+    # Loss.
+    loss = measured_loss([run.counters.get(d, {}) for d in m.drones]) if run.counters else None
+    if sc.loss_percent:
+        ok = loss is not None and abs(loss - sc.loss_percent / 100) <= sc.expect.loss_tolerance
+        checks.append(Check("measured loss", ok, f"configured {sc.loss_percent} %, measured "
+                            + (f"{100 * loss:.1f} %" if loss is not None else "nothing")))
+
+    e = sc.expect
+    if e.dropout_rejoin is not None:
+        checks.append(_check_rejoin(run, e.dropout_rejoin, notes))
+    if e.restarted is not None:
+        checks.append(_check_restart(run.logs.get(e.restarted, []), e.restarted))
+    if e.link_cut is not None:
+        states = [r.get("state") for r in _kind(run.logs.get(e.link_cut, []), "vehicle_link")]
+        ok = "lost" in states and "restored" in states[states.index("lost"):]
+        checks.append(Check("vehicle link lost and restored", ok, f"drone {e.link_cut}: {states}"))
+    attack = {}
+    if e.attacker:
+        chk, attack = _check_attacker(run, finals)
+        checks.append(chk)
+
+    times = [r["t"] for d in m.drones for r in run.logs.get(d, []) if r.get("kind") in ("boot", "exit")]
+    metrics = {
+        "waypoints": len(wps), "visited_once": len(once), "unvisited": never,
+        "visited_more_than_once": {str(w): ds for w, ds in twice.items()},
+        "readings": len(recorded), "readings_lost": len(lost),
+        "mission_time_s": round(max(times) - min(times), 1) if times else None,
+        "loss_configured": sc.loss_percent / 100, "loss_measured": None if loss is None else round(loss, 4),
+        "swarm_packets_in": sum(c.get("swarm-in", 0) for c in run.counters.values()),
+        "swarm_packets_dropped": sum(c.get("swarm-loss", 0) for c in run.counters.values()),
+        "rejections": dict(sorted(rejections.items())),
+        "forged_sent": (run.attacker or {}).get("forged_total", 0),
+        "replayed_sent": (run.attacker or {}).get("replay_total", 0),
+        "garbage_sent": (run.attacker or {}).get("garbage_total", 0),
+        "forged_applied": len(applied) + len(forged_final),
+        "udp_receive_errors": dict(sorted((str(k), v) for k, v in run.udp_errors.items())),
+        "attack_accounting": attack,
+        "arrivals_by_drone": {str(d): [r["waypoint"] for r in arrivals[d]] for d in m.drones},
+    }
+    return Verdict(sc.name, checks, metrics, notes)
+
+
+def _check_rejoin(run: RunData, d: int, notes: list[str]) -> Check:
+    recs = run.logs.get(d, [])
+    drops = [r for r in _kind(recs, "dropout") if r.get("cause") == "LOW_BATTERY"]
+    if not drops:
+        return Check("battery dropout and rejoin", False, f"drone {d} never dropped out on battery")
+    t0 = drops[0]["t"]
+    joins = [r for r in recs if r.get("kind") == "report_sent" and r.get("report") == "Join" and r["t"] > t0]
+    after = [r for r in arrivals_sent(recs) if r["t"] > t0]
+    if joins and after:
+        return Check("battery dropout and rejoin", True,
+                     f"drone {d} dropped out, rejoined and visited {[r['waypoint'] for r in after]}")
+    swap = [ev for ev in run.events if ev.get("act") == "battery_swap" and ev.get("status") == "done"]
+    if not swap:
+        return Check("battery dropout and rejoin", False, f"drone {d} dropped out but its battery was never swapped")
+    last = max((r["t"] for dd in run.mission.drones for r in arrivals_sent(run.logs.get(dd, []))), default=0.0)
+    if last <= swap[0]["t"] + REJOIN_GRACE_S:
+        note = (f"drone {d} dropped out and was swapped, but the others had taken every waypoint "
+                f"by {last - swap[0]['t']:+.1f} s after the swap ({len(joins)} JOIN)")
+        notes.append(note)
+        return Check("battery dropout and rejoin", True, note)
+    return Check("battery dropout and rejoin", False,
+                 f"drone {d}: {len(joins)} JOIN and {len(after)} arrivals after the dropout, although "
+                 f"waypoints were still being visited {last - swap[0]['t']:.1f} s after the swap")
+
+
+def _check_restart(recs: list[dict], d: int) -> Check:
+    boots = _kind(recs, "boot")
+    if len(boots) < 2:
+        return Check("restart after SIGKILL", False, f"drone {d} booted {len(boots)} time(s)")
+    second = boots[-1]
+    resumed = [r for r in recs if r.get("kind") == "resume" and r["t"] >= second["t"]]
+    ok = second.get("recovered_reports", 0) > 0 and bool(resumed)
+    return Check("restart after SIGKILL", ok,
+                 f"drone {d}: {len(boots)} boots, recovered {second.get('recovered_reports')} reports, "
+                 f"{'resumed in the air' if resumed else 'no resume record'}")
+
+
+def _check_attacker(run: RunData, finals: dict[int, dict]) -> tuple[Check, dict]:
+    man = run.attacker
+    if not man:
+        return Check("hostile packets rejected", False, "no attacker manifest"), {}
+    problems, table = [], {}
+    drones = run.mission.drones
+    for d in drones:
+        c = run.counters.get(d, {})
+        forged = sum(c.get(attack_comment("forged", s), 0) for s in drones if s != d)
+        replay = sum(c.get(attack_comment("replay", s), 0) for s in drones if s != d)
+        garbage = c.get(attack_comment("garbage", 0), 0)
+        rej = Counter({k: int(v) for k, v in ((finals.get(d) or {}).get("rejections") or {}).items()})
+        rej_replay = sum(rej[r] for r in REPLAY_REASONS)
+        rej_other = sum(rej.values()) - rej_replay
+        slack = run.udp_errors.get(d, 0)
+        table[str(d)] = {"forged_in": forged, "replay_in": replay, "garbage_in": garbage,
+                         "rejected_replay": rej_replay, "rejected_other": rej_other, "udp_errors": slack}
+        if d not in finals:
+            problems.append(f"drone {d}: no final state")
+            continue
+        if rej_replay + slack < replay:
+            problems.append(f"drone {d}: {replay} replays arrived, only {rej_replay} rejected as replay/stale")
+        if rej_other + slack < forged + garbage:
+            problems.append(f"drone {d}: {forged + garbage} forged/garbage arrived, only {rej_other} rejected")
+    sent = {k: man.get(f"{k}_total", 0) for k in ("forged", "replay", "garbage")}
+    for k, n in sent.items():
+        if n <= 0:
+            problems.append(f"the attacker sent no {k} packets")
+    detail = "; ".join(problems) or (
+        f"sent forged {sent['forged']}, replayed {sent['replay']}, garbage {sent['garbage']}; "
+        f"every one that reached a drone was rejected")
+    return Check("hostile packets rejected", not problems, detail), table

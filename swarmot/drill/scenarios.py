@@ -1,0 +1,216 @@
+"""The drill's scenarios as data (pure): which faults, triggered when, and what must be seen.
+
+A scenario is a list of `Step`s. Each step waits for a `Trigger` (read from the companions'
+logs, the simulator's ground truth or the clock) and then performs an `Act` (a simulator
+control command, killing or starting a companion, starting the attacker). The shell
+(`run.py`) evaluates triggers by polling files and carries out the acts; it never decides
+anything else. `Expect` names the scenario-specific evidence the checker looks for.
+
+Drone ids in the definitions are *ranks* resolved against the mission (`resolve`): "last"
+is the highest id, "first" the lowest, "second" the next one, so the scenarios work on any
+mission with at least three drones (two for the ones that only use "first" and "last").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Union
+
+# --- triggers ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AllJoined:
+    """Every companion has broadcast its first report (its swarm socket is open)."""
+
+
+@dataclass(frozen=True)
+class AllVisited:
+    """Every waypoint of the mission has been reported ARRIVED by some drone."""
+
+
+@dataclass(frozen=True)
+class Arrivals:
+    """`drone` has reported at least `count` arrivals."""
+
+    drone: int | str
+    count: int
+
+
+@dataclass(frozen=True)
+class LandedDisarmed:
+    """Ground truth shows `drone`'s vehicle on the ground and disarmed (after the previous step)."""
+
+    drone: int | str
+
+
+@dataclass(frozen=True)
+class After:
+    """`seconds` after the previous step was carried out."""
+
+    seconds: float
+
+
+Trigger = Union[AllJoined, AllVisited, Arrivals, LandedDisarmed, After]
+
+# --- acts -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Control:
+    """A simulator control command (`sitl.control`): battery, link_cut, battery_swap, ..."""
+
+    drone: int | str
+    action: str
+    args: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class KillCompanion:
+    """SIGKILL the companion process (and its MAVSDK server) of `drone`."""
+
+    drone: int | str
+
+
+@dataclass(frozen=True)
+class StartCompanion:
+    """Start `drone`'s companion again, same log file (a restart after a crash)."""
+
+    drone: int | str
+
+
+@dataclass(frozen=True)
+class StartAttacker:
+    """Start the attacker in its own namespace on the bridge."""
+
+
+@dataclass(frozen=True)
+class StopAttacker:
+    """Stop the attacker (before the companions write their final states, so that every
+    hostile packet counted by nft was also seen by a running companion)."""
+
+
+Act = Union[Control, KillCompanion, StartCompanion, StartAttacker, StopAttacker]
+
+
+@dataclass(frozen=True)
+class Step:
+    when: Trigger
+    do: Act
+    timeout_s: float = 90.0  # give up waiting for the trigger after this long (scenario fails)
+
+
+# --- attacker and expectations ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AttackPlan:
+    """What the attacker sends, per second (total bounded by `max_rate`)."""
+
+    forged_rate: float = 200.0  # signed with a wrong key, plausible content
+    garbage_rate: float = 400.0  # random bytes, random lengths (some exactly 38)
+    replay_after_s: tuple[float, ...] = (1.0, 8.0)  # re-send each captured packet this much later
+    max_rate: float = 1500.0  # hard bound for everything the attacker sends
+    duration_s: float = 150.0  # stops by itself after this long
+
+
+@dataclass(frozen=True)
+class Expect:
+    """Scenario-specific evidence (every scenario also gets the mission checks)."""
+
+    dropout_rejoin: int | str | None = None  # this drone drops out on battery and rejoins
+    restarted: int | str | None = None  # this drone's companion booted twice and resumed
+    link_cut: int | str | None = None  # this drone's companion saw its vehicle link lost/restored
+    attacker: bool = False  # attacker accounting: every hostile packet rejected
+    loss_tolerance: float = 0.08  # |measured - configured| loss fraction allowed
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    title: str
+    steps: tuple[Step, ...] = ()
+    loss_percent: int = 0  # nft random drop on the swarm port, inside each drone namespace
+    companion_faults: str = ""  # the companion's own --faults (delay, duplication, reordering)
+    attack: AttackPlan | None = None
+    expect: Expect = field(default_factory=Expect)
+    max_mission_s: float = 150.0
+
+    def resolve(self, drone_ids: list[int]) -> "Scenario":
+        """The same scenario with rank names ("first", "second", "last") replaced by drone ids."""
+        ids = sorted(drone_ids)
+
+        def pick(d: int | str | None) -> int | None:
+            if d is None or isinstance(d, int):
+                if isinstance(d, int) and d not in ids:
+                    raise ValueError(f"scenario {self.name}: drone {d} is not in the mission")
+                return d
+            try:
+                return {"first": ids[0], "second": ids[1], "last": ids[-1]}[d]
+            except (KeyError, IndexError):
+                raise ValueError(f"scenario {self.name}: cannot resolve drone {d!r} "
+                                 f"with {len(ids)} drones") from None
+
+        def fix(obj):
+            if hasattr(obj, "drone"):
+                return replace(obj, drone=pick(obj.drone))
+            return obj
+
+        steps = tuple(replace(s, when=fix(s.when), do=fix(s.do)) for s in self.steps)
+        e = self.expect
+        expect = replace(e, dropout_rejoin=pick(e.dropout_rejoin), restarted=pick(e.restarted),
+                         link_cut=pick(e.link_cut))
+        return replace(self, steps=steps, expect=expect)
+
+
+def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
+    """The five drills of issue #8, by name, in order. `dropout_percent`: the mission's threshold."""
+    failed = max(dropout_percent - 10.0, 1.0)
+    return {s.name: s for s in (
+        Scenario(
+            "loss", "30 % swarm packet loss (nft, per receiver) with delay, duplication and reordering",
+            loss_percent=30, companion_faults="dup=0.1,delay=0.3:0.4",
+        ),
+        Scenario(
+            "battery", "a battery fails after the drone's first arrival; swapped once landed, it rejoins",
+            steps=(
+                Step(Arrivals("second", 1), Control("second", "battery", (("percent", failed),))),
+                Step(LandedDisarmed("second"), Control("second", "battery_swap")),
+            ),
+            expect=Expect(dropout_rejoin="second"),
+        ),
+        Scenario(
+            "crash", "a companion is SIGKILLed in flight after its second arrival and restarted 1 s later",
+            steps=(
+                Step(Arrivals("second", 2), KillCompanion("second")),
+                Step(After(1.0), StartCompanion("second")),
+            ),
+            expect=Expect(restarted="second"),
+        ),
+        Scenario(
+            "link", "a drone's autopilot link is cut for 5 s after its first arrival",
+            steps=(Step(Arrivals("first", 1), Control("first", "link_cut", (("seconds", 5.0),))),),
+            expect=Expect(link_cut="first"),
+        ),
+        Scenario(
+            "attack", "an attacker on the bridge forges (wrong key), replays captures and floods garbage",
+            steps=(Step(AllJoined(), StartAttacker()), Step(AllVisited(), StopAttacker())),
+            attack=AttackPlan(),
+            expect=Expect(attacker=True),
+        ),
+    )}
+
+
+SCENARIO_NAMES = ("loss", "battery", "crash", "link", "attack")
+
+
+def select(names: str, dropout_percent: float = 25.0) -> list[Scenario]:
+    """Scenarios for a `--scenario` value: one name, a comma list, or "all"."""
+    table = scenarios(dropout_percent)
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    if not wanted or wanted == ["all"]:
+        return list(table.values())
+    unknown = [n for n in wanted if n not in table]
+    if unknown:
+        raise ValueError(f"unknown scenario {unknown[0]!r} (choose from {', '.join(table)} or all)")
+    return [table[n] for n in dict.fromkeys(wanted)]
