@@ -99,10 +99,11 @@ def run_instance(task: tuple[str, int, int, int, int]) -> dict:
     inst = Instance(suite, n, m, rng)
     out: dict = {}
     exact, lsa_s = _exact(inst.gamma, inst.delta)
-    out["lsa"] = dict(iters=0, certified=True, optimal=True, seconds=lsa_s, warm={})
+    out["lsa"] = dict(iters=0, certified=True, optimal=True, seconds=lsa_s, setup=0.0, warm={})
     for method in ("admm", "fast", "auction"):
         r = solve(inst.gamma, inst.delta, method=method, max_iterations=admm_cap if method == "admm" else 20_000)
         out[method] = dict(iters=r.iterations, certified=r.converged, seconds=r.seconds,
+                           setup=r.setup_seconds,
                            optimal=r.converged and _is_optimal(r.value, exact, inst.gamma, inst.delta), warm={})
     # Warm re-solves: the fast method (and the paper's, capped) through DynamicAllocator, the
     # auction from its previous prices.
@@ -172,12 +173,14 @@ def summarise(rows: list[dict], cap: int) -> list[str]:
         opt = sum(r["optimal"] for r in res)
         iters = [r["iters"] for r in res]
         seconds = [r["seconds"] for r in res]
+        setups = [r["setup"] for r in res]
         if method == "lsa":
-            cold = f"{'-':>7} {'-':>6} {k:>3}/{k:<3} {k:>3}/{k:<3} {'-':>6} {1e3 * _median(seconds):>8.2f}"
+            cold = (f"{'-':>7} {'-':>6} {k:>3}/{k:<3} {k:>3}/{k:<3} {'-':>6} {'-':>6} "
+                    f"{1e3 * _median(seconds):>8.2f}")
         else:
-            ms_it = 1e3 * sum(seconds) / max(sum(iters), 1)
+            ms_it = 1e3 * (sum(seconds) - sum(setups)) / max(sum(iters), 1)
             cold = (f"{_median(iters):>7.0f} {max(iters):>6d} {cert:>3}/{k:<3} {opt:>3}/{k:<3} "
-                    f"{ms_it:>6.2f} {1e3 * _median(seconds):>8.1f}")
+                    f"{ms_it:>6.2f} {1e3 * _median(setups):>6.1f} {1e3 * _median(seconds):>8.1f}")
             if cert < k:
                 cold += f"  ({k - cert} not certified within cap {cap})" if method == "admm" else f"  ({k - cert} NOT CERTIFIED)"
         warm_parts = []
@@ -220,8 +223,11 @@ def main(argv: list[str] | None = None) -> int:
     print("medians over instances; 'cert' = certified, 'opt' = value equals the LSA optimum;")
     print("warm = rounds to re-certify after one event (visit / change / leave; '!' = a non-optimal result);")
     print(f"paper ADMM: eta = 10, cap {args.admm_cap} iterations, warm shown for 'visit' only.")
+    print("ms/it excludes setup (pruning, tables: the 'setup' column, once per network); cold ms and")
+    print("warm ms are wall time including setup (warm: the rebuild after the change).")
     header = (f"{'size':>9} {'method':<12} {'cold it':>7} {'max':>6} {'cert':>7} {'opt':>7} {'ms/it':>6} "
-              f"{'cold ms':>8} | {'visit':>6} {'change':>6} {'leave':>6} {'warm ms':>7} {'warm ok':>7}")
+              f"{'setup':>6} {'cold ms':>8} | {'visit':>6} {'change':>6} {'leave':>6} {'warm ms':>7} "
+              f"{'warm ok':>7}")
     for suite in suites:
         print()
         print(f"suite: {suite}")

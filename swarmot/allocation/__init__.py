@@ -59,6 +59,7 @@ class AllocationResult:
     method: str
     seconds: float
     plan: np.ndarray | None = None
+    setup_seconds: float = 0.0  # of `seconds`: building the solver (pruning, tables), not iterating
 
 
 def solve(
@@ -90,6 +91,7 @@ def solve(
     tol = default_tolerance(problem) if tolerance is None else float(tolerance)
     if method == "fast":
         solver = FastADMM(problem, float(eta))
+        setup = time.perf_counter() - started
         fast_state = solver.initial_state()
         fast_cert: Certificate | None = None
         iterations = 0
@@ -102,17 +104,18 @@ def solve(
         if fast_cert is None or not fast_cert.certified:
             fast_cert = solver.certify(fast_state, tol, always_bound=True)
         return _result(problem, fast_cert.matrix, iterations, fast_cert.certified, fast_cert.gap,
-                       fast_cert.bound, method, started, solver.layout.dense(fast_state.plan))
+                       fast_cert.bound, method, started, solver.layout.dense(fast_state.plan), setup)
     if method == "auction":
         auction = solve_auction(problem, tol, max_rounds=max_iterations)
         c = auction.certificate
         return _result(problem, c.matrix, auction.rounds, c.certified, c.gap, c.bound, method,
-                       started, None)
+                       started, None, auction.setup_seconds)
     if method == "admm":
         state = ADMMState.zeros(problem.shape)
         cert: Certificate | None = None
         iterations = 0
         checker = DenseCertifier(problem) if problem.is_one_to_one else None
+        setup = time.perf_counter() - started
         while iterations < max_iterations:
             state = admm_step(problem, state, eta)
             iterations += 1
@@ -126,7 +129,7 @@ def solve(
         if not cert.certified:
             cert = certify(problem, state.plan, state.alpha, tol)
         return _result(problem, cert.matrix, iterations, cert.certified, cert.gap, cert.bound,
-                       method, started, state.plan)
+                       method, started, state.plan, setup)
     matrix = solve_assignment(problem) if method == "assignment" else solve_highs(problem)
     value = problem.value(matrix)
     return _result(problem, matrix, 0, True, 0.0, value, method, started, None)
@@ -134,11 +137,11 @@ def solve(
 
 def _result(
     problem: Problem, matrix: BoolArray, iterations: int, converged: bool, gap: float,
-    bound: float, method: str, started: float, plan: np.ndarray | None,
+    bound: float, method: str, started: float, plan: np.ndarray | None, setup: float = 0.0,
 ) -> AllocationResult:
     assignment = np.where(matrix.any(axis=1), np.argmax(matrix, axis=1), -1)
     return AllocationResult(
         assignment=assignment, matrix=matrix, value=problem.value(matrix), iterations=iterations,
         converged=converged, gap=gap, bound=bound, method=method,
-        seconds=time.perf_counter() - started, plan=plan,
+        seconds=time.perf_counter() - started, plan=plan, setup_seconds=setup,
     )

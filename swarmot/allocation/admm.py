@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmot.allocation.problem import BoolArray, FloatArray, Problem
-from swarmot.allocation.projection import project_capped_simplex
+from swarmot.allocation.projection import project_capped_simplex, segment_sums
 
 PAPER_ETA = 10.0
 
@@ -63,11 +63,20 @@ def waypoint_proposal(
     edges_col: BoolArray,
     bounds: FloatArray,
     eta: float,
+    summed: bool = False,
 ) -> FloatArray:
-    """Waypoint j's proposal (eq. 6) from its own utilities and the shared plan/multipliers."""
+    """Waypoint j's proposal (eq. 6) from its own utilities and the shared plan/multipliers.
+
+    `summed`: total its edges with `segment_sums`, as the accelerated solver's vectorised
+    waypoint step does (the paper's form sums rows with `row_sums`).
+    """
     target = plan_col + (delta_col + alpha_col) / eta
+    totals = None
+    if summed:
+        kept = np.clip(target[edges_col], 0.0, 1.0)
+        totals = segment_sums(kept, np.zeros(1, dtype=np.intp)) if kept.size else np.zeros(1)
     return project_capped_simplex(
-        target[None, :], edges_col[None, :], bounds[0:1], bounds[1:2]
+        target[None, :], edges_col[None, :], bounds[0:1], bounds[1:2], totals
     )[0]
 
 

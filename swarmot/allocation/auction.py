@@ -25,6 +25,7 @@ optional (the mission's case), on the same exactly pruned edges as the accelerat
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,7 @@ class AuctionResult:
     certificate: Certificate
     rounds: int
     prices: FloatArray
+    setup_seconds: float = 0.0
 
 
 def auction_supported(problem: Problem) -> bool:
@@ -65,8 +67,10 @@ def solve_auction(
             "to take at most one drone (optional); use method='fast' or 'highs'"
         )
     n, m = problem.shape
+    started = time.perf_counter()
     layout = EdgeLayout.build(kept_edges(problem))
     certifier = PriceCertifier(problem, layout)
+    setup = time.perf_counter() - started
     utility = layout.gather(problem.utility)
     scale = penalty_scale(problem, layout)
     eps_final = tolerance / (n + 1)
@@ -100,7 +104,7 @@ def solve_auction(
             complete = greedy_assignment(problem, layout, layout.gather(np.zeros((n, m))))
         certificate = certifier.certify(
             complete, price - _lowest_taken(price, holder), tolerance, always_bound=True)
-    return AuctionResult(certificate, rounds, price)
+    return AuctionResult(certificate, rounds, price, setup)
 
 
 def _surplus(layout: EdgeLayout, utility: FloatArray, price: FloatArray, drones: np.ndarray) -> FloatArray:

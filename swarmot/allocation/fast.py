@@ -36,7 +36,7 @@ from swarmot.allocation.prices import (
     PriceCertifier, greedy_assignment, round_assignment, uncertified, waypoint_prices,
 )
 from swarmot.allocation.problem import FloatArray, Problem
-from swarmot.allocation.projection import project_capped_simplex
+from swarmot.allocation.projection import project_capped_simplex, segment_sums
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 
 DEFAULT_ETA = 0.1
@@ -99,11 +99,32 @@ class FastADMM:
         rows, cols = self.problem.row_bounds, self.problem.col_bounds
         plan_d = project_capped_simplex(
             state.plan + (self.gamma - state.alpha) / eta, layout.drone_mask, rows[:, 0], rows[:, 1])
-        target_s = layout.to_waypoints(state.plan + (self.delta + state.alpha) / eta)
-        plan_s = layout.from_waypoints(
-            project_capped_simplex(target_s, layout.waypoint_mask, cols[:, 0], cols[:, 1]))
+        plan_s = self._waypoint_side(state.plan + (self.delta + state.alpha) / eta)
         plan, alpha = relaxed_edge_update(plan_d, plan_s, state.plan, state.alpha, eta, self.relaxation)
         return FastState(plan, alpha)
+
+    def _waypoint_side(self, target: FloatArray) -> FloatArray:
+        """Every waypoint's projection (eq. 6), given the targets in drone-major order.
+
+        Most waypoints' clipped sums already meet their bounds, and those need nothing but
+        the clip; only the rest are gathered into padded rows and projected.
+        """
+        layout = self.layout
+        cols = self.problem.col_bounds
+        clipped = np.where(layout.drone_mask, np.clip(target, 0.0, 1.0), 0.0)
+        totals = np.zeros(self.problem.shape[1])
+        totals[layout.segment_waypoints] = segment_sums(
+            clipped.ravel()[layout.by_waypoint], layout.segment_starts)
+        todo = np.flatnonzero((totals > cols[:, 1]) | (totals < cols[:, 0]))
+        if todo.size == 0:
+            return clipped
+        slots = layout.slots[todo]
+        mask = layout.waypoint_mask[todo]
+        projected = project_capped_simplex(
+            np.append(target.ravel(), 0.0)[slots], mask, cols[todo, 0], cols[todo, 1], totals[todo])
+        flat = clipped.ravel()
+        flat[slots[mask]] = projected[mask]
+        return flat.reshape(clipped.shape)
 
     def step_per_node(self, state: FastState) -> FastState:
         """The same round node by node: each uses only its own row and its edges' values."""
@@ -122,7 +143,7 @@ class FastADMM:
             mine = layout.slots[j]  # this waypoint's edges (padding reads a zero)
             view_s[j] = waypoint_proposal(
                 flat_plan[mine], flat_delta[mine], flat_alpha[mine], layout.waypoint_mask[j],
-                self.problem.col_bounds[j], eta)
+                self.problem.col_bounds[j], eta, summed=True)
         plan_s = layout.from_waypoints(view_s)
         plan, alpha = relaxed_edge_update(plan_d, plan_s, state.plan, state.alpha, eta, self.relaxation)
         return FastState(plan, alpha)

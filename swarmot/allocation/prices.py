@@ -43,8 +43,7 @@ REPAIR_PASSES = 4
 
 def waypoint_prices(problem: Problem, layout: EdgeLayout, delta_plus_alpha: FloatArray) -> FloatArray:
     """Each waypoint's own term max_i (delta + alpha) over its kept edges (and 0 if optional)."""
-    view = layout.to_waypoints(delta_plus_alpha)
-    top = np.max(np.where(layout.waypoint_mask, view, -np.inf), axis=1)
+    top = layout.waypoint_max(delta_plus_alpha)
     optional = problem.col_bounds[:, 0] < 1
     prices = np.where(optional, np.maximum(top, 0.0), top)
     prices = np.where(np.isfinite(prices), prices, 0.0)
@@ -72,6 +71,8 @@ class PriceCertifier:
         self.problem = problem
         self.layout = layout
         self.kept_utility = layout.gather(problem.utility)
+        # -inf on padding, so a surplus needs no mask: -inf minus any price stays -inf.
+        self.kept_or_never = np.where(layout.drone_mask, self.kept_utility, -np.inf)
         # Usable columns only: a waypoint of capacity 0 never takes a drone.
         self.usable = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
         dropped = self.usable & ~layout.keep_matrix()
@@ -98,24 +99,28 @@ class PriceCertifier:
         slot = own_slot[on_kept]
         own_utility = self.kept_utility[mine, slot]
         idle_ok = problem.row_bounds[mine, 0] < 1
+        everyone = mine.size == n
+        utility_mine = self.kept_or_never if everyone else self.kept_or_never[mine]
+        others = utility_mine.copy()
+        others[np.arange(mine.size), slot] = -np.inf  # a drone's alternatives exclude its own
+        cols_mine = layout.cols if everyone else layout.cols[mine]
+        own_waypoint = assignment[mine]
         for _ in range(passes):
-            surplus = np.where(layout.drone_mask[mine], self.kept_utility[mine] - w[layout.cols[mine]], -np.inf)
-            surplus[np.arange(mine.size), slot] = -np.inf
-            alternative = np.max(surplus, axis=1, initial=-np.inf)
+            alternative = np.max(others - w[cols_mine], axis=1, initial=-np.inf)
             # A dropped edge is worth at most its utility less the lowest price anywhere.
             lowest = float(np.min(np.where(self.capacity, w, np.inf), initial=np.inf))
             if np.isfinite(lowest):
                 alternative = np.maximum(alternative, self.best_dropped[mine] - lowest)
             alternative = np.where(idle_ok, np.maximum(alternative, 0.0), alternative)
-            lowered = np.minimum(w[assignment[mine]], own_utility - alternative)
-            if np.array_equal(lowered, w[assignment[mine]]):
+            current = w[own_waypoint]
+            lowered = np.minimum(current, own_utility - alternative)
+            if np.array_equal(lowered, current):
                 break
-            w[assignment[mine]] = lowered
+            w[own_waypoint] = lowered
         matrix = np.zeros((n, m), dtype=bool)
         matrix[rows[assigned], assignment[assigned]] = True
         value = float(problem.utility[rows[assigned], assignment[assigned]].sum())
-        kept_best = np.max(
-            np.where(layout.drone_mask, self.kept_utility - w[layout.cols], -np.inf), axis=1)
+        kept_best = np.max(self.kept_or_never - w[layout.cols], axis=1)
         column_sum = float(_column_terms(problem, w).sum())
         kept_bound = float(_drone_terms(problem, kept_best).sum()) + column_sum
         if kept_bound - value > tolerance and not always_bound:
@@ -204,13 +209,18 @@ class DenseCertifier:
 
     One-to-one problems only. `certify` falls back to the general certificate of
     `certificate.py` (multiplier-guided rounding for tied optima) every `general_every`
-    calls that the price certificate did not pass.
+    calls that the price certificate did not pass (default: 10 on small networks, 100 on
+    large ones).
     """
 
-    def __init__(self, problem: Problem, general_every: int = 10) -> None:
+    def __init__(self, problem: Problem, general_every: int | None = None) -> None:
         self.problem = problem
         self.layout = EdgeLayout.build(problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :])
         self.prices = PriceCertifier(problem, self.layout)
+        # The general certificate sorts every row and runs a max-flow: often on small
+        # networks, rarely on large ones.
+        if general_every is None:
+            general_every = 10 if problem.shape[0] * problem.shape[1] <= 10_000 else 100
         self.general_every = general_every
         self._misses = 0
 

@@ -27,14 +27,17 @@ from swarmot.allocation.problem import BoolArray, FloatArray
 
 
 def project_capped_simplex(
-    values: FloatArray, mask: BoolArray, lower: FloatArray, upper: FloatArray
+    values: FloatArray, mask: BoolArray, lower: FloatArray, upper: FloatArray,
+    totals: FloatArray | None = None,
 ) -> FloatArray:
     """Project each row of `values` onto {p : 0 <= p <= 1, p = 0 off `mask`, lo <= sum p <= hi}.
 
-    `values`, `mask`: (k, L); `lower`, `upper`: (k,).
+    `values`, `mask`: (k, L); `lower`, `upper`: (k,). `totals`, if given, are the rows'
+    clipped sums computed by the caller (see `segment_sums`), so both forms of a solver can
+    share one summation order.
     """
     clipped = np.where(mask, np.clip(values, 0.0, 1.0), 0.0)
-    total = row_sums(clipped)
+    total = row_sums(clipped) if totals is None else totals
     over = total > upper
     under = total < lower
     todo = np.flatnonzero(over | under)
@@ -61,6 +64,17 @@ def row_sums(values: FloatArray) -> FloatArray:
     if values.shape[1] == 0:
         return np.zeros(values.shape[0])
     return np.cumsum(np.ascontiguousarray(values.T), axis=0)[-1]
+
+
+def segment_sums(values: FloatArray, starts: np.ndarray) -> FloatArray:
+    """Sums of consecutive segments of a flat array (`np.add.reduceat`).
+
+    Each segment is reduced on its own, by the same code whether it is one of many or alone,
+    so a waypoint summing its own edges gets the bits the vectorised solver gets.
+    """
+    if values.size == 0:
+        return np.zeros(len(starts))
+    return np.add.reduceat(values, starts)
 
 
 def _simplex_shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArray:

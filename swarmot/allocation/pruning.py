@@ -51,11 +51,13 @@ def kept_edges(problem: Problem) -> BoolArray:
     if keep_count >= m:
         return edges
     ranked = np.where(edges, problem.utility, -np.inf)
-    # Stable sort on -utility: among equal utilities the lower waypoint index ranks first.
-    order = np.argsort(-ranked, axis=1, kind="stable")[:, :keep_count]
-    keep = np.zeros((n, m), dtype=bool)
-    np.put_along_axis(keep, order, True, axis=1)
-    return keep & edges
+    # The K-th largest utility per row by selection, not a sort; everything above it is kept,
+    # and of the entries equal to it the lowest waypoint indices fill the remaining places.
+    threshold = -np.partition(-ranked, keep_count - 1, axis=1)[:, keep_count - 1]
+    above = ranked > threshold[:, None]
+    level = edges & (ranked == threshold[:, None])
+    places = keep_count - above.sum(axis=1)
+    return above | (level & (np.cumsum(level, axis=1) <= places[:, None]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +72,9 @@ class EdgeLayout:
     back: IntArray          # (n, Kd) flat waypoint-slot index of each drone slot (pad: 0)
     edge_rows: IntArray     # (E,) drone of each kept edge ...
     edge_slots: IntArray    # (E,) ... and its slot in the drone's row
+    by_waypoint: IntArray   # (E,) flat drone slots grouped by waypoint (for segment reductions)
+    segment_starts: IntArray  # start of each non-empty waypoint's group in `by_waypoint`
+    segment_waypoints: IntArray  # which waypoint each group is
 
     @classmethod
     def build(cls, keep: BoolArray) -> "EdgeLayout":
@@ -95,8 +100,9 @@ class EdgeLayout:
         waypoint_mask[jj_w, w_rank] = True
         back = np.zeros(n * width, dtype=np.intp)
         back[flat_w] = jj_w * w_width + w_rank
+        present = np.flatnonzero(in_degree)
         return cls((n, m), cols, drone_mask, slots, waypoint_mask, back.reshape(n, width),
-                   ii, rank[ii, jj])
+                   ii, rank[ii, jj], flat_w, starts[present], present)
 
     @property
     def edge_count(self) -> int:
@@ -110,6 +116,14 @@ class EdgeLayout:
     def to_waypoints(self, values: FloatArray) -> FloatArray:
         """Drone-major values (n, Kd) as the waypoint view (m, Ks) (0 on padding)."""
         return np.append(values.ravel(), 0.0)[self.slots]
+
+    def waypoint_max(self, values: FloatArray) -> FloatArray:
+        """Per waypoint, the largest of its edges' drone-major `values` (-inf if it has none)."""
+        out = np.full(self.shape[1], -np.inf)
+        if self.segment_starts.size:
+            out[self.segment_waypoints] = np.maximum.reduceat(
+                values.ravel()[self.by_waypoint], self.segment_starts)
+        return out
 
     def from_waypoints(self, values: FloatArray) -> FloatArray:
         """The waypoint view (m, Ks) scattered back to drone-major (n, Kd) (0 on padding)."""
