@@ -63,7 +63,7 @@ def build_core(opts: CompanionOptions, node: SwarmNode) -> CompanionCore:
         route = tuple(waypoint_ids[j] for j in routes[rank])
         first_hop = route[0] if route else None
     settings = CoreSettings(
-        altitude_m=mission.altitude_m,
+        altitude_m=mission.altitude_m + rank * mission.altitude_step_m,
         cruise_speed_m_s=opts.speed_m_s or mission.cruise_speed_m_s,
         acceptance_radius_m=mission.acceptance_radius_m,
         dwell_s=mission.dwell_s,

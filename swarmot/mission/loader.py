@@ -10,7 +10,8 @@ to a default. `load_mission` also accepts a QGroundControl `.plan` or a `QGC WPL
 Schema (defaults in brackets; `missions/README.md` has the same table):
 
     [mission]  name (required, str) · id [1] int 0..65535 (mission id in swarm packets)
-               altitude_m [20.0] above home, 0 < x <= 500 · cruise_speed_m_s [5.0] 0 < x <= 30
+               altitude_m [20.0] above home, 0 < x <= 500 · altitude_step_m [0.0] 0..50
+               (the k-th drone by id flies k steps higher) · cruise_speed_m_s [5.0] 0 < x <= 30
                acceptance_radius_m [2.0] 0 < x <= 50 · dwell_s [2.0] 0..600
                strategy ["ot"] "ot" | "greedy"
     [home]     lat, lon (required, degrees) · alt [0.0] metres AMSL
@@ -373,6 +374,7 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
         m.fail("name", "expected a non-empty name")
     mission_id = m.integer("id", 1, lo=0, hi=65535)
     altitude_m = m.number("altitude_m", 20.0, lo=0.0, hi=500.0, lo_open=True)
+    altitude_step = m.number("altitude_step_m", 0.0, lo=0.0, hi=50.0)
     cruise = m.number("cruise_speed_m_s", 5.0, lo=0.0, hi=30.0, lo_open=True)
     acceptance = m.number("acceptance_radius_m", 2.0, lo=0.0, hi=50.0, lo_open=True)
     dwell = m.number("dwell_s", 2.0, lo=0.0, hi=600.0)
@@ -395,7 +397,7 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     top.finish()
     return Mission(
         name=name, id=mission_id, home=home, drones=drones, waypoints=waypoints,
-        altitude_m=altitude_m, cruise_speed_m_s=cruise, acceptance_radius_m=acceptance,
+        altitude_m=altitude_m, altitude_step_m=altitude_step, cruise_speed_m_s=cruise, acceptance_radius_m=acceptance,
         dwell_s=dwell, strategy=strategy, world=world, swarm=swarm, source=source,
     )
 

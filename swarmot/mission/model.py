@@ -113,6 +113,7 @@ class Mission:
     drones: tuple[Drone, ...]
     waypoints: tuple[Waypoint, ...]
     altitude_m: float = 20.0
+    altitude_step_m: float = 0.0  # drone of rank k (by id) cruises k steps higher
     cruise_speed_m_s: float = 5.0
     acceptance_radius_m: float = 2.0
     dwell_s: float = 2.0

@@ -78,6 +78,7 @@ def mission_document(mission: Mission, base_dir: Path | None = None) -> dict[str
     world = mission.world
     return {
         "mission": {"name": mission.name, "id": mission.id, "altitude_m": mission.altitude_m,
+                    "altitude_step_m": mission.altitude_step_m,
                     "cruise_speed_m_s": mission.cruise_speed_m_s,
                     "acceptance_radius_m": mission.acceptance_radius_m,
                     "dwell_s": mission.dwell_s, "strategy": mission.strategy},

@@ -246,3 +246,20 @@ def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
     exits = [x for x in a if isinstance(x, Exit)]
     assert exits and exits[0].code == 5 and "from the mission home" in exits[0].reason
     assert commands(a) == []
+
+
+def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
+    from companion_harness import fast_mission
+    from swarmot.companion.process import CompanionOptions, build_core
+    from swarmot.mission import MissionError, load_mission
+
+    mission = load_mission(fast_mission(tmp_path, altitude_step_m="3.0"))
+    alts = []
+    for drone in (1, 2, 3):
+        opts = CompanionOptions(drone=drone, connect="-", mission=mission, swarm_address="-",
+                                swarm_port=1, key=KEY, log_path=tmp_path / "x")
+        node = SwarmNode(drone, mission=1, key=KEY, sequence=SequenceSource(boot_ms=1))
+        alts.append(build_core(opts, node).settings.altitude_m)
+    assert alts == [8.0, 11.0, 14.0]
+    with pytest.raises(MissionError, match="altitude_step_m"):
+        load_mission(fast_mission(tmp_path, altitude_step_m="-1"))
