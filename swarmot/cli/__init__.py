@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["solve", "mission", "companion", "run"]
+SUBCOMMANDS = ["solve", "mission", "companion", "run", "drill"]
 
 
 class CliError(Exception):

@@ -273,3 +273,7 @@ def _teardown_all() -> None:
 
 
 atexit.register(_teardown_all)
+
+
+def is_root() -> bool:
+    return os.geteuid() == 0

@@ -15,6 +15,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import IO
@@ -32,6 +33,10 @@ BASE_PORT = 14540
 CONTROL_PORT = 14600
 SWARM_PORT = 14900
 POLL_S = 0.2
+
+
+class DrillAborted(Exception):
+    """The drill was interrupted (Ctrl-C / SIGTERM): the scenario tore its network down."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,7 +131,8 @@ class ScenarioRun:
     """One scenario on its own network. `run()` returns the checker's verdict."""
 
     def __init__(self, scenario: Scenario, mission: Mission, out: Path, *, slot: int,
-                 settings: DrillSettings = DrillSettings(), repo: Path | None = None, seed: int = 0) -> None:
+                 settings: DrillSettings = DrillSettings(), repo: Path | None = None, seed: int = 0,
+                 abort: threading.Event | None = None) -> None:
         self.drones = tuple(sorted(d.id for d in mission.drones))
         self.scenario = scenario.resolve(list(self.drones))
         self.mission = mission
@@ -135,6 +141,7 @@ class ScenarioRun:
         self.settings = settings
         self.repo = repo or Path.cwd()
         self.seed = seed
+        self.abort = abort or threading.Event()
         self.net = Network(slot, self.drones, attacker=self.scenario.attack is not None)
         self.sims: dict[int, Proc] = {}
         self.companions: dict[int, Proc] = {}
@@ -168,6 +175,8 @@ class ScenarioRun:
         counters: dict[int, dict[str, int]] = {}
         udp: dict[int, dict[str, int]] = {}
         try:
+            if self.abort.is_set():
+                raise DrillAborted(self.scenario.name)
             self.net.create()
             for d in self.drones:
                 self.net.nft_apply(self.net.drone_ns(d), ruleset(self._rules(d)))
@@ -284,6 +293,8 @@ class ScenarioRun:
         step_i, since = 0, time.monotonic()
         deadline = time.monotonic() + self.scenario.max_mission_s + self.settings.grace_s
         while time.monotonic() < deadline:
+            if self.abort.is_set():
+                raise DrillAborted(self.scenario.name)
             if step_i < len(steps):
                 step = steps[step_i]
                 if self._triggered(step, since):
