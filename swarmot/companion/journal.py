@@ -3,8 +3,10 @@
 Every report sent and received, every reading, every command and its result is written the
 moment it happens, so a companion killed at any instant loses at most the line it was writing.
 On restart `recover` reads the log back: it tolerates a torn last line (counted, not fatal),
-rebuilds the swarm reports the companion had seen (peers re-send the rest by anti-entropy) and
-the highest sequence number it used, so its next packets are neither replays nor reused.
+rebuilds the swarm reports the companion had seen (peers re-send the rest by anti-entropy), the
+highest sequence number it used, so its next packets are neither replays nor reused, and the
+highest sequence heard from each peer (journaled every couple of seconds), so captures of their
+earlier packets cannot be replayed to it after the restart.
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ class Recovered:
     records: int = 0
     torn_lines: int = 0
     readings: dict[int, float | None] = field(default_factory=dict)
+    peer_sequences: dict[int, int] = field(default_factory=dict)
 
 
 def recover(path: Path) -> Recovered:
@@ -91,6 +94,10 @@ def recover(path: Path) -> Recovered:
             seq = record.get("sequence")
             if record.get("kind") == "report_sent" and isinstance(seq, int):
                 out.last_sequence = max(out.last_sequence, seq)
+            if record.get("kind") == "peer_sequences" and isinstance(record.get("seqs"), dict):
+                for sender, seq in record["seqs"].items():
+                    if str(sender).isdigit() and isinstance(seq, int):
+                        out.peer_sequences[int(sender)] = max(seq, out.peer_sequences.get(int(sender), 0))
             if record.get("kind") == "reading" and isinstance(record.get("waypoint"), int):
                 out.readings[record["waypoint"]] = record.get("value")
     return out

@@ -27,6 +27,7 @@ TELEMETRY_PERIOD_S = 0.1
 TICK_PERIOD_S = 0.1
 THINK_ROUNDS = 5
 LINGER_S = 3.0
+PEER_SEQUENCE_PERIOD_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,7 @@ class Companion:
             config=NodeConfig(heartbeat_interval=mission.swarm.heartbeat_s,
                               silence_timeout=mission.swarm.silence_timeout_s),
             reports=recovered.reports,
+            peer_sequences=recovered.peer_sequences,
         )
         self.core = build_core(opts, node)
         self.vehicle = MavsdkVehicle(opts.connect)
@@ -101,6 +103,8 @@ class Companion:
         self._wake = asyncio.Event()
         self._command_task: asyncio.Task | None = None
         self._stopping = False
+        self._next_seq_record = 0.0
+        self._journaled_seqs: dict[int, int] = {}
 
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
@@ -140,6 +144,7 @@ class Companion:
                 if now >= next_tick:
                     self._dispatch(self.core.on_tick(now))
                     next_tick = now + TICK_PERIOD_S
+                    self._journal_peer_sequences(now)
                     max_s = self.opts.max_mission_s
                     if max_s is not None and now - started > max_s and not self._stopping:
                         self.journal.write("timeout", {"after_s": max_s})
@@ -178,6 +183,15 @@ class Companion:
             "allocator_iterations": self.core.planner.iterations,
         })
         self.journal.write("exit", {"code": self._exit.code, "reason": self._exit.reason})
+
+    def _journal_peer_sequences(self, now: float) -> None:
+        if now < self._next_seq_record:
+            return
+        self._next_seq_record = now + PEER_SEQUENCE_PERIOD_S
+        seqs = self.core.node.peer_sequences()
+        if seqs != self._journaled_seqs:
+            self._journaled_seqs = seqs
+            self.journal.write("peer_sequences", {"seqs": {str(s): q for s, q in seqs.items()}})
 
     # --- actions -------------------------------------------------------------------------------
 

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from dataclasses import dataclass
-from typing import Iterable, Union
+from typing import Iterable, Mapping, Union
 
 from .packet import PACKET_SIZE, PacketError, Reason, decode, encode
 from .replay import ReplayGuard, SequenceSource
@@ -129,6 +129,7 @@ class SwarmNode:
         sequence: SequenceSource,
         config: NodeConfig = NodeConfig(),
         reports: Iterable[Report] = (),
+        peer_sequences: Mapping[int, int] | None = None,
     ) -> None:
         self.drone = drone
         self.mission = mission
@@ -136,6 +137,9 @@ class SwarmNode:
         self._key = key
         self._sequence = sequence
         self._guard = ReplayGuard()
+        # After a restart, what peers sent before it stays used: a capture can't be replayed.
+        for sender, seq in (peer_sequences or {}).items():
+            self._guard.floor(sender, seq)
         self.state = MissionState.from_reports(reports)
         own = self.state.status(drone)
         self._intent: StatusReport | None = own.to_report(drone) if own is not None else None
@@ -272,6 +276,10 @@ class SwarmNode:
             for d in self.state.active_drones()
             if d != self.drone and now - self._last_heard.setdefault(d, now) > timeout
         )
+
+    def peer_sequences(self) -> dict[int, int]:
+        """Highest sequence accepted per sender: persist it, pass it back after a restart."""
+        return self._guard.senders()
 
     def peer_sequence(self, sender: int) -> int | None:
         """Highest sequence number accepted from `sender` (None if never heard)."""

@@ -91,6 +91,16 @@ class ReplayGuard:
         else:
             state.seen |= 1 << (state.highest - seq)
 
+    def floor(self, sender: int, seq: int) -> None:
+        """Treat every sequence up to `seq` from `sender` as used (seeding after a restart)."""
+        state = self._senders.get(sender)
+        if state is None or seq >= state.highest:
+            self._senders[sender] = _Window(seq, (1 << self.window) - 1)
+
+    def senders(self) -> dict[int, int]:
+        """sender -> highest sequence accepted, for persisting across a restart."""
+        return {s: w.highest for s, w in sorted(self._senders.items())}
+
     def highest(self, sender: int) -> int | None:
         state = self._senders.get(sender)
         return None if state is None else state.highest

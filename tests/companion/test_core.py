@@ -201,7 +201,11 @@ def test_journal_survives_a_torn_line_and_recovers_reports(tmp_path: Path):
     again = Journal(log, fsync=False)
     again.write("boot", {})
     again.close()
+    with log.open("a") as fh:
+        fh.write('{"t": 2, "kind": "peer_sequences", "seqs": {"2": 77, "3": 5}}\n')
+        fh.write('{"t": 3, "kind": "peer_sequences", "seqs": {"2": 90, "x": 1}}\n')
     rec = recover(log)
+    assert rec.peer_sequences == {2: 90, 3: 5}
     assert rec.torn_lines == 1 and rec.last_sequence == 42
     assert rec.reports == [Join(1, 1), Arrived(2, 3, 1000)]
     assert report_from_record({"kind": "report_sent", "report": "Heading", "drone": "x"}) is None
