@@ -36,6 +36,7 @@ from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
+from swarmot.runner.rescue import command_rtl, vehicle_ports
 from swarmot.swarm.keys import load_key
 from swarmot.swarm.reports import DropCause
 
@@ -213,6 +214,8 @@ class StrategyFlight:
         self._arrivals_printed = 0
         self._stop_mark = 10**9
         self._stopped: set[int] = set()  # companions the runner itself told to stop
+        self.rescued: set[int] = set()  # drones the runner sent home after their companion died
+        self.control_port: int | None = None
 
     def log(self, text: str) -> None:
         self.printer.event(f"[{self.strategy}] {text}")
@@ -364,6 +367,23 @@ class StrategyFlight:
             last = tail.splitlines()[-1] if tail else "(no stderr)"
             self.result.errors.append(f"companion {drone} exited with code {code}: {last}")
             self.log(f"UAV {drone}: companion exited with code {code}: {last}")
+            self._rescue(drone)
+
+    def _rescue(self, drone: int) -> None:
+        """A drone left in the air by its crashed companion is sent home by the runner."""
+        if self.sim is None or self.control_port is None:
+            return
+        try:
+            state = send_command(self.control_port, drone, "status", timeout=0.5).get("state", {})
+        except (TimeoutError, OSError, ValueError):
+            return
+        if not state.get("in_air"):
+            return
+        address = vehicle_ports(self.sim.stdout_text()).get(drone)
+        result = None if address is None else command_rtl(address, drone)
+        self.rescued.add(drone)
+        self.log(f"UAV {drone}: left in the air; runner commanded RTL "
+                 + ("(accepted)" if result == 0 else f"(result {result})"))
 
     def _fly(self, control: int) -> None:
         deadline = time.monotonic() + self.timeout_s
@@ -403,8 +423,8 @@ class StrategyFlight:
     def _wait_landed(self, control: int) -> None:
         """After the companions are gone: wait for drones whose companion landed them or was
         told to (not for a crashed companion's drone, which nobody commands any more)."""
-        waiting = [d for d, c in self.companions.items() if c.returncode == 0 or self.result.interrupted
-                   or self.result.timed_out]
+        waiting = [d for d, c in self.companions.items() if c.returncode == 0 or d in self.rescued
+                   or d in self._stopped]
         if not waiting:
             return
         deadline = time.monotonic() + self.options.land_wait_s
@@ -427,6 +447,7 @@ class StrategyFlight:
 
     def execute(self) -> report.StrategyRun:
         base, control, swarm_port = self._ports()
+        self.control_port = control
         swarm_address = self._swarm_address()
         mission_file, scenario = self._write_inputs(swarm_address, swarm_port)
         self.result.settings = {"base_port": base, "control_port": control, "swarm": f"{swarm_address}:{swarm_port}",

@@ -269,3 +269,31 @@ def test_an_used_output_directory_is_refused(tmp_path, small_mission):
     (out / "ot").mkdir(parents=True)
     r = swarmot("run", small_mission, "--out", out, "--companion-command", fake_companion_command())
     assert r.returncode == 2 and "already holds a run" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_drone_left_in_the_air_by_a_crashed_companion_is_sent_home(tmp_path, small_mission):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "swarmot", "run", small_mission, "--strategy", "ot", "--speed-up", "4",
+                        "--out", out, "--no-maps", "--companion-command", fake_companion_command()],
+                       capture_output=True, text=True, cwd=REPO,
+                       env=run_env(FAKE_COMPANION_MODE="done", FAKE_COMPANION_MODE_1="takeoff-crash"), timeout=90)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "UAV 1: companion exited with code 1: fake companion 1: error: crashed in the air" in r.stdout
+    assert "UAV 1: left in the air; runner commanded RTL (accepted)" in r.stdout
+    from sitl.truth import load
+
+    truth = load(out / "ot" / "truth" / "vehicle_1.jsonl")
+    assert any(rec["in_air"] for rec in truth) and not truth[-1]["in_air"]  # flew, then landed
+    assert any(rec["mode"] == "RTL" for rec in truth)
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["strategies"]["ot"]["crashed_drones"] == [1] and doc["strategies"]["ot"]["drones"]["1"]["landed"]
+    assert_nothing_left(out)
+
+
+def test_vehicle_ports_from_simulator_lines():
+    from swarmot.runner.rescue import vehicle_ports
+
+    text = ("swarmot-sitl: vehicle 1: sysid 1, sends to 127.0.0.1:30001 from udp 127.0.0.1:45678\n"
+            "swarmot-sitl: vehicle 12: sysid 12, sends to 127.0.0.1:30012 from udp 127.0.0.1:45679\n"
+            "swarmot-sitl: ready\n")
+    assert vehicle_ports(text) == {1: ("127.0.0.1", 45678), 12: ("127.0.0.1", 45679)}
