@@ -104,7 +104,15 @@ class ReturnToLaunch:
     pass
 
 
-VehicleCommand = Union[Arm, Takeoff, Goto, ReturnToLaunch]
+@dataclass(frozen=True)
+class SetReturnAltitude:
+    """The autopilot's return altitude (PX4 RTL_RETURN_ALT): this drone's own cruise altitude,
+    so drones stay altitude-separated on the way home too."""
+
+    altitude_m: float
+
+
+VehicleCommand = Union[Arm, Takeoff, Goto, ReturnToLaunch, SetReturnAltitude]
 
 
 @dataclass(frozen=True)
@@ -214,6 +222,7 @@ class CompanionCore:
         self._resumed = False
         self._last_sent_at = -math.inf
         self._synced_digest: int | None = None
+        self._return_altitude_set = False
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -315,8 +324,12 @@ class CompanionCore:
                 out += [Record("preflight_failed", {"reason": reason}), Exit(5, reason)]
                 self.phase = Phase.DONE
             elif t.healthy and t.home is not None and self._may_fly(t):
-                out += self._set_phase(Phase.ARMING, now)
-                out += self._send(Arm(), now)
+                if not self._return_altitude_set:
+                    self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
+                    out += self._send(SetReturnAltitude(self.settings.altitude_m), now)
+                else:
+                    out += self._set_phase(Phase.ARMING, now)
+                    out += self._send(Arm(), now)
         elif phase is Phase.ARMING:
             if t.armed:
                 out += self._set_phase(Phase.TAKEOFF, now)

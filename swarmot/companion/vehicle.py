@@ -1,7 +1,8 @@
 """The vehicle link: MAVSDK 4 (native, asyncio API) around the decision core's commands.
 
 Only standard MAVSDK actions and standard MAVLink messages are used (arm, takeoff with the
-takeoff-altitude parameter, goto_location = DO_REPOSITION, return_to_launch; telemetry from
+takeoff-altitude parameter, goto_location = DO_REPOSITION, return_to_launch and its altitude
+parameter; telemetry from
 GLOBAL_POSITION_INT, EXTENDED_SYS_STATE, SYS_STATUS, HOME_POSITION; the payload sensor as
 NAMED_VALUE_FLOAT through MavlinkDirect), so the same companion flies PX4 and our simulator.
 
@@ -18,7 +19,9 @@ import math
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 
-from swarmot.companion.core import Arm, CommandDone, Goto, ReturnToLaunch, Takeoff, Telemetry, VehicleCommand
+from swarmot.companion.core import (
+    Arm, CommandDone, Goto, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry, VehicleCommand,
+)
 from swarmot.geo import GeoPoint
 
 
@@ -129,6 +132,8 @@ class MavsdkVehicle:
             await act.goto_location(command.lat, command.lon, command.alt_amsl, math.nan)
         elif isinstance(command, ReturnToLaunch):
             await act.return_to_launch()
+        elif isinstance(command, SetReturnAltitude):
+            await act.set_return_to_launch_altitude(command.altitude_m)
         else:  # pragma: no cover - the core only issues the commands above
             raise TypeError(f"unknown command {command!r}")
 

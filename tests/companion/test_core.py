@@ -8,7 +8,7 @@ import pytest
 
 from swarmot.companion.core import (
     Arm, Broadcast, Command, CommandDone, CompanionCore, CoreSettings, Exit, Goto, Phase, Record,
-    ReturnToLaunch, Takeoff, Telemetry,
+    ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
 )
 from swarmot.companion.journal import Journal, recover, report_from_record
 from swarmot.companion.planner import Planner
@@ -49,9 +49,17 @@ def peer_packet(sender, report, seq):
     return encode(report, key=KEY, mission=7, sender=sender, seq=seq)
 
 
-def fly_to_first_hop(core) -> float:
+def preflight(core, battery=90.0) -> list:
+    """Start, set the return altitude (acknowledged), and get to the arm command."""
     core.on_start(0.0)
-    a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1)
+    ground = at(0, 0, alt=0, in_air=False, armed=False, battery=battery)
+    a = core.on_telemetry(ground, 0.05)
+    assert commands(a) == [SetReturnAltitude(core.settings.altitude_m)]
+    return ok(core, a, 0.06) + core.on_telemetry(ground, 0.1)
+
+
+def fly_to_first_hop(core) -> float:
+    a = preflight(core)
     assert commands(a) == [Arm()]
     a = ok(core, a, 0.2) + core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=True), 0.3)
     assert Takeoff(10.0) in commands(a)
@@ -107,8 +115,7 @@ def test_losing_a_reservation_to_a_lower_id_replans():
 
 
 def fly_to_first_hop_as(core, hop) -> float:
-    core.on_start(0.0)
-    ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1), 0.2)
+    ok(core, preflight(core), 0.2)
     ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=True), 0.3), 0.4)
     a = core.on_telemetry(at(0, 0, alt=9.5), 1.0)
     assert commands(a)[0].waypoint == hop
@@ -164,8 +171,7 @@ def test_mission_complete_exits_after_landing():
 
 def test_greedy_flies_its_fixed_route():
     core = make_core(first_hop=3, strategy="greedy", greedy_route=(3, 4))
-    core.on_start(0.0)
-    ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1), 0.2)
+    ok(core, preflight(core), 0.2)
     ok(core, core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=True), 0.3), 0.4)
     assert commands(core.on_telemetry(at(0, 0, alt=9.5), 1.0))[0].waypoint == 3
 
