@@ -37,9 +37,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from swarmot.allocation import DynamicAllocator, make_problem, solve  # noqa: E402
+from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step  # noqa: E402
 from swarmot.allocation.auction import EPS_FACTOR, solve_auction  # noqa: E402
 from swarmot.allocation.certificate import default_tolerance  # noqa: E402
 from swarmot.allocation.fast import FastADMM, penalty_scale  # noqa: E402
+from swarmot.allocation.prices import DenseCertifier  # noqa: E402
 from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance  # noqa: E402
 
 DEFAULT_SIZES = "4x40,10x100,30x300,100x1000"
@@ -93,6 +95,31 @@ def _is_optimal(value: float, exact: float, gamma: np.ndarray, delta: np.ndarray
     return abs(value - exact) <= 1e-6 * max(1.0, float(np.max(np.abs(gamma + delta))))
 
 
+def steady_ms_per_iteration(method: str, gamma: np.ndarray, delta: np.ndarray, rounds: int = 20) -> float:
+    """Cost of one round at steady state: the step plus the certificate check, setup excluded.
+
+    Runs `rounds` rounds from a cold start without stopping at certification, so it measures
+    what every round costs, not just the last one.
+    """
+    problem = make_problem(gamma, delta)
+    tol = default_tolerance(problem)
+    if method == "fast":
+        solver = FastADMM(problem)
+        state = solver.initial_state()
+        started = time.perf_counter()
+        for _ in range(rounds):
+            state = solver.step(state)
+            solver.certify(state, tol)
+    else:
+        checker = DenseCertifier(problem)
+        dense = ADMMState.zeros(problem.shape)
+        started = time.perf_counter()
+        for _ in range(rounds):
+            dense = admm_step(problem, dense, PAPER_ETA)
+            checker.certify(dense.plan, dense.alpha, tol)
+    return 1e3 * (time.perf_counter() - started) / rounds
+
+
 def run_instance(task: tuple[str, int, int, int, int]) -> dict:
     suite, n, m, seed, admm_cap = task
     rng = np.random.default_rng(seed)
@@ -102,8 +129,11 @@ def run_instance(task: tuple[str, int, int, int, int]) -> dict:
     out["lsa"] = dict(iters=0, certified=True, optimal=True, seconds=lsa_s, setup=0.0, warm={})
     for method in ("admm", "fast", "auction"):
         r = solve(inst.gamma, inst.delta, method=method, max_iterations=admm_cap if method == "admm" else 20_000)
+        per_iteration = (1e3 * (r.seconds - r.setup_seconds) / max(r.iterations, 1)
+                         if method == "auction" else
+                         steady_ms_per_iteration(method, inst.gamma, inst.delta, 20 if n * m >= 100_000 else 50))
         out[method] = dict(iters=r.iterations, certified=r.converged, seconds=r.seconds,
-                           setup=r.setup_seconds,
+                           setup=r.setup_seconds, ms_it=per_iteration,
                            optimal=r.converged and _is_optimal(r.value, exact, inst.gamma, inst.delta), warm={})
     # Warm re-solves: the fast method (and the paper's, capped) through DynamicAllocator, the
     # auction from its previous prices.
@@ -178,7 +208,7 @@ def summarise(rows: list[dict], cap: int) -> list[str]:
             cold = (f"{'-':>7} {'-':>6} {k:>3}/{k:<3} {k:>3}/{k:<3} {'-':>6} {'-':>6} "
                     f"{1e3 * _median(seconds):>8.2f}")
         else:
-            ms_it = 1e3 * (sum(seconds) - sum(setups)) / max(sum(iters), 1)
+            ms_it = _median([r["ms_it"] for r in res])
             cold = (f"{_median(iters):>7.0f} {max(iters):>6d} {cert:>3}/{k:<3} {opt:>3}/{k:<3} "
                     f"{ms_it:>6.2f} {1e3 * _median(setups):>6.1f} {1e3 * _median(seconds):>8.1f}")
             if cert < k:
@@ -202,7 +232,7 @@ def summarise(rows: list[dict], cap: int) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--instances", type=int, default=5, help="instances per size below 100x1000")
-    ap.add_argument("--large-instances", type=int, default=3, help="instances at 100x1000 and up")
+    ap.add_argument("--large-instances", type=int, default=5, help="instances at 100x1000 and up")
     ap.add_argument("--sizes", default=DEFAULT_SIZES)
     ap.add_argument("--suites", default=",".join(SUITES))
     ap.add_argument("--admm-cap", type=int, default=3000, help="iteration cap for the paper's ADMM")
@@ -223,8 +253,9 @@ def main(argv: list[str] | None = None) -> int:
     print("medians over instances; 'cert' = certified, 'opt' = value equals the LSA optimum;")
     print("warm = rounds to re-certify after one event (visit / change / leave; '!' = a non-optimal result);")
     print(f"paper ADMM: eta = 10, cap {args.admm_cap} iterations, warm shown for 'visit' only.")
-    print("ms/it excludes setup (pruning, tables: the 'setup' column, once per network); cold ms and")
-    print("warm ms are wall time including setup (warm: the rebuild after the change).")
+    print("ms/it: one round at steady state (step + certificate check, ADMM: over 20-50 rounds from")
+    print("cold; auction: per round of its run), setup excluded (pruning, tables: the 'setup' column,")
+    print("once per network); cold ms and warm ms are wall time including setup (warm: the rebuild).")
     header = (f"{'size':>9} {'method':<12} {'cold it':>7} {'max':>6} {'cert':>7} {'opt':>7} {'ms/it':>6} "
               f"{'setup':>6} {'cold ms':>8} | {'visit':>6} {'change':>6} {'leave':>6} {'warm ms':>7} "
               f"{'warm ok':>7}")

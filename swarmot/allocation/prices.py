@@ -209,8 +209,8 @@ class DenseCertifier:
 
     One-to-one problems only. `certify` falls back to the general certificate of
     `certificate.py` (multiplier-guided rounding for tied optima) every `general_every`
-    calls that the price certificate did not pass (default: 10 on small networks, 100 on
-    large ones).
+    calls that the price certificate did not pass (default: 10 on networks of up to 10,000
+    edges; never on larger ones, where its sorts and max-flow cost more than many rounds).
     """
 
     def __init__(self, problem: Problem, general_every: int | None = None) -> None:
@@ -220,7 +220,7 @@ class DenseCertifier:
         # The general certificate sorts every row and runs a max-flow: often on small
         # networks, rarely on large ones.
         if general_every is None:
-            general_every = 10 if problem.shape[0] * problem.shape[1] <= 10_000 else 100
+            general_every = 10 if problem.shape[0] * problem.shape[1] <= 10_000 else 0
         self.general_every = general_every
         self._misses = 0
 
@@ -247,7 +247,7 @@ class DenseCertifier:
         if cert.certified:
             return cert
         self._misses += 1
-        if self._misses % self.general_every == 0:
+        if self.general_every and self._misses % self.general_every == 0:
             general = certify(problem, plan, alpha, tolerance)
             if general.certified:
                 return general
