@@ -164,6 +164,13 @@ def hover_visits(truth: list[dict], waypoints: dict[int, tuple[float, float]], *
     return out
 
 
+def loss_tolerance(p: float, n: int) -> float:
+    """How far measured loss may stray from `p` over `n` packets: 4 binomial sigmas + 1 %."""
+    if n <= 0:
+        return 1.0
+    return 4.0 * math.sqrt(p * (1.0 - p) / n) + 0.01
+
+
 # --- the verdict ----------------------------------------------------------------------------------
 
 
@@ -277,9 +284,12 @@ def check(run: RunData) -> Verdict:
     # Loss.
     loss = measured_loss([run.counters.get(d, {}) for d in m.drones]) if run.counters else None
     if sc.loss_percent:
-        ok = loss is not None and abs(loss - sc.loss_percent / 100) <= sc.expect.loss_tolerance
+        seen = sum(c.get("swarm-in", 0) for c in run.counters.values())
+        tol = loss_tolerance(sc.loss_percent / 100, seen)
+        ok = loss is not None and abs(loss - sc.loss_percent / 100) <= tol
         checks.append(Check("measured loss", ok, f"configured {sc.loss_percent} %, measured "
-                            + (f"{100 * loss:.1f} %" if loss is not None else "nothing")))
+                            + (f"{100 * loss:.1f} % of {seen} (tolerance ±{100 * tol:.1f} %)"
+                               if loss is not None else "nothing")))
 
     e = sc.expect
     if e.dropout_rejoin is not None:

@@ -24,7 +24,7 @@ from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
 from swarmot.drill.netns import Network, call_in_namespace
 from swarmot.drill.nft import TABLE, NsRules, parse_counters, parse_udp_snmp, ruleset
 from swarmot.drill.scenarios import (
-    After, AllJoined, AllVisited, Arrivals, Control, KillCompanion, LandedDisarmed, Scenario,
+    After, AllJoined, AllVisited, Arrivals, Control, InPhase, KillCompanion, LandedDisarmed, Scenario,
     StartAttacker, StartCompanion, Step, StopAttacker,
 )
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
@@ -326,6 +326,9 @@ class ScenarioRun:
         if isinstance(w, Arrivals):
             return sum(1 for r in read_jsonl(self.log_path(w.drone))
                        if r.get("kind") == "report_sent" and r.get("report") == "Arrived") >= w.count
+        if isinstance(w, InPhase):
+            states = [r for r in read_jsonl(self.log_path(w.drone)) if r.get("kind") == "state"]
+            return bool(states) and states[-1].get("phase") == w.phase
         if isinstance(w, LandedDisarmed):
             last = last_jsonl(self.truth_path(w.drone))
             return bool(last) and not last.get("in_air") and not last.get("armed")

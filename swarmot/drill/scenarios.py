@@ -38,6 +38,14 @@ class Arrivals:
 
 
 @dataclass(frozen=True)
+class InPhase:
+    """`drone`'s companion has entered flight phase `phase` (its latest `state` record)."""
+
+    drone: int | str
+    phase: str
+
+
+@dataclass(frozen=True)
 class LandedDisarmed:
     """Ground truth shows `drone`'s vehicle on the ground and disarmed (after the previous step)."""
 
@@ -51,7 +59,7 @@ class After:
     seconds: float
 
 
-Trigger = Union[AllJoined, AllVisited, Arrivals, LandedDisarmed, After]
+Trigger = Union[AllJoined, AllVisited, Arrivals, InPhase, LandedDisarmed, After]
 
 # --- acts -------------------------------------------------------------------------------------
 
@@ -122,7 +130,6 @@ class Expect:
     restarted: int | str | None = None  # this drone's companion booted twice and resumed
     link_cut: int | str | None = None  # this drone's companion saw its vehicle link lost/restored
     attacker: bool = False  # attacker accounting: every hostile packet rejected
-    loss_tolerance: float = 0.08  # |measured - configured| loss fraction allowed
 
 
 @dataclass(frozen=True)
@@ -172,9 +179,14 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
             loss_percent=30, companion_faults="dup=0.1,delay=0.3:0.4",
         ),
         Scenario(
-            "battery", "a battery fails after the drone's first arrival; swapped once landed, it rejoins",
+            "battery", "a battery fails on the way to the first waypoint; swapped once landed, the drone rejoins",
+            # Failing it after its first arrival instead (at 20 m/s) leaves the drone ~9.5 s
+            # out (return, land, disarm, swap, arm, take off) while the other two clear the
+            # field: it rejoins, but the allocator then hands the last free waypoints to the
+            # drones already out there, so no arrival follows. En route to its first hop, it
+            # also releases a reservation that the others must take over.
             steps=(
-                Step(Arrivals("second", 1), Control("second", "battery", (("percent", failed),))),
+                Step(InPhase("second", "flying"), Control("second", "battery", (("percent", failed),))),
                 Step(LandedDisarmed("second"), Control("second", "battery_swap")),
             ),
             expect=Expect(dropout_rejoin="second"),

@@ -1,0 +1,310 @@
+"""The drill checker, pure: synthetic logs, ground truth and counters in, verdict out."""
+
+from __future__ import annotations
+
+import pytest
+
+from drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
+from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN
+from swarmot.drill.checker import check, final_state, hover_visits, loss_tolerance
+from swarmot.drill.nft import attack_comment
+from swarmot.drill.scenarios import Expect
+
+
+def failed(verdict) -> set[str]:
+    return {c.name for c in verdict.failures()}
+
+
+def test_clean_run_passes_every_check():
+    v = check(good_run())
+    assert v.ok, v.failures()
+    m = v.metrics
+    assert (m["waypoints"], m["visited_once"], m["readings_lost"], m["readings"]) == (4, 4, 0, 4)
+    assert m["unvisited"] == [] and m["forged_applied"] == 0
+    assert m["mission_time_s"] == pytest.approx(33.0, abs=0.1)
+    assert m["arrivals_by_drone"] == {"1": [1], "2": [2, 4], "3": [3]}
+
+
+def test_waypoint_reported_twice_fails_visited_once():
+    run = good_run()
+    run.logs[1].insert(3, {"t": T0 + 9, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 4,
+                           "reading": 0, "sequence": 99})
+    v = check(run)
+    assert "visited exactly once" in failed(v)
+    assert v.metrics["visited_more_than_once"] == {"4": [1, 2]}
+
+
+def test_duplicate_log_line_of_one_report_is_not_a_second_visit():
+    run = good_run()
+    dup = next(r for r in run.logs[3] if r["kind"] == "report_sent" and r["report"] == "Arrived")
+    run.logs[3].insert(5, dict(dup))
+    assert check(run).ok
+
+
+def test_unvisited_waypoint_fails():
+    run = good_run()
+    run.logs[2] = [r for r in run.logs[2] if not (r.get("report") == "Arrived" and r.get("waypoint") == 4)]
+    for d in DRONES:
+        f = final(run, d)
+        f["visited"].remove(4)
+        del f["arrivals"]["4"]
+    v = check(run)
+    assert {"none unvisited", "final states agree"} <= failed(v)
+    assert v.metrics["unvisited"] == [4]
+
+
+def test_reading_missing_from_one_survivor_is_counted_lost():
+    run = good_run()
+    del final(run, 3)["arrivals"]["2"]
+    v = check(run)
+    assert "no reading lost" in failed(v)
+    assert v.metrics["readings_lost"] == 1
+
+
+def test_reading_changed_in_a_final_state_is_lost():
+    run = good_run()
+    final(run, 1)["arrivals"]["2"]["2"] = 999
+    v = check(run)
+    assert v.metrics["readings_lost"] == 1
+
+
+def test_recorded_reading_without_arrival_report_is_lost():
+    """A `reading` record whose ARRIVED never made it anywhere (killed in between)."""
+    run = good_run()
+    run.logs[1].insert(4, {"t": T0 + 20, "kind": "reading", "waypoint": 4, "value": 0.5, "no_reading": False})
+    v = check(run)
+    assert v.metrics["readings_lost"] == 3  # missing from all three final states
+
+
+def test_dead_companion_without_final_state_fails():
+    run = good_run()
+    run.logs[2] = [r for r in run.logs[2] if r["kind"] not in ("final_state", "exit")]
+    run.exit_codes[2] = -9
+    v = check(run)
+    assert {"mission complete", "final states agree"} <= failed(v)
+
+
+def test_final_state_of_an_earlier_boot_does_not_count():
+    run = good_run()
+    run.logs[2].append({"t": T0 + 40, "kind": "boot", "drone": 2, "recovered_reports": 5})
+    assert final_state(run.logs[2]) is None
+    assert "final states agree" in failed(check(run))
+
+
+def test_nonzero_exit_fails():
+    run = good_run()
+    run.exit_codes[3] = 4
+    assert failed(check(run)) == {"mission complete"}
+
+
+def test_process_timeout_fails():
+    run = good_run()
+    run.exit_codes[1] = None
+    assert "mission complete" in failed(check(run))
+
+
+def test_arrival_without_a_hover_in_ground_truth_fails():
+    run = good_run()
+    for rec in run.truth[3]:
+        if abs(rec["east"] - 40.0) < 1e-6 and abs(rec["north"] - 30.0) < 1e-6:
+            rec["east"] += 5.0  # vehicle 3 never actually stopped at waypoint 3
+    v = check(run)
+    assert "ground truth" in failed(v)
+    assert "(3, 3)" in next(c.detail for c in v.checks if c.name == "ground truth")
+
+
+def test_second_vehicle_stopping_at_a_visited_waypoint_fails_ground_truth():
+    run = good_run()
+    t = run.truth[1][-1]["t"]
+    for k in range(10):  # vehicle 1 later hovers at waypoint 3 too
+        run.truth[1].append({"t": t + 0.1 * (k + 1), "east": 40.0, "north": 30.0, "up": 8.0, "in_air": True,
+                             "armed": True})
+    assert "ground truth" in failed(check(run))
+
+
+def test_no_ground_truth_fails():
+    run = good_run()
+    run.truth = {}
+    assert "ground truth" in failed(check(run))
+
+
+def test_hover_visits_ignores_flying_over_a_waypoint():
+    recs = [{"t": 0.1 * k, "east": -10.0 + 2.0 * k, "north": 0.0, "in_air": True} for k in range(11)]
+    assert hover_visits(recs, {1: (0.0, 0.0)}, radius_m=1.5, min_s=0.4) == []
+    stop = [{"t": 1.1 + 0.1 * k, "east": 10.0, "north": 0.0, "in_air": True} for k in range(8)]
+    visits = hover_visits(recs + stop, {1: (0.0, 0.0), 2: (10.0, 0.0)}, radius_m=1.5, min_s=0.4)
+    assert [(w, round(a, 1), round(b, 1)) for w, a, b in visits] == [(2, 0.9, 1.8)]  # from the first sample within radius + slack
+
+
+def test_hover_on_the_ground_is_not_a_visit():
+    recs = [{"t": 0.1 * k, "east": 0.0, "north": 0.0, "in_air": False} for k in range(20)]
+    assert hover_visits(recs, {1: (0.0, 0.0)}, radius_m=1.5, min_s=0.4) == []
+
+
+@pytest.mark.parametrize("record", [
+    {"kind": "report_received", "sender": 2, "report": "Arrived", "drone": 2, "waypoint": 1,
+     "reading": FORGED_READING_MIN + 5},
+    {"kind": "report_received", "sender": 1, "report": "Dropout", "drone": 1, "version": FORGED_VERSION_MIN,
+     "cause": 1},
+    {"kind": "report_received", "sender": 3, "report": "Heading", "drone": 3, "waypoint": 2,
+     "version": FORGED_VERSION_MIN + 7},
+])
+def test_applied_forged_content_fails(record):
+    run = good_run()
+    run.logs[1].insert(5, {"t": T0 + 6, **record})
+    v = check(run)
+    assert "no forged report applied" in failed(v)
+    assert v.metrics["forged_applied"] == 1
+
+
+def test_forged_reading_in_a_final_state_fails():
+    run = good_run()
+    final(run, 2)["arrivals"]["1"]["1"] = FORGED_READING_MIN
+    assert "no forged report applied" in failed(check(run))
+
+
+def test_loss_within_binomial_tolerance_passes_and_far_off_fails():
+    sc = scenario(loss_percent=30)
+    run = good_run(sc)
+    run.counters = {d: {"swarm-in": 200, "swarm-loss": 58} for d in DRONES}
+    v = check(run)
+    assert v.ok and v.metrics["loss_measured"] == pytest.approx(0.29)
+    run.counters = {d: {"swarm-in": 200, "swarm-loss": 10} for d in DRONES}
+    assert failed(check(run)) == {"measured loss"}
+    run.counters = {}
+    assert failed(check(run)) == {"measured loss"}
+
+
+def test_loss_tolerance_shrinks_with_more_packets():
+    assert loss_tolerance(0.3, 100) > loss_tolerance(0.3, 10_000) > 0.01
+    assert loss_tolerance(0.3, 0) == 1.0
+
+
+def test_timed_out_step_fails():
+    run = good_run()
+    run.events = [{"t": T0 + 50, "step": 0, "act": "battery", "status": "timeout", "ok": False,
+                   "detail": "Arrivals(drone=2, count=1) not seen within 90 s"}]
+    assert failed(check(run)) == {"drill steps carried out"}
+
+
+# --- scenario-specific evidence ------------------------------------------------------------------
+
+
+def _battery_run(*, rejoin_arrival: bool, swap_at: float):
+    run = good_run(scenario(name="battery", expect=Expect(dropout_rejoin=2)))
+    log = run.logs[2]
+    log.insert(4, {"t": T0 + 6, "kind": "dropout", "cause": "LOW_BATTERY", "battery_percent": 15.0})
+    log.insert(5, {"t": T0 + 7, "kind": "report_sent", "report": "Join", "drone": 2, "version": 5, "sequence": 40})
+    if not rejoin_arrival:  # move drone 2's second arrival to drone 1, before the dropout
+        arr = next(r for r in log if r.get("report") == "Arrived" and r.get("waypoint") == 4)
+        log.remove(arr)
+        log[:] = [r for r in log if not (r["kind"] == "reading" and r["waypoint"] == 4)]
+        run.logs[1].insert(3, {**arr, "drone": 1, "t": T0 + 5.5, "sequence": 77})
+        for d in DRONES:
+            final(run, d)["arrivals"]["4"] = {"1": arr["reading"]}
+        for rec in run.truth[2]:  # and the hover with it
+            if rec["east"] == 0.0 and rec["north"] == 90.0:
+                rec["east"] = 3.0
+        run.truth[1][-1:] = [{"t": 50 + 0.1 * k, "east": 0.0, "north": 90.0, "in_air": True} for k in range(10)]
+    run.events = [{"t": T0 + 5, "step": 0, "act": "battery", "status": "done", "ok": True},
+                  {"t": swap_at, "step": 1, "act": "battery_swap", "status": "done", "ok": True}]
+    return run
+
+
+def test_battery_dropout_then_rejoin_with_arrivals_passes():
+    v = check(_battery_run(rejoin_arrival=True, swap_at=T0 + 6.5))
+    assert v.ok, v.failures()
+    assert "rejoined and visited [4]" in next(c.detail for c in v.checks if c.name == "battery dropout and rejoin")
+
+
+def test_battery_rejoin_without_work_passes_with_a_note_if_the_others_had_taken_everything():
+    v = check(_battery_run(rejoin_arrival=False, swap_at=T0 + 6.5))
+    assert v.ok, v.failures()
+    assert v.notes and "others had taken every waypoint" in v.notes[0]
+
+
+def test_battery_rejoin_without_work_fails_while_waypoints_remained():
+    run = _battery_run(rejoin_arrival=False, swap_at=T0 + 6.5)
+    run.logs[3].append({"t": T0 + 25, "kind": "report_sent", "report": "Arrived", "drone": 3, "waypoint": 3,
+                        "reading": 0, "sequence": 500})  # someone was still visiting long after the swap
+    assert "battery dropout and rejoin" in failed(check(run))
+
+
+def test_battery_without_dropout_fails():
+    run = good_run(scenario(expect=Expect(dropout_rejoin=2)))
+    assert failed(check(run)) == {"battery dropout and rejoin"}
+
+
+def test_restart_needs_two_boots_recovered_reports_and_a_resume():
+    run = good_run(scenario(expect=Expect(restarted=2)))
+    assert failed(check(run)) == {"restart after SIGKILL"}
+    log = run.logs[2]
+    log.insert(3, {"t": T0 + 5.5, "kind": "boot", "drone": 2, "recovered_reports": 4})
+    log.insert(4, {"t": T0 + 6.5, "kind": "resume", "in_air": True})
+    assert check(run).ok
+    log[3]["recovered_reports"] = 0
+    assert failed(check(run)) == {"restart after SIGKILL"}
+
+
+def test_link_cut_needs_lost_then_restored():
+    run = good_run(scenario(expect=Expect(link_cut=1)))
+    assert failed(check(run)) == {"vehicle link lost and restored"}
+    run.logs[1][3:3] = [{"t": T0 + 4, "kind": "vehicle_link", "state": "restored"},
+                        {"t": T0 + 5, "kind": "vehicle_link", "state": "lost"}]
+    assert failed(check(run)) == {"vehicle link lost and restored"}  # restored must follow lost
+    run.logs[1].insert(5, {"t": T0 + 5.5, "kind": "vehicle_link", "state": "restored"})
+    assert check(run).ok
+
+
+def _attack_run(*, rejected_replay: int = None, rejected_other: int = None, udp_errors: int = 0):
+    run = good_run(scenario(name="attack", expect=Expect(attacker=True)))
+    run.attacker = {"forged_total": 30, "replay_total": 12, "garbage_total": 50}
+    for d in DRONES:
+        c = {"swarm-in": 100, attack_comment("garbage", 0): 50}
+        for s in DRONES:
+            c[attack_comment("forged", s)] = 10
+            c[attack_comment("replay", s)] = 4
+        run.counters[d] = c
+        run.udp_errors[d] = udp_errors
+        # own-sender forged / replayed packets are dropped by the companion as echoes
+        other = 50 + 20 if rejected_other is None else rejected_other
+        final(run, d)["rejections"] = {"tag": other - 30, "short": 20, "long": 10,
+                                       "replay": 5 if rejected_replay is None else rejected_replay, "stale": 3}
+    return run
+
+
+def test_every_hostile_packet_rejected_passes():
+    v = check(_attack_run())
+    assert v.ok, v.failures()
+    assert v.metrics["attack_accounting"]["1"] == {
+        "forged_in": 20, "replay_in": 8, "garbage_in": 50, "rejected_replay": 8, "rejected_other": 70,
+        "udp_errors": 0}
+    assert v.metrics["forged_sent"] == 30 and v.metrics["replayed_sent"] == 12
+
+
+def test_a_replay_not_rejected_fails():
+    v = check(_attack_run(rejected_replay=4))  # 7 of 8 rejected: one was accepted
+    assert failed(v) == {"hostile packets rejected"}
+
+
+def test_a_forgery_not_rejected_fails():
+    assert failed(check(_attack_run(rejected_other=69))) == {"hostile packets rejected"}
+
+
+def test_kernel_receive_drops_are_allowed_for():
+    assert check(_attack_run(rejected_replay=4, udp_errors=1)).ok
+
+
+def test_attacker_that_sent_nothing_fails():
+    run = _attack_run()
+    run.attacker["replay_total"] = 0
+    assert failed(check(run)) == {"hostile packets rejected"}
+    run.attacker = None
+    assert failed(check(run)) == {"hostile packets rejected"}
+
+
+def test_verdict_serialises():
+    d = check(good_run()).to_dict()
+    assert d["ok"] is True and d["scenario"] == "plain"
+    assert {c["name"] for c in d["checks"]} >= {"visited exactly once", "no reading lost", "ground truth"}
+    assert set(WAYPOINTS) == {1, 2, 3, 4}
