@@ -32,7 +32,7 @@ import numpy as np
 
 from swarmot.allocation.certificate import Certificate
 from swarmot.allocation.fast import penalty_scale
-from swarmot.allocation.prices import PriceCertifier
+from swarmot.allocation.prices import PriceCertifier, greedy_assignment
 from swarmot.allocation.problem import FloatArray, Problem
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 
@@ -100,7 +100,6 @@ def solve_auction(
     if certificate is None or not certificate.certified:
         complete = choice.copy()
         if np.any(complete < 0):
-            from swarmot.allocation.prices import greedy_assignment
             complete = greedy_assignment(problem, layout, layout.gather(np.zeros((n, m))))
         certificate = certifier.certify(
             complete, price - _lowest_taken(price, holder), tolerance, always_bound=True)

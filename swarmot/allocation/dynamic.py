@@ -33,7 +33,12 @@ NodeId = Hashable
 
 
 class DynamicAllocator:
-    """Warm ADMM over drones x waypoints keyed by ids; bounds follow `default_bounds`."""
+    """Warm ADMM over drones x waypoints keyed by ids; bounds follow `default_bounds`.
+
+    `method`: "fast" (default, `fast.py`) or "admm" (the paper's). `eta`: None for the
+    method's default (fast: 0.1, relative to the utilities' scale; admm: 10, absolute).
+    `tolerance`: the certificate's absolute gap (default 1e-6 x the largest |utility|).
+    """
 
     def __init__(
         self,

@@ -33,7 +33,7 @@ import numpy as np
 from swarmot.allocation.admm import drone_proposal, waypoint_proposal
 from swarmot.allocation.certificate import Certificate, certify
 from swarmot.allocation.prices import (
-    PriceCertifier, greedy_assignment, round_assignment, uncertified, waypoint_prices,
+    PriceCertifier, greedy_assignment, round_assignment, waypoint_prices,
 )
 from swarmot.allocation.problem import FloatArray, Problem
 from swarmot.allocation.projection import project_capped_simplex, segment_sums

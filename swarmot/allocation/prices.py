@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmot.allocation.certificate import Certificate, round_plan
+from swarmot.allocation.certificate import Certificate, certify, round_plan
 from swarmot.allocation.problem import BoolArray, FloatArray, Problem
 from swarmot.allocation.pruning import EdgeLayout
 
@@ -194,16 +194,6 @@ def assignment_of(matrix: BoolArray) -> np.ndarray:
     return np.where(matrix.any(axis=1), np.argmax(matrix, axis=1), -1)
 
 
-def uncertified(problem: Problem, assignment: np.ndarray, tolerance: float) -> Certificate:
-    """A valid assignment with no proof yet (the quick tests said the bound cannot pass)."""
-    n, m = problem.shape
-    rows = np.flatnonzero(assignment >= 0)
-    matrix = np.zeros((n, m), dtype=bool)
-    matrix[rows, assignment[rows]] = True
-    value = float(problem.utility[rows, assignment[rows]].sum())
-    return Certificate(matrix, value, np.inf, np.inf, tolerance)
-
-
 class DenseCertifier:
     """The price certificate for an iterate kept as full (n, m) matrices (the paper's ADMM).
 
@@ -225,8 +215,6 @@ class DenseCertifier:
         self._misses = 0
 
     def certify(self, plan: FloatArray, alpha: FloatArray, tolerance: float) -> Certificate:
-        from swarmot.allocation.certificate import certify
-
         problem = self.problem
         usable = self.prices.usable
         n = problem.shape[0]
