@@ -270,6 +270,21 @@ def check(run: RunData) -> Verdict:
                         f"applied: {applied[:3]} final: {forged_final[:3]}" if applied or forged_final
                         else "none"))
 
+    # Nothing applied twice within one boot (a replay that got through would be re-applied).
+    twice_applied = []
+    for d in m.drones:
+        seen: set = set()
+        for r in run.logs.get(d, []):
+            if r.get("kind") == "boot":
+                seen = set()
+            elif r.get("kind") == "report_received":
+                key = tuple(sorted((k, v) for k, v in r.items() if k not in ("t", "kind", "sender")))
+                if key in seen:
+                    twice_applied.append((d, dict(key)))
+                seen.add(key)
+    checks.append(Check("no report applied twice", not twice_applied,
+                        f"{len(twice_applied)} re-applied, e.g. {twice_applied[:2]}" if twice_applied else "none"))
+
     # Rejections by reason (summed over survivors' final states).
     rejections: Counter[str] = Counter()
     for f in finals.values():
@@ -304,6 +319,12 @@ def check(run: RunData) -> Verdict:
     if e.attacker:
         chk, attack = _check_attacker(run, finals)
         checks.append(chk)
+        for d, a in attack.items():
+            missing = a["forged_in"] + a["garbage_in"] + a["replay_in"] - a["rejected_other"] - a["rejected_replay"]
+            if missing > 0:
+                notes.append(f"drone {d}: {missing} hostile datagrams counted by nft but not by the companion "
+                             f"({a['replay_in'] - a['rejected_replay']} of them replays); the kernel dropped "
+                             f"{a['udp_errors']} datagrams in that namespace (receive buffer full)")
 
     times = [r["t"] for d in m.drones for r in run.logs.get(d, []) if r.get("kind") in ("boot", "exit")]
     metrics = {

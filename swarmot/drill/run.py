@@ -221,7 +221,7 @@ class ScenarioRun:
             logs={d: read_jsonl(self.log_path(d)) for d in self.drones},
             truth={d: read_jsonl(self.truth_path(d)) for d in self.drones},
             exit_codes=codes, counters=counters,
-            udp_errors={d: u.get("RcvbufErrors", 0) + u.get("InErrors", 0) for d, u in udp.items()},
+            udp_errors={d: max(u.get("InErrors", 0), u.get("RcvbufErrors", 0)) for d, u in udp.items()},
             attacker=attacker, events=self.events)
 
     def _rules(self, d: int) -> NsRules:

@@ -308,3 +308,12 @@ def test_verdict_serialises():
     assert d["ok"] is True and d["scenario"] == "plain"
     assert {c["name"] for c in d["checks"]} >= {"visited exactly once", "no reading lost", "ground truth"}
     assert set(WAYPOINTS) == {1, 2, 3, 4}
+
+
+def test_a_report_applied_twice_in_one_boot_fails_but_not_across_a_restart():
+    run = good_run()
+    again = next(r for r in run.logs[1] if r["kind"] == "report_received")
+    run.logs[1].insert(-2, {**again, "t": T0 + 25, "sender": 3})
+    assert failed(check(run)) == {"no report applied twice"}
+    run.logs[1].insert(-3, {"t": T0 + 24, "kind": "boot", "drone": 1, "recovered_reports": 3})
+    assert check(run).ok
