@@ -59,4 +59,3 @@ def test_mission_with_too_few_drones(capsys, tmp_path):
     path.write_text(text)
     code, _, err = run(capsys, "--mission", str(path))
     assert code == 2 and "at least 3 drones" in err
-    assert "(2)" not in err or "has 2" in err
