@@ -405,6 +405,11 @@ def table_one(results: Mapping[str, Any]) -> str:
                      f"{rf if rf is None else f'{rf:.2f}'} flown in total "
                      f"(paper: 346 m / 426 m = {PAPER_RATIO:.2f})")
     lines.append("")
+    lines.append("Routes (waypoints in visiting order):")
+    for s in order:
+        routes = [f"UAV {d}: " + (" > ".join(str(v["waypoint"]) for v in strategies[s]["drones"][str(d)]["visited"]) or "-")
+                  for d in drones if str(d) in strategies[s]["drones"]]
+        lines.append(f"  {title.get(s, s):<7}" + ";  ".join(routes))
     lines.append("Mission time (first take-off to last touch-down): " + ", ".join(
         f"{title.get(s, s)} {_s(strategies[s]['mission_time_s'])}"
         + ("" if strategies[s]["complete"] else " (INCOMPLETE)") for s in order))

@@ -170,3 +170,11 @@ def test_table_for_one_strategy_and_for_nothing(mission):
     assert "OT/greedy" not in table and "INCOMPLETE" in table and "not visited: 3" in table
     assert "not found" in table
     assert report.table_one({"strategies": {}}) == "no strategy was flown"
+
+
+def test_table_lists_routes(mission):
+    doc = report.results_document(mission, [_run("ot", mission, {1: [1, 3], 2: [2]}),
+                                            _run("greedy", mission, {1: [2, 1], 2: [3]})])
+    table = report.table_one(doc)
+    assert "  greedy UAV 1: 2 > 1;  UAV 2: 3" in table
+    assert "  OT     UAV 1: 1 > 3;  UAV 2: 2" in table
