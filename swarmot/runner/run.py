@@ -462,7 +462,8 @@ class StrategyFlight:
                 raise RunError(f"cannot listen on swarm port {swarm_address}:{swarm_port}: {exc.strerror or exc}") from None
             self._start_companions(base, mission_file, swarm_address, swarm_port)
             self._fly(control)
-            self._stop_mark = self.interrupts.count
+            # a Ctrl-C beyond the one that started the stop (if any) means: do not wait
+            self._stop_mark = 1 if self.result.interrupted else self.interrupts.count
             live = [c for c in self.companions.values() if c.running]
             self._stopped.update(d for d, c in self.companions.items() if c.running)
             if live:
