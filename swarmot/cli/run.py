@@ -24,7 +24,8 @@ EPILOG = """output (in --out DIR, default runs/<timestamp>/):
   <strategy>/tlog/vehicle_N.tlog            MAVLink telemetry log per vehicle
   <strategy>/logs/companion_N.jsonl         each companion's log (+ .stderr/.stdout, sitl.*)
 
-MISSION may be a file or the name of a bundled mission (default, case_study, large).
+MISSION may be a file or the name of a bundled mission (default, case_study, large); put it
+before a bare --speed-up (which would otherwise read it as X).
 Exit code: 0 complete, 1 incomplete (timeout, crashed companion), 2 error, 130 interrupted.
 Ctrl-C: companions are told to land, drones land, everything stops, partial results are
 written; a second Ctrl-C stops without waiting."""

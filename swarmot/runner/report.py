@@ -248,8 +248,21 @@ def _round(value: float | None, digits: int = 1) -> float | None:
     return None if value is None else round(value, digits)
 
 
+def find_threshold(mission: Mission) -> float:
+    """The reading above which a waypoint counts as a chemical find.
+
+    Binary sensor (the paper's): any positive reading. Concentration sensor: the reading at the
+    edge of the weakest source's radius, strength * exp(-1/2), so "found" means about the same
+    as "within a source's radius" (the orange waypoints of the map) rather than "a trace".
+    """
+    if mission.world.sensor.model == "concentration" and mission.world.sources:
+        return min(src.strength for src in mission.world.sources) * math.exp(-0.5)
+    return 0.0
+
+
 def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     """The results.json section of one strategy."""
+    threshold = find_threshold(mission)
     log_visits = [v for d in run.drones.values() for v in visits_from_log(d.drone, d.log_events)]
     visits = merge_visits(run.visits, log_visits)
     positions = {w.id: (w.east, w.north) for w in mission.waypoints}
@@ -301,7 +314,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     finds = []
     seen: set[int] = set()
     for v in visits:
-        if v.reading is not None and v.reading > 0 and v.waypoint not in seen:
+        if v.reading is not None and v.reading > threshold and v.waypoint not in seen:
             seen.add(v.waypoint)
             finds.append({"waypoint": v.waypoint, "name": names.get(v.waypoint, f"WP{v.waypoint}"),
                           "drone": v.drone, "t_s": since(v.t), "reading": v.reading})
@@ -328,6 +341,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
                         for v in visits],
         "unvisited": unvisited,
         "chemical_finds": finds,
+        "find_threshold": round(threshold, 4),
         "crashed_drones": crashed,
         "settings": dict(run.settings),
         "files": dict(run.files),
@@ -409,7 +423,10 @@ def table_one(results: Mapping[str, Any]) -> str:
     for s in order:
         routes = [f"UAV {d}: " + (" > ".join(str(v["waypoint"]) for v in strategies[s]["drones"][str(d)]["visited"]) or "-")
                   for d in drones if str(d) in strategies[s]["drones"]]
-        lines.append(f"  {title.get(s, s):<7}" + ";  ".join(routes))
+        if len(routes) <= 4:
+            lines.append(f"  {title.get(s, s):<7}" + ";  ".join(routes))
+        else:  # one line per drone for bigger swarms
+            lines.extend(f"  {title.get(s, s) if k == 0 else '':<7}{r}" for k, r in enumerate(routes))
     lines.append("Mission time (first take-off to last touch-down): " + ", ".join(
         f"{title.get(s, s)} {_s(strategies[s]['mission_time_s'])}"
         + ("" if strategies[s]["complete"] else " (INCOMPLETE)") for s in order))

@@ -178,3 +178,14 @@ def test_table_lists_routes(mission):
     table = report.table_one(doc)
     assert "  greedy UAV 1: 2 > 1;  UAV 2: 3" in table
     assert "  OT     UAV 1: 1 > 3;  UAV 2: 2" in table
+
+
+def test_concentration_finds_need_more_than_a_trace(small_mission):
+    text = small_mission.read_text().replace("[[world.sources]]", '[world.sensor]\nmodel = "concentration"\n\n[[world.sources]]')
+    small_mission.write_text(text.replace("radius_m = 5.0", "radius_m = 5.0\nstrength = 2.0"))
+    mission = load_mission(small_mission)
+    assert report.find_threshold(mission) == pytest.approx(2.0 * math.exp(-0.5))
+    run = _run("ot", mission, {1: [1, 3], 2: [2]})
+    run.visits = [Visit(v.drone, v.waypoint, v.t, 0.01 if v.waypoint != 3 else 1.9) for v in run.visits]
+    s = report.strategy_summary(mission, run)
+    assert [f["waypoint"] for f in s["chemical_finds"]] == [3] and s["find_threshold"] == pytest.approx(1.2131, abs=1e-3)
