@@ -16,8 +16,9 @@ column, edge (i, j) averages the two proposals and moves its multiplier. What ch
    multiplies s and leaves every iterate's plan unchanged, so eta_rel needs no tuning.
 4. Over-relaxation (Boyd et al. 2011, §3.4.3): the edge update uses
    relax * proposal + (1 - relax) * plan, relax = 1.6; elementwise, so still per edge.
-5. Early stop by certificate (`prices.py`): the round's assignment is proven optimal over the
-   full network from the waypoints' prices, usually on the round it first appears.
+5. Early stop by certificate (`prices.py`): the round's assignment (rounded from the plan,
+   or each drone's best waypoint at the waypoints' prices) is proven optimal over the full
+   network by node prices, usually on the round it first appears.
 
 Per-node and vectorised forms run the same row-wise code on the same padded rows, so they are
 bit-identical (tested). Bounds other than one-to-one keep working: no pruning unless it is
@@ -163,8 +164,20 @@ class FastADMM:
                 # Two drones still want one waypoint: settle it greedily, which is often
                 # already the optimum (the prices then prove it).
                 assignment = greedy_assignment(problem, layout, state.plan)
-            return self.certifier.certify(
-                assignment, self.prices(state), tolerance, always_bound=always_bound)
+            prices = self.prices(state)
+            cert = self.certifier.certify(assignment, prices, tolerance, always_bound=always_bound)
+            if cert.certified:
+                return cert
+            # A second candidate from the dual side: every drone's best waypoint at the
+            # waypoints' prices. Near a tie the plan may still split while the prices
+            # already tell the drones apart.
+            surplus = np.where(layout.drone_mask, self.certifier.kept_utility - prices[layout.cols], -np.inf)
+            choice = layout.cols[np.arange(problem.shape[0]), np.argmax(surplus, axis=1)]
+            if np.unique(choice).size == choice.size and np.all(problem.row_bounds[:, 1] >= 1):
+                other = self.certifier.certify(choice, prices, tolerance)
+                if other.certified:
+                    return other
+            return cert
         prices = self.prices(state)
         return certify(problem, layout.dense(state.plan), self.full_alpha(state, prices), tolerance)
 

@@ -1,4 +1,4 @@
-"""A cheap, exact certificate for one-to-one problems: node prices read off the multipliers.
+"""A cheap, exact certificate for one-to-one problems: waypoint prices instead of edge multipliers.
 
 Every waypoint j gets a price w_j; setting the edge multipliers to alpha_ij = w_j - delta_ij
 turns the dual bound of `certificate.py` into
@@ -11,19 +11,18 @@ function at a particular alpha, so it bounds the optimum for *any* prices. Cruci
 drone terms run over the drone's whole row of allowed edges, pruned ones included: a dropped
 edge is priced by its waypoint's price, so the bound covers the full network (`pruning.py`).
 
-Where the prices come from. ADMM's waypoint j already computes its own term,
-w_j = max_i (delta_ij + alpha_ij) (with 0 if optional): that is its price. Two local
-refinements make the bound exact as soon as the rounded assignment is optimal:
-
-- an optional waypoint no drone takes charges nothing (w_j = 0), as complementary
-  slackness requires;
-- a few price-repair passes: each assigned drone i lowers the price of its own waypoint to
-  u_i,own - (its best alternative surplus), the most it can charge while i still wants it
-  (a dropped edge counts at its utility less the lowest price, an upper bound on its surplus).
-  This is one Bellman-Ford relaxation of the shortest-path optimality conditions of an
-  assignment, done by each drone from its neighbours' prices; when the assignment is optimal
-  and the ADMM prices are close, a couple of passes reach prices at which every drone is
-  happy, and then bound == value exactly.
+Where the prices come from. For a candidate assignment, an optional waypoint no drone takes
+charges nothing (w_j = 0), as complementary slackness requires. The taken waypoints' prices
+are then found by price passes (`_Relaxation`): each drone lowers the price of its own
+waypoint to u_i,own - (its best alternative surplus), the most it can charge while the drone
+still wants it (a dropped edge counts at its utility less the lowest price, an upper bound on
+its surplus). Started from "a taken waypoint may cost anything", this is Bellman-Ford on the
+assignment's optimality conditions (Kuhn's potentials): if the assignment is optimal (and
+the dropped edges' bound does not bind) the passes settle (typically in two or three; at most `REPAIR_PASSES`) at prices where every
+drone is happy, and then bound == value exactly. If they do not settle, the passes restart
+from the ADMM waypoints' own terms, w_j = max_i (delta_ij + alpha_ij), which is where the
+multipliers' implied node prices enter. Each pass is one exchange of prices between
+neighbours, the same communication as an ADMM round.
 
 Only when the bound over the kept edges already meets the tolerance is the full-network term
 checked, and even that is a few rows at most (a pruned edge can only matter when its
@@ -38,7 +37,8 @@ from swarmot.allocation.certificate import Certificate, certify, round_plan
 from swarmot.allocation.problem import BoolArray, FloatArray, Problem
 from swarmot.allocation.pruning import EdgeLayout
 
-REPAIR_PASSES = 4
+REPAIR_PASSES = 10
+WARM_PASSES = 4
 
 
 def waypoint_prices(problem: Problem, layout: EdgeLayout, delta_plus_alpha: FloatArray) -> FloatArray:
@@ -58,8 +58,10 @@ def _column_terms(problem: Problem, prices: FloatArray) -> FloatArray:
 
 def _drone_terms(problem: Problem, surplus_best: FloatArray) -> FloatArray:
     lo, hi = problem.row_bounds[:, 0], problem.row_bounds[:, 1]
-    best = np.where(np.isfinite(surplus_best), surplus_best, 0.0)
-    return np.where(hi < 1, 0.0, np.where(lo >= 1, best, np.maximum(best, 0.0)))
+    # A required drone with no finite surplus leaves the bound undefined: call it unbounded.
+    required = np.where(np.isfinite(surplus_best), surplus_best, np.inf)
+    optional = np.maximum(np.where(np.isfinite(surplus_best), surplus_best, 0.0), 0.0)
+    return np.where(hi < 1, 0.0, np.where(lo >= 1, required, optional))
 
 
 class PriceCertifier:
@@ -83,7 +85,12 @@ class PriceCertifier:
         self, assignment: np.ndarray, prices: FloatArray, tolerance: float,
         passes: int = REPAIR_PASSES, always_bound: bool = False,
     ) -> Certificate:
-        """Certificate for `assignment` (waypoint per drone, -1: none) from starting `prices`."""
+        """Certificate for `assignment` (waypoint per drone, -1: none), helped by `prices`.
+
+        The prices are first derived from the assignment alone (`relax` from "taken waypoints
+        cost anything"), which is exact whenever the assignment is optimal and the passes
+        settle; if they do not settle, from the given (ADMM) prices instead.
+        """
         problem, layout = self.problem, self.layout
         n, m = problem.shape
         rows = np.arange(n)
@@ -91,44 +98,36 @@ class PriceCertifier:
         taken = np.zeros(m, dtype=bool)
         taken[assignment[assigned]] = True
         optional = problem.col_bounds[:, 0] < 1
-        w = np.where(~taken & optional, 0.0, prices)
+        base = np.where(~taken & optional, 0.0, prices)
         own_slot = np.argmax(layout.cols == assignment[:, None], axis=1)
         on_kept = assigned & layout.drone_mask[rows, own_slot] & (
             layout.cols[rows, own_slot] == assignment)
-        mine = rows[on_kept]
-        slot = own_slot[on_kept]
-        own_utility = self.kept_utility[mine, slot]
-        idle_ok = problem.row_bounds[mine, 0] < 1
-        everyone = mine.size == n
-        utility_mine = self.kept_or_never if everyone else self.kept_or_never[mine]
-        others = utility_mine.copy()
-        others[np.arange(mine.size), slot] = -np.inf  # a drone's alternatives exclude its own
-        cols_mine = layout.cols if everyone else layout.cols[mine]
-        own_waypoint = assignment[mine]
-        for _ in range(passes):
-            alternative = np.max(others - w[cols_mine], axis=1, initial=-np.inf)
-            # A dropped edge is worth at most its utility less the lowest price anywhere.
-            lowest = float(np.min(np.where(self.capacity, w, np.inf), initial=np.inf))
-            if np.isfinite(lowest):
-                alternative = np.maximum(alternative, self.best_dropped[mine] - lowest)
-            alternative = np.where(idle_ok, np.maximum(alternative, 0.0), alternative)
-            current = w[own_waypoint]
-            lowered = np.minimum(current, own_utility - alternative)
-            if np.array_equal(lowered, current):
-                break
-            w[own_waypoint] = lowered
+        held = np.zeros(m, dtype=bool)
+        held[assignment[on_kept]] = True
+        relax = _Relaxation(self, assignment, on_kept, own_slot)
+        w, settled = relax.run(np.where(held, np.inf, base), passes)
+        # A waypoint whose holder has no alternative at all may charge any finite price.
+        w = np.where(np.isinf(w) & held, np.where(np.isfinite(base), base, 0.0), w)
         matrix = np.zeros((n, m), dtype=bool)
         matrix[rows[assigned], assignment[assigned]] = True
         value = float(problem.utility[rows[assigned], assignment[assigned]].sum())
-        kept_best = np.max(self.kept_or_never - w[layout.cols], axis=1)
-        column_sum = float(_column_terms(problem, w).sum())
-        kept_bound = float(_drone_terms(problem, kept_best).sum()) + column_sum
+        kept_best, column_sum, kept_bound = self._kept_bound(w)
+        if kept_bound - value > tolerance and not settled:
+            w2, _ = relax.run(base.copy(), WARM_PASSES)
+            best2, sum2, bound2 = self._kept_bound(w2)
+            if bound2 < kept_bound:
+                w, kept_best, column_sum, kept_bound = w2, best2, sum2, bound2
         if kept_bound - value > tolerance and not always_bound:
             # Not certifiable: the kept-edge bound is a lower estimate of the full one, and the
             # full one is only worth computing when it could pass. Report the estimate as
             # unbounded so nothing mistakes it for a proof.
             return Certificate(matrix, value, np.inf, np.inf, tolerance)
         return Certificate(matrix, value, *self._full_bound(w, kept_best, column_sum, value), tolerance)
+
+    def _kept_bound(self, w: FloatArray) -> tuple[FloatArray, float, float]:
+        kept_best = np.max(self.kept_or_never - w[self.layout.cols], axis=1)
+        column_sum = float(_column_terms(self.problem, w).sum())
+        return kept_best, column_sum, float(_drone_terms(self.problem, kept_best).sum()) + column_sum
 
     def _full_bound(
         self, w: FloatArray, kept_best: FloatArray, column_sum: float, value: float
@@ -144,6 +143,46 @@ class PriceCertifier:
             best[could_change] = np.max(full, axis=1)
         bound = float(_drone_terms(self.problem, best).sum()) + column_sum
         return bound, max(bound - value, 0.0)
+
+
+class _Relaxation:
+    """Price passes for one assignment: each holder lowers its waypoint's price until it is
+    happy there (its own surplus at least every alternative's). One pass is one exchange of
+    prices between neighbours: Bellman-Ford on the assignment's optimality conditions."""
+
+    def __init__(self, certifier: PriceCertifier, assignment: np.ndarray, on_kept: BoolArray,
+                 own_slot: np.ndarray) -> None:
+        problem, layout = certifier.problem, certifier.layout
+        n = problem.shape[0]
+        self.certifier = certifier
+        mine = np.flatnonzero(on_kept)
+        slot = own_slot[mine]
+        self.mine = mine
+        self.own_utility = certifier.kept_utility[mine, slot]
+        self.idle_ok = problem.row_bounds[mine, 0] < 1
+        everyone = mine.size == n
+        others = (certifier.kept_or_never if everyone else certifier.kept_or_never[mine]).copy()
+        others[np.arange(mine.size), slot] = -np.inf  # a drone's alternatives exclude its own
+        self.others = others
+        self.cols = layout.cols if everyone else layout.cols[mine]
+        self.own_waypoint = assignment[mine]
+
+    def run(self, w: FloatArray, passes: int) -> tuple[FloatArray, bool]:
+        """Relax `w` in place for up to `passes`; True if it settled (a fixed point)."""
+        certifier = self.certifier
+        for _ in range(passes):
+            alternative = np.max(self.others - w[self.cols], axis=1, initial=-np.inf)
+            # A dropped edge is worth at most its utility less the lowest price anywhere.
+            lowest = float(np.min(np.where(certifier.capacity, w, np.inf), initial=np.inf))
+            if np.isfinite(lowest):
+                alternative = np.maximum(alternative, certifier.best_dropped[self.mine] - lowest)
+            alternative = np.where(self.idle_ok, np.maximum(alternative, 0.0), alternative)
+            current = w[self.own_waypoint]
+            lowered = np.minimum(current, self.own_utility - alternative)
+            if np.array_equal(lowered, current):
+                return w, True
+            w[self.own_waypoint] = lowered
+        return w, False
 
 
 def round_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) -> np.ndarray | None:

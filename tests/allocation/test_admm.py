@@ -12,13 +12,16 @@ from swarmot.allocation.exact import optimal_value, solve_highs
 
 
 def test_case_study_printed_sum_gives_paper_assignment():
-    result = solve(case_study.PRINTED_SUM, eta=case_study.PAPER_ETA)
+    result = solve(case_study.PRINTED_SUM, method="admm", eta=case_study.PAPER_ETA)
+    assert result.converged
+    assert tuple(result.assignment) == case_study.PAPER_ASSIGNMENT
+    result = solve(case_study.PRINTED_SUM)  # the accelerated default agrees
     assert result.converged
     assert tuple(result.assignment) == case_study.PAPER_ASSIGNMENT  # 1->8, 2->5, 3->10
 
 
 def test_case_study_printed_delta_gamma_is_optimal_and_deterministic():
-    results = [solve(case_study.GAMMA, case_study.DELTA) for _ in range(3)]
+    results = [solve(case_study.GAMMA, case_study.DELTA, method="admm") for _ in range(3)]
     exact = solve(case_study.GAMMA, case_study.DELTA, method="assignment")
     first = results[0]
     assert first.converged and first.value == exact.value == 49.0
@@ -44,7 +47,7 @@ def utilities(draw, max_n=5, max_m=9, integer=False):
 @given(utilities())
 def test_admm_value_equals_exact_optimum(gd):
     gamma, delta = gd
-    result = solve(gamma, delta)
+    result = solve(gamma, delta, method="admm")
     exact = solve(gamma, delta, method="assignment")
     assert result.converged
     assert result.value == pytest.approx(exact.value, abs=1e-6 * 20)
@@ -55,8 +58,8 @@ def test_admm_value_equals_exact_optimum(gd):
 @given(utilities(integer=True))
 def test_admm_with_ties_is_optimal_valid_and_deterministic(gd):
     gamma, delta = gd
-    result = solve(gamma, delta, tolerance=0.5)  # integer utilities: gap < 1 is exact
-    again = solve(gamma, delta, tolerance=0.5)
+    result = solve(gamma, delta, method="admm", tolerance=0.5)  # integer utilities: gap < 1 is exact
+    again = solve(gamma, delta, method="admm", tolerance=0.5)
     assert result.converged
     assert result.value == solve(gamma, delta, method="assignment").value
     assert np.array_equal(result.assignment, again.assignment)
@@ -76,7 +79,8 @@ def test_general_bounds_match_highs(seed):
         problem = make_problem(gamma, row_bounds=rows, col_bounds=cols, edges=edges)
     except ValueError:
         return  # infeasible draw
-    result = solve(gamma, row_bounds=rows, col_bounds=cols, edges=edges, max_iterations=20_000)
+    result = solve(gamma, method="admm", row_bounds=rows, col_bounds=cols, edges=edges,
+                   max_iterations=20_000)
     assert result.converged
     assert result.value == pytest.approx(problem.value(solve_highs(problem)), abs=1e-4)
     m_int = result.matrix.astype(int)

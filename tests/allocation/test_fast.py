@@ -99,6 +99,27 @@ def test_price_bound_covers_the_full_network_for_any_prices(seed):
     assert cert.value == pytest.approx(problem.value(cert.matrix))
 
 
+@settings(max_examples=80, deadline=None)
+@given(seeds, st.booleans())
+def test_certificate_never_certifies_a_suboptimal_assignment(seed, ties):
+    """Random assignments with random (or ADMM-like) prices: certified implies optimal."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    m = int(rng.integers(n, 25))
+    draw = (lambda *s: rng.integers(1, 4, s).astype(float)) if ties else (lambda *s: rng.uniform(1, 10, s))
+    problem = make_problem(draw(n, m), draw(n, m))
+    layout = EdgeLayout.build(kept_edges(problem))
+    certifier = PriceCertifier(problem, layout)
+    optimum = optimal_value(problem)
+    for _ in range(5):
+        assignment = rng.permutation(m)[:n]
+        prices = np.abs(rng.normal(0, 3, m))
+        cert = certifier.certify(assignment, prices, 1e-9)
+        if cert.certified:
+            assert cert.value == pytest.approx(optimum, abs=1e-9)
+        assert cert.bound >= optimum - 1e-9
+
+
 @settings(max_examples=30, deadline=None)
 @given(seeds, st.floats(0.02, 3.0), st.booleans())
 def test_per_node_form_is_bit_identical_to_vectorised(seed, eta, general):
