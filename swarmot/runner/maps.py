@@ -7,6 +7,7 @@ one per strategy, each drone's ground-truth path in its own colour, numbered vis
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -18,6 +19,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 NO_CHEMICAL = "tab:blue"
 CHEMICAL = "tab:orange"
 DRONE_COLOURS = ["tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+LINESTYLES = ["-", "--", ":", "-."]
+
+
+def drone_style(k: int, n: int) -> tuple[Any, str]:
+    """Colour and line style of the k-th of n drones: distinct colours (never the waypoints'
+    blue and orange), then line styles once the colours run out."""
+    if n <= len(DRONE_COLOURS):
+        return DRONE_COLOURS[k], "-"
+    palette = [plt.get_cmap("tab20")(i) for i in range(4, 20)]  # tab20 without blues and oranges
+    return palette[k % len(palette)], LINESTYLES[(k // len(palette)) % len(LINESTYLES)]
 TITLES = {"ot": "Optimal transport (dynamic ADMM)", "greedy": "Greedy allocation"}
 
 
@@ -45,7 +56,9 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
     path.parent.mkdir(parents=True, exist_ok=True)
     chem = set(chemical)
     n = 1 + len(panels)
-    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 5.4), squeeze=False)
+    drones = max((len(p) for p in panels.values()), default=0)
+    height = 5.4 + (0.25 * math.ceil(drones / 4) + 0.4 if drones > 4 else 0.0)
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, height), squeeze=False)
     ax0 = axes[0][0]
     for s in sources:
         ax0.add_patch(plt.Circle((s["east"], s["north"]), s["radius_m"], color=CHEMICAL, alpha=0.15, zorder=1))
@@ -59,16 +72,19 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
         _waypoints(ax, waypoints, chem)
         for i, drone in enumerate(sorted(paths)):
             pts = list(paths[drone])
-            colour = DRONE_COLOURS[i % len(DRONE_COLOURS)]
+            colour, style = drone_style(i, len(paths))
             label = f"UAV {drone}"
             if distances and drone in distances.get(strategy, {}):
                 label += f" ({distances[strategy][drone]:.0f} m)"
             if pts:
                 xs, ys = zip(*pts)
-                ax.plot(xs, ys, color=colour, linewidth=1.6, label=label, zorder=2)
+                ax.plot(xs, ys, color=colour, linestyle=style, linewidth=1.6, label=label, zorder=2)
             else:
                 ax.plot([], [], color=colour, label=label + " (no track)")
-        ax.legend(loc="lower right", fontsize=8)
+        if len(paths) <= 4:
+            ax.legend(loc="lower right", fontsize=8)
+        else:  # below the panel, so it hides no path
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=min(4, len(paths)))
         ax.set_title(f"({chr(ord('a') + k)}) {TITLES.get(strategy, strategy)}")
     if title:
         fig.suptitle(title)

@@ -68,3 +68,12 @@ def test_printer_plain_lines_are_rate_limited():
         p.update(HEADER, ROWS, float(t))
     assert buf.getvalue().count("\n") == 3  # t = 0, 5, 10
     assert "\x1b" not in buf.getvalue()
+
+
+def test_many_drones_get_distinct_styles(tmp_path):
+    from swarmot.runner.maps import drone_style
+
+    styles = [drone_style(k, 20) for k in range(20)]
+    assert len(set((tuple(c), ls) for c, ls in styles)) == 20
+    panels = {"ot": {d: [(0, 0), (d, d)] for d in range(1, 13)}}
+    assert _png_size(draw_maps(tmp_path / "many.png", WAYPOINTS, panels))[0] > 0
