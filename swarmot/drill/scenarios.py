@@ -192,10 +192,10 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
             expect=Expect(dropout_rejoin="second"),
         ),
         Scenario(
-            "crash", "a companion is SIGKILLed in flight after its second arrival and restarted 1 s later",
+            "crash", "a companion is SIGKILLed in flight after its second arrival and restarted 0.5 s later",
             steps=(
                 Step(Arrivals("second", 2), KillCompanion("second")),
-                Step(After(1.0), StartCompanion("second")),
+                Step(After(0.5), StartCompanion("second")),
             ),
             expect=Expect(restarted="second"),
         ),
