@@ -4,6 +4,7 @@
 # bridge). Idempotent and quiet: does nothing when both commands are already there.
 # Needs root (apt-get); prints one line and exits 1 otherwise.
 set -euo pipefail
+export PATH="$PATH:/usr/sbin:/sbin"  # ip and nft live there; a non-login root PATH may lack them
 
 missing=()
 command -v nft >/dev/null 2>&1 || missing+=(nftables)

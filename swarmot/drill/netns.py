@@ -40,13 +40,32 @@ _live: set["Network"] = set()
 _live_lock = threading.Lock()
 
 
+SBIN_DIRS = ("/usr/sbin", "/sbin", "/usr/bin", "/bin")
+
+
+def tool(name: str) -> str | None:
+    """Absolute path of `name` (PATH first, then the sbin directories a non-login PATH may lack)."""
+    found = shutil.which(name)
+    if found:
+        return found
+    return next((f"{d}/{name}" for d in SBIN_DIRS if os.access(f"{d}/{name}", os.X_OK)), None)
+
+
+def _ip() -> str:
+    return tool("ip") or "ip"
+
+
+def _nft() -> str:
+    return tool("nft") or "nft"
+
+
 class DrillEnvError(RuntimeError):
     """The machine cannot run the drill (not root, no `ip netns`, no `nft`): a clear message."""
 
 
 def ip_cmd(*args: str, input: str | None = None, check: bool = True, timeout: float = 20.0) -> subprocess.CompletedProcess:
     try:
-        proc = subprocess.run(["ip", *args], input=input, capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run([_ip(), *args], input=input, capture_output=True, text=True, timeout=timeout)
     except FileNotFoundError:
         raise DrillEnvError("`ip` (iproute2) not found: run scripts/install-drill-deps.sh") from None
     except subprocess.TimeoutExpired:
@@ -60,9 +79,9 @@ def preflight() -> None:
     """Raise DrillEnvError with a clear reason unless namespaces, veth, bridges and nft work here."""
     if os.geteuid() != 0:
         raise DrillEnvError("the drill needs root (it creates network namespaces); run it with sudo or as root in CI")
-    for tool, pkg in (("ip", "iproute2"), ("nft", "nftables")):
-        if shutil.which(tool) is None:
-            raise DrillEnvError(f"`{tool}` not found (package {pkg}): run scripts/install-drill-deps.sh")
+    for name, pkg in (("ip", "iproute2"), ("nft", "nftables")):
+        if tool(name) is None:
+            raise DrillEnvError(f"`{name}` not found (package {pkg}): run scripts/install-drill-deps.sh")
     probe = f"{PREFIX}{os.getpid()}s0hub"
     try:
         ip_cmd("netns", "add", probe)
@@ -70,7 +89,7 @@ def preflight() -> None:
         raise DrillEnvError(f"`ip netns` is unavailable here: {exc}") from None
     try:
         ip_cmd("-n", probe, "link", "add", "br0", "type", "bridge")
-        proc = subprocess.run(["ip", "netns", "exec", probe, "nft", "list", "ruleset"], capture_output=True,
+        proc = subprocess.run([_ip(), "netns", "exec", probe, _nft(), "list", "ruleset"], capture_output=True,
                               text=True, timeout=20)
         if proc.returncode != 0:
             raise DrillEnvError(f"nft does not work inside a namespace: {proc.stderr.strip()}")
@@ -208,16 +227,16 @@ class Network:
     # running things inside
     @staticmethod
     def exec_argv(ns: str, argv: list[str]) -> list[str]:
-        return ["ip", "netns", "exec", ns, *argv]
+        return [_ip(), "netns", "exec", ns, *argv]
 
     def nft_apply(self, ns: str, text: str) -> None:
-        proc = subprocess.run(self.exec_argv(ns, ["nft", "-f", "-"]), input=text, capture_output=True,
+        proc = subprocess.run(self.exec_argv(ns, [_nft(), "-f", "-"]), input=text, capture_output=True,
                               text=True, timeout=20)
         if proc.returncode != 0:
             raise DrillEnvError(f"nft rules rejected in {ns}: {proc.stderr.strip()}")
 
     def nft_json(self, ns: str, table: str) -> str:
-        proc = subprocess.run(self.exec_argv(ns, ["nft", "-j", "list", "table", "ip", table]),
+        proc = subprocess.run(self.exec_argv(ns, [_nft(), "-j", "list", "table", "ip", table]),
                               capture_output=True, text=True, timeout=20)
         if proc.returncode != 0:
             raise DrillEnvError(f"cannot read nft counters in {ns}: {proc.stderr.strip()}")

@@ -44,7 +44,7 @@ def test_not_root_is_a_clear_error(capsys, monkeypatch):
 
 def test_missing_tools_are_a_clear_error(capsys, monkeypatch):
     monkeypatch.setattr(os, "geteuid", lambda: 0)
-    monkeypatch.setattr(netns.shutil, "which", lambda tool: None if tool == "nft" else "/usr/bin/" + tool)
+    monkeypatch.setattr(netns, "tool", lambda name: None if name == "nft" else "/usr/bin/" + name)
     code, _, err = run(capsys, "--scenario", "loss")
     assert code == 2 and "nftables" in err and "install-drill-deps.sh" in err
 
