@@ -42,7 +42,7 @@ def _on_sigterm(signum, frame) -> None:  # noqa: ARG001
 
 def run(args: argparse.Namespace) -> int:
     from swarmot.drill import netns
-    from swarmot.drill.report import failure_lines, table
+    from swarmot.drill.report import failure_lines, rejection_lines, table
     from swarmot.drill.scenarios import scenarios, select
 
     if args.list:
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                               progress=lambda msg: print(f"  {msg}", flush=True))
     print()
     print(table(verdicts))
-    for line in failure_lines(verdicts):
+    for line in rejection_lines(verdicts) + failure_lines(verdicts):
         print(f"  {line}")
     print(f"\ndrill time {time.monotonic() - started:.0f} s; results: {args.out / 'results.json'}")
     if not doc["ok"]:

@@ -49,6 +49,17 @@ def failure_lines(verdicts: list[Verdict]) -> list[str]:
     return out
 
 
+def rejection_lines(verdicts: list[Verdict]) -> list[str]:
+    """One line per scenario whose companions rejected datagrams: counts by reason."""
+    out = []
+    for v in verdicts:
+        rej = v.metrics.get("rejections") or {}
+        if rej:
+            out.append(f"{v.scenario}: rejected by reason (final states): "
+                       + ", ".join(f"{k} {n}" for k, n in sorted(rej.items())))
+    return out
+
+
 def results_document(verdicts: list[Verdict], *, mission: str, wall_s: float, jobs: int,
                      errors: dict[str, str] | None = None) -> dict[str, Any]:
     return {

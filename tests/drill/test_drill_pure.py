@@ -16,7 +16,7 @@ from swarmot.drill.checker import check
 from swarmot.drill.nft import (
     NsRules, attack_port, measured_loss, parse_counters, parse_udp_snmp, ruleset,
 )
-from swarmot.drill.report import COLUMNS, results_document, table
+from swarmot.drill.report import COLUMNS, rejection_lines, results_document, table
 from swarmot.drill.scenarios import (
     SCENARIO_NAMES, Arrivals, Control, Expect, InPhase, KillCompanion, Scenario, Step, scenarios, select,
 )
@@ -204,3 +204,10 @@ def test_table_and_results_document():
     doc = results_document([v], mission="m", wall_s=12.34, jobs=5)
     assert doc["ok"] is False and doc["wall_time_s"] == 12.3 and doc["scenarios"][0]["scenario"] == "loss"
     json.dumps(doc)
+
+
+def test_rejection_lines():
+    v = check(good_run())
+    assert rejection_lines([v]) == []
+    v.metrics["rejections"] = {"tag": 5, "replay": 2}
+    assert rejection_lines([v]) == ["plain: rejected by reason (final states): replay 2, tag 5"]
