@@ -91,9 +91,11 @@ def last_jsonl(path: Path) -> dict | None:
         return None
     for line in reversed(lines):
         try:
-            return json.loads(line)
+            rec = json.loads(line)
         except (json.JSONDecodeError, UnicodeDecodeError):
             continue
+        if isinstance(rec, dict):
+            return rec
     return None
 
 
