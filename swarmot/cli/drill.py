@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("drill", help="fault drill: one network namespace per drone, faults, checked results",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="all",
-                   help="loss, battery, crash, link, attack, a comma list, or all (default)")
+                   help="loss, battery, crash, link, attack, a comma list, or all (default); crash-late: a reproducer")
     p.add_argument("--mission", help="mission file or bundled mission name (default: the bundled default)")
     p.add_argument("--out", type=Path, default=Path("drill-results"), help="output directory (default: drill-results)")
     p.add_argument("--jobs", type=int, default=5, help="scenarios run at the same time (default 5)")
@@ -43,11 +43,13 @@ def _on_sigterm(signum, frame) -> None:  # noqa: ARG001
 def run(args: argparse.Namespace) -> int:
     from swarmot.drill import netns
     from swarmot.drill.report import failure_lines, rejection_lines, table
-    from swarmot.drill.scenarios import scenarios, select
+    from swarmot.drill.scenarios import extra_scenarios, scenarios, select
 
     if args.list:
         for sc in scenarios().values():
             print(f"{sc.name:8s} {sc.title}")
+        for sc in extra_scenarios().values():
+            print(f"{sc.name:8s} {sc.title} [not in all]")
         return 0
     if args.cleanup:
         if not netns.is_root():

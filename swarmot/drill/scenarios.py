@@ -216,12 +216,26 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
 SCENARIO_NAMES = ("loss", "battery", "crash", "link", "attack")
 
 
+def extra_scenarios() -> dict[str, Scenario]:
+    """Reproducers selectable by name but not part of "all".
+
+    crash-late: the crash drill with the restart 7 s after the kill, longer than the mission's
+    5 s silence timeout. Known to fail (a waypoint visited twice): the restarted companion acts
+    on its recovered log before anti-entropy has told it what the others visited meanwhile.
+    """
+    crash = scenarios()["crash"]
+    return {"crash-late": replace(
+        crash, name="crash-late", title="reproducer: companion restarted 7 s after a SIGKILL (known to fail)",
+        steps=(crash.steps[0], Step(After(7.0), StartCompanion("second"))))}
+
+
 def select(names: str, dropout_percent: float = 25.0) -> list[Scenario]:
     """Scenarios for a `--scenario` value: one name, a comma list, or "all"."""
     table = scenarios(dropout_percent)
     wanted = [n.strip() for n in names.split(",") if n.strip()]
     if not wanted or wanted == ["all"]:
         return list(table.values())
+    table.update(extra_scenarios())
     unknown = [n for n in wanted if n not in table]
     if unknown:
         raise ValueError(f"unknown scenario {unknown[0]!r} (choose from {', '.join(table)} or all)")

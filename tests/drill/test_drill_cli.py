@@ -19,7 +19,9 @@ def run(capsys, *argv) -> tuple[int, str, str]:
 def test_list_names_the_five_scenarios(capsys):
     code, out, _ = run(capsys, "--list")
     assert code == 0
-    assert [line.split()[0] for line in out.splitlines()] == ["loss", "battery", "crash", "link", "attack"]
+    names = [line.split()[0] for line in out.splitlines()]
+    assert names == ["loss", "battery", "crash", "link", "attack", "crash-late"]
+    assert out.splitlines()[-1].endswith("[not in all]")
 
 
 @pytest.mark.parametrize("argv,message", [

@@ -187,6 +187,8 @@ def test_resolve_rejects_unknown_drones():
 
 def test_select():
     assert [s.name for s in select("all")] == list(SCENARIO_NAMES)
+    late = select("crash-late")[0]
+    assert late.steps[1].when.seconds == 7.0 and late.expect.restarted == "second"
     assert [s.name for s in select("attack, loss,attack")] == ["attack", "loss"]
     with pytest.raises(ValueError, match="unknown scenario 'nope'"):
         select("loss,nope")
