@@ -14,6 +14,11 @@ Two methods, one interface:
   the drones re-bid. `eta` is relative to the utilities' scale (default 0.1).
 - `method="admm"`: the paper's plain ADMM (eta = 10 absolute): removing a node drops its row
   or column, adding one starts it at zero, changing utilities keeps everything.
+
+In a companion loop: `if not alloc.converged: alloc.step()` (or `alloc.run(k)` for k rounds
+per tick). `converged` reads the cached certificate; `step()` returns at once while certified;
+any change (remove/add/set_utilities with different values) clears it; `assignment()` is
+valid (every bound met) at every round, certified or not.
 """
 
 from __future__ import annotations

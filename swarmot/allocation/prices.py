@@ -37,7 +37,7 @@ from swarmot.allocation.certificate import Certificate, certify, round_plan
 from swarmot.allocation.problem import BoolArray, FloatArray, Problem
 from swarmot.allocation.pruning import EdgeLayout
 
-REPAIR_PASSES = 10
+REPAIR_PASSES = 6
 WARM_PASSES = 4
 
 
@@ -97,6 +97,8 @@ class PriceCertifier:
         assigned = assignment >= 0
         taken = np.zeros(m, dtype=bool)
         taken[assignment[assigned]] = True
+        if not always_bound and not self._no_free_upgrade(assignment, assigned, taken, tolerance):
+            return _unproven(problem, assignment, tolerance)
         optional = problem.col_bounds[:, 0] < 1
         base = np.where(~taken & optional, 0.0, prices)
         own_slot = np.argmax(layout.cols == assignment[:, None], axis=1)
@@ -123,6 +125,21 @@ class PriceCertifier:
             # unbounded so nothing mistakes it for a proof.
             return Certificate(matrix, value, np.inf, np.inf, tolerance)
         return Certificate(matrix, value, *self._full_bound(w, kept_best, column_sum, value), tolerance)
+
+    def _no_free_upgrade(
+        self, assignment: np.ndarray, assigned: BoolArray, taken: BoolArray, tolerance: float
+    ) -> bool:
+        """The cheap test first: no drone gains more than the tolerance by moving to a waypoint
+        nobody takes (or, if idle, by taking one). Otherwise the assignment is provably not
+        within tolerance of optimal, and no price can certify it."""
+        layout = self.layout
+        free = np.where(taken[layout.cols], -np.inf, self.kept_or_never)
+        best_free = np.max(free, axis=1)
+        rows = np.flatnonzero(assigned)
+        own = np.zeros(assignment.size)  # an idle drone's utility is 0
+        own[rows] = self.problem.utility[rows, assignment[rows]]
+        can_move = np.isfinite(best_free) & (self.problem.row_bounds[:, 1] >= 1)
+        return bool(np.all(np.where(can_move, best_free - own, -np.inf) <= tolerance))
 
     def _kept_bound(self, w: FloatArray) -> tuple[FloatArray, float, float]:
         kept_best = np.max(self.kept_or_never - w[self.layout.cols], axis=1)
@@ -229,6 +246,14 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
     return choice
 
 
+def _unproven(problem: Problem, assignment: np.ndarray, tolerance: float) -> Certificate:
+    n, m = problem.shape
+    rows = np.flatnonzero(assignment >= 0)
+    matrix = np.zeros((n, m), dtype=bool)
+    matrix[rows, assignment[rows]] = True
+    return Certificate(matrix, problem.value(matrix), np.inf, np.inf, tolerance)
+
+
 def assignment_of(matrix: BoolArray) -> np.ndarray:
     return np.where(matrix.any(axis=1), np.argmax(matrix, axis=1), -1)
 
@@ -240,6 +265,7 @@ class DenseCertifier:
     `certificate.py` (multiplier-guided rounding for tied optima) every `general_every`
     calls that the price certificate did not pass (default: 10 on networks of up to 10,000
     edges; never on larger ones, where its sorts and max-flow cost more than many rounds).
+    On larger networks a plan whose drones still collide is certified only every 10th call.
     """
 
     def __init__(self, problem: Problem, general_every: int | None = None) -> None:
@@ -251,7 +277,9 @@ class DenseCertifier:
         if general_every is None:
             general_every = 10 if problem.shape[0] * problem.shape[1] <= 10_000 else 0
         self.general_every = general_every
+        self.collision_every = 1 if problem.shape[0] * problem.shape[1] <= 10_000 else 10
         self._misses = 0
+        self._calls = 0
 
     def certify(self, plan: FloatArray, alpha: FloatArray, tolerance: float) -> Certificate:
         problem = self.problem
@@ -263,8 +291,13 @@ class DenseCertifier:
         strong = (masked[rows, best] >= 0.5) & (problem.row_bounds[:, 1] >= 1)
         choice = np.where(strong, best, -1)
         chosen = choice[choice >= 0]
+        self._calls += 1
         if np.any((choice < 0) & (problem.row_bounds[:, 0] >= 1)) or np.unique(chosen).size != chosen.size:
             choice = assignment_of(round_plan(problem, plan))
+            if self._calls % self.collision_every:
+                # Drones still collide: a valid assignment, but no certificate attempt this
+                # round (on a full network the attempt costs several rounds' worth).
+                return _unproven(problem, choice, tolerance)
         top = np.max(np.where(usable, problem.delta + alpha, -np.inf), axis=0)
         optional = problem.col_bounds[:, 0] < 1
         w = np.where(optional, np.maximum(top, 0.0), top)
