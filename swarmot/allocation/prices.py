@@ -265,7 +265,6 @@ class DenseCertifier:
     `certificate.py` (multiplier-guided rounding for tied optima) every `general_every`
     calls that the price certificate did not pass (default: 10 on networks of up to 10,000
     edges; never on larger ones, where its sorts and max-flow cost more than many rounds).
-    On larger networks a plan whose drones still collide is certified only every 10th call.
     """
 
     def __init__(self, problem: Problem, general_every: int | None = None) -> None:
@@ -277,9 +276,7 @@ class DenseCertifier:
         if general_every is None:
             general_every = 10 if problem.shape[0] * problem.shape[1] <= 10_000 else 0
         self.general_every = general_every
-        self.collision_every = 1 if problem.shape[0] * problem.shape[1] <= 10_000 else 10
         self._misses = 0
-        self._calls = 0
 
     def certify(self, plan: FloatArray, alpha: FloatArray, tolerance: float) -> Certificate:
         problem = self.problem
@@ -291,13 +288,8 @@ class DenseCertifier:
         strong = (masked[rows, best] >= 0.5) & (problem.row_bounds[:, 1] >= 1)
         choice = np.where(strong, best, -1)
         chosen = choice[choice >= 0]
-        self._calls += 1
         if np.any((choice < 0) & (problem.row_bounds[:, 0] >= 1)) or np.unique(chosen).size != chosen.size:
-            choice = assignment_of(round_plan(problem, plan))
-            if self._calls % self.collision_every:
-                # Drones still collide: a valid assignment, but no certificate attempt this
-                # round (on a full network the attempt costs several rounds' worth).
-                return _unproven(problem, choice, tolerance)
+            choice = greedy_assignment(problem, self.layout, self.layout.gather(plan))
         top = np.max(np.where(usable, problem.delta + alpha, -np.inf), axis=0)
         optional = problem.col_bounds[:, 0] < 1
         w = np.where(optional, np.maximum(top, 0.0), top)
