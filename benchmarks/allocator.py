@@ -96,10 +96,9 @@ def _is_optimal(value: float, exact: float, gamma: np.ndarray, delta: np.ndarray
 
 
 def steady_ms_per_iteration(method: str, gamma: np.ndarray, delta: np.ndarray, rounds: int = 20) -> float:
-    """Cost of one round at steady state: the step plus the certificate check, setup excluded.
+    """Cost of one round while solving: the step plus the certificate check, setup excluded.
 
-    Runs `rounds` rounds from a cold start without stopping at certification, so it measures
-    what every round costs, not just the last one.
+    Runs from a cold start until certified or `rounds` rounds, whichever comes first.
     """
     problem = make_problem(gamma, delta)
     tol = default_tolerance(problem)
@@ -107,17 +106,19 @@ def steady_ms_per_iteration(method: str, gamma: np.ndarray, delta: np.ndarray, r
         solver = FastADMM(problem)
         state = solver.initial_state()
         started = time.perf_counter()
-        for _ in range(rounds):
+        for done in range(1, rounds + 1):
             state = solver.step(state)
-            solver.certify(state, tol)
+            if solver.certify(state, tol).certified:
+                break
     else:
         checker = DenseCertifier(problem)
         dense = ADMMState.zeros(problem.shape)
         started = time.perf_counter()
-        for _ in range(rounds):
+        for done in range(1, rounds + 1):
             dense = admm_step(problem, dense, PAPER_ETA)
-            checker.certify(dense.plan, dense.alpha, tol)
-    return 1e3 * (time.perf_counter() - started) / rounds
+            if checker.certify(dense.plan, dense.alpha, tol).certified:
+                break
+    return 1e3 * (time.perf_counter() - started) / done
 
 
 def run_instance(task: tuple[str, int, int, int, int]) -> dict:
@@ -131,7 +132,8 @@ def run_instance(task: tuple[str, int, int, int, int]) -> dict:
         r = solve(inst.gamma, inst.delta, method=method, max_iterations=admm_cap if method == "admm" else 20_000)
         per_iteration = (1e3 * (r.seconds - r.setup_seconds) / max(r.iterations, 1)
                          if method == "auction" else
-                         steady_ms_per_iteration(method, inst.gamma, inst.delta, 20 if n * m >= 100_000 else 50))
+                         steady_ms_per_iteration(method, inst.gamma, inst.delta,
+                                                 20 if method == "admm" and n * m >= 100_000 else 200))
         out[method] = dict(iters=r.iterations, certified=r.converged, seconds=r.seconds,
                            setup=r.setup_seconds, ms_it=per_iteration,
                            optimal=r.converged and _is_optimal(r.value, exact, inst.gamma, inst.delta), warm={})
@@ -253,9 +255,10 @@ def main(argv: list[str] | None = None) -> int:
     print("medians over instances; 'cert' = certified, 'opt' = value equals the LSA optimum;")
     print("warm = rounds to re-certify after one event (visit / change / leave; '!' = a non-optimal result);")
     print(f"paper ADMM: eta = 10, cap {args.admm_cap} iterations, warm shown for 'visit' only.")
-    print("ms/it: one round at steady state (step + certificate check, ADMM: over 20-50 rounds from")
-    print("cold; auction: per round of its run), setup excluded (pruning, tables: the 'setup' column,")
-    print("once per network); cold ms and warm ms are wall time including setup (warm: the rebuild).")
+    print("ms/it: one round while solving (step + certificate check, from cold until certified; the")
+    print("paper ADMM at 100x1000 over its first 20 rounds; auction: per round of its run), setup")
+    print("excluded (pruning, tables: the 'setup' column, once per network); cold ms and warm ms are")
+    print("wall time including setup (warm: the rebuild after the change). 2 workers share 2 cores.")
     header = (f"{'size':>9} {'method':<12} {'cold it':>7} {'max':>6} {'cert':>7} {'opt':>7} {'ms/it':>6} "
               f"{'setup':>6} {'cold ms':>8} | {'visit':>6} {'change':>6} {'leave':>6} {'warm ms':>7} "
               f"{'warm ok':>7}")

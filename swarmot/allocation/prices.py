@@ -251,7 +251,8 @@ def _unproven(problem: Problem, assignment: np.ndarray, tolerance: float) -> Cer
     rows = np.flatnonzero(assignment >= 0)
     matrix = np.zeros((n, m), dtype=bool)
     matrix[rows, assignment[rows]] = True
-    return Certificate(matrix, problem.value(matrix), np.inf, np.inf, tolerance)
+    value = float(problem.utility[rows, assignment[rows]].sum())
+    return Certificate(matrix, value, np.inf, np.inf, tolerance)
 
 
 def assignment_of(matrix: BoolArray) -> np.ndarray:
