@@ -74,6 +74,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="command that starts one companion (default: this Python with -m swarmot companion); "
                         "the contract arguments --id ... --speed are appended")
     p.add_argument("--no-maps", action="store_true", help="skip drawing maps.png")
+    p.add_argument("--swarm-faults", metavar="SPEC",
+                   help="radio faults for every companion, e.g. drop=0.3,dup=0.1,delay=0.05:0.2")
+    p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                   help="inject a fault (repeatable): battery:DRONE:PERCENT@T, swap:DRONE, "
+                        "link:DRONE:SECONDS@T, kill:DRONE@T (T: seconds after the companions start)")
     p.set_defaults(func=run)
 
 
@@ -93,7 +98,33 @@ def run(args: argparse.Namespace) -> int:
             timeout_s=args.timeout, key_file=args.key,
             companion_command=parse_command(args.companion_command) if args.companion_command else None,
             swarm_address=args.swarm_address, maps=not args.no_maps,
+            swarm_faults=_swarm_faults(args.swarm_faults), faults=_faults(args.fault, mission_path),
         )
         return run_all(options)
     except (MissionNotFound, RunError) as exc:
+        raise CliError(str(exc)) from None
+
+
+def _swarm_faults(spec: str | None) -> str | None:
+    if not spec:
+        return None
+    from swarmot.swarm import FaultConfig
+
+    try:
+        FaultConfig.parse(spec)
+    except ValueError as exc:
+        raise CliError(f"--swarm-faults: {exc}") from None
+    return spec
+
+
+def _faults(specs: list[str], mission_path) -> tuple:
+    if not specs:
+        return ()
+    from swarmot.mission import load_mission
+    from swarmot.runner.faults import parse_fault
+
+    drones = {d.id for d in load_mission(mission_path).drones}
+    try:
+        return tuple(parse_fault(s, drones) for s in specs)
+    except ValueError as exc:
         raise CliError(str(exc)) from None

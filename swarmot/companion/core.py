@@ -23,6 +23,14 @@ Flight, for one drone (paper Alg. 2, our reading in DESIGN.md §3):
   for it rejoins the same way if waypoints are released later (e.g. by a peer's dropout).
 - restart: all of the above is derived from the replicated state plus the vehicle's telemetry,
   so a companion restarted from its log resumes where the swarm and its vehicle are.
+- held waypoints: when a peer's claim on X is superseded (it heads elsewhere, drops out) with
+  no ARRIVED for X, either it visited X and that report was lost, or it gave X up; the three
+  integers cannot say which. X is held back from this drone's choices for `release_grace_s`
+  (a few heartbeats, long enough for the ARRIVED's repeats and anti-entropy to arrive) before
+  it counts as free. Under loss this is what keeps a waypoint from being visited twice.
+- catching up: a companion restarted from its log decides nothing and reports no arrival until
+  every active peer's latest heartbeat matches its view (or `catch_up_timeout_s` passes), so it
+  never acts on a state that is missing what happened while it was down.
 """
 
 from __future__ import annotations
@@ -36,7 +44,8 @@ from typing import Any, Union
 from swarmot.companion.planner import Planner
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
-    DropCause, PeerSilent, Report, ReportApplied, ReservationLost, SilenceRefuted, SwarmNode,
+    Arrived, DropCause, Heading, PeerSilent, Report, ReportApplied, ReservationLost, SilenceRefuted,
+    SwarmNode,
 )
 from swarmot.swarm.state import StatusKind
 
@@ -155,6 +164,8 @@ class CoreSettings:
     dropout_percent: float = 25.0
     reserve_percent: float | None = None
     rejoin_percent: float = 90.0
+    release_grace_s: float = 4.0
+    catch_up_timeout_s: float = 10.0
     command_retry_s: float = 1.0
     link_timeout_s: float = 3.0
     max_home_offset_m: float = 1000.0  # a vehicle homed farther from the mission home won't fly
@@ -221,14 +232,21 @@ class CompanionCore:
         self._flown_first_hop = False
         self._resumed = False
         self._last_sent_at = -math.inf
-        self._synced_digest: int | None = None
         self._return_altitude_set = False
+        self._peer_targets: dict[int, int] = {}
+        self._held: dict[int, float] = {}  # waypoint -> until when it is held back
+        self._catch_up_since: float | None = None
+        self._caught_up_record: Record | None = None
+        self._synced_key: tuple | None = None
 
     # --- inputs -----------------------------------------------------------------------------
 
     def on_start(self, now: float) -> list[Action]:
         """Announce ourselves (JOIN) unless the replicated state already knows us as active."""
         out: list[Action] = [Record("start", {"drone": self.drone, "phase": self.phase.value})]
+        if self.node.state.fact_count():  # restarted from a log: catch up before deciding
+            self._catch_up_since = now
+            out.append(Record("catching_up", {"facts": self.node.state.fact_count()}))
         status = self.node.state.status(self.drone)
         if status is None or not status.active:
             out += self._publish(self.node.join(now), "join", now)
@@ -268,7 +286,8 @@ class CompanionCore:
 
     def on_tick(self, now: float) -> list[Action]:
         out = self._swarm_events(self.node.tick(now), now)
-        if not self._link_lost and now - self._telemetry_at > self.settings.link_timeout_s \
+        if not self._link_lost and self.phase is not Phase.DONE \
+                and now - self._telemetry_at > self.settings.link_timeout_s \
                 and self._telemetry_at > -math.inf:
             self._link_lost = True
             out.append(Record("vehicle_link", {"state": "lost",
@@ -286,7 +305,7 @@ class CompanionCore:
         """A vehicle command is in flight."""
         return self._pending is not None
 
-    def think(self, rounds: int) -> bool:
+    def think(self, rounds: int, now: float) -> bool:
         """Run allocator rounds on the current network; True once certified (then idle).
 
         The allocator follows every change of the replicated state as it happens (Alg. 2),
@@ -294,11 +313,29 @@ class CompanionCore:
         """
         if self.settings.strategy != "ot":
             return True
-        digest = self.node.state.digest()
-        if digest != self._synced_digest:
-            self._synced_digest = digest
-            self.planner.sync(self.node.state)
+        key = (self.node.state.digest(), self._held_now(now))
+        if key != self._synced_key:
+            self._synced_key = key
+            self.planner.sync(self.node.state, key[1])
         return self.planner.step(rounds)
+
+    def _held_now(self, now: float) -> frozenset[int]:
+        state = self.node.state
+        for w in [w for w, until in self._held.items() if until <= now or state.is_visited(w)]:
+            del self._held[w]
+        return frozenset(self._held)
+
+    def _note_peer_status(self, report: Report, now: float) -> None:
+        """Hold back a waypoint a peer stopped claiming without a known arrival (docstring)."""
+        drone = getattr(report, "drone", None)
+        if drone is None or drone == self.drone or isinstance(report, Arrived):
+            return
+        before = self._peer_targets.pop(drone, None)
+        if isinstance(report, Heading):
+            self._peer_targets[drone] = report.waypoint
+        if before is not None and before != getattr(report, "waypoint", None) \
+                and not self.node.state.is_visited(before):
+            self._held[before] = now + self.settings.release_grace_s
 
     # --- the state machine ------------------------------------------------------------------
 
@@ -356,6 +393,9 @@ class CompanionCore:
                 out += self._set_phase(Phase.LANDED, now)
         elif phase is Phase.LANDED:
             out += self._landed(t, now)
+        if self._caught_up_record is not None:
+            out.append(self._caught_up_record)
+            self._caught_up_record = None
         return out + self._flush(now)
 
     def _resume(self, t: Telemetry, now: float) -> list[Action]:
@@ -375,7 +415,23 @@ class CompanionCore:
             out += self._set_phase(Phase.DECIDING, now)
         return out
 
+    def _caught_up(self, now: float) -> bool:
+        """After a restart: have all active peers confirmed our view (or has the wait timed out)?"""
+        since = self._catch_up_since
+        if since is None:
+            return True
+        peers = [d for d in self.node.state.active_drones() if d != self.drone]
+        timed_out = now - since >= self.settings.catch_up_timeout_s
+        if timed_out or self.node.in_step_with(peers, since):
+            self._catch_up_since = None
+            self._caught_up_record = Record("caught_up", {"after_s": round(now - since, 2),
+                                                          "timed_out": timed_out})
+            return True
+        return False
+
     def _decide(self, now: float) -> list[Action]:
+        if not self._caught_up(now):
+            return []
         if self._deciding_since is None:
             self._deciding_since = now
         state = self.node.state
@@ -399,8 +455,13 @@ class CompanionCore:
 
     def _next_waypoint(self, now: float) -> int | None | object:
         state = self.node.state
-        free = state.free_waypoints(self.planner.waypoint_ids)
+        held = self._held_now(now)
+        free = tuple(w for w in state.free_waypoints(self.planner.waypoint_ids) if w not in held)
         if not free:
+            if held and not self._mission_complete():
+                waited = now - (self._deciding_since or now)
+                if waited < self.settings.release_grace_s + 1.0:
+                    return _WAIT  # what is left is held back: wait for its arrival or release
             return None
         if not self._flown_first_hop:
             self._flown_first_hop = True
@@ -408,7 +469,7 @@ class CompanionCore:
                 return self.first_hop
         if self.settings.strategy == "greedy":
             return next((w for w in self.settings.greedy_route if w in free), None)
-        self.planner.sync(state)
+        self.planner.sync(state, held)
         waited = now - (self._deciding_since or now)
         if not self.planner.converged and waited < self.settings.decide_timeout_s:
             return _WAIT
@@ -422,6 +483,8 @@ class CompanionCore:
             return []
         if self._dwell_reading is None and elapsed < self.settings.dwell_s + self.settings.reading_timeout_s:
             return []
+        if not self._caught_up(now):
+            return []  # it may have been visited while we were down: hear the swarm first
         reading = self._dwell_reading
         waypoint, self.target = self.target, None
         out: list[Action] = [Record("reading", {"waypoint": waypoint, "value": reading,
@@ -522,11 +585,14 @@ class CompanionCore:
         out: list[Action] = []
         for ev in events:
             if isinstance(ev, ReportApplied):
+                if ev.sender == self.drone:
+                    continue  # our own report, already logged as sent
+                self._note_peer_status(ev.report, now)
                 out.append(Record("report_received", {"sender": ev.sender, **_report(ev.report)}))
             elif isinstance(ev, ReservationLost):
                 out.append(Record("reservation_lost", {"waypoint": ev.waypoint, "winner": ev.winner}))
-                if self.phase is Phase.FLYING and self.target == ev.waypoint:
-                    self.target = None
+                if self.phase in (Phase.FLYING, Phase.DWELLING) and self.target == ev.waypoint:
+                    self.target = None  # someone else holds or visited it: never report it twice
                     out += self._set_phase(Phase.DECIDING, now)
             elif isinstance(ev, PeerSilent):
                 out.append(Record("peer_silent", {"drone": ev.drone}))

@@ -84,10 +84,10 @@ class Planner:
             return self._positions[status.waypoint]
         return self._home
 
-    def network(self, state: MissionState) -> Network:
-        """The canonical allocator input for `state` (module docstring)."""
+    def network(self, state: MissionState, held: frozenset[int] = frozenset()) -> Network:
+        """The canonical allocator input for `state` (module docstring), without `held` waypoints."""
         drones = state.active_drones()
-        free = state.free_waypoints(self._ids)
+        free = tuple(w for w in state.free_waypoints(self._ids) if w not in held)
         refs = [self.reference(state, d) for d in drones]
         wp_pos = [self._positions[w] for w in free]
         if not drones or not free:
@@ -103,9 +103,9 @@ class Planner:
         delta = delta_from_importance(len(drones), imp, importance_weight=self.settings.importance_weight)
         return Network(tuple(drones), tuple(free), gamma, delta)
 
-    def sync(self, state: MissionState) -> None:
+    def sync(self, state: MissionState, held: frozenset[int] = frozenset()) -> None:
         """Bring the warm allocator to the network of `state`, keeping its iterate."""
-        net = self.network(state)
+        net = self.network(state, held)
         if self._network is not None and _same(net, self._network):
             return
         self._network = net

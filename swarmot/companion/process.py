@@ -28,6 +28,9 @@ TICK_PERIOD_S = 0.1
 THINK_ROUNDS = 5
 LINGER_S = 3.0
 PEER_SEQUENCE_PERIOD_S = 2.0
+# Each own report goes out 1 + 3 times, a heartbeat apart: at 30 % loss a peer misses all
+# copies with probability 0.3**4 < 1 %, and anti-entropy catches those.
+REPORT_REPEATS = 3
 
 
 @dataclass(frozen=True)
@@ -92,7 +95,8 @@ class Companion:
             opts.drone, mission=mission.id, key=opts.key,
             sequence=SequenceSource(boot_ms=int(time.time() * 1000), floor=recovered.last_sequence),
             config=NodeConfig(heartbeat_interval=mission.swarm.heartbeat_s,
-                              silence_timeout=mission.swarm.silence_timeout_s),
+                              silence_timeout=mission.swarm.silence_timeout_s,
+                              report_repeats=REPORT_REPEATS),
             reports=recovered.reports,
             peer_sequences=recovered.peer_sequences,
         )
@@ -150,7 +154,7 @@ class Companion:
                         self.journal.write("timeout", {"after_s": max_s})
                         self._begin_stop("mission time limit")
                         self._exit_later(4, "mission time limit reached", 10.0)
-                if not self.core.think(THINK_ROUNDS):
+                if not self.core.think(THINK_ROUNDS, loop.time()):
                     await asyncio.sleep(0)  # stay responsive between allocator bursts
                     continue
                 self._wake.clear()

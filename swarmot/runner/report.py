@@ -73,6 +73,7 @@ class StrategyRun:
     timed_out: bool = False
     interrupted: bool = False
     errors: list[str] = field(default_factory=list)
+    faults: list[dict[str, Any]] = field(default_factory=list)  # injected with --fault
     files: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
 
@@ -330,6 +331,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         "timed_out": run.timed_out,
         "interrupted": run.interrupted,
         "errors": list(run.errors),
+        "faults": list(run.faults),
         "mission_time_s": _round(mission_time, 2),
         "survey_time_s": survey_time,
         "timeout_s": _round(run.timeout_s, 1),

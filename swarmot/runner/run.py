@@ -31,6 +31,7 @@ from sitl.control import send_command
 from sitl.truth import load as load_truth
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.summary import waypoints_in_sources
+from swarmot.runner.faults import Fault, FaultSchedule
 from swarmot.runner import report
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
@@ -64,6 +65,8 @@ class RunOptions:
     companion_command: list[str] | None = None
     swarm_address: str | None = None
     maps: bool = True
+    swarm_faults: str | None = None  # every companion's --faults (radio loss, dup, delay)
+    faults: tuple[Fault, ...] = ()  # battery / swap / link / kill, see faults.py
     land_wait_s: float = 90.0
     sim_ready_timeout_s: float = 15.0
     stream: TextIO = field(default_factory=lambda: sys.stdout)
@@ -216,6 +219,7 @@ class StrategyFlight:
         self._stopped: set[int] = set()  # companions the runner itself told to stop
         self.rescued: set[int] = set()  # drones the runner sent home after their companion died
         self.control_port: int | None = None
+        self.schedule = FaultSchedule(options.faults)
 
     def log(self, text: str) -> None:
         self.printer.event(f"[{self.strategy}] {text}")
@@ -301,6 +305,8 @@ class StrategyFlight:
                     "--mission", str(mission_file.resolve()), "--swarm", f"{swarm_address}:{swarm_port}",
                     "--key", str(self.key_file.resolve()), "--log", str((logs / f"companion_{drone}.jsonl").resolve()),
                     "--strategy", self.strategy, "--speed", str(self.fs.cruise_m_s)]
+            if self.options.swarm_faults:
+                argv += ["--faults", self.options.swarm_faults]
             self.companions[drone] = Child(f"companion {drone}", argv, logs / f"companion_{drone}.stdout",
                                            logs / f"companion_{drone}.stderr", env=_child_env()).start()
         self.result.launched_at = time.time()
@@ -369,6 +375,48 @@ class StrategyFlight:
             self.log(f"UAV {drone}: companion exited with code {code}: {last}")
             self._rescue(drone)
 
+    def _apply_faults(self, control: int) -> None:
+        """Inject the faults that are due (`--fault`), and record each with its outcome."""
+        if self.result.launched_at is None:
+            return
+        elapsed = time.time() - self.result.launched_at
+        for fault in self.schedule.due(elapsed):
+            self._inject(fault, control, elapsed)
+        for drone in sorted(self.schedule.swaps_pending):
+            st = self.status.get(drone, {})
+            if self.schedule.swap_due(drone, st.get("in_air") is False and st.get("armed") is False):
+                self._inject(Fault("swap", drone), control, elapsed)
+
+    def _inject(self, fault: Fault, control: int, elapsed: float) -> None:
+        ok, detail = True, ""
+        try:
+            if fault.kind == "battery":
+                reply = send_command(control, fault.drone, "battery", percent=fault.value)
+            elif fault.kind == "link":
+                reply = send_command(control, fault.drone, "link_cut", seconds=fault.value)
+            elif fault.kind == "swap":
+                reply = send_command(control, fault.drone, "battery_swap")
+            else:
+                reply = self._kill_and_restart(fault.drone)
+            ok, detail = bool(reply.get("ok")), str(reply.get("error", ""))
+        except (TimeoutError, OSError, ValueError) as exc:
+            ok, detail = False, str(exc)
+        self.result.faults.append({"t_s": round(elapsed, 2), "fault": fault.describe(), "kind": fault.kind,
+                                   "drone": fault.drone, "ok": ok, "detail": detail})
+        self.log(f"fault at {elapsed:.1f} s: {fault.describe()}" + ("" if ok else f" -- FAILED: {detail}"))
+
+    def _kill_and_restart(self, drone: int) -> dict:
+        """SIGKILL a companion mid-flight and start it again: it must recover from its log."""
+        old = self.companions[drone]
+        if old.poll() is not None:
+            return {"ok": False, "error": "companion had already exited"}
+        old.proc.kill()
+        old.proc.wait(5)
+        time.sleep(1.0)
+        self.companions[drone] = Child(old.name, old.argv, old.stdout_path, old.stderr_path,
+                                       env=old.env).start()
+        return {"ok": True}
+
     def _rescue(self, drone: int) -> None:
         """A drone left in the air by its crashed companion is sent home by the runner."""
         if self.sim is None or self.control_port is None:
@@ -393,6 +441,7 @@ class StrategyFlight:
             if self.listener is not None:
                 self.listener.poll(time.time())
             self._print_new_arrivals()
+            self._apply_faults(control)
             self._check_companions()
             if self.interrupts.count:
                 self.result.interrupted = True

@@ -53,6 +53,7 @@ from .reports import Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Repo
 from .state import MissionState, StatusKind
 
 _SENDER = slice(8, 10)
+RESTART_SYNC_HEARTBEATS = 3
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,11 @@ class SwarmNode:
         for sender, seq in (peer_sequences or {}).items():
             self._guard.floor(sender, seq)
         self.state = MissionState.from_reports(reports)
+        # A node rebuilt from its log after a restart may have missed facts while it was down:
+        # its first heartbeats advertise an empty view, which peers answer with a full push at
+        # the first mismatch instead of after several (see `_note_peer_view`).
+        self._ask_full_sync = RESTART_SYNC_HEARTBEATS if self.state.fact_count() else 0
+        self._peer_digests: dict[int, tuple[int, float]] = {}
         own = self.state.status(drone)
         self._intent: StatusReport | None = own.to_report(drone) if own is not None else None
         self._lost_notified: int | None = None
@@ -227,7 +233,9 @@ class SwarmNode:
         events: list[Event] = []
         if self._next_heartbeat is None or now >= self._next_heartbeat:
             state = self.state
-            self._outbox.append(self._encode(Heartbeat(state.weight(), state.digest(), state.fact_count())))
+            facts = 0 if self._ask_full_sync > 0 else state.fact_count()
+            self._ask_full_sync = max(self._ask_full_sync - 1, 0)
+            self._outbox.append(self._encode(Heartbeat(state.weight(), state.digest(), facts)))
             self._next_heartbeat = now + self.config.heartbeat_interval
             self._send_repeats()
         if self.config.silence_timeout is not None:
@@ -275,6 +283,14 @@ class SwarmNode:
             d
             for d in self.state.active_drones()
             if d != self.drone and now - self._last_heard.setdefault(d, now) > timeout
+        )
+
+    def in_step_with(self, peers: Iterable[int], since: float) -> bool:
+        """Each of `peers` sent, after `since`, a heartbeat whose digest equals our view's now."""
+        ours = self.state.digest()
+        return all(
+            (view := self._peer_digests.get(p)) is not None and view[1] >= since and view[0] == ours
+            for p in peers
         )
 
     def peer_sequences(self) -> dict[int, int]:
@@ -346,6 +362,7 @@ class SwarmNode:
         heartbeat from that peer doubles the window of recent facts the next push re-sends,
         up to a full re-broadcast after `full_push_after` of them.
         """
+        self._peer_digests[peer] = (heartbeat.digest, now)
         horizon = now - 2 * self.config.heartbeat_interval
         if heartbeat.digest == self.state.digest() or any(
             t >= horizon and d == heartbeat.digest for t, d in self._digest_history
@@ -353,7 +370,9 @@ class SwarmNode:
             self._mismatches.pop(peer, None)
             return
         count = self._mismatches[peer] = self._mismatches.get(peer, 0) + 1
-        if count >= self.config.mismatches_before_push and heartbeat.weight <= self.state.weight():
+        restarted = heartbeat.facts == 0 and heartbeat.weight > 0  # a view rebuilt from a log
+        needed = 1 if restarted else self.config.mismatches_before_push
+        if count >= needed and heartbeat.weight <= self.state.weight():
             if not self._push_pending:
                 self._push_pending, self._heard_push = True, False
                 self._push_due = now + self._stagger

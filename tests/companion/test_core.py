@@ -83,7 +83,7 @@ def test_takeoff_then_fixed_first_hop_then_allocated_hops():
     assert sent[0].fields["report"] == "Arrived" and sent[0].fields["reading"] == 0
     assert core.node.state.visited() == {1}
     while core.phase is Phase.DECIDING:
-        core.think(50)
+        core.think(50, 0.0)
         a = core.on_tick(now + 2.2)
     goto = [c for c in commands(a) if isinstance(c, Goto)]
     assert core.phase is Phase.FLYING and goto and goto[0].waypoint == 4  # nearest from (0, 50)
@@ -107,7 +107,7 @@ def test_losing_a_reservation_to_a_lower_id_replans():
     a = core.on_datagram(peer_packet(1, Heading(1, 2, 5), 1 << 21), now + 0.5)
     assert any(isinstance(r, Record) and r.kind == "reservation_lost" for r in a)
     for k in range(20):
-        core.think(50)
+        core.think(50, 0.0)
         a = core.on_tick(now + 1 + k * 0.1)
         if core.phase is Phase.FLYING:
             break
@@ -140,7 +140,7 @@ def test_predicted_shortfall_drops_out_before_the_next_hop():
     assert core.phase is Phase.DWELLING
     a = core.on_reading(0.0, now + 11) + core.on_telemetry(at(0, 50, battery=48.0), now + 12.5)
     for k in range(20):
-        core.think(50)
+        core.think(50, 0.0)
         a += core.on_tick(now + 12.6 + 0.1 * k)
     # 48 % left, but the next hop (30 m), the way home (80 m), dwell and descent take ~33 s
     # at ~1 %/s: the drone would land below 25 %, so it leaves now.
@@ -273,3 +273,62 @@ def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
     assert alts == [8.0, 11.0, 14.0]
     with pytest.raises(MissionError, match="altitude_step_m"):
         load_mission(fast_mission(tmp_path, altitude_step_m="-1"))
+
+
+def test_waypoint_a_peer_moved_on_from_is_held_back_not_taken():
+    """Peer 2 claimed WP4, then claimed WP2: its ARRIVED(4) may have been lost. WP4 is the
+    nearest to drone 1, but drone 1 must not take it while it is held back."""
+    core = make_core()
+    now = fly_to_first_hop(core)
+    core.on_datagram(peer_packet(2, Join(2, 1), (1 << 21) + 1), now)
+    core.on_datagram(peer_packet(2, Heading(2, 4, 2), (1 << 21) + 2), now + 0.1)
+    core.on_datagram(peer_packet(2, Heading(2, 2, 3), (1 << 21) + 3), now + 0.2)
+    core.on_telemetry(at(0, 50), now + 0.5)
+    core.on_reading(0.0, now + 1.0)
+    a = core.on_telemetry(at(0, 50), now + 1.6)
+    for k in range(20):
+        core.think(50, now + 1.7)
+        a += core.on_tick(now + 1.7 + 0.01 * k)
+    gotos = [c.waypoint for c in commands(a) if isinstance(c, Goto)]
+    assert gotos == [3]  # not 4 (held), not 2 (drone 2's)
+    assert core._held_now(now + 1.7) == {4}
+    assert core._held_now(now + 0.2 + core.settings.release_grace_s + 0.01) == frozenset()
+
+
+def test_learning_the_target_was_visited_while_dwelling_replans_without_reporting_it():
+    core = make_core()
+    now = fly_to_first_hop(core)
+    core.on_telemetry(at(0, 50), now + 0.5)
+    assert core.phase is Phase.DWELLING
+    core.on_datagram(peer_packet(2, Arrived(2, 1, 0), (1 << 21) + 1), now + 0.8)
+    assert core.phase is Phase.DECIDING
+    assert core.node.state.arrivals()[1] == {2: 0}  # only drone 2's visit, none from us
+
+
+def test_restarted_companion_waits_to_catch_up_before_deciding():
+    from swarmot.swarm import Heartbeat
+
+    first = make_core()
+    fly_to_first_hop(first)
+    first.on_datagram(peer_packet(2, Join(2, 1), (1 << 21) + 1), 1.2)
+    reports = first.node.export_reports()
+    node = SwarmNode(1, mission=7, key=KEY, sequence=SequenceSource(boot_ms=2), reports=reports)
+    core = CompanionCore(1, node, Planner(WAYPOINTS, {}, home=(0, 0)), FRAME, 1,
+                         CoreSettings(altitude_m=10, dwell_s=0.5, reading_timeout_s=0.5))
+    assert any(isinstance(r, Record) and r.kind == "catching_up" for r in core.on_start(10.0))
+    ok(core, core.on_telemetry(at(0, 50), 10.1), 10.15)  # resumes flying to WP1 (acknowledged)
+    core.on_telemetry(at(0, 50), 10.2)  # ... and is there: dwelling
+    core.on_reading(0.0, 10.3)
+    core.on_telemetry(at(0, 50), 11.0)
+    assert core.phase is Phase.DWELLING and core.node.state.visited() == frozenset()  # not reported yet
+    # Peer 2 (which saw drone 3 visit WP1 meanwhile) catches us up, then confirms our view.
+    core.on_datagram(peer_packet(2, Arrived(3, 1, 0), (1 << 21) + 2), 11.5)
+    assert core.phase is Phase.DECIDING  # WP1 was visited by drone 3: we never report it
+    state = core.node.state
+    hb = Heartbeat(state.weight(), state.digest(), state.fact_count())
+    a = core.on_datagram(peer_packet(2, hb, (1 << 21) + 3), 11.6)
+    for k in range(10):
+        core.think(50, 11.7)
+        a += core.on_tick(11.7 + 0.01 * k)
+    assert any(isinstance(r, Record) and r.kind == "caught_up" for r in a)
+    assert [c.waypoint for c in commands(a) if isinstance(c, Goto)] and 1 not in state.arrivals().get(1, {})
