@@ -1,7 +1,9 @@
 """The drill for real: network namespaces, veth, bridge, nft, and all five scenarios.
 
-These tests need root and `ip netns` (CI runs as root). Without them they FAIL with a clear
-message instead of skipping, so a CI that silently lost its privileges is noticed.
+These tests need root, iproute2 and nftables. CI (environment variable CI set, as `.ci/run`
+runs) has them and must run them: there a missing privilege or tool FAILS the test, so a CI that
+silently lost its privileges is noticed. On a developer's machine without root they are skipped
+with that reason, so the README's test command still passes on a fresh machine.
 """
 
 from __future__ import annotations
@@ -26,15 +28,20 @@ REPO = Path(__file__).resolve().parents[2]
 DRILL_TIMEOUT_S = 420
 
 
+def _cannot_run(reason: str) -> None:
+    if os.environ.get("CI"):
+        pytest.fail(f"{reason}; CI must run the drill", pytrace=False)
+    pytest.skip(f"{reason} (as root, after scripts/install-drill-deps.sh, these run; CI runs them)")
+
+
 @pytest.fixture(scope="module")
 def privileged():
     if os.geteuid() != 0:
-        pytest.fail("the drill tests need root (network namespaces); CI runs them as root", pytrace=False)
+        _cannot_run("the drill tests need root (network namespaces)")
     try:
         netns.preflight()
     except netns.DrillEnvError as exc:
-        pytest.fail(f"the drill cannot run here: {exc} (scripts/install-drill-deps.sh installs iproute2 "
-                    f"and nftables)", pytrace=False)
+        _cannot_run(f"the drill cannot run here: {exc}")
 
 
 def _root_view() -> tuple[str, str]:
