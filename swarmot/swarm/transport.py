@@ -39,6 +39,7 @@ from .faults import FaultConfig, plan_delivery
 from .node import Event, SwarmNode
 
 DEFAULT_PORT = 14650
+RECEIVE_BUFFER_BYTES = 4 << 20
 DEFAULT_GROUP = "239.255.42.99"
 
 
@@ -97,6 +98,9 @@ def open_socket(config: TransportConfig) -> socket.socket:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         if hasattr(socket, "SO_REUSEPORT"):
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+        # A flood of hostile datagrams must not crowd honest reports out of the kernel's queue:
+        # ask for a deep receive buffer (the kernel caps it at net.core.rmem_max).
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         if config.multicast:
             interface = socket.inet_aton(config.interface or "0.0.0.0")
             sock.bind((config.bind, config.port))
