@@ -194,12 +194,6 @@ class _Battery:
         return max(self.start[1] - self.last[1], 0.0) / (self.last[0] - self.start[0])
 
 
-@dataclass
-class _Pending:
-    command: VehicleCommand
-    sent_at: float
-
-
 class CompanionCore:
     """One drone's decisions. Feed it with the `on_*` methods; each returns actions."""
 
@@ -222,7 +216,7 @@ class CompanionCore:
         self.target: int | None = None
         self.telemetry: Telemetry | None = None
         self._telemetry_at = -math.inf
-        self._pending: _Pending | None = None
+        self._pending: VehicleCommand | None = None  # one command at a time
         self._retry_at = -math.inf
         self._dwell_start: float | None = None
         self._dwell_reading: float | None = None
@@ -269,7 +263,7 @@ class CompanionCore:
     def on_command_done(self, done: CommandDone, now: float) -> list[Action]:
         out: list[Action] = [Record("command_result", {
             "command": _describe(done.command), "ok": done.ok, "detail": done.detail})]
-        if self._pending is not None and self._pending.command == done.command:
+        if self._pending is not None and self._pending == done.command:
             self._pending = None
             if not done.ok:
                 self._retry_at = now + self.settings.command_retry_s
@@ -620,7 +614,7 @@ class CompanionCore:
         return self._send(Goto(waypoint, geo.lat, geo.lon, geo.alt), now)
 
     def _send(self, command: VehicleCommand, now: float) -> list[Action]:
-        self._pending = _Pending(command, now)
+        self._pending = command
         self._last_sent_at = now
         return [Record("command", {"command": _describe(command)}), Command(command)]
 
