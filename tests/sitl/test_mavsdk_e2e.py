@@ -62,7 +62,7 @@ def test_five_vehicles_at_once_each_in_its_own_mavsdk_process(sim_factory):
 
 
 def test_denied_and_rejected_actions_surface_in_mavsdk(sim_factory):
-    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio import Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
     from mavsdk.asyncio.plugins.param import ParamAsync
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
