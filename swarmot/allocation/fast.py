@@ -172,8 +172,11 @@ class FastADMM:
             # waypoints' prices. Near a tie the plan may still split while the prices
             # already tell the drones apart.
             surplus = np.where(layout.drone_mask, self.certifier.kept_utility - prices[layout.cols], -np.inf)
-            choice = layout.cols[np.arange(problem.shape[0]), np.argmax(surplus, axis=1)]
-            if np.unique(choice).size == choice.size and np.all(problem.row_bounds[:, 1] >= 1):
+            best_slot = np.argmax(surplus, axis=1)
+            rows = np.arange(problem.shape[0])
+            choice = layout.cols[rows, best_slot]
+            valid = np.all(np.isfinite(surplus[rows, best_slot])) and np.all(problem.row_bounds[:, 1] >= 1)
+            if valid and np.unique(choice).size == choice.size:
                 other = self.certifier.certify(choice, prices, tolerance)
                 if other.certified:
                     return other
