@@ -31,6 +31,8 @@ utility, less the lowest price, beats the kept best).
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from swarmot.allocation.certificate import Certificate, certify, round_plan
@@ -237,6 +239,14 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
         i, j = ii[e], jj[e]
         if choice[i] < 0 and open_row[i] and not taken[j]:
             choice[i], taken[j] = j, True
+    short = np.flatnonzero((choice < 0) & (problem.row_bounds[:, 0] >= 1))
+    if short.size:
+        support = _support(layout, plan, open_row)
+        holder = {int(j): int(i) for i, j in enumerate(choice) if j >= 0}
+        for i in short:
+            _augment(int(i), choice, holder, support)
+        taken[:] = False
+        taken[choice[choice >= 0]] = True
     for i in np.flatnonzero((choice < 0) & (problem.row_bounds[:, 0] >= 1)):
         free = layout.drone_mask[i] & ~taken[layout.cols[i]]
         if not free.any():
@@ -244,6 +254,45 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
         j = layout.cols[i, int(np.argmax(np.where(free, plan[i], -np.inf)))]
         choice[i], taken[j] = j, True
     return choice
+
+
+def _support(layout: EdgeLayout, plan: FloatArray, open_row: np.ndarray) -> list[list[int]]:
+    """Per drone, the waypoints its plan row puts weight on, largest first (ties: lower id)."""
+    out: list[list[int]] = []
+    for i in range(plan.shape[0]):
+        slots = np.flatnonzero(layout.drone_mask[i] & (plan[i] > 1e-6)) if open_row[i] else []
+        order = sorted(slots, key=lambda k: (-plan[i, k], layout.cols[i, k]))
+        out.append([int(layout.cols[i, k]) for k in order])
+    return out
+
+
+def _augment(start: int, choice: np.ndarray, holder: dict[int, int], support: list[list[int]]) -> bool:
+    """Give drone `start` a waypoint by an augmenting path over supported edges (BFS).
+
+    With tied optima the plan can settle on a convex combination of optimal assignments (e.g.
+    halves around a cycle); greedy rounding of it may leave a drone short, and its best free
+    edge may be a bad one. Every edge in the plan's support is tight, so re-seating drones
+    along supported edges keeps the assignment inside the optimal face.
+    """
+    reached_from: dict[int, int] = {}
+    queue = deque([start])
+    while queue:
+        drone = queue.popleft()
+        for waypoint in support[drone]:
+            if waypoint in reached_from:
+                continue
+            reached_from[waypoint] = drone
+            owner = holder.get(waypoint)
+            if owner is None:  # free: shift every drone on the path one step along it
+                while True:
+                    d = reached_from[waypoint]
+                    previous = int(choice[d])
+                    choice[d], holder[waypoint] = waypoint, d
+                    if d == start:
+                        return True
+                    waypoint = previous
+            queue.append(owner)
+    return False
 
 
 def _unproven(problem: Problem, assignment: np.ndarray, tolerance: float) -> Certificate:

@@ -189,3 +189,12 @@ def test_more_drones_than_waypoints_and_forbidden_edges():
     result = solve(g, method="fast", edges=edges)
     assert result.converged and not np.any(result.matrix & ~edges)
     assert result.value == pytest.approx(solve(g, edges=edges, method="assignment").value)
+
+
+def test_half_cycle_plan_rounds_to_an_optimal_assignment():
+    """Found by CI: with tied optima the plan settles on halves around a cycle; greedy rounding
+    left one drone short and repaired it onto a worse edge (14 instead of 15), forever."""
+    utility = np.array([[4.0, 4, 4, 5, 5], [4, 5, 3, 3, 5], [4, 5, 3, 5, 3]])
+    result = solve(utility, method="fast", tolerance=0.5)
+    assert result.converged and result.value == 15.0
+    assert result.value == solve(utility, method="assignment").value
