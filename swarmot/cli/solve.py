@@ -28,8 +28,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", nargs="?", type=Path, help="utilities as JSON or CSV")
     p.add_argument("--delta", type=Path, help="CSV of waypoint-side utilities delta")
     p.add_argument("--case-study", action="store_true", help="reproduce the paper's §IV case study")
-    p.add_argument("--method", choices=METHODS, default="admm")
-    p.add_argument("--eta", type=float, default=PAPER_ETA, help="ADMM penalty (paper: 10)")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="solver (default: fast, the accelerated ADMM; admm for --case-study, "
+                        "the paper's own method)")
+    p.add_argument("--eta", type=float, default=None,
+                   help=f"ADMM penalty (default: the method's own; paper's admm: {PAPER_ETA:g})")
     p.add_argument("--max-iterations", type=int, default=20_000)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -39,7 +42,9 @@ def run(args: argparse.Namespace) -> int:
     if args.case_study == (args.file is not None):
         raise CliError("give a utility file or --case-study (one of the two)")
     if args.case_study:
+        args.method = args.method or "admm"
         return _case_study(args)
+    args.method = args.method or "fast"
     inputs = _read_inputs(args.file, args.delta)
     result = solve(**inputs, method=args.method, eta=args.eta, max_iterations=args.max_iterations)
     if args.json:
@@ -60,7 +65,9 @@ def _case_study(args: argparse.Namespace) -> int:
         exact = solve(**inputs, method="assignment")
         out[title] = {**_as_json(result), "exact_value": exact.value}
         if not args.json:
-            _print_result(f"Case study, {title} ({args.method}, eta={args.eta:g})", result)
+            eta = args.eta if args.eta is not None else (PAPER_ETA if args.method == "admm" else None)
+            how = args.method + (f", eta={eta:g}" if eta is not None else "")
+            _print_result(f"Case study, {title} ({how})", result)
             print(f"  exact optimum (linear_sum_assignment): {exact.value:g}")
             if title.startswith("printed delta +"):
                 paper = ", ".join(f"{i + 1}->{j + 1}" for i, j in enumerate(case_study.PAPER_ASSIGNMENT))
