@@ -66,9 +66,10 @@ def test_admm_with_ties_is_optimal_valid_and_deterministic(gd):
     _assert_valid_one_to_one(result.matrix)
 
 
+@pytest.mark.parametrize("method", ["admm", "fast"])
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1))
-def test_general_bounds_match_highs(seed):
+def test_general_bounds_match_highs(method, seed):
     rng = np.random.default_rng(seed)
     n, m = rng.integers(1, 5), rng.integers(2, 9)
     rows = np.sort(rng.integers(0, 4, (n, 2)), axis=1)
@@ -79,7 +80,7 @@ def test_general_bounds_match_highs(seed):
         problem = make_problem(gamma, row_bounds=rows, col_bounds=cols, edges=edges)
     except ValueError:
         return  # infeasible draw
-    result = solve(gamma, method="admm", row_bounds=rows, col_bounds=cols, edges=edges,
+    result = solve(gamma, method=method, row_bounds=rows, col_bounds=cols, edges=edges,
                    max_iterations=20_000)
     assert result.converged
     assert result.value == pytest.approx(problem.value(solve_highs(problem)), abs=1e-4)

@@ -142,26 +142,7 @@ def test_per_node_form_is_bit_identical_to_vectorised(seed, eta, general):
         assert np.array_equal(a.plan, b.plan) and np.array_equal(a.alpha, b.alpha)
 
 
-@settings(max_examples=40, deadline=None)
-@given(seeds)
-def test_general_bounds_match_highs(seed):
-    rng = np.random.default_rng(seed)
-    n, m = rng.integers(1, 5), rng.integers(2, 9)
-    rows = np.sort(rng.integers(0, 4, (n, 2)), axis=1)
-    cols = np.sort(rng.integers(0, 3, (m, 2)), axis=1)
-    edges = rng.random((n, m)) < 0.8
-    gamma = rng.normal(0, 5, (n, m))
-    try:
-        problem = make_problem(gamma, row_bounds=rows, col_bounds=cols, edges=edges)
-    except ValueError:
-        return
-    result = solve(gamma, method="fast", row_bounds=rows, col_bounds=cols, edges=edges)
-    assert result.converged
-    assert result.value == pytest.approx(problem.value(solve_highs(problem)), abs=1e-4)
-    m_int = result.matrix.astype(int)
-    assert np.all(m_int[~edges] == 0)
-    assert np.all((rows[:, 0] <= m_int.sum(1)) & (m_int.sum(1) <= rows[:, 1]))
-    assert np.all((cols[:, 0] <= m_int.sum(0)) & (m_int.sum(0) <= cols[:, 1]))
+# General (non one-to-one) bounds against HiGHS: test_admm.py, for both methods.
 
 
 def test_scale_free_and_robust_to_eta():
