@@ -241,7 +241,7 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
             choice[i], taken[j] = j, True
     short = np.flatnonzero((choice < 0) & (problem.row_bounds[:, 0] >= 1))
     if short.size:
-        support = _support(layout, plan, open_row)
+        support = _Support(layout, plan, open_row)
         holder = {int(j): int(i) for i, j in enumerate(choice) if j >= 0}
         for i in short:
             _augment(int(i), choice, holder, support)
@@ -256,17 +256,28 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
     return choice
 
 
-def _support(layout: EdgeLayout, plan: FloatArray, open_row: np.ndarray) -> list[list[int]]:
-    """Per drone, the waypoints its plan row puts weight on, largest first (ties: lower id)."""
-    out: list[list[int]] = []
-    for i in range(plan.shape[0]):
-        slots = np.flatnonzero(layout.drone_mask[i] & (plan[i] > 1e-6)) if open_row[i] else []
-        order = sorted(slots, key=lambda k: (-plan[i, k], layout.cols[i, k]))
-        out.append([int(layout.cols[i, k]) for k in order])
-    return out
+class _Support:
+    """A drone's waypoints with weight in its plan row, largest first (ties: lower id).
+
+    One vectorised sort orders every row; a row becomes a Python list only when an augmenting
+    search reaches that drone.
+    """
+
+    def __init__(self, layout: EdgeLayout, plan: FloatArray, open_row: np.ndarray) -> None:
+        weighted = layout.drone_mask & (plan > 1e-6) & open_row[:, None]
+        key = np.where(weighted, -plan, np.inf)
+        self._order = np.take_along_axis(layout.cols, np.lexsort((layout.cols, key), axis=-1), axis=1)
+        self._count = weighted.sum(axis=1)
+        self._rows: dict[int, list[int]] = {}
+
+    def __getitem__(self, drone: int) -> list[int]:
+        row = self._rows.get(drone)
+        if row is None:
+            row = self._rows[drone] = self._order[drone, : self._count[drone]].tolist()
+        return row
 
 
-def _augment(start: int, choice: np.ndarray, holder: dict[int, int], support: list[list[int]]) -> bool:
+def _augment(start: int, choice: np.ndarray, holder: dict[int, int], support: "_Support") -> bool:
     """Give drone `start` a waypoint by an augmenting path over supported edges (BFS).
 
     With tied optima the plan can settle on a convex combination of optimal assignments (e.g.
