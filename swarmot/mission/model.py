@@ -23,8 +23,22 @@ class MissionError(ValueError):
     """
 
 
+class _Placed:
+    """East and north of anything placed in the mission's local frame (an `enu` field)."""
+
+    enu: tuple[float, float, float]
+
+    @property
+    def east(self) -> float:
+        return self.enu[0]
+
+    @property
+    def north(self) -> float:
+        return self.enu[1]
+
+
 @dataclass(frozen=True)
-class Waypoint:
+class Waypoint(_Placed):
     """A place to survey, with both coordinate forms filled in so no caller converts again.
 
     `id` is the waypoint's number in swarm packets: its 1-based position in the mission file.
@@ -36,14 +50,6 @@ class Waypoint:
     geo: GeoPoint
     enu: tuple[float, float, float]
     importance: float = 1.0
-
-    @property
-    def east(self) -> float:
-        return self.enu[0]
-
-    @property
-    def north(self) -> float:
-        return self.enu[1]
 
 
 @dataclass(frozen=True)
@@ -57,21 +63,13 @@ class Drone:
 
 
 @dataclass(frozen=True)
-class ChemicalSource:
+class ChemicalSource(_Placed):
     """A simulated emitter; only the simulator reads it (real missions ignore `[world]`)."""
 
     geo: GeoPoint
     enu: tuple[float, float, float]
     radius_m: float
     strength: float = 1.0
-
-    @property
-    def east(self) -> float:
-        return self.enu[0]
-
-    @property
-    def north(self) -> float:
-        return self.enu[1]
 
 
 @dataclass(frozen=True)
