@@ -95,29 +95,21 @@ def _is_optimal(value: float, exact: float, gamma: np.ndarray, delta: np.ndarray
     return abs(value - exact) <= 1e-6 * max(1.0, float(np.max(np.abs(gamma + delta))))
 
 
-def steady_ms_per_iteration(method: str, gamma: np.ndarray, delta: np.ndarray, rounds: int = 20) -> float:
-    """Cost of one round while solving: the step plus the certificate check, setup excluded.
+def paper_ms_per_iteration(gamma: np.ndarray, delta: np.ndarray, rounds: int) -> float:
+    """The paper ADMM's cost of one round (step plus certificate check), setup excluded.
 
-    Runs from a cold start until certified or `rounds` rounds, whichever comes first.
+    Runs from a cold start until certified or `rounds` rounds: at 100 x 1,000 a capped run
+    of thousands of rounds would take minutes, and its rounds all cost the same.
     """
     problem = make_problem(gamma, delta)
     tol = default_tolerance(problem)
-    if method == "fast":
-        solver = FastADMM(problem)
-        state = solver.initial_state()
-        started = time.perf_counter()
-        for done in range(1, rounds + 1):
-            state = solver.step(state)
-            if solver.certify(state, tol).certified:
-                break
-    else:
-        checker = DenseCertifier(problem)
-        dense = ADMMState.zeros(problem.shape)
-        started = time.perf_counter()
-        for done in range(1, rounds + 1):
-            dense = admm_step(problem, dense, PAPER_ETA)
-            if checker.certify(dense.plan, dense.alpha, tol).certified:
-                break
+    checker = DenseCertifier(problem)
+    dense = ADMMState.zeros(problem.shape)
+    started = time.perf_counter()
+    for done in range(1, rounds + 1):
+        dense = admm_step(problem, dense, PAPER_ETA)
+        if checker.certify(dense.plan, dense.alpha, tol).certified:
+            break
     return 1e3 * (time.perf_counter() - started) / done
 
 
@@ -130,10 +122,9 @@ def run_instance(task: tuple[str, int, int, int, int]) -> dict:
     out["lsa"] = dict(iters=0, certified=True, optimal=True, seconds=lsa_s, setup=0.0, warm={})
     for method in ("admm", "fast", "auction"):
         r = solve(inst.gamma, inst.delta, method=method, max_iterations=admm_cap if method == "admm" else 20_000)
-        per_iteration = (1e3 * (r.seconds - r.setup_seconds) / max(r.iterations, 1)
-                         if method == "auction" else
-                         steady_ms_per_iteration(method, inst.gamma, inst.delta,
-                                                 20 if method == "admm" and n * m >= 100_000 else 200))
+        # Rounds with their certificate checks (the fast method's on its schedule), setup apart.
+        per_iteration = (paper_ms_per_iteration(inst.gamma, inst.delta, 20 if n * m >= 100_000 else 200)
+                         if method == "admm" else 1e3 * (r.seconds - r.setup_seconds) / max(r.iterations, 1))
         out[method] = dict(iters=r.iterations, certified=r.converged, seconds=r.seconds,
                            setup=r.setup_seconds, ms_it=per_iteration,
                            optimal=r.converged and _is_optimal(r.value, exact, inst.gamma, inst.delta), warm={})

@@ -23,7 +23,7 @@ from swarmot.allocation.auction import solve_auction
 from swarmot.allocation.certificate import Certificate, certify, default_tolerance
 from swarmot.allocation.dynamic import DynamicAllocator
 from swarmot.allocation.exact import solve_assignment, solve_highs
-from swarmot.allocation.fast import DEFAULT_ETA, FastADMM
+from swarmot.allocation.fast import DEFAULT_ETA, FastADMM, check_due
 from swarmot.allocation.greedy import greedy_routes
 from swarmot.allocation.prices import DenseCertifier
 from swarmot.allocation.problem import BoolArray, Problem, make_problem
@@ -98,9 +98,10 @@ def solve(
         while iterations < max_iterations:
             fast_state = solver.step(fast_state)
             iterations += 1
-            fast_cert = solver.certify(fast_state, tol)
-            if fast_cert.certified:
-                break
+            if check_due(iterations):
+                fast_cert = solver.certify(fast_state, tol)
+                if fast_cert.certified:
+                    break
         if fast_cert is None or not fast_cert.certified:
             fast_cert = solver.certify(fast_state, tol, always_bound=True)
         return _result(problem, fast_cert.matrix, iterations, fast_cert.certified, fast_cert.gap,

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
 from swarmot.allocation.certificate import Certificate, certify, default_tolerance
-from swarmot.allocation.fast import DEFAULT_ETA, FastADMM, FastState
+from swarmot.allocation.fast import DEFAULT_ETA, FastADMM, FastState, check_due
 from swarmot.allocation.prices import DenseCertifier
 from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
 
@@ -160,7 +160,11 @@ class DynamicAllocator:
         return self._certificate
 
     def step(self) -> Certificate:
-        """One ADMM round and a fresh certificate; free once certified and unchanged."""
+        """One ADMM round and the latest certificate; free once certified and unchanged.
+
+        The fast method checks on the rounds `check_due` names; between checks the
+        certificate (and `assignment()`) is the previous round's.
+        """
         if self.converged:
             assert self._certificate is not None
             return self._certificate
@@ -169,7 +173,8 @@ class DynamicAllocator:
             solver = self._solver()
             assert self._fast_state is not None
             self._fast_state = solver.step(self._fast_state)
-            self._certificate = solver.certify(self._fast_state, self._tolerance(problem))
+            if check_due(self.iterations_since_change + 1):
+                self._certificate = solver.certify(self._fast_state, self._tolerance(problem))
         else:
             self._state = admm_step(problem, self._state, self.eta)
             if problem.is_one_to_one:
@@ -181,6 +186,7 @@ class DynamicAllocator:
                 self._certificate = certify(problem, self._state.plan, self._state.alpha, self.tolerance)
         self.iterations += 1
         self.iterations_since_change += 1
+        assert self._certificate is not None  # the first round after any change is checked
         return self._certificate
 
     def run(self, max_iterations: int = 10_000) -> bool:

@@ -18,7 +18,8 @@ column, edge (i, j) averages the two proposals and moves its multiplier. What ch
    relax * proposal + (1 - relax) * plan, relax = 1.6; elementwise, so still per edge.
 5. Early stop by certificate (`prices.py`): the round's assignment (rounded from the plan,
    or each drone's best waypoint at the waypoints' prices) is proven optimal over the full
-   network by node prices, usually on the round it first appears.
+   network by node prices, usually on the round it first appears. Checked after each of the
+   first rounds, then every other round (`check_due`).
 
 Per-node and vectorised forms run the same row-wise code on the same padded rows, so they are
 bit-identical (tested). Bounds other than one-to-one keep working: no pruning unless it is
@@ -42,6 +43,20 @@ from swarmot.allocation.pruning import EdgeLayout, kept_edges
 
 DEFAULT_ETA = 0.1
 RELAXATION = 1.6
+ALWAYS_CHECKED = 3  # rounds after a start or change that each end with a certificate check
+CHECK_EVERY = 2  # after those, every other round
+
+
+def check_due(rounds: int) -> bool:
+    """Whether round number `rounds` (counted from the start or last change) is checked.
+
+    A check costs about what a round costs. Most solves are certified within their first
+    rounds, which are all checked; a solve that is not takes dozens, and checking every
+    other round then saves a third of its time for at most one extra round. The schedule
+    counts rounds, never time, so every drone replaying the same reports stops on the same
+    round with the same assignment.
+    """
+    return rounds <= ALWAYS_CHECKED or rounds % CHECK_EVERY == 0
 
 
 @dataclass

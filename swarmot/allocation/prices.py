@@ -232,22 +232,24 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
     ii, kk = np.nonzero(layout.drone_mask & (plan >= 0.5))
     jj = layout.cols[ii, kk]
     order = np.lexsort((jj, ii, -plan[ii, kk]))
-    choice = np.full(n, -1)
-    taken = np.zeros(m, dtype=bool)
     open_row = problem.row_bounds[:, 1] >= 1
-    for e in order:
-        i, j = ii[e], jj[e]
-        if choice[i] < 0 and open_row[i] and not taken[j]:
-            choice[i], taken[j] = j, True
-    short = np.flatnonzero((choice < 0) & (problem.row_bounds[:, 0] >= 1))
-    if short.size:
+    required = problem.row_bounds[:, 0] >= 1
+    # At most two entries per row and column reach 1/2: a short loop over Python ints.
+    picked: list[int] = [-1] * n
+    holder: dict[int, int] = {}
+    is_open = open_row.tolist()
+    for i, j in zip(ii[order].tolist(), jj[order].tolist()):
+        if picked[i] < 0 and is_open[i] and j not in holder:
+            picked[i], holder[j] = j, i
+    short = [i for i in np.flatnonzero(required).tolist() if picked[i] < 0]
+    if short:
         support = _Support(layout, plan, open_row)
-        holder = {int(j): int(i) for i, j in enumerate(choice) if j >= 0}
         for i in short:
-            _augment(int(i), choice, holder, support)
-        taken[:] = False
-        taken[choice[choice >= 0]] = True
-    for i in np.flatnonzero((choice < 0) & (problem.row_bounds[:, 0] >= 1)):
+            _augment(i, picked, holder, support)
+    choice = np.array(picked)
+    taken = np.zeros(m, dtype=bool)
+    taken[choice[choice >= 0]] = True
+    for i in np.flatnonzero((choice < 0) & required):
         free = layout.drone_mask[i] & ~taken[layout.cols[i]]
         if not free.any():
             return assignment_of(round_plan(problem, layout.dense(plan)))
@@ -259,25 +261,26 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
 class _Support:
     """A drone's waypoints with weight in its plan row, largest first (ties: lower id).
 
-    One vectorised sort orders every row; a row becomes a Python list only when an augmenting
-    search reaches that drone.
+    The plan's support is sparse (a few entries per drone), so one sort of its entries orders
+    every row; a row becomes a Python list only when an augmenting search reaches that drone.
     """
 
     def __init__(self, layout: EdgeLayout, plan: FloatArray, open_row: np.ndarray) -> None:
-        weighted = layout.drone_mask & (plan > 1e-6) & open_row[:, None]
-        key = np.where(weighted, -plan, np.inf)
-        self._order = np.take_along_axis(layout.cols, np.lexsort((layout.cols, key), axis=-1), axis=1)
-        self._count = weighted.sum(axis=1)
+        ii, kk = np.nonzero(layout.drone_mask & (plan > 1e-6) & open_row[:, None])
+        jj = layout.cols[ii, kk]
+        order = np.lexsort((jj, -plan[ii, kk], ii))
+        self._cols = jj[order]
+        self._bounds = np.searchsorted(ii[order], np.arange(plan.shape[0] + 1))
         self._rows: dict[int, list[int]] = {}
 
     def __getitem__(self, drone: int) -> list[int]:
         row = self._rows.get(drone)
         if row is None:
-            row = self._rows[drone] = self._order[drone, : self._count[drone]].tolist()
+            row = self._rows[drone] = self._cols[self._bounds[drone]: self._bounds[drone + 1]].tolist()
         return row
 
 
-def _augment(start: int, choice: np.ndarray, holder: dict[int, int], support: "_Support") -> bool:
+def _augment(start: int, choice: list[int], holder: dict[int, int], support: "_Support") -> bool:
     """Give drone `start` a waypoint by an augmenting path over supported edges (BFS).
 
     With tied optima the plan can settle on a convex combination of optimal assignments (e.g.
@@ -297,7 +300,7 @@ def _augment(start: int, choice: np.ndarray, holder: dict[int, int], support: "_
             if owner is None:  # free: shift every drone on the path one step along it
                 while True:
                     d = reached_from[waypoint]
-                    previous = int(choice[d])
+                    previous = choice[d]
                     choice[d], holder[waypoint] = waypoint, d
                     if d == start:
                         return True

@@ -82,11 +82,19 @@ def _simplex_shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> F
 
     Sorted descending, u_1 >= u_2 >= ...; the k-th entry is positive after the shift exactly
     while u_k > (u_1 + ... + u_k - target) / k, a condition that holds for a prefix of k.
-    Entries off the mask are filled below max(v) - 1 <= tau, so they never count.
+    Since tau >= max(v) - 1, only entries above that can be in the prefix: the rows are cut
+    to the widest such count before sorting (usually a handful of a row's entries). The
+    prefix and its running sum are the same whatever the cut, so a row alone and a row in a
+    batch still give the same bits. Entries off the mask are filled below max(v) - 1, so
+    they never count.
     """
     top = np.max(np.where(mask, values, -np.inf), axis=1)
     top = np.where(np.isfinite(top), top, 0.0)
     filled = np.where(mask, values, (top - 2.0)[:, None])
+    width = int(np.max(np.sum(filled > (top - 1.0)[:, None], axis=1), initial=1))
+    if width < filled.shape[1]:
+        # The `width` largest per row (their order is set by the sort below).
+        filled = -np.partition(-filled, width - 1, axis=1)[:, :width]
     ordered = -np.sort(-filled, axis=1)
     running = np.cumsum(ordered.T, axis=0).T
     ranks = np.arange(1, ordered.shape[1] + 1)

@@ -15,6 +15,9 @@ Flight, for one drone (paper Alg. 2, our reading in DESIGN.md §3):
   the best rounding so far). Nothing left for this drone: return to launch.
 - flying: a lost reservation (a lower id claimed the same waypoint, or it got visited) sends
   the drone back to deciding.
+- arriving: inside the acceptance radius, the dwell starts once the vehicle has slowed to
+  `settle_speed_m_s` (a reading taken while still braking through the waypoint is not a
+  reading at it), or after `settle_timeout_s` inside the radius if it never does (wind).
 - dwelling: hover `dwell_s`, then report ARRIVED with the last sensor reading taken during the
   dwell, or explicitly no reading if none came within `reading_timeout_s`.
 - battery: at or below the dropout threshold, or when the next hop plus the way home would end
@@ -78,6 +81,7 @@ class Telemetry:
     battery_percent: float | None
     healthy: bool
     home: GeoPoint | None
+    ground_speed_m_s: float | None = None  # None: the autopilot sends no velocity
 
 
 @dataclass(frozen=True)
@@ -159,6 +163,8 @@ class CoreSettings:
     cruise_speed_m_s: float = 5.0
     acceptance_radius_m: float = 2.0
     dwell_s: float = 2.0
+    settle_speed_m_s: float = 0.5
+    settle_timeout_s: float = 3.0
     reading_timeout_s: float = 3.0
     decide_timeout_s: float = 2.0
     dropout_percent: float = 25.0
@@ -219,6 +225,7 @@ class CompanionCore:
         self._pending: VehicleCommand | None = None  # one command at a time
         self._retry_at = -math.inf
         self._dwell_start: float | None = None
+        self._inside_since: float | None = None  # when the vehicle entered the target's radius
         self._dwell_reading: float | None = None
         self._deciding_since: float | None = None
         self._battery = _Battery()
@@ -377,8 +384,8 @@ class CompanionCore:
             out += self._decide(now)
         elif phase is Phase.FLYING:
             out += self._check_battery(now)
-            if self.phase is Phase.FLYING and self._at_target(t):
-                self._dwell_start, self._dwell_reading = now, None
+            if self.phase is Phase.FLYING and self._settled_at_target(t, now):
+                self._dwell_start, self._dwell_reading, self._inside_since = now, None, None
                 out += self._set_phase(Phase.DWELLING, now)
         elif phase is Phase.DWELLING:
             out += self._dwell(now)
@@ -556,6 +563,15 @@ class CompanionCore:
         swapped_needed = status is not None and not status.active and status.cause == DropCause.LOW_BATTERY
         need = self.settings.rejoin_percent if swapped_needed else self.settings.dropout_percent
         return t.battery_percent > need
+
+    def _settled_at_target(self, t: Telemetry, now: float) -> bool:
+        if not self._at_target(t):
+            self._inside_since = None
+            return False
+        if self._inside_since is None:
+            self._inside_since = now
+        slow = t.ground_speed_m_s is None or t.ground_speed_m_s <= self.settings.settle_speed_m_s
+        return slow or now - self._inside_since >= self.settings.settle_timeout_s
 
     def _at_target(self, t: Telemetry) -> bool:
         if self.target is None:

@@ -40,6 +40,7 @@ class _Latest:
     battery: float | None = None
     healthy: bool = False
     home: GeoPoint | None = None
+    ground_speed: float | None = None
     updated: float = -math.inf
 
 
@@ -79,7 +80,7 @@ class MavsdkVehicle:
         self._telemetry = TelemetryAsync(system)
         loop = asyncio.get_running_loop()
         for pump in (self._pump_position, self._pump_in_air, self._pump_armed, self._pump_battery,
-                     self._pump_health, self._pump_home):
+                     self._pump_health, self._pump_home, self._pump_velocity):
             self._tasks.append(loop.create_task(self._forever(pump)))
 
     async def close(self) -> None:
@@ -95,7 +96,7 @@ class MavsdkVehicle:
         if not math.isfinite(s.lat):
             return None
         return Telemetry(s.lat, s.lon, s.alt_amsl, s.relative_alt, s.in_air, s.armed, s.battery,
-                         s.healthy, s.home), s.updated
+                         s.healthy, s.home, s.ground_speed), s.updated
 
     async def execute(self, command: VehicleCommand) -> CommandDone:
         try:
@@ -159,6 +160,11 @@ class MavsdkVehicle:
             s.lat, s.lon, s.alt_amsl, s.relative_alt = (
                 p.latitude_deg, p.longitude_deg, p.absolute_altitude_m, p.relative_altitude_m)
             self._touch()
+
+    async def _pump_velocity(self) -> None:
+        async for v in self._telemetry.subscribe_velocity_ned():
+            speed = math.hypot(v.north_m_s, v.east_m_s)
+            self._latest.ground_speed = speed if math.isfinite(speed) else None
 
     async def _pump_in_air(self) -> None:
         async for v in self._telemetry.subscribe_in_air():

@@ -28,9 +28,9 @@ def make_core(drone=1, first_hop=1, **settings) -> CompanionCore:
     return CompanionCore(drone, node, planner, FRAME, first_hop, CoreSettings(**{**base, **settings}))
 
 
-def at(east, north, *, alt=10.0, in_air=True, armed=True, battery=90.0) -> Telemetry:
+def at(east, north, *, alt=10.0, in_air=True, armed=True, battery=90.0, speed=None) -> Telemetry:
     g = FRAME.to_geo(east, north, alt)
-    return Telemetry(g.lat, g.lon, g.alt, alt, in_air, armed, battery, True, HOME)
+    return Telemetry(g.lat, g.lon, g.alt, alt, in_air, armed, battery, True, HOME, speed)
 
 
 def commands(actions) -> list:
@@ -88,6 +88,29 @@ def test_takeoff_then_fixed_first_hop_then_allocated_hops():
     goto = [c for c in commands(a) if isinstance(c, Goto)]
     assert core.phase is Phase.FLYING and goto and goto[0].waypoint == 4  # nearest from (0, 50)
     assert any(isinstance(x, Broadcast) for x in a)
+
+
+def test_dwell_starts_only_once_the_vehicle_has_slowed_at_the_waypoint():
+    core = make_core(settle_speed_m_s=0.5, settle_timeout_s=3.0)
+    now = fly_to_first_hop(core)
+    core.on_telemetry(at(0, 49, speed=6.0), now + 1)  # braking through the acceptance radius
+    assert core.phase is Phase.FLYING
+    core.on_telemetry(at(0, 50.2, speed=1.2), now + 1.2)
+    assert core.phase is Phase.FLYING
+    core.on_telemetry(at(0, 50, speed=0.1), now + 1.4)
+    assert core.phase is Phase.DWELLING
+
+
+def test_a_vehicle_that_never_settles_still_dwells_after_the_settle_timeout():
+    core = make_core(settle_speed_m_s=0.5, settle_timeout_s=3.0)
+    now = fly_to_first_hop(core)
+    core.on_telemetry(at(0, 49, speed=2.0), now + 1)
+    core.on_telemetry(at(0, 60, speed=2.0), now + 2)  # blown out of the radius: the clock restarts
+    core.on_telemetry(at(0, 49.5, speed=2.0), now + 3)
+    core.on_telemetry(at(0, 50.5, speed=2.0), now + 5.9)
+    assert core.phase is Phase.FLYING
+    core.on_telemetry(at(0, 50.5, speed=2.0), now + 6.0)
+    assert core.phase is Phase.DWELLING
 
 
 def test_no_reading_is_reported_as_such_never_invented():
