@@ -246,10 +246,11 @@ def main(argv: list[str] | None = None) -> int:
     print("medians over instances; 'cert' = certified, 'opt' = value equals the LSA optimum;")
     print("warm = rounds to re-certify after one event (visit / change / leave; '!' = a non-optimal result);")
     print(f"paper ADMM: eta = 10, cap {args.admm_cap} iterations, warm shown for 'visit' only.")
-    print("ms/it: one round while solving (step + certificate check, from cold until certified; the")
-    print("paper ADMM at 100x1000 over its first 20 rounds; auction: per round of its run), setup")
-    print("excluded (pruning, tables: the 'setup' column, once per network); cold ms and warm ms are")
-    print("wall time including setup (warm: the rebuild after the change). 2 workers share 2 cores.")
+    print("ms/it: one round of the cold solve, its certificate checks included (fast ADMM: checked on")
+    print("its schedule, every round at first, then every other; the paper ADMM at 100x1000 over its")
+    print("first 20 rounds; auction: per round of its run), setup excluded (pruning, tables: the")
+    print("'setup' column, once per network); cold ms and warm ms are wall time including setup")
+    print(f"(warm: the rebuild after the change). {args.workers} worker(s) on this machine's cores.")
     header = (f"{'size':>9} {'method':<12} {'cold it':>7} {'max':>6} {'cert':>7} {'opt':>7} {'ms/it':>6} "
               f"{'setup':>6} {'cold ms':>8} | {'visit':>6} {'change':>6} {'leave':>6} {'warm ms':>7} "
               f"{'warm ok':>7}")

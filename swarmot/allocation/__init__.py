@@ -46,7 +46,9 @@ class AllocationResult:
     """An allocation: `assignment[i]` is drone i's waypoint (-1: none), `matrix` the full 0/1 plan.
 
     For ADMM, `converged` means certified (gap <= tolerance, see `certificate.py`); the exact
-    methods are converged by construction, with `iterations` 0 and gap 0.
+    methods are converged by construction, with `iterations` 0 and gap 0. `seconds` runs
+    from the validated problem to the final assignment (setup included); turning the
+    solver's own tables into these dense matrices afterwards is not counted.
     """
 
     assignment: np.ndarray
@@ -104,13 +106,14 @@ def solve(
                     break
         if fast_cert is None or not fast_cert.certified:
             fast_cert = solver.certify(fast_state, tol, always_bound=True)
+        seconds = time.perf_counter() - started
         return _result(problem, fast_cert.matrix, iterations, fast_cert.certified, fast_cert.gap,
-                       fast_cert.bound, method, started, solver.layout.dense(fast_state.plan), setup)
+                       fast_cert.bound, method, seconds, solver.layout.dense(fast_state.plan), setup)
     if method == "auction":
         auction = solve_auction(problem, tol, max_rounds=max_iterations)
         c = auction.certificate
         return _result(problem, c.matrix, auction.rounds, c.certified, c.gap, c.bound, method,
-                       started, None, auction.setup_seconds)
+                       time.perf_counter() - started, None, auction.setup_seconds)
     if method == "admm":
         state = ADMMState.zeros(problem.shape)
         cert: Certificate | None = None
@@ -130,19 +133,19 @@ def solve(
         if not cert.certified:
             cert = certify(problem, state.plan, state.alpha, tol)
         return _result(problem, cert.matrix, iterations, cert.certified, cert.gap, cert.bound,
-                       method, started, state.plan, setup)
+                       method, time.perf_counter() - started, state.plan, setup)
     matrix = solve_assignment(problem) if method == "assignment" else solve_highs(problem)
-    value = problem.value(matrix)
-    return _result(problem, matrix, 0, True, 0.0, value, method, started, None)
+    seconds = time.perf_counter() - started
+    return _result(problem, matrix, 0, True, 0.0, problem.value(matrix), method, seconds, None)
 
 
 def _result(
     problem: Problem, matrix: BoolArray, iterations: int, converged: bool, gap: float,
-    bound: float, method: str, started: float, plan: np.ndarray | None, setup: float = 0.0,
+    bound: float, method: str, seconds: float, plan: np.ndarray | None, setup: float = 0.0,
 ) -> AllocationResult:
     assignment = np.where(matrix.any(axis=1), np.argmax(matrix, axis=1), -1)
     return AllocationResult(
         assignment=assignment, matrix=matrix, value=problem.value(matrix), iterations=iterations,
         converged=converged, gap=gap, bound=bound, method=method,
-        seconds=time.perf_counter() - started, plan=plan, setup_seconds=setup,
+        seconds=seconds, plan=plan, setup_seconds=setup,
     )

@@ -38,7 +38,7 @@ from swarmot.allocation.prices import (
     PriceCertifier, greedy_assignment, round_assignment, waypoint_prices,
 )
 from swarmot.allocation.problem import FloatArray, Problem
-from swarmot.allocation.projection import project_capped_simplex, segment_sums
+from swarmot.allocation.projection import project_capped_simplex, row_sums, segment_sums, simplex_shifts
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 
 DEFAULT_ETA = 0.1
@@ -112,12 +112,47 @@ class FastADMM:
     def step(self, state: FastState) -> FastState:
         """One synchronous round, vectorised over all nodes."""
         layout, eta = self.layout, self.eta
-        rows, cols = self.problem.row_bounds, self.problem.col_bounds
-        plan_d = project_capped_simplex(
-            state.plan + (self.gamma - state.alpha) / eta, layout.drone_mask, rows[:, 0], rows[:, 1])
-        plan_s = self._waypoint_side(state.plan + (self.delta + state.alpha) / eta)
+        rows = self.problem.row_bounds
+        target_d = state.plan + (self.gamma - state.alpha) / eta
+        target_s = state.plan + (self.delta + state.alpha) / eta
+        if self.problem.is_one_to_one:
+            plan_d, plan_s = self._both_sides_one_to_one(target_d, target_s)
+        else:
+            plan_d = project_capped_simplex(target_d, layout.drone_mask, rows[:, 0], rows[:, 1])
+            plan_s = self._waypoint_side(target_s)
         plan, alpha = relaxed_edge_update(plan_d, plan_s, state.plan, state.alpha, eta, self.relaxation)
         return FastState(plan, alpha)
+
+    def _both_sides_one_to_one(self, target_d: FloatArray, target_s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Both sides' projections when every bound is at most one (the everyday case).
+
+        Every violated row is then a simplex projection, so the drones' rows and the
+        contested waypoints' rows go through one batched shift: the same row-wise
+        arithmetic as two calls (`project_capped_simplex`, per node), at half the calls.
+        """
+        layout = self.layout
+        rows, cols = self.problem.row_bounds, self.problem.col_bounds
+        mask_d = layout.drone_mask
+        clipped_d = np.where(mask_d, np.clip(target_d, 0.0, 1.0), 0.0)
+        totals_d = row_sums(clipped_d)
+        todo_d = np.flatnonzero((totals_d > rows[:, 1]) | (totals_d < rows[:, 0]))
+        clipped_s = np.where(mask_d, np.clip(target_s, 0.0, 1.0), 0.0)
+        totals_s = np.zeros(self.problem.shape[1])
+        totals_s[layout.segment_waypoints] = segment_sums(
+            clipped_s.ravel()[layout.by_waypoint], layout.segment_starts)
+        todo_s = np.flatnonzero((totals_s > cols[:, 1]) | (totals_s < cols[:, 0]))
+        slots = layout.slots[todo_s]
+        values_s = np.append(target_s.ravel(), 0.0)[slots]
+        mask_s = layout.waypoint_mask[todo_s]
+        aim_d = np.where(totals_d[todo_d] > rows[todo_d, 1], rows[todo_d, 1], rows[todo_d, 0])
+        aim_s = np.where(totals_s[todo_s] > cols[todo_s, 1], cols[todo_s, 1], cols[todo_s, 0])
+        tau_d, tau_s = simplex_shifts((target_d[todo_d], mask_d[todo_d], aim_d), (values_s, mask_s, aim_s))
+        plan_d = clipped_d
+        plan_d[todo_d] = np.where(mask_d[todo_d], np.clip(target_d[todo_d] - tau_d[:, None], 0.0, 1.0), 0.0)
+        projected = np.where(mask_s, np.clip(values_s - tau_s[:, None], 0.0, 1.0), 0.0)
+        flat = clipped_s.ravel()
+        flat[slots[mask_s]] = projected[mask_s]
+        return plan_d, flat.reshape(clipped_s.shape)
 
     def _waypoint_side(self, target: FloatArray) -> FloatArray:
         """Every waypoint's projection (eq. 6), given the targets in drone-major order.
@@ -191,7 +226,7 @@ class FastADMM:
             rows = np.arange(problem.shape[0])
             choice = layout.cols[rows, best_slot]
             valid = np.all(np.isfinite(surplus[rows, best_slot])) and np.all(problem.row_bounds[:, 1] >= 1)
-            if valid and np.unique(choice).size == choice.size:
+            if valid and not np.array_equal(choice, assignment) and np.unique(choice).size == choice.size:
                 other = self.certifier.certify(choice, prices, tolerance)
                 if other.certified:
                     return other

@@ -108,7 +108,7 @@ class PriceCertifier:
             layout.cols[rows, own_slot] == assignment)
         held = np.zeros(m, dtype=bool)
         held[assignment[on_kept]] = True
-        relax = _Relaxation(self, assignment, on_kept, own_slot)
+        relax = _Relaxation(self, assignment, on_kept, own_slot, held, base)
         w, settled = relax.run(np.where(held, np.inf, base), passes)
         # A waypoint whose holder has no alternative at all may charge any finite price.
         w = np.where(np.isinf(w) & held, np.where(np.isfinite(base), base, 0.0), w)
@@ -167,10 +167,16 @@ class PriceCertifier:
 class _Relaxation:
     """Price passes for one assignment: each holder lowers its waypoint's price until it is
     happy there (its own surplus at least every alternative's). One pass is one exchange of
-    prices between neighbours: Bellman-Ford on the assignment's optimality conditions."""
+    prices between neighbours: Bellman-Ford on the assignment's optimality conditions.
+
+    Only the held waypoints' prices move (the rest stay at `base`), so each drone's best
+    alternative among the others is computed once, and a pass touches only the kept edges
+    that lead to held waypoints: a few per drone instead of the whole row. The maxima are
+    exact, so this is the same pass, just cheaper.
+    """
 
     def __init__(self, certifier: PriceCertifier, assignment: np.ndarray, on_kept: BoolArray,
-                 own_slot: np.ndarray) -> None:
+                 own_slot: np.ndarray, held: BoolArray, base: FloatArray) -> None:
         problem, layout = certifier.problem, certifier.layout
         n = problem.shape[0]
         self.certifier = certifier
@@ -182,15 +188,29 @@ class _Relaxation:
         everyone = mine.size == n
         others = (certifier.kept_or_never if everyone else certifier.kept_or_never[mine]).copy()
         others[np.arange(mine.size), slot] = -np.inf  # a drone's alternatives exclude its own
-        self.others = others
-        self.cols = layout.cols if everyone else layout.cols[mine]
+        cols = layout.cols if everyone else layout.cols[mine]
+        to_held = held[cols] & np.isfinite(others)
+        with np.errstate(invalid="ignore"):  # -inf - inf on waypoints priced out of reach
+            fixed = np.where(held[cols] | ~np.isfinite(others), -np.inf, others - base[cols])
+        self.fixed_best = np.max(fixed, axis=1, initial=-np.inf)
+        # The edges to held waypoints, packed into rows of the widest count (padding: -inf).
+        ii, kk = np.nonzero(to_held)
+        counts = np.bincount(ii, minlength=mine.size)
+        width = int(counts.max(initial=0))
+        rank = np.arange(ii.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        self.held_utility = np.full((mine.size, width), -np.inf)
+        self.held_cols = np.zeros((mine.size, width), dtype=np.intp)
+        self.held_utility[ii, rank] = others[ii, kk]
+        self.held_cols[ii, rank] = cols[ii, kk]
         self.own_waypoint = assignment[mine]
 
     def run(self, w: FloatArray, passes: int) -> tuple[FloatArray, bool]:
-        """Relax `w` in place for up to `passes`; True if it settled (a fixed point)."""
+        """Relax `w` (equal to `base` off the held waypoints) in place for up to `passes`;
+        True if it settled (a fixed point)."""
         certifier = self.certifier
         for _ in range(passes):
-            alternative = np.max(self.others - w[self.cols], axis=1, initial=-np.inf)
+            alternative = np.maximum(
+                self.fixed_best, np.max(self.held_utility - w[self.held_cols], axis=1, initial=-np.inf))
             # A dropped edge is worth at most its utility less the lowest price anywhere.
             lowest = float(np.min(np.where(certifier.capacity, w, np.inf), initial=np.inf))
             if np.isfinite(lowest):
@@ -262,22 +282,18 @@ class _Support:
     """A drone's waypoints with weight in its plan row, largest first (ties: lower id).
 
     The plan's support is sparse (a few entries per drone), so one sort of its entries orders
-    every row; a row becomes a Python list only when an augmenting search reaches that drone.
+    every row, kept as one Python list that the augmenting searches slice.
     """
 
     def __init__(self, layout: EdgeLayout, plan: FloatArray, open_row: np.ndarray) -> None:
         ii, kk = np.nonzero(layout.drone_mask & (plan > 1e-6) & open_row[:, None])
         jj = layout.cols[ii, kk]
         order = np.lexsort((jj, -plan[ii, kk], ii))
-        self._cols = jj[order]
-        self._bounds = np.searchsorted(ii[order], np.arange(plan.shape[0] + 1))
-        self._rows: dict[int, list[int]] = {}
+        self._cols: list[int] = jj[order].tolist()
+        self._bounds: list[int] = np.searchsorted(ii[order], np.arange(plan.shape[0] + 1)).tolist()
 
     def __getitem__(self, drone: int) -> list[int]:
-        row = self._rows.get(drone)
-        if row is None:
-            row = self._rows[drone] = self._cols[self._bounds[drone]: self._bounds[drone + 1]].tolist()
-        return row
+        return self._cols[self._bounds[drone]: self._bounds[drone + 1]]
 
 
 def _augment(start: int, choice: list[int], holder: dict[int, int], support: "_Support") -> bool:
@@ -288,6 +304,11 @@ def _augment(start: int, choice: list[int], holder: dict[int, int], support: "_S
     edge may be a bad one. Every edge in the plan's support is tight, so re-seating drones
     along supported edges keeps the assignment inside the optimal face.
     """
+    row = support[start]
+    for waypoint in row:  # most often a supported waypoint is still free: no search needed
+        if waypoint not in holder:
+            choice[start], holder[waypoint] = waypoint, start
+            return True
     reached_from: dict[int, int] = {}
     queue = deque([start])
     while queue:

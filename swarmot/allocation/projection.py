@@ -44,8 +44,12 @@ def project_capped_simplex(
     if todo.size == 0:
         return clipped
     target = np.where(over[todo], upper[todo], lower[todo])
-    result = clipped.copy()
     small = target <= 1.0
+    if todo.size == len(values) and small.all():
+        # Every row is a simplex projection (one-to-one bounds, most rounds): no row picking.
+        tau = _simplex_shift(values, mask, target)
+        return np.where(mask, np.clip(values - tau[:, None], 0.0, 1.0), 0.0)
+    result = clipped.copy()
     for rows, shift in ((todo[small], _simplex_shift), (todo[~small], _shift)):
         if rows.size:
             tau = shift(values[rows], mask[rows], target[small] if shift is _simplex_shift
@@ -75,6 +79,30 @@ def segment_sums(values: FloatArray, starts: np.ndarray) -> FloatArray:
     if values.size == 0:
         return np.zeros(len(starts))
     return np.add.reduceat(values, starts)
+
+
+def simplex_shifts(*batches: tuple[FloatArray, BoolArray, FloatArray]) -> list[FloatArray]:
+    """`_simplex_shift` for several (values, mask, target <= 1) batches of any widths, in one
+    call: the rows are padded with masked-off entries, which never count, so every row gets
+    the bits it would get alone."""
+    width = max(values.shape[1] for values, _, _ in batches)
+    if width == 0:
+        return [np.zeros(len(values)) for values, _, _ in batches]
+
+    total = sum(len(values) for values, _, _ in batches)
+    values = np.zeros((total, width))
+    mask = np.zeros((total, width), dtype=bool)
+    at = 0
+    for v, m, _ in batches:
+        values[at: at + len(v), : v.shape[1]] = v
+        mask[at: at + len(v), : v.shape[1]] = m
+        at += len(v)
+    tau = _simplex_shift(values, mask, np.concatenate([t for _, _, t in batches]))
+    out, at = [], 0
+    for v, _, _ in batches:
+        out.append(tau[at: at + len(v)])
+        at += len(v)
+    return out
 
 
 def _simplex_shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArray:

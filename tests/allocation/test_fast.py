@@ -142,6 +142,18 @@ def test_per_node_form_is_bit_identical_to_vectorised(seed, eta, general):
         assert np.array_equal(a.plan, b.plan) and np.array_equal(a.alpha, b.alpha)
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_per_node_form_is_bit_identical_at_scale(seed):
+    """Wide rows, where the batched shift cuts rows before sorting and pads the waypoints'."""
+    rng = np.random.default_rng(seed)
+    gamma, delta = rng.uniform(1, 10, (40, 400)), rng.integers(1, 4, (40, 400)).astype(float)
+    solver = FastADMM(make_problem(gamma, delta))
+    a = b = solver.initial_state()
+    for _ in range(15):
+        a, b = solver.step(a), solver.step_per_node(b)
+        assert np.array_equal(a.plan, b.plan) and np.array_equal(a.alpha, b.alpha)
+
+
 # General (non one-to-one) bounds against HiGHS: test_admm.py, for both methods.
 
 
