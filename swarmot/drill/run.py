@@ -27,6 +27,7 @@ from swarmot.drill.scenarios import (
     After, AllJoined, AllVisited, Arrivals, Control, InPhase, KillCompanion, LandedDisarmed, Scenario,
     StartAttacker, StartCompanion, Step, StopAttacker,
 )
+from swarmot.jsonl import last_jsonl, read_jsonl
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
 
 BASE_PORT = 14540
@@ -62,41 +63,6 @@ def fast_mission(mission: Mission, settings: DrillSettings, out: Path) -> Path:
     path = out / "mission.toml"
     path.write_text(mission_toml(fast, base_dir=out))
     return path
-
-
-def read_jsonl(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    out = []
-    with open(path, encoding="utf-8", errors="replace") as f:
-        for line in f:
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a torn last line
-            if isinstance(rec, dict):
-                out.append(rec)
-    return out
-
-
-def last_jsonl(path: Path) -> dict | None:
-    """The last complete record of a JSONL file (reads only its tail)."""
-    try:
-        with open(path, "rb") as f:
-            f.seek(0, os.SEEK_END)
-            size = f.tell()
-            f.seek(max(size - 4096, 0))
-            lines = f.read().splitlines()
-    except OSError:
-        return None
-    for line in reversed(lines):
-        try:
-            rec = json.loads(line)
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            continue
-        if isinstance(rec, dict):
-            return rec
-    return None
 
 
 class Proc:

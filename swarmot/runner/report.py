@@ -17,10 +17,8 @@ touch-down. Visit and chemical-find times are seconds since mission start.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from sitl.truth import flown_distance
@@ -79,26 +77,6 @@ class StrategyRun:
 
 
 # --------------------------------------------------------------------------- companion logs
-
-
-def read_jsonl(path: str | Path) -> list[dict]:
-    """Objects of a JSON-lines file; torn or non-object lines are skipped, a missing file is []."""
-    out = []
-    try:
-        with open(path, encoding="utf-8", errors="replace") as f:
-            for line in f:
-                line = line.strip()
-                if not line:
-                    continue
-                try:
-                    obj = json.loads(line)
-                except json.JSONDecodeError:
-                    continue
-                if isinstance(obj, dict):
-                    out.append(obj)
-    except OSError:
-        return []
-    return out
 
 
 def _int(value: Any) -> int | None:

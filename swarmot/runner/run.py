@@ -32,6 +32,7 @@ from sitl.truth import load as load_truth
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.summary import waypoints_in_sources
 from swarmot.runner.faults import Fault, FaultSchedule
+from swarmot.jsonl import read_jsonl
 from swarmot.runner import report
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
@@ -550,7 +551,7 @@ class StrategyFlight:
             truth = self.dir / "truth" / f"vehicle_{drone}.jsonl"
             d.truth = load_truth(truth) if truth.exists() else []
             log = self.dir / "logs" / f"companion_{drone}.jsonl"
-            d.log_events = report.read_jsonl(log)
+            d.log_events = read_jsonl(log)
             child = self.companions.get(drone)
             d.exit_code = None if child is None else child.returncode
             if child is not None and d.exit_code not in (0, None) and not d.stderr_tail:

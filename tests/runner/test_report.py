@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from swarmot.jsonl import read_jsonl
 from swarmot.mission import load_mission
 from swarmot.runner import report
 from swarmot.runner.report import DroneRun, StrategyRun, Visit
@@ -87,8 +88,8 @@ def test_visits_from_companion_log_use_raw_fixed_point_readings():
 def test_read_jsonl_skips_torn_lines(tmp_path):
     path = tmp_path / "log.jsonl"
     path.write_text('{"t": 1, "kind": "a"}\n[1, 2]\nnot json\n{"t": 2, "kind": "b"}\n{"t": 3, "ki')
-    assert [e["kind"] for e in report.read_jsonl(path)] == ["a", "b"]
-    assert report.read_jsonl(tmp_path / "missing.jsonl") == []
+    assert [e["kind"] for e in read_jsonl(path)] == ["a", "b"]
+    assert read_jsonl(tmp_path / "missing.jsonl") == []
 
 
 def test_merge_visits_keeps_earliest_time_and_real_reading():
