@@ -23,7 +23,7 @@ from swarmot.allocation.auction import solve_auction
 from swarmot.allocation.certificate import Certificate, certify, default_tolerance
 from swarmot.allocation.dynamic import DynamicAllocator
 from swarmot.allocation.exact import solve_assignment, solve_highs
-from swarmot.allocation.fast import DEFAULT_ETA, FastADMM, check_due
+from swarmot.allocation.fast import DEFAULT_ETA, run_fast
 from swarmot.allocation.greedy import greedy_routes
 from swarmot.allocation.prices import DenseCertifier
 from swarmot.allocation.problem import BoolArray, Problem, make_problem
@@ -92,23 +92,10 @@ def solve(
     started = time.perf_counter()
     tol = default_tolerance(problem) if tolerance is None else float(tolerance)
     if method == "fast":
-        solver = FastADMM(problem, float(eta))
-        setup = time.perf_counter() - started
-        fast_state = solver.initial_state()
-        fast_cert: Certificate | None = None
-        iterations = 0
-        while iterations < max_iterations:
-            fast_state = solver.step(fast_state)
-            iterations += 1
-            if check_due(iterations):
-                fast_cert = solver.certify(fast_state, tol)
-                if fast_cert.certified:
-                    break
-        if fast_cert is None or not fast_cert.certified:
-            fast_cert = solver.certify(fast_state, tol, always_bound=True)
-        seconds = time.perf_counter() - started
-        return _result(problem, fast_cert.matrix, iterations, fast_cert.certified, fast_cert.gap,
-                       fast_cert.bound, method, seconds, solver.layout.dense(fast_state.plan), setup)
+        run = run_fast(problem, float(eta), tol, max_iterations)
+        return _result(problem, run.certificate.matrix, run.iterations, run.certificate.certified,
+                       run.certificate.gap, run.certificate.bound, method, run.seconds,
+                       run.solver.layout.dense(run.state.plan), run.setup_seconds)
     if method == "auction":
         auction = solve_auction(problem, tol, max_rounds=max_iterations)
         c = auction.certificate

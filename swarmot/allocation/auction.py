@@ -72,7 +72,7 @@ def solve_auction(
     certifier = PriceCertifier(problem, layout)
     setup = time.perf_counter() - started
     utility = layout.gather(problem.utility)
-    scale = penalty_scale(problem, layout)
+    scale = penalty_scale(problem)
     eps_final = tolerance / (n + 1)
     eps = max(scale / EPS_FACTOR if eps_start is None else eps_start, eps_final)
     usable = problem.col_bounds[:, 1] >= 1
@@ -163,7 +163,6 @@ def _reverse_until_clean(
     profit = utility[rows, own_slot] - price[choice]
     flat_utility = np.append(utility.ravel(), -np.inf)
     drone_of_slot = np.append(np.repeat(rows, layout.cols.shape[1]), -1)
-    slot_of = np.append(np.tile(np.arange(layout.cols.shape[1]), n), -1)
     rounds = 0
     while rounds < budget:
         bidders = np.flatnonzero((holder < 0) & np.isfinite(price) & (price > lam))

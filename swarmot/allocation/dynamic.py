@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
 from swarmot.allocation.certificate import Certificate, certify, default_tolerance
-from swarmot.allocation.fast import DEFAULT_ETA, FastADMM, FastState, check_due
+from swarmot.allocation.fast import DEFAULT_ETA, DEFAULT_KEEP, FastADMM, FastState, check_due
 from swarmot.allocation.prices import DenseCertifier
 from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
 
@@ -84,6 +84,10 @@ class DynamicAllocator:
         self._certificate: Certificate | None = None
         self.iterations = 0
         self.iterations_since_change = 0
+        # The fast method's table width (`fast.DEFAULT_KEEP` first; None: exact). Widened when
+        # the certificate asks; kept across changes, which rarely make a mission easier.
+        self._keep: int | None = DEFAULT_KEEP
+        self._rounds_on_layout = 0
 
     # --- the network -------------------------------------------------------------------
 
@@ -173,8 +177,12 @@ class DynamicAllocator:
             solver = self._solver()
             assert self._fast_state is not None
             self._fast_state = solver.step(self._fast_state)
-            if check_due(self.iterations_since_change + 1):
+            self._rounds_on_layout += 1
+            if check_due(self._rounds_on_layout):
                 self._certificate = solver.certify(self._fast_state, self._tolerance(problem))
+            if not self.converged and solver.wants_wider(self._rounds_on_layout):
+                self._fast, self._fast_state = solver.widened(self._fast_state)
+                self._keep, self._rounds_on_layout = self._fast.keep, 0
         else:
             self._state = admm_step(problem, self._state, self.eta)
             if problem.is_one_to_one:
@@ -213,7 +221,7 @@ class DynamicAllocator:
     def _solver(self) -> FastADMM:
         """The fast solver for the current network, built (and warm-started) on first use."""
         if self._fast is None:
-            self._fast = FastADMM(self.problem, self.eta)
+            self._fast = FastADMM(self.problem, self.eta, keep=self._keep)
             self._fast_state = self._fast.warm_state(self._state.plan, self._alpha_known, self._prices)
         return self._fast
 
@@ -243,6 +251,7 @@ class DynamicAllocator:
         self._problem = None
         self._certificate = None
         self.iterations_since_change = 0
+        self._rounds_on_layout = 0
 
     def _drop(self, axis: int, index: int) -> None:
         self._gamma = np.delete(self._gamma, index, axis=axis)

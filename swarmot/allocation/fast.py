@@ -5,7 +5,14 @@ column, edge (i, j) averages the two proposals and moves its multiplier. What ch
 
 1. Pruned edges (`pruning.py`): each drone keeps only its N best waypoints, which provably
    loses no optimum; at 100 x 1,000 that is a tenth of the edges, and the waypoints no drone
-   wants drop out of the competition instead of slowly being priced out of it.
+   wants drop out of the competition instead of slowly being priced out of it. The solver
+   starts narrower still, at `DEFAULT_KEEP` (16) per drone, because optimal waypoints sit
+   near the top of a drone's list (rank <= 7 on every benchmark instance): a round then costs
+   half as much. The certificate covers the full network, so a too-narrow table can never
+   look optimal; it is widened (x4, up to exact, warm) as soon as a check proves the kept
+   edges but not the full network, or the rounding needs an edge off the table, or after
+   `WIDEN_AFTER` uncertified rounds. The penalty is scaled to the exact table either way,
+   so the narrow table runs the same iterates whenever it holds the optimum.
 2. Drone-priced start: alpha_ij = w_j - delta_ij with waypoint prices w (0 for a cold start).
    The waypoint side then starts indifferent and every drone sees its full utility, exactly
    an auction's opening position; most waypoints are never contested and their multipliers
@@ -28,21 +35,25 @@ exact, and the general dual certificate of `certificate.py` (with dropped edges 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from swarmot.allocation.admm import drone_proposal, waypoint_proposal
-from swarmot.allocation.certificate import Certificate, certify
+from swarmot.allocation.certificate import Certificate, certify, default_tolerance
 from swarmot.allocation.prices import (
     PriceCertifier, greedy_assignment, round_assignment, waypoint_prices,
 )
 from swarmot.allocation.problem import FloatArray, Problem
 from swarmot.allocation.projection import project_capped_simplex, row_sums, segment_sums, simplex_shifts
-from swarmot.allocation.pruning import EdgeLayout, kept_edges
+from swarmot.allocation.pruning import EdgeLayout, exact_keep_count, exact_spread, kept_edges
 
 DEFAULT_ETA = 0.1
 RELAXATION = 1.6
+DEFAULT_KEEP = 16  # first guess of kept edges per drone (exact: the number of drones)
+WIDEN_FACTOR = 4
+WIDEN_AFTER = 60  # rounds without a certificate before a narrow table is widened anyway
 ALWAYS_CHECKED = 3  # rounds after a start or change that each end with a certificate check
 CHECK_EVERY = 2  # after those, every other round
 
@@ -67,12 +78,14 @@ class FastState:
     alpha: FloatArray
 
 
-def penalty_scale(problem: Problem, layout: EdgeLayout) -> float:
-    """Mean spread (max - min) of each drone's kept utilities; a fallback for flat rows."""
-    kept = layout.gather(problem.utility)
-    top = np.max(np.where(layout.drone_mask, kept, -np.inf), axis=1)
-    low = np.min(np.where(layout.drone_mask, kept, np.inf), axis=1)
-    spread = np.where(np.isfinite(top) & np.isfinite(low), top - low, 0.0)
+def penalty_scale(problem: Problem) -> float:
+    """Mean spread (max - min) of each drone's utilities over its exactly kept edges; a
+    fallback for flat rows.
+
+    Always over the exact table (`pruning.exact_spread`), whatever table the solver iterates
+    on: the narrow first guess then runs the same iterates as the exact table would.
+    """
+    spread = exact_spread(problem)
     scale = float(spread.mean()) if spread.size else 0.0
     return scale if scale > 0 else problem.scale()
 
@@ -91,15 +104,23 @@ class FastADMM:
     """The accelerated solver bound to one problem (layout, scale and certifier precomputed)."""
 
     def __init__(
-        self, problem: Problem, eta: float = DEFAULT_ETA, relaxation: float = RELAXATION
+        self, problem: Problem, eta: float = DEFAULT_ETA, relaxation: float = RELAXATION,
+        keep: int | None = DEFAULT_KEEP,
     ) -> None:
         self.problem = problem
-        self.layout = EdgeLayout.build(kept_edges(problem))
-        self.eta = float(eta) * penalty_scale(problem, self.layout)
+        exact = exact_keep_count(problem)
+        # Narrower than exact only where the price certificate can say a dropped edge binds.
+        narrow = keep is not None and problem.is_one_to_one and exact is not None and keep < exact
+        self.keep: int | None = int(keep) if narrow else None  # None: exact pruning
+        self._kept = kept_edges(problem, self.keep)
+        self.layout = EdgeLayout.build(self._kept)
+        self.eta_relative = float(eta)
+        self.eta = float(eta) * penalty_scale(problem)
         self.relaxation = float(relaxation)
         self.gamma = self.layout.gather(problem.gamma)
         self.delta = self.layout.gather(problem.delta)
         self.certifier = PriceCertifier(problem, self.layout) if problem.is_one_to_one else None
+        self._dropped_edges_bind = False
 
     def initial_state(self, prices: FloatArray | None = None) -> FastState:
         """Drone-priced start: alpha = w - delta on every kept edge, plan 0."""
@@ -209,6 +230,7 @@ class FastADMM:
         """Round the plan and prove (or not) the result optimal over the full network."""
         problem, layout = self.problem, self.layout
         if self.certifier is not None:
+            self._dropped_edges_bind = False
             assignment = round_assignment(problem, layout, state.plan)
             if assignment is None:
                 # Two drones still want one waypoint: settle it greedily, which is often
@@ -216,6 +238,9 @@ class FastADMM:
                 assignment = greedy_assignment(problem, layout, state.plan)
             prices = self.prices(state)
             cert = self.certifier.certify(assignment, prices, tolerance, always_bound=always_bound)
+            # A rounding that had to leave the table (a required drone found no free kept
+            # waypoint) says as much as a bound that a dropped edge beats.
+            self._dropped_edges_bind = self.certifier.dropped_edges_bind or self._leaves_table(assignment)
             if cert.certified:
                 return cert
             # A second candidate from the dual side: every drone's best waypoint at the
@@ -228,11 +253,38 @@ class FastADMM:
             valid = np.all(np.isfinite(surplus[rows, best_slot])) and np.all(problem.row_bounds[:, 1] >= 1)
             if valid and not np.array_equal(choice, assignment) and np.unique(choice).size == choice.size:
                 other = self.certifier.certify(choice, prices, tolerance)
+                self._dropped_edges_bind |= self.certifier.dropped_edges_bind
                 if other.certified:
                     return other
             return cert
         prices = self.prices(state)
         return certify(problem, layout.dense(state.plan), self.full_alpha(state, prices), tolerance)
+
+    # --- a narrow table --------------------------------------------------------------
+
+    def _leaves_table(self, assignment: np.ndarray) -> bool:
+        if self.keep is None:
+            return False
+        drones = np.flatnonzero(assignment >= 0)
+        return not bool(np.all(self._kept[drones, assignment[drones]]))
+
+    def wants_wider(self, rounds_on_layout: int) -> bool:
+        """Whether a narrow table should grow: the latest check proved its assignment optimal
+        on the kept edges but not over the full network (a dropped edge is better), or it
+        has gone `WIDEN_AFTER` rounds uncertified (a dropped edge can also keep the price
+        passes from settling, so the first sign may never come)."""
+        if self.keep is None:
+            return False
+        return self._dropped_edges_bind or rounds_on_layout >= WIDEN_AFTER
+
+    def widened(self, state: FastState) -> tuple["FastADMM", FastState]:
+        """The solver on a table `WIDEN_FACTOR` times wider (at most exact), warm from `state`."""
+        exact = exact_keep_count(self.problem)
+        assert self.keep is not None and exact is not None
+        keep = self.keep * WIDEN_FACTOR
+        wider = FastADMM(self.problem, self.eta_relative, self.relaxation, keep if keep < exact else None)
+        plan, alpha = self.export(state)
+        return wider, wider.warm_state(plan, alpha, self.prices(state))
 
     def full_alpha(self, state: FastState, prices: FloatArray) -> FloatArray:
         """Multipliers on every edge: kept ones as iterated, dropped ones priced by the waypoint."""
@@ -253,3 +305,48 @@ class FastADMM:
         known = self.layout.drone_mask & ~np.isnan(self.layout.gather(alpha))
         carried_alpha = np.where(known, self.layout.gather(np.nan_to_num(alpha, nan=0.0)), fresh.alpha)
         return FastState(np.where(known, carried_plan, 0.0), carried_alpha)
+
+
+@dataclass
+class FastRun:
+    """A finished solve: the last solver (its table may have been widened), its iterate, the
+    final certificate, rounds, and seconds (setup apart, also inside `seconds`)."""
+
+    solver: "FastADMM"
+    state: FastState
+    certificate: Certificate
+    iterations: int
+    seconds: float
+    setup_seconds: float
+    widened_at: tuple[int, ...] = ()  # rounds after which the table was widened
+
+
+def run_fast(
+    problem: Problem, eta: float = DEFAULT_ETA, tolerance: float | None = None,
+    max_iterations: int = 20_000, keep: int | None = DEFAULT_KEEP,
+) -> FastRun:
+    """Cold solve: rounds until certified (checked on `check_due`'s schedule), widening a
+    narrow table when it asks (`FastADMM.wants_wider`), rebuilt warm."""
+    started = time.perf_counter()
+    tol = default_tolerance(problem) if tolerance is None else float(tolerance)
+    solver = FastADMM(problem, eta, keep=keep)
+    setup = time.perf_counter() - started
+    state = solver.initial_state()
+    cert: Certificate | None = None
+    iterations = on_layout = 0
+    widened_at: list[int] = []
+    while iterations < max_iterations:
+        state = solver.step(state)
+        iterations += 1
+        on_layout += 1
+        if check_due(on_layout):
+            cert = solver.certify(state, tol)
+            if cert.certified:
+                break
+        if solver.wants_wider(on_layout):
+            solver, state = solver.widened(state)
+            on_layout = 0
+            widened_at.append(iterations)
+    if cert is None or not cert.certified:
+        cert = solver.certify(state, tol, always_bound=True)
+    return FastRun(solver, state, cert, iterations, time.perf_counter() - started, setup, tuple(widened_at))

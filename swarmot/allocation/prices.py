@@ -82,6 +82,7 @@ class PriceCertifier:
         dropped = self.usable & ~layout.keep_matrix()
         self.best_dropped = np.max(np.where(dropped, problem.utility, -np.inf), axis=1)
         self.capacity = problem.col_bounds[:, 1] >= 1
+        self.dropped_edges_bind = False  # of the latest `certify`
 
     def certify(
         self, assignment: np.ndarray, prices: FloatArray, tolerance: float,
@@ -94,6 +95,7 @@ class PriceCertifier:
         settle; if they do not settle, from the given (ADMM) prices instead.
         """
         problem, layout = self.problem, self.layout
+        self.dropped_edges_bind = False
         n, m = problem.shape
         rows = np.arange(n)
         assigned = assignment >= 0
@@ -126,7 +128,11 @@ class PriceCertifier:
             # full one is only worth computing when it could pass. Report the estimate as
             # unbounded so nothing mistakes it for a proof.
             return Certificate(matrix, value, np.inf, np.inf, tolerance)
-        return Certificate(matrix, value, *self._full_bound(w, kept_best, column_sum, value), tolerance)
+        bound, gap = self._full_bound(w, kept_best, column_sum, value)
+        # Proven on the kept edges but not over the full network: a dropped edge could do
+        # better, which only a narrower-than-exact layout allows (`pruning.py`).
+        self.dropped_edges_bind = gap > tolerance >= kept_bound - value
+        return Certificate(matrix, value, bound, gap, tolerance)
 
     def _no_free_upgrade(
         self, assignment: np.ndarray, assigned: BoolArray, taken: BoolArray, tolerance: float

@@ -13,6 +13,10 @@ drones: at 100 x 1,000 a tenth of the edges.
 
 The certificate still bounds the full network: it prices every dropped edge with the
 waypoint's price (see `prices.py`), so pruning never makes a wrong answer look certified.
+That is what lets the fast solver start narrower than exact (`keep` < K_i, its first guess):
+on random instances at 100 x 1,000 every drone's optimal waypoint is among its best seven,
+so a narrow table almost always holds the optimum; when it does not, the certificate cannot
+pass and the solver widens the table (`fast.py`), up to the exact K_i.
 
 Each drone decides its own kept list from its own row of utilities and the count of drones
 (a sum every drone can agree on); a waypoint's edges are the drones that kept it.
@@ -41,23 +45,52 @@ def can_prune(problem: Problem) -> bool:
     return bool(np.all(cols[:, 1] <= 1) and not np.any(cols[:, 0] > 0))
 
 
-def kept_edges(problem: Problem) -> BoolArray:
-    """The edges an optimal plan needs (module docstring); all allowed edges if not prunable."""
-    edges = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
+def exact_keep_count(problem: Problem) -> int | None:
+    """K_i of the module docstring (the same for every drone), or None when nothing can be
+    dropped exactly (not prunable, or K_i covers every waypoint)."""
     if not can_prune(problem):
+        return None
+    keep_count = int(problem.row_bounds[:, 1].sum())
+    return keep_count if keep_count < problem.shape[1] else None
+
+
+def kept_edges(problem: Problem, keep: int | None = None) -> BoolArray:
+    """The edges an optimal plan needs (module docstring); all allowed edges if not prunable.
+
+    `keep`: at most this many per drone (never fewer than a drone's own bound), a guess
+    narrower than exact that the caller must back with the full-network certificate.
+    """
+    edges = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
+    exact = exact_keep_count(problem)
+    if exact is None:
         return edges
-    n, m = problem.shape
-    keep_count = int(min(problem.row_bounds[:, 1].sum(), m))
-    if keep_count >= m:
-        return edges
+    keep_count = exact if keep is None else min(exact, max(int(keep), int(problem.row_bounds[:, 1].max())))
     ranked = np.where(edges, problem.utility, -np.inf)
     # The K-th largest utility per row by selection, not a sort; everything above it is kept,
     # and of the entries equal to it the lowest waypoint indices fill the remaining places.
-    threshold = -np.partition(-ranked, keep_count - 1, axis=1)[:, keep_count - 1]
+    threshold = _kth_largest(ranked, keep_count)
     above = ranked > threshold[:, None]
     level = edges & (ranked == threshold[:, None])
     places = keep_count - above.sum(axis=1)
     return above | (level & (np.cumsum(level, axis=1) <= places[:, None]))
+
+
+def exact_spread(problem: Problem) -> FloatArray:
+    """Per drone, its best utility less the worst one the exact table keeps (0 for a drone
+    with no usable edge): the utility range the fast solver's penalty is scaled to."""
+    edges = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
+    ranked = np.where(edges, problem.utility, -np.inf)
+    exact = exact_keep_count(problem)
+    top = np.max(ranked, axis=1, initial=-np.inf)
+    low = np.min(np.where(edges, problem.utility, np.inf), axis=1, initial=np.inf)
+    if exact is not None:  # rows with fewer usable edges than the table keep them all
+        kth = _kth_largest(ranked, exact)
+        low = np.where(np.isfinite(kth), kth, low)
+    return np.where(np.isfinite(top) & np.isfinite(low), top - low, 0.0)
+
+
+def _kth_largest(ranked: FloatArray, k: int) -> FloatArray:
+    return -np.partition(-ranked, k - 1, axis=1)[:, k - 1]
 
 
 @dataclass(frozen=True, eq=False)

@@ -126,3 +126,18 @@ def test_fast_is_the_default_and_eta_is_checked():
         DynamicAllocator([1], [1], [[1.0]], method="simplex")
     with pytest.raises(ValueError, match="eta must be a positive number"):
         DynamicAllocator([1], [1], [[1.0]], eta=0)
+
+
+def test_narrow_first_table_widens_inside_the_dynamic_allocator_and_stays_exact():
+    """The fast method's 16-wide first table cannot hold 20 drones that share 16 favourites;
+    the allocator widens it, certifies the optimum, and a later event keeps the wide table."""
+    rng = np.random.default_rng(5)
+    popular = np.zeros(200)
+    popular[:16] = 1.0
+    gamma = popular[None, :] + rng.uniform(0, 1, (20, 200))
+    alloc = DynamicAllocator(range(20), range(200), gamma)
+    assert alloc.run(20_000)
+    assert alloc.certificate.value == pytest.approx(solve(gamma, method="assignment").value, abs=1e-6)
+    alloc.remove_waypoint(alloc.assignment()[0])
+    assert alloc.run(20_000)
+    assert alloc._keep is None  # noqa: SLF001 - the width is internal; widening must stick

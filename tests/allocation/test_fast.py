@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from swarmot.allocation import make_problem, solve
 from swarmot.allocation.exact import optimal_value, solve_highs
-from swarmot.allocation.fast import FastADMM
+from swarmot.allocation.fast import WIDEN_AFTER, FastADMM, run_fast
 from swarmot.allocation.prices import PriceCertifier
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
@@ -191,3 +191,39 @@ def test_half_cycle_plan_rounds_to_an_optimal_assignment():
     result = solve(utility, method="fast", tolerance=0.5)
     assert result.converged and result.value == 15.0
     assert result.value == solve(utility, method="assignment").value
+
+
+# --- a table narrower than exact (the default first guess) ---------------------------------
+
+
+def test_narrow_table_widens_when_every_drone_wants_the_same_waypoints():
+    """20 drones share their 16 favourite waypoints: 4 of them must fly elsewhere, off a
+    16-wide table. The rounding has to leave the table, which widens it long before the
+    round-count fallback. (Such contention is slow for the fast ADMM even on the exact
+    table: hundreds of rounds.)"""
+    rng = np.random.default_rng(5)
+    popular = np.zeros(200)
+    popular[:16] = 1.0
+    gamma = popular[None, :] + rng.uniform(0, 1, (20, 200))
+    problem = make_problem(gamma, np.zeros_like(gamma))
+    run = run_fast(problem, keep=16)
+    assert run.certificate.certified and run.solver.keep is None
+    assert run.widened_at and run.widened_at[0] < WIDEN_AFTER
+    assert abs(run.certificate.value - optimal_value(problem)) <= 1e-6 * 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds, st.integers(1, 4))
+def test_narrow_tables_still_end_certified_optimal(seed, keep):
+    """Correlated rows (a common value per waypoint plus a drone's own): the optimum often
+    needs edges a narrow table dropped. Widened as needed, the answer is the exact optimum."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 12))
+    m = int(rng.integers(n, 5 * n))
+    common = rng.uniform(0, 10, m)
+    gamma = common[None, :] + rng.uniform(0, 3, (n, m))
+    delta = rng.integers(0, 3, (n, m)).astype(float)  # ties too
+    problem = make_problem(gamma, delta)
+    run = run_fast(problem, keep=keep)
+    assert run.certificate.certified
+    assert abs(run.certificate.value - optimal_value(problem)) <= 1e-6 * max(1.0, problem.scale())
