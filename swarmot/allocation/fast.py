@@ -112,8 +112,7 @@ class FastADMM:
         # Narrower than exact only where the price certificate can say a dropped edge binds.
         narrow = keep is not None and problem.is_one_to_one and exact is not None and keep < exact
         self.keep: int | None = int(keep) if narrow else None  # None: exact pruning
-        self._kept = kept_edges(problem, self.keep)
-        self.layout = EdgeLayout.build(self._kept)
+        self.layout = EdgeLayout.build(kept_edges(problem, self.keep))
         self.eta_relative = float(eta)
         self.eta = float(eta) * penalty_scale(problem)
         self.relaxation = float(relaxation)
@@ -263,10 +262,10 @@ class FastADMM:
     # --- a narrow table --------------------------------------------------------------
 
     def _leaves_table(self, assignment: np.ndarray) -> bool:
-        if self.keep is None:
+        if self.keep is None or self.certifier is None:
             return False
         drones = np.flatnonzero(assignment >= 0)
-        return not bool(np.all(self._kept[drones, assignment[drones]]))
+        return not bool(np.all(self.certifier.kept[drones, assignment[drones]]))
 
     def wants_wider(self, rounds_on_layout: int) -> bool:
         """Whether a narrow table should grow: the latest check proved its assignment optimal

@@ -79,7 +79,8 @@ class PriceCertifier:
         self.kept_or_never = np.where(layout.drone_mask, self.kept_utility, -np.inf)
         # Usable columns only: a waypoint of capacity 0 never takes a drone.
         self.usable = problem.edges & (problem.col_bounds[:, 1] >= 1)[None, :]
-        dropped = self.usable & ~layout.keep_matrix()
+        self.kept = layout.keep_matrix()  # (n, m): the edges on the table
+        dropped = self.usable & ~self.kept
         self.best_dropped = np.max(np.where(dropped, problem.utility, -np.inf), axis=1)
         self.capacity = problem.col_bounds[:, 1] >= 1
         self.dropped_edges_bind = False  # of the latest `certify`
