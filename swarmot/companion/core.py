@@ -58,8 +58,13 @@ import enum
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any
 
+from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
+    EXIT_BATTERY, EXIT_CANNOT_REPORT, EXIT_COMPLETE, EXIT_HOMED_ELSEWHERE, EXIT_NOT_READY, EXIT_REFUSED, Action, Arm,
+    Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
+    VehicleCommand,
+)
 from swarmot.companion.planner import Planner
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
@@ -81,116 +86,6 @@ class Phase(enum.Enum):
     DONE = "done"
 
 
-# --- inputs ---------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Telemetry:
-    """One snapshot of the vehicle, as the link merged it."""
-
-    lat: float
-    lon: float
-    alt_amsl: float
-    relative_alt: float
-    in_air: bool
-    armed: bool
-    battery_percent: float | None
-    healthy: bool
-    home: GeoPoint | None
-    ground_speed_m_s: float | None = None  # None: the autopilot sends no velocity
-    # What `healthy` is made of, so preflight can say what is missing (MAVSDK Health).
-    position_ok: bool = True
-    home_ok: bool = True
-    armable: bool = True
-
-
-@dataclass(frozen=True)
-class CommandDone:
-    command: "VehicleCommand"
-    ok: bool
-    detail: str = ""
-    refused: bool = False  # the autopilot answered no (not: no answer in time)
-
-
-# --- outputs --------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Arm:
-    pass
-
-
-@dataclass(frozen=True)
-class Takeoff:
-    altitude_m: float
-
-
-@dataclass(frozen=True)
-class Goto:
-    waypoint: int
-    lat: float
-    lon: float
-    alt_amsl: float
-    speed_m_s: float | None = None  # ground speed to fly at (None: the autopilot's own)
-
-
-@dataclass(frozen=True)
-class ReturnToLaunch:
-    pass
-
-
-@dataclass(frozen=True)
-class SetReturnAltitude:
-    """The autopilot's return altitude (PX4 RTL_RETURN_ALT): this drone's own cruise altitude,
-    so drones stay altitude-separated on the way home too."""
-
-    altitude_m: float
-
-
-@dataclass(frozen=True)
-class Land:
-    """Land where the vehicle is (when it refuses to take off or to return)."""
-
-
-VehicleCommand = Union[Arm, Takeoff, Goto, ReturnToLaunch, SetReturnAltitude, Land]
-
-
-@dataclass(frozen=True)
-class Command:
-    """Execute this on the vehicle, then feed back a `CommandDone`."""
-
-    command: VehicleCommand
-
-
-@dataclass(frozen=True)
-class Broadcast:
-    datagram: bytes
-
-
-@dataclass(frozen=True)
-class Record:
-    """Append to the durable log; `say`, if any, is also one line for the operator (stderr)."""
-
-    kind: str
-    fields: dict[str, Any]
-    say: str = ""
-
-
-@dataclass(frozen=True)
-class Exit:
-    code: int
-    reason: str
-
-
-Action = Union[Command, Broadcast, Record, Exit]
-
-# Exit codes the core decides (the process adds 2, 3, 4 and 130; see `swarmot companion -h`).
-EXIT_COMPLETE = 0
-EXIT_HOMED_ELSEWHERE = 5
-EXIT_CANNOT_REPORT = 6
-EXIT_NOT_READY = 7
-EXIT_REFUSED = 8
-EXIT_BATTERY = 9
 WARNING_SEVERITY = 4  # MAV_SEVERITY_WARNING: this and more severe texts explain refusals
 READINESS_QUIET_S = 3.0  # a vehicle ready within this needs no word on stderr
 UNANSWERED_FACTOR = 3  # a command left unanswered (telemetry flowing) gets this many times the attempts

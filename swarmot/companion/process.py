@@ -18,7 +18,8 @@ from pathlib import Path
 
 from swarmot.companion.autopilots import title as autopilot_title
 from swarmot.companion.build import build_core as build_mission_core
-from swarmot.companion.core import Action, Broadcast, Command, CompanionCore, Exit, Record
+from swarmot.companion.core import CompanionCore
+from swarmot.companion.events import Action, Broadcast, Command, Exit, Record
 from swarmot.companion.journal import FlightIdentity, Journal, recover
 from swarmot.companion.vehicle import MavsdkVehicle, VehicleUnreachable
 from swarmot.mission import Mission

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmot.companion import autopilots as ap
-from swarmot.companion.core import (
+from swarmot.companion.events import (
     Arm, CommandDone, Goto, Land, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry, VehicleCommand,
 )
 from swarmot.geo import GeoPoint

@@ -35,9 +35,10 @@ from sitl.px4.vehicle import Px4Vehicle as Vehicle  # sitl/vehicle.py moved with
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
 from swarmot.audit.visits import arrivals_from_logs
 from swarmot.companion.build import build_core
-from swarmot.companion.core import (
-    Arm, Broadcast, Command, CommandDone, CompanionCore, Exit, Goto, Record, ReturnToLaunch, SetReturnAltitude,
-    Takeoff, Telemetry, VehicleCommand,
+from swarmot.companion.core import CompanionCore
+from swarmot.companion.events import (
+    Arm, Broadcast, Command, CommandDone, Exit, Goto, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
+    VehicleCommand,
 )
 from swarmot.mission import Mission
 from swarmot.runner.settings import FlightSettings, flight_settings

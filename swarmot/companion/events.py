@@ -1,0 +1,132 @@
+"""What goes in and out of the companion's decision core (`core.CompanionCore`): plain values.
+
+Inputs are what the shell observed (`Telemetry`, `CommandDone`; swarm datagrams, sensor
+readings and the time are plain bytes and floats). Outputs are `Action`s the shell carries
+out in order: a vehicle `Command`, a `Broadcast` datagram, a log `Record`, an `Exit`. Like
+h11's `_events.py`: the vocabulary alone, so shells, twins and tests can speak it without
+importing the decisions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Union
+
+from swarmot.geo import GeoPoint
+
+# --- inputs ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One snapshot of the vehicle, as the link merged it."""
+
+    lat: float
+    lon: float
+    alt_amsl: float
+    relative_alt: float
+    in_air: bool
+    armed: bool
+    battery_percent: float | None
+    healthy: bool
+    home: GeoPoint | None
+    ground_speed_m_s: float | None = None  # None: the autopilot sends no velocity
+    # What `healthy` is made of, so preflight can say what is missing (MAVSDK Health).
+    position_ok: bool = True
+    home_ok: bool = True
+    armable: bool = True
+
+
+@dataclass(frozen=True)
+class CommandDone:
+    command: "VehicleCommand"
+    ok: bool
+    detail: str = ""
+    refused: bool = False  # the autopilot answered no (not: no answer in time)
+
+
+# --- outputs --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Arm:
+    pass
+
+
+@dataclass(frozen=True)
+class Takeoff:
+    altitude_m: float
+
+
+@dataclass(frozen=True)
+class Goto:
+    waypoint: int
+    lat: float
+    lon: float
+    alt_amsl: float
+    speed_m_s: float | None = None  # ground speed to fly at (None: the autopilot's own)
+
+
+@dataclass(frozen=True)
+class ReturnToLaunch:
+    pass
+
+
+@dataclass(frozen=True)
+class SetReturnAltitude:
+    """The autopilot's return altitude (PX4 RTL_RETURN_ALT): this drone's own cruise altitude,
+    so drones stay altitude-separated on the way home too."""
+
+    altitude_m: float
+
+
+@dataclass(frozen=True)
+class Land:
+    """Land where the vehicle is (when it refuses to take off or to return)."""
+
+
+VehicleCommand = Union[Arm, Takeoff, Goto, ReturnToLaunch, SetReturnAltitude, Land]
+
+
+@dataclass(frozen=True)
+class Command:
+    """Execute this on the vehicle, then feed back a `CommandDone`."""
+
+    command: VehicleCommand
+
+
+@dataclass(frozen=True)
+class Broadcast:
+    datagram: bytes
+
+
+@dataclass(frozen=True)
+class Record:
+    """Append to the durable log; `say`, if any, is also one line for the operator (stderr)."""
+
+    kind: str
+    fields: dict[str, Any]
+    say: str = ""
+
+
+@dataclass(frozen=True)
+class Exit:
+    code: int
+    reason: str
+
+
+Action = Union[Command, Broadcast, Record, Exit]
+
+# Exit codes the core decides (the process adds 2, 3, 4 and 130; see `swarmot companion -h`).
+EXIT_COMPLETE = 0
+EXIT_HOMED_ELSEWHERE = 5
+EXIT_CANNOT_REPORT = 6
+EXIT_NOT_READY = 7
+EXIT_REFUSED = 8
+EXIT_BATTERY = 9
+
+__all__ = [
+    "Telemetry", "CommandDone", "Arm", "Takeoff", "Goto", "ReturnToLaunch", "SetReturnAltitude", "Land",
+    "VehicleCommand", "Command", "Broadcast", "Record", "Exit", "Action", "EXIT_COMPLETE", "EXIT_HOMED_ELSEWHERE",
+    "EXIT_CANNOT_REPORT", "EXIT_NOT_READY", "EXIT_REFUSED", "EXIT_BATTERY",
+]
