@@ -57,7 +57,7 @@ import dataclasses
 import enum
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
@@ -65,6 +65,7 @@ from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmo
     Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
     VehicleCommand,
 )
+from swarmot.companion.battery import BatteryDrain
 from swarmot.companion.planner import Planner
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
@@ -123,40 +124,6 @@ class CoreSettings:
     greedy_route: tuple[int, ...] = ()
 
 
-@dataclass
-class _Battery:
-    """Drain rate observed in flight after take-off, in percent per second.
-
-    A least-squares slope over the last `window_s` of samples, and only once they span
-    `min_span_s`: a climb (or PX4 SIH's linear drain in its first seconds) alone says little
-    about a cruise, and integer percentages need time to show a slope. Landing ends the
-    flight's estimate; a battery cannot be swapped in the air.
-    """
-
-    window_s: float = 60.0
-    min_span_s: float = 20.0
-    samples: deque = field(default_factory=deque)
-
-    def note(self, now: float, percent: float, flying: bool) -> None:
-        if not flying:
-            self.samples.clear()
-            return
-        self.samples.append((now, percent))
-        while self.samples and now - self.samples[0][0] > self.window_s:
-            self.samples.popleft()
-
-    def rate(self) -> float | None:
-        s = self.samples
-        if len(s) < 2 or s[-1][0] - s[0][0] < self.min_span_s:
-            return None
-        n = len(s)
-        mt = sum(t for t, _ in s) / n
-        mp = sum(p for _, p in s) / n
-        var = sum((t - mt) ** 2 for t, _ in s)
-        slope = sum((t - mt) * (p - mp) for t, p in s) / var
-        return max(-slope, 0.0)
-
-
 class CompanionCore:
     """One drone's decisions. Feed it with the `on_*` methods; each returns actions."""
 
@@ -185,7 +152,7 @@ class CompanionCore:
         self._inside_since: float | None = None  # when the vehicle entered the target's radius
         self._dwell_reading: float | None = None
         self._deciding_since: float | None = None
-        self._battery = _Battery(settings.drain_window_s, settings.drain_min_span_s)
+        self._battery = BatteryDrain(settings.drain_window_s, settings.drain_min_span_s)
         self._link_lost = False
         self.autopilot = "the autopilot"  # its name once the vehicle's HEARTBEAT told us
         self._texts: deque = deque(maxlen=32)  # (time, severity, text) from STATUSTEXT
