@@ -57,7 +57,6 @@ import dataclasses
 import enum
 import math
 from collections import deque
-from dataclasses import dataclass
 from typing import Any
 
 from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
@@ -67,6 +66,7 @@ from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmo
 )
 from swarmot.companion.battery import BatteryDrain
 from swarmot.companion.planner import Planner
+from swarmot.companion.settings import CoreSettings  # noqa: F401 - re-exported too
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
     Arrived, CannotReport, DropCause, Heading, PeerSilent, Report, ReportApplied, ReservationLost, SilenceRefuted,
@@ -90,38 +90,6 @@ class Phase(enum.Enum):
 WARNING_SEVERITY = 4  # MAV_SEVERITY_WARNING: this and more severe texts explain refusals
 READINESS_QUIET_S = 3.0  # a vehicle ready within this needs no word on stderr
 UNANSWERED_FACTOR = 3  # a command left unanswered (telemetry flowing) gets this many times the attempts
-
-
-@dataclass(frozen=True)
-class CoreSettings:
-    altitude_m: float = 20.0
-    cruise_speed_m_s: float = 5.0
-    acceptance_radius_m: float = 2.0
-    dwell_s: float = 2.0
-    settle_speed_m_s: float = 0.5
-    settle_timeout_s: float = 3.0
-    reading_timeout_s: float = 3.0
-    decide_timeout_s: float = 2.0
-    dropout_percent: float = 25.0
-    reserve_percent: float | None = None
-    rejoin_percent: float = 90.0
-    release_grace_s: float = 4.0
-    catch_up_timeout_s: float = 10.0
-    stale_wait_s: float = 6.0  # how long to wait for a fresh view before choosing or reporting anyway
-    think_ahead_s: float = 0.0  # also solve while this close (in seconds of flight) to the target
-    command_retry_s: float = 1.0
-    command_attempts: int = 3  # refusals (or unanswered tries) in a row before deciding otherwise
-    preflight_timeout_s: float = 180.0  # ArduCopter's EKF alone needs ~40 s; a cold GPS minutes
-    readiness_report_s: float = 10.0
-    link_timeout_s: float = 3.0
-    link_dropout_s: float = 30.0
-    drain_window_s: float = 60.0
-    drain_min_span_s: float = 20.0
-    battery_dropout_limit: int = 2
-    battery_dropout_window_s: float = 300.0
-    max_home_offset_m: float = 1000.0  # a vehicle homed farther from the mission home won't fly
-    strategy: str = "ot"  # or "greedy": a fixed route, no allocator
-    greedy_route: tuple[int, ...] = ()
 
 
 class CompanionCore:
@@ -745,7 +713,7 @@ class CompanionCore:
         t = self.telemetry
         if t is None or t.battery_percent is None:
             return False
-        floor = self.settings.reserve_percent or self.settings.dropout_percent
+        floor = self.settings.reserve_floor
         if t.battery_percent <= self.settings.dropout_percent:
             return True
         rate = self._battery.rate()

@@ -8,7 +8,6 @@ while it is not certified and not at all once it is, so an idle companion sleeps
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import resource
 import signal
 import sys
@@ -73,11 +72,9 @@ class CompanionOptions:
 
 
 def build_core(opts: CompanionOptions, node: SwarmNode) -> CompanionCore:
-    """The pure core for this process's drone (see `swarmot.companion.build`)."""
-    core = build_mission_core(opts.mission, opts.drone, node, strategy=opts.strategy, speed_m_s=opts.speed_m_s)
-    if opts.preflight_timeout_s is not None:
-        core.settings = dataclasses.replace(core.settings, preflight_timeout_s=opts.preflight_timeout_s)
-    return core
+    """The pure core for this process's drone: `swarmot.companion.build` with its options."""
+    return build_mission_core(opts.mission, opts.drone, node, strategy=opts.strategy, speed_m_s=opts.speed_m_s,
+                              preflight_timeout_s=opts.preflight_timeout_s)
 
 
 def _resolve(waiter: asyncio.Future) -> None:

@@ -45,6 +45,13 @@ from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.mission.files import read_text_and_digest, shown
 from swarmot.mission.importers import IMPORT_SUFFIXES, parse_plan_text
 from swarmot.mission.model import (
+    DEFAULT_ACCEPTANCE_RADIUS_M,
+    DEFAULT_ALTITUDE_M,
+    DEFAULT_CRUISE_SPEED_M_S,
+    DEFAULT_DROPOUT_PERCENT,
+    DEFAULT_DWELL_S,
+    DEFAULT_START_PERCENT,
+    DEFAULT_STRATEGY,
     SENSOR_MODELS,
     STRATEGIES,
     ChemicalSource,
@@ -259,8 +266,8 @@ def _parse_drones(t: _Table) -> tuple[Drone, ...]:
 
 
 def _battery(t: _Table, base: dict[str, float | None]) -> dict[str, float | None]:
-    start = t.number("start_percent", base.get("start_percent", 100.0), lo=0.0, hi=100.0, lo_open=True)
-    dropout = t.number("dropout_percent", base.get("dropout_percent", 25.0), lo=0.0, hi=100.0)
+    start = t.number("start_percent", base.get("start_percent", DEFAULT_START_PERCENT), lo=0.0, hi=100.0, lo_open=True)
+    dropout = t.number("dropout_percent", base.get("dropout_percent", DEFAULT_DROPOUT_PERCENT), lo=0.0, hi=100.0)
     reserve = t.number("reserve_percent", base.get("reserve_percent"), lo=0.0, hi=100.0)
     if start <= dropout:
         key = "start_percent" if t.has("start_percent") else "dropout_percent"
@@ -387,12 +394,12 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     if not name.strip():
         m.fail("name", "expected a non-empty name")
     mission_id = m.integer("id", 1, lo=0, hi=65535)
-    altitude_m = m.number("altitude_m", 20.0, lo=0.0, hi=500.0, lo_open=True)
+    altitude_m = m.number("altitude_m", DEFAULT_ALTITUDE_M, lo=0.0, hi=500.0, lo_open=True)
     altitude_step = m.number("altitude_step_m", 0.0, lo=0.0, hi=50.0)
-    cruise = m.number("cruise_speed_m_s", 5.0, lo=0.0, hi=30.0, lo_open=True)
-    acceptance = m.number("acceptance_radius_m", 2.0, lo=0.0, hi=50.0, lo_open=True)
-    dwell = m.number("dwell_s", 2.0, lo=0.0, hi=600.0)
-    strategy = m.string("strategy", "ot", choices=STRATEGIES)
+    cruise = m.number("cruise_speed_m_s", DEFAULT_CRUISE_SPEED_M_S, lo=0.0, hi=30.0, lo_open=True)
+    acceptance = m.number("acceptance_radius_m", DEFAULT_ACCEPTANCE_RADIUS_M, lo=0.0, hi=50.0, lo_open=True)
+    dwell = m.number("dwell_s", DEFAULT_DWELL_S, lo=0.0, hi=600.0)
+    strategy = m.string("strategy", DEFAULT_STRATEGY, choices=STRATEGIES)
     m.finish()
 
     h = top.table("home", required=True)

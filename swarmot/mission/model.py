@@ -13,6 +13,15 @@ from swarmot.errors import MissionError  # noqa: F401 - defined there, imported 
 from swarmot.geo import GeoPoint, LocalFrame
 
 STRATEGIES = ("ot", "greedy")
+# The schema's defaults, in one place: the loader fills them in, the models default to them
+# and the companion's `CoreSettings` starts from them.
+DEFAULT_ALTITUDE_M = 20.0
+DEFAULT_CRUISE_SPEED_M_S = 5.0
+DEFAULT_ACCEPTANCE_RADIUS_M = 2.0
+DEFAULT_DWELL_S = 2.0
+DEFAULT_STRATEGY = "ot"
+DEFAULT_START_PERCENT = 100.0
+DEFAULT_DROPOUT_PERCENT = 25.0
 SENSOR_MODELS = ("binary", "concentration")
 
 
@@ -50,8 +59,8 @@ class Drone:
     """One vehicle of the swarm and its battery policy (percent of full charge)."""
 
     id: int
-    start_percent: float = 100.0
-    dropout_percent: float = 25.0
+    start_percent: float = DEFAULT_START_PERCENT
+    dropout_percent: float = DEFAULT_DROPOUT_PERCENT
     reserve_percent: float | None = None
 
 
@@ -103,12 +112,12 @@ class Mission:
     home: GeoPoint
     drones: tuple[Drone, ...]
     waypoints: tuple[Waypoint, ...]
-    altitude_m: float = 20.0
+    altitude_m: float = DEFAULT_ALTITUDE_M
     altitude_step_m: float = 0.0  # drone of rank k (by id) cruises k steps higher
-    cruise_speed_m_s: float = 5.0
-    acceptance_radius_m: float = 2.0
-    dwell_s: float = 2.0
-    strategy: str = "ot"
+    cruise_speed_m_s: float = DEFAULT_CRUISE_SPEED_M_S
+    acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M
+    dwell_s: float = DEFAULT_DWELL_S
+    strategy: str = DEFAULT_STRATEGY
     world: World = field(default_factory=World)
     swarm: SwarmSettings = field(default_factory=SwarmSettings)
     source: str = "<mission>"

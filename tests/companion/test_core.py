@@ -171,6 +171,22 @@ def test_predicted_shortfall_drops_out_before_the_next_hop():
     assert not any(isinstance(c, Goto) for c in commands(a))
 
 
+@pytest.mark.parametrize("reserve, leaves", [(None, True), (0.0, False), (5.0, False), (12.0, True)])
+def test_an_explicit_reserve_is_the_floor_even_zero(reserve, leaves):
+    """Predicted ~11 % after the next hop and the way home (as above): below the 25 % dropout
+    threshold, which is the floor only while reserve_percent is unset; 0 is a reserve too."""
+    core = make_core(dropout_percent=25.0, cruise_speed_m_s=5.0, reserve_percent=reserve)
+    now = fly_to_first_hop(core)
+    for k in range(25):
+        core.on_telemetry(at(0, 10 + 1.6 * k, battery=70.0 - k), now + k)
+    a = core.on_reading(0.0, now + 25) + core.on_telemetry(at(0, 50, battery=44.0), now + 26.5)
+    for k in range(20):
+        core.think(50, 0.0)
+        a += core.on_tick(now + 26.6 + 0.1 * k)
+    assert (ReturnToLaunch() in commands(a)) is leaves
+    assert any(isinstance(c, Goto) for c in commands(a)) is not leaves
+
+
 def test_rejoins_after_battery_swap_when_waypoints_remain():
     core = make_core(dropout_percent=25.0, rejoin_percent=90.0)
     now = fly_to_first_hop(core)
