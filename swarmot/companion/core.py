@@ -1,11 +1,12 @@
 """The companion's decision core: events in, actions out (pure: no clock, no sockets, no MAVSDK).
 
 The shell feeds it vehicle telemetry, command results, sensor readings, swarm datagrams and
-the time; it answers with actions: vehicle commands, datagrams to broadcast, log records and,
-at the end, an exit. It owns the sans-IO `SwarmNode` (replicated state) and the `Planner`
+the time; it answers with actions (`events.py`): vehicle commands, datagrams to broadcast, log
+records and, at the end, an exit. It owns the sans-IO `SwarmNode` (replicated state) and the `Planner`
 (warm allocator), so every decision is reproducible from its inputs.
 
-Flight, for one drone (paper Alg. 2, our reading in DESIGN.md §3):
+Flight, for one drone (paper Alg. 2 and §V-A, as the README's "The companion" section reads
+them; the phases and their transitions are the table in `phases.py`):
 
     preflight -> arming -> takeoff -> deciding -> flying -> dwelling -> deciding -> ...
         ... -> returning -> landed (mission complete: done)
@@ -54,7 +55,6 @@ Flight, for one drone (paper Alg. 2, our reading in DESIGN.md §3):
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 from collections import deque
 from typing import Any
@@ -65,6 +65,7 @@ from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmo
     VehicleCommand,
 )
 from swarmot.companion.battery import BatteryDrain
+from swarmot.companion.phases import TRANSITIONS, Phase, Trigger
 from swarmot.companion.planner import Planner
 from swarmot.companion.settings import CoreSettings  # noqa: F401 - re-exported too
 from swarmot.geo import GeoPoint, LocalFrame
@@ -73,18 +74,6 @@ from swarmot.swarm import (
     SwarmNode,
 )
 from swarmot.swarm.state import StatusKind
-
-
-class Phase(enum.Enum):
-    PREFLIGHT = "preflight"
-    ARMING = "arming"
-    TAKEOFF = "takeoff"
-    DECIDING = "deciding"
-    FLYING = "flying"
-    DWELLING = "dwelling"
-    RETURNING = "returning"
-    LANDED = "landed"
-    DONE = "done"
 
 
 WARNING_SEVERITY = 4  # MAV_SEVERITY_WARNING: this and more severe texts explain refusals
@@ -320,71 +309,10 @@ class CompanionCore:
             out = self._resume(t, now)
             if out:
                 return out + self._flush(now)
-        out: list[Action] = []
         retry, self._retry = self._retry, None
         if retry is not None and self._still_wanted(retry, t):
             return self._send(retry, now) + self._flush(now)
-        phase = self.phase
-        if phase is Phase.PREFLIGHT:
-            offset = self._home_offset(t)
-            missing = self._not_ready(t)
-            if self._preflight_since is None:
-                self._preflight_since = now
-            if self._mission_complete():
-                out += self._set_phase(Phase.DONE, now) + [Exit(EXIT_COMPLETE, "mission complete")]
-            elif offset is not None and offset > self.settings.max_home_offset_m:
-                reason = (f"vehicle home is {offset:,.0f} m from the mission home "
-                          f"(limit {self.settings.max_home_offset_m:g} m): wrong mission or "
-                          "vehicle; refusing to fly")
-                out += [Record("preflight_failed", {"reason": reason}), Exit(EXIT_HOMED_ELSEWHERE, reason)]
-                self.phase = Phase.DONE
-            elif not missing:
-                if self._readiness_said is not None:
-                    spoke = self._readiness_said[1] is not None
-                    self._readiness_said = None
-                    waited = now - self._preflight_since
-                    out.append(Record("preflight_ready", {"waited_s": round(waited, 1)},
-                                      say=f"vehicle ready after {waited:.0f} s" if spoke else ""))
-                if not self._return_altitude_set:
-                    self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
-                    out += self._send(SetReturnAltitude(self.settings.altitude_m), now)
-                else:
-                    out += self._set_phase(Phase.ARMING, now)
-                    out += self._send(Arm(), now)
-            else:
-                out += self._waiting_for_vehicle(missing, now)
-        elif phase is Phase.ARMING:
-            if t.armed:
-                self._preflight_since = None
-                out += self._set_phase(Phase.TAKEOFF, now)
-                out += self._send(Takeoff(self.settings.altitude_m), now)
-            elif self._preflight_since is not None \
-                    and now - self._preflight_since > self.settings.preflight_timeout_s:
-                refusal = self._arm_refusal or "arming refused"
-                out += self._waiting_for_vehicle(self._not_ready(t) or [refusal], now)
-            elif now - self._last_sent_at >= 2 * self.settings.command_retry_s:
-                out += self._send(Arm(), now)  # refused, or accepted but not armed yet: ask again, not at once
-        elif phase is Phase.TAKEOFF:
-            if t.in_air and t.relative_alt >= 0.9 * self.settings.altitude_m:
-                out += self._set_phase(Phase.DECIDING, now)
-                out += self._decide(now)
-            elif not t.armed:  # auto-disarmed before the takeoff took: start again
-                out += self._set_phase(Phase.ARMING, now)
-        elif phase is Phase.DECIDING:
-            out += self._decide(now)
-        elif phase is Phase.FLYING:
-            out += self._check_battery(now)
-            if self.phase is Phase.FLYING and self._settled_at_target(t, now):
-                self._dwell_start, self._dwell_reading, self._inside_since = now, None, None
-                out += self._set_phase(Phase.DWELLING, now)
-        elif phase is Phase.DWELLING:
-            out += self._dwell(now)
-        elif phase is Phase.RETURNING:
-            if not t.in_air and not t.armed:
-                self._swap_noted = False
-                out += self._set_phase(Phase.LANDED, now)
-        elif phase is Phase.LANDED and self._fatal is None:
-            out += self._landed(t, now)
+        out = self._STEPS[self.phase](self, t, now)
         for name in ("_caught_up_record", "_stale_record", "_decision_record"):
             record = getattr(self, name)
             if record is not None:
@@ -392,8 +320,79 @@ class CompanionCore:
                 setattr(self, name, None)
         if self._fatal is not None and self.phase in (Phase.LANDED, Phase.PREFLIGHT, Phase.ARMING):
             out.append(self._fatal)
-            self.phase = Phase.DONE
+            self._enter(Trigger.END, now)
         return out + self._flush(now)
+
+    # One step per phase: what to do with the latest telemetry (`_STEPS`, after the methods).
+
+    def _preflight(self, t: Telemetry, now: float) -> list[Action]:
+        out: list[Action] = []
+        offset = self._home_offset(t)
+        missing = self._not_ready(t)
+        if self._preflight_since is None:
+            self._preflight_since = now
+        if self._mission_complete():
+            out += self._enter(Trigger.COMPLETE, now) + [Exit(EXIT_COMPLETE, "mission complete")]
+        elif offset is not None and offset > self.settings.max_home_offset_m:
+            reason = (f"vehicle home is {offset:,.0f} m from the mission home "
+                      f"(limit {self.settings.max_home_offset_m:g} m): wrong mission or "
+                      "vehicle; refusing to fly")
+            out += [Record("preflight_failed", {"reason": reason}), Exit(EXIT_HOMED_ELSEWHERE, reason)]
+            self._enter(Trigger.END, now)
+        elif not missing:
+            if self._readiness_said is not None:
+                spoke = self._readiness_said[1] is not None
+                self._readiness_said = None
+                waited = now - self._preflight_since
+                out.append(Record("preflight_ready", {"waited_s": round(waited, 1)},
+                                  say=f"vehicle ready after {waited:.0f} s" if spoke else ""))
+            if not self._return_altitude_set:
+                self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
+                out += self._send(SetReturnAltitude(self.settings.altitude_m), now)
+            else:
+                out += self._enter(Trigger.READY, now)
+                out += self._send(Arm(), now)
+        else:
+            out += self._waiting_for_vehicle(missing, now)
+        return out
+
+    def _arming(self, t: Telemetry, now: float) -> list[Action]:
+        if t.armed:
+            self._preflight_since = None
+            return self._enter(Trigger.ARMED, now) + self._send(Takeoff(self.settings.altitude_m), now)
+        if self._preflight_since is not None and now - self._preflight_since > self.settings.preflight_timeout_s:
+            refusal = self._arm_refusal or "arming refused"
+            return self._waiting_for_vehicle(self._not_ready(t) or [refusal], now)
+        if now - self._last_sent_at >= 2 * self.settings.command_retry_s:
+            return self._send(Arm(), now)  # refused, or accepted but not armed yet: ask again, not at once
+        return []
+
+    def _takeoff(self, t: Telemetry, now: float) -> list[Action]:
+        if t.in_air and t.relative_alt >= 0.9 * self.settings.altitude_m:
+            return self._enter(Trigger.AT_ALTITUDE, now) + self._decide(now)
+        if not t.armed:  # auto-disarmed before the takeoff took: start again
+            return self._enter(Trigger.DISARMED, now)
+        return []
+
+    def _deciding(self, t: Telemetry, now: float) -> list[Action]:
+        return self._decide(now)
+
+    def _flying(self, t: Telemetry, now: float) -> list[Action]:
+        out = self._check_battery(now)
+        if self.phase is Phase.FLYING and self._settled_at_target(t, now):
+            self._dwell_start, self._dwell_reading, self._inside_since = now, None, None
+            out += self._enter(Trigger.SETTLED, now)
+        return out
+
+    def _dwelling(self, t: Telemetry, now: float) -> list[Action]:
+        return self._dwell(now)
+
+    def _returning(self, t: Telemetry, now: float) -> list[Action]:
+        if not t.in_air and not t.armed:
+            self._swap_noted = False
+            return self._enter(Trigger.ON_GROUND, now)
+        return []
+
 
     # --- readiness and refusals -------------------------------------------------------------
 
@@ -430,7 +429,7 @@ class CompanionCore:
         said = f"; {self.autopilot} says: {' | '.join(words)}" if words else ""
         if waited > s.preflight_timeout_s:
             reason = f"vehicle not ready after {waited:.0f} s: {', '.join(missing)}{said}"
-            self.phase = Phase.DONE
+            self._enter(Trigger.END, now)
             out: list[Action] = [Record("preflight_failed", {"reason": reason, "missing": missing,
                                                              "autopilot_texts": words})]
             status = self.node.state.status(self.drone)
@@ -492,7 +491,7 @@ class CompanionCore:
         out: list[Action] = []
         if isinstance(cmd, Land):
             decision = "nothing left to command: the vehicle is under its own control"
-            self.phase = Phase.DONE
+            self._enter(Trigger.END, now)
             out.append(Exit(EXIT_REFUSED, f"{text}; {decision}"))
         elif isinstance(cmd, ReturnToLaunch):
             decision = "landing where it is"
@@ -501,7 +500,7 @@ class CompanionCore:
             decision = "landing (disarming) and leaving the swarm"
             self.target = None
             out += self._publish(self.node.drop_out(now, DropCause.FAULT), "dropout", now)
-            out += self._set_phase(Phase.RETURNING, now) + self._send(Land(), now)
+            out += self._enter(Trigger.LEAVE, now) + self._send(Land(), now)
         else:  # a goto
             decision = "leaving the swarm and returning"
             out += self._drop_out(now, DropCause.FAULT)
@@ -527,14 +526,14 @@ class CompanionCore:
         status = self.node.state.status(self.drone)
         out: list[Action] = [Record("resume", {"in_air": True, "status": repr(status)})]
         if status is None or not status.active:
-            out += self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
+            out += self._enter(Trigger.RESUMED_RETURNING, now) + self._send(ReturnToLaunch(), now)
         elif status.kind is StatusKind.HEADING and self.node.state.reservations().get(self.drone) == status.waypoint:
             self._flown_first_hop = True
             self.target = status.waypoint
-            out += self._set_phase(Phase.FLYING, now) + self._goto(status.waypoint, now)
+            out += self._enter(Trigger.RESUMED_FLYING, now) + self._goto(status.waypoint, now)
         else:
             self._flown_first_hop = True
-            out += self._set_phase(Phase.DECIDING, now)
+            out += self._enter(Trigger.RESUMED_DECIDING, now)
         return out
 
     def _caught_up(self, now: float) -> bool:
@@ -594,7 +593,7 @@ class CompanionCore:
             self.target = None
             self._deciding_since = now
             return out  # a lower id holds it: decide again on the next input
-        return out + self._set_phase(Phase.FLYING, now) + self._goto(choice, now)
+        return out + self._enter(Trigger.HEADING, now) + self._goto(choice, now)
 
     def _next_waypoint(self, now: float) -> int | None | object:
         state = self.node.state
@@ -640,12 +639,14 @@ class CompanionCore:
         events = self.node.arrived(waypoint, reading, now)
         raw = self.node.state.arrivals().get(waypoint, {}).get(self.drone)
         out += self._publish(events, "arrived", now, waypoint=waypoint, reading=raw)
-        out += self._set_phase(Phase.DECIDING, now)
+        out += self._enter(Trigger.REPORTED, now)
         return out + self._decide(now)
 
     def _landed(self, t: Telemetry, now: float) -> list[Action]:
+        if self._fatal is not None:
+            return []  # leaving: the exit follows in `_advance`
         if self._mission_complete():
-            return self._set_phase(Phase.DONE, now) + [Exit(EXIT_COMPLETE, "mission complete")]
+            return self._enter(Trigger.COMPLETE, now) + [Exit(EXIT_COMPLETE, "mission complete")]
         if self._grounded is not None and self._fatal is None:
             self._fatal = Exit(EXIT_BATTERY, self._grounded)
             return [Record("grounded", {"reason": self._grounded})]
@@ -665,7 +666,7 @@ class CompanionCore:
             out.append(Record("rejoin", {"battery_percent": t.battery_percent, "free": list(free)}))
             if status is None or not status.active:
                 out += self._publish(self.node.join(now), "join", now)
-            return out + self._set_phase(Phase.PREFLIGHT, now)
+            return out + self._enter(Trigger.REJOIN, now)
         return []
 
     def _finish(self, now: float) -> list[Action]:
@@ -673,7 +674,7 @@ class CompanionCore:
         out: list[Action] = [Record("finished", {"free": list(self.node.state.free_waypoints(
             self.planner.waypoint_ids))})]
         out += self._publish(self.node.drop_out(now, DropCause.MISSION_COMPLETE), "dropout", now)
-        return out + self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
+        return out + self._enter(Trigger.LEAVE, now) + self._send(ReturnToLaunch(), now)
 
     def _drop_out(self, now: float, cause: DropCause) -> list[Action]:
         battery = self.telemetry.battery_percent if self.telemetry else None
@@ -684,7 +685,7 @@ class CompanionCore:
             out += self._note_battery_dropout(now, battery, rate)
         self.target = None
         out += self._publish(self.node.drop_out(now, cause), "dropout", now)
-        return out + self._set_phase(Phase.RETURNING, now) + self._send(ReturnToLaunch(), now)
+        return out + self._enter(Trigger.LEAVE, now) + self._send(ReturnToLaunch(), now)
 
     def _note_battery_dropout(self, now: float, battery: float | None, rate: float | None) -> list[Action]:
         """Repeated low-battery dropouts in a short time: this battery (or its reading) cannot
@@ -777,7 +778,7 @@ class CompanionCore:
                 out.append(Record("reservation_lost", {"waypoint": ev.waypoint, "winner": ev.winner}))
                 if self.phase in (Phase.FLYING, Phase.DWELLING) and self.target == ev.waypoint:
                     self.target = None  # someone else holds or visited it: never report it twice
-                    out += self._set_phase(Phase.DECIDING, now)
+                    out += self._enter(Trigger.TARGET_LOST, now)
             elif isinstance(ev, PeerSilent):
                 out.append(Record("peer_silent", {"drone": ev.drone}))
             elif isinstance(ev, SilenceRefuted):
@@ -787,7 +788,7 @@ class CompanionCore:
                 self._fatal = Exit(EXIT_CANNOT_REPORT, f"cannot take part in the swarm any more: {ev.reason}")
                 self.target = None
                 if self.phase in (Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING):
-                    out += self._set_phase(Phase.RETURNING, now)
+                    out += self._enter(Trigger.LEAVE, now)
                     self._pending = None
                     out += self._send(ReturnToLaunch(), now)
         return out
@@ -821,12 +822,22 @@ class CompanionCore:
         self._last_sent_at = now
         return [Record("command", {"command": _describe(command)}), Command(command)]
 
-    def _set_phase(self, phase: Phase, now: float) -> list[Action]:
-        if phase is self.phase:
+    def _enter(self, trigger: Trigger, now: float) -> list[Action]:
+        """Take `trigger`'s transition (`phases.TRANSITIONS`); a changed phase is logged
+        (END excepted: its Exit says why)."""
+        move = TRANSITIONS[trigger]
+        if move.target is self.phase:
             return []
-        self.phase = phase
-        return [Record("state", {"phase": phase.value, "target": self.target,
+        self.phase = move.target
+        if not move.logged:
+            return []
+        return [Record("state", {"phase": self.phase.value, "target": self.target,
                                  "battery_percent": self.telemetry.battery_percent if self.telemetry else None})]
+
+    _STEPS = {
+        Phase.PREFLIGHT: _preflight, Phase.ARMING: _arming, Phase.TAKEOFF: _takeoff, Phase.DECIDING: _deciding,
+        Phase.FLYING: _flying, Phase.DWELLING: _dwelling, Phase.RETURNING: _returning, Phase.LANDED: _landed,
+    }  # DONE has none: `_advance` does nothing once an exit was decided
 
 
 _WAIT = object()
