@@ -59,15 +59,15 @@ import math
 from collections import deque
 from typing import Any
 
+from swarmot.companion.battery import BatteryDrain
 from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
     EXIT_BATTERY, EXIT_CANNOT_REPORT, EXIT_COMPLETE, EXIT_HOMED_ELSEWHERE, EXIT_NOT_READY, EXIT_REFUSED, Action, Arm,
     Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
     VehicleCommand,
 )
-from swarmot.companion.battery import BatteryDrain
 from swarmot.companion.phases import TRANSITIONS, Phase, Trigger
 from swarmot.companion.planner import Planner
-from swarmot.companion.settings import CoreSettings  # noqa: F401 - re-exported too
+from swarmot.companion.settings import CoreSettings
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
     Arrived, CannotReport, DropCause, Heading, PeerSilent, Report, ReportApplied, ReservationLost, SilenceRefuted,

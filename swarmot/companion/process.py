@@ -20,10 +20,12 @@ from swarmot.companion.build import build_core as build_mission_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.events import Action, Broadcast, Command, Exit, Record
 from swarmot.companion.journal import FlightIdentity, Journal, recover
-from swarmot.companion.vehicle import MavsdkVehicle, VehicleUnreachable
+from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
+from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.mission import Mission
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
 from swarmot.swarm.flight import flight_key, format_flight_id
+from swarmot.swarm.radio import Radio, RadioOpener
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
 
 TELEMETRY_PERIOD_S = 0.1
@@ -89,9 +91,16 @@ def _cpu_seconds() -> float:
 
 
 class Companion:
-    """The running process: call `run()`; returns the exit code."""
+    """The running process: call `run()`; returns the exit code.
 
-    def __init__(self, opts: CompanionOptions) -> None:
+    By default it flies a MAVSDK vehicle (`opts.connect`) over the UDP radio; give it another
+    `vehicle` (e.g. `virtual_vehicle.VirtualVehicle`) and `radio` opener (e.g.
+    `VirtualAirspace().open`) and it runs in-process, several in one event loop (then without
+    `signals`: one process has one set of handlers).
+    """
+
+    def __init__(self, opts: CompanionOptions, *, vehicle: Vehicle | None = None, radio: RadioOpener | None = None,
+                 signals: bool = True) -> None:
         self.opts = opts
         mission = opts.mission
         identity = FlightIdentity(mission.id, mission.source_sha256, format_flight_id(opts.flight_id))
@@ -119,8 +128,10 @@ class Companion:
             wall_offset_s=time.time() - time.monotonic(),  # the event loop's clock is monotonic
         )
         self.core = build_core(opts, node)
-        self.vehicle = MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
-        self.transport: SwarmTransport | None = None
+        self.vehicle: Vehicle = vehicle if vehicle is not None else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
+        self._open_radio: RadioOpener = radio if radio is not None else SwarmTransport.open
+        self._signals = signals
+        self.transport: Radio | None = None
         self._exit: Exit | None = None
         self._waiter: asyncio.Future | None = None
         self._woken = False
@@ -131,7 +142,7 @@ class Companion:
 
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in (signal.SIGINT, signal.SIGTERM) if self._signals else ():
             loop.add_signal_handler(sig, self._on_signal, sig)
         try:
             try:
@@ -144,7 +155,7 @@ class Companion:
             self._dispatch(self.core.on_autopilot(autopilot_title(self.vehicle.autopilot), loop.time()))
             cfg = TransportConfig(address=self.opts.swarm_address, port=self.opts.swarm_port,
                                   bind=self.opts.bind, interface=self.opts.interface, faults=self.opts.faults)
-            self.transport = await SwarmTransport.open(cfg, self._on_batch)
+            self.transport = await self._open_radio(cfg, self._on_batch)
             self._dispatch(self.core.on_start(loop.time()))
             return await self._main_loop()
         finally:

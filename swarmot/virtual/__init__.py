@@ -2,6 +2,9 @@
 virtual time (`fleet.VirtualFleet`). Tests and the scale benchmark fly it; nothing here opens a
 socket or reads a clock."""
 
-from swarmot.virtual.fleet import DroneTrack, FleetOptions, FleetResult, VirtualFleet, Window, fly
+from swarmot.virtual.fleet import (
+    DroneTrack, FleetOptions, FleetResult, VirtualFleet, Window, fly, scenario_of, simulated_vehicle,
+)
 
-__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly"]
+__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly", "scenario_of",
+           "simulated_vehicle"]

@@ -36,10 +36,8 @@ from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoi
 from swarmot.audit.visits import arrivals_from_logs
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
-from swarmot.companion.events import (
-    Arm, Broadcast, Command, CommandDone, Exit, Goto, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
-    VehicleCommand,
-)
+from swarmot.companion.events import Broadcast, Command, Exit, Record, VehicleCommand
+from swarmot.companion.virtual_vehicle import execute_on, telemetry_of
 from swarmot.mission import Mission
 from swarmot.runner.settings import FlightSettings, flight_settings
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode, plan_delivery
@@ -127,6 +125,23 @@ class FleetResult:
         }
 
 
+def simulated_vehicle(mission: Mission, drone_id: int, fs: FlightSettings) -> Vehicle:
+    """`drone_id`'s simulated PX4 at the mission home, flying `fs`'s speeds (as `swarmot run`'s
+    simulator does)."""
+    return Vehicle(drone_id, mission.frame, VehicleConfig(
+        cruise_speed=fs.cruise_m_s, climb_rate=fs.climb_m_s, descent_rate=fs.descent_m_s,
+        land_speed=fs.land_m_s, accel=fs.accel_m_s2, rtl_return_alt=mission.altitude_m,
+        disarm_after_land_s=1.0 if fs.factor > 1 else 2.0,
+        battery_start_pct=mission.drone(drone_id).start_percent))
+
+
+def scenario_of(mission: Mission) -> Scenario:
+    """The mission's simulated world: its payload sensor and chemical sources."""
+    return Scenario(
+        SensorSpec(mission.world.sensor.name, mission.world.sensor.rate_hz, mission.world.sensor.model),
+        tuple(Source(s.east, s.north, s.radius_m, s.strength) for s in mission.world.sources))
+
+
 class _Drone:
     """One drone: its core, its vehicle, and the commands and datagrams in flight to it."""
 
@@ -147,9 +162,7 @@ class VirtualFleet:
         self.options = options
         self.settings: FlightSettings = flight_settings(mission, None, options.speed_up, None)
         self.rng = random.Random(options.seed)
-        self.scenario = Scenario(
-            SensorSpec(mission.world.sensor.name, mission.world.sensor.rate_hz, mission.world.sensor.model),
-            tuple(Source(s.east, s.north, s.radius_m, s.strength) for s in mission.world.sources))
+        self.scenario = scenario_of(mission)
         node_config = NodeConfig(heartbeat_interval=mission.swarm.heartbeat_s,
                                  silence_timeout=mission.swarm.silence_timeout_s,
                                  report_repeats=options.report_repeats)
@@ -160,12 +173,7 @@ class VirtualFleet:
             node = SwarmNode(drone_id, mission=mission.id, key=KEY, config=node_config,
                              sequence=SequenceSource(boot_ms=0))  # virtual clock: sequences carry virtual ms
             core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s)
-            vehicle = Vehicle(drone_id, mission.frame, VehicleConfig(
-                cruise_speed=fs.cruise_m_s, climb_rate=fs.climb_m_s, descent_rate=fs.descent_m_s,
-                land_speed=fs.land_m_s, accel=fs.accel_m_s2, rtl_return_alt=mission.altitude_m,
-                disarm_after_land_s=1.0 if fs.factor > 1 else 2.0,
-                battery_start_pct=mission.drone(drone_id).start_percent))
-            self.drones[drone_id] = _Drone(core, vehicle)
+            self.drones[drone_id] = _Drone(core, simulated_vehicle(mission, drone_id, fs))
         self._queue: list[tuple[float, int, int, bytes]] = []  # (due, order, receiver, data)
         self._order = itertools.count()
 
@@ -213,29 +221,6 @@ class VirtualFleet:
                 drone.command = (now + self.options.command_delay_s, action.command)
             elif isinstance(action, Exit) and drone.track.exit is None:
                 drone.track.exit, drone.track.exit_t = action, now
-
-    def _execute(self, vehicle: Vehicle, command: VehicleCommand) -> CommandDone:
-        """What the autopilot answers, through the simulator's own command rules."""
-        if isinstance(command, Arm):
-            result = vehicle.arm()
-        elif isinstance(command, Takeoff):
-            vehicle.params.set("MIS_TAKEOFF_ALT", command.altitude_m)
-            result = vehicle.takeoff(None)
-        elif isinstance(command, Goto):
-            result = vehicle.goto(command.lat, command.lon, command.alt_amsl)
-        elif isinstance(command, ReturnToLaunch):
-            result = vehicle.return_to_launch()
-        elif isinstance(command, SetReturnAltitude):
-            ok = vehicle.params.set("RTL_RETURN_ALT", command.altitude_m)
-            return CommandDone(command, bool(ok), "" if ok else "parameter refused")
-        else:  # pragma: no cover - the core only issues the commands above
-            return CommandDone(command, False, f"unsupported {command!r}")
-        return CommandDone(command, int(result) == 0, "" if int(result) == 0 else f"result {int(result)}")
-
-    def _telemetry(self, vehicle: Vehicle) -> Telemetry:
-        p = vehicle.position
-        return Telemetry(p.lat, p.lon, p.alt, vehicle.relative_alt, vehicle.in_air, vehicle.armed,
-                         vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed)
 
     # -- the run -----------------------------------------------------------------------------
 
@@ -287,14 +272,14 @@ class VirtualFleet:
         if d.command is not None and d.command[0] <= now:
             _, command = d.command
             d.command = None
-            self._call(d, now, core.on_command_done, self._execute(d.vehicle, command), now)
+            self._call(d, now, core.on_command_done, execute_on(d.vehicle, command), now)
         rate = self.scenario.sensor.rate_hz
         if rate > 0 and now >= d.next_reading and d.vehicle.in_air:
             d.next_reading = now + 1.0 / rate
             value = self.scenario.sample(d.vehicle.east, d.vehicle.north)
             self._call(d, now, core.on_reading, value, now)
         if telemetry_due:
-            self._call(d, now, core.on_telemetry, self._telemetry(d.vehicle), now)
+            self._call(d, now, core.on_telemetry, telemetry_of(d.vehicle), now)
         if tick_due:
             self._call(d, now, core.on_tick, now)
         for _ in range(self.options.think_calls):
@@ -333,4 +318,5 @@ def fly(mission: Mission, **options: Any) -> FleetResult:
     return VirtualFleet(mission, strategy=strategy, options=FleetOptions(**options)).run()
 
 
-__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly"]
+__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly", "scenario_of",
+           "simulated_vehicle"]
