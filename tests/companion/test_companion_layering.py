@@ -1,0 +1,66 @@
+"""The companion's pure parts stay pure: no sockets, no event loop, no clock, no MAVSDK, no
+simulator, directly or through what they import; only the shells do I/O."""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import swarmot.companion
+
+PACKAGE = Path(swarmot.companion.__file__).parent
+PURE = ("core", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots")
+SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog")
+IO_MODULES = {"socket", "asyncio", "selectors", "time", "signal", "subprocess", "threading", "mavsdk", "pymavlink"}
+NEVER_LOADED = ("socket", "asyncio", "selectors", "mavsdk", "pymavlink", "sitl")
+
+
+def imported_roots(path: Path) -> set[str]:
+    roots = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            roots |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            roots.add(node.module.split(".")[0])
+    return roots
+
+
+def imported_modules(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module)
+    return names
+
+
+def test_every_module_is_either_pure_or_a_shell():
+    assert {p.stem for p in PACKAGE.glob("*.py")} - {"__init__"} == set(PURE) | set(SHELLS)
+
+
+def test_pure_modules_import_no_io_and_no_shell():
+    shells = {f"swarmot.companion.{s}" for s in SHELLS}
+    for name in PURE:
+        path = PACKAGE / f"{name}.py"
+        assert not imported_roots(path) & IO_MODULES, (name, imported_roots(path) & IO_MODULES)
+        assert not imported_modules(path) & shells, (name, imported_modules(path) & shells)
+
+
+def test_pure_modules_load_no_io_module_even_indirectly():
+    """Importing them (and everything they import: the swarm, the allocator, the mission
+    loader) loads no socket, event loop, MAVSDK or simulator module."""
+    code = ("import json, sys\n"
+            + "".join(f"import swarmot.companion.{name}\n" for name in PURE)
+            + f"print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {list(NEVER_LOADED)!r})))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout) == []
+
+
+def test_the_process_shell_loads_mavsdk_only_when_it_connects():
+    code = "import sys, swarmot.companion.process; print(sorted(m for m in sys.modules if m.startswith('mavsdk')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
