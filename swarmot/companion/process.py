@@ -1,10 +1,12 @@
 """The companion process: one per drone. Moves bytes and MAVSDK calls for the pure core.
 
 Everything that decides lives in `core.py`; this shell only owns the clocks, the sockets, the
-MAVSDK link, the log file and the signals. The vehicle and the radio are protocols
-(`vehicle.Vehicle`, `swarm.radio.Radio`), so the same shell also runs in-process on their
-in-memory twins (`virtual_vehicle.VirtualVehicle`, `swarm.virtual_radio.VirtualAirspace`). The allocator runs in small bursts between events
+MAVSDK link, the log file and the signals. The allocator runs in small bursts between events
 while it is not certified and not at all once it is, so an idle companion sleeps.
+
+The vehicle and the radio are protocols (`vehicle.Vehicle`, `swarm.radio.Radio`), so the same
+shell also runs in-process on their in-memory twins (`virtual_vehicle.VirtualVehicle`,
+`swarm.virtual_radio.VirtualAirspace`).
 """
 
 from __future__ import annotations
