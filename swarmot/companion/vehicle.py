@@ -9,7 +9,7 @@ Pure: no MAVSDK, no event loop.
 from __future__ import annotations
 
 from collections.abc import AsyncIterator
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 from swarmot.companion.events import CommandDone, Telemetry, VehicleCommand
 
@@ -18,6 +18,7 @@ class VehicleUnreachable(RuntimeError):
     """No autopilot answered on the connection in time."""
 
 
+@runtime_checkable
 class Vehicle(Protocol):
     """One autopilot, connected once, commanded one command at a time."""
 

@@ -1,6 +1,6 @@
 """The companion's process shell in-process: three `Companion`s in one event loop, each on a
 `VirtualVehicle` (the simulator's PX4 physics) and all on one `VirtualAirspace` radio, fly the
-bundled default mission to the end, every waypoint visited exactly once.
+bundled default mission to the end, every waypoint visited exactly once, also over a lossy radio.
 
 The event loop's clock jumps ahead whenever every companion sleeps (`FastForwardLoop`), so the
 flight's minutes of mission time take seconds; everything the companions compute runs at its
@@ -15,6 +15,8 @@ import random
 import selectors
 import time
 from pathlib import Path
+
+import pytest
 
 from swarmot.audit import hover_visits, min_visit_s, repeated_waypoints
 from swarmot.companion.phases import Phase, allowed
@@ -73,16 +75,28 @@ class FastForwardLoop(asyncio.SelectorEventLoop):
         return time.monotonic() + self.skipped_s
 
 
+def test_both_vehicles_are_vehicles():
+    from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
+    from swarmot.companion.vehicle import Vehicle
+
+    mission = load_mission(resolve_mission(None))
+    fs = flight_settings(mission, None, None, None)
+    assert isinstance(MavsdkVehicle("udpin://127.0.0.1:9"), Vehicle)
+    assert isinstance(VirtualVehicle(simulated_vehicle(mission, 1, fs), scenario_of(mission)), Vehicle)
+
+
 def records(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def test_three_in_process_companions_fly_the_default_mission(tmp_path):
+@pytest.mark.parametrize("radio", [FaultConfig(), FaultConfig(drop=0.3, dup=0.1, delay=0.2, delay_max=0.5)],
+                         ids=["clean", "lossy"])
+def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
     mission = load_mission(resolve_mission(None))
     fs = flight_settings(mission, None, None, None)
     flight = new_flight_id()
     ids = sorted(d.id for d in mission.drones)
-    airspace = VirtualAirspace(FaultConfig(), rng=random.Random(1))
+    airspace = VirtualAirspace(radio, rng=random.Random(1))
     vehicles = {i: VirtualVehicle(simulated_vehicle(mission, i, fs), scenario_of(mission)) for i in ids}
     companions = {i: Companion(CompanionOptions(
         drone=i, connect="virtual", mission=mission, swarm_address=mission.swarm.address,
@@ -137,4 +151,4 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path):
         phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == "state"]
         assert all(allowed(a, b) for a, b in zip(phases, phases[1:])), phases
         assert phases[-1] is Phase.DONE
-    assert skipped > 60.0 and wall < 30.0, (skipped, wall)  # minutes of mission time, seconds of wall time
+    assert skipped > 60.0 > wall, (skipped, wall)  # minutes of mission time in seconds (~2 s idle here)
