@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from swarmot.companion.autopilots import title as autopilot_title
-from swarmot.companion.build import build_core as build_mission_core
+from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.events import Action, Broadcast, Command, Exit, Record
 from swarmot.companion.journal import FlightIdentity, Journal, recover
@@ -77,12 +77,6 @@ class CompanionOptions:
     tlog_path: Path | None = None  # record the vehicle's telemetry here (.tlog)
 
 
-def build_core(opts: CompanionOptions, node: SwarmNode) -> CompanionCore:
-    """The pure core for this process's drone: `swarmot.companion.build` with its options."""
-    return build_mission_core(opts.mission, opts.drone, node, strategy=opts.strategy, speed_m_s=opts.speed_m_s,
-                              preflight_timeout_s=opts.preflight_timeout_s)
-
-
 def _resolve(waiter: asyncio.Future) -> None:
     if not waiter.done():
         waiter.set_result(None)
@@ -131,7 +125,8 @@ class Companion:
             waypoints=[w.id for w in mission.waypoints],
             wall_offset_s=time.time() - time.monotonic(),  # the event loop's clock is monotonic
         )
-        self.core = build_core(opts, node)
+        self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
+                                              speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s)
         self.vehicle: Vehicle = vehicle if vehicle is not None else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
         self._open_radio: RadioOpener = radio if radio is not None else SwarmTransport.open
         self._signals = signals

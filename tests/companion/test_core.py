@@ -299,16 +299,14 @@ def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
 
 def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
     from companion_harness import fast_mission
-    from swarmot.companion.process import CompanionOptions, build_core
+    from swarmot.companion.build import build_core
     from swarmot.mission import MissionError, load_mission
 
     mission = load_mission(fast_mission(tmp_path, altitude_step_m="3.0"))
     alts = []
     for drone in (1, 2, 3):
-        opts = CompanionOptions(drone=drone, connect="-", mission=mission, swarm_address="-",
-                                swarm_port=1, key=KEY, log_path=tmp_path / "x", flight_id=bytes(16))
         node = SwarmNode(drone, mission=1, key=KEY, sequence=SequenceSource(boot_ms=1))
-        alts.append(build_core(opts, node).settings.altitude_m)
+        alts.append(build_core(mission, drone, node).settings.altitude_m)
     assert alts == [8.0, 11.0, 14.0]
     with pytest.raises(MissionError, match="altitude_step_m"):
         load_mission(fast_mission(tmp_path, altitude_step_m="-1"))
