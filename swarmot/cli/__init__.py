@@ -15,7 +15,7 @@ import sys
 
 from swarmot.errors import SwarmotError, UsageError
 
-SUBCOMMANDS = ["solve", "mission", "companion", "flight", "run", "drill"]
+SUBCOMMANDS = ["solve", "mission", "companion", "flight_id", "run", "drill"]
 
 CliError = UsageError  # a wrong option or argument: `swarmot: error: <message>`, exit code 2
 

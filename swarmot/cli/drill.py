@@ -44,8 +44,8 @@ def _on_sigterm(signum, frame) -> None:  # noqa: ARG001
 
 def run(args: argparse.Namespace) -> int:
     from swarmot.drill import netns
-    from swarmot.drill.report import failure_lines, rejection_lines, table
-    from swarmot.drill.scenarios import extra_scenarios, scenarios, select
+    from swarmot.drill.drill_report import failure_lines, rejection_lines, table
+    from swarmot.drill.drill_scenarios import extra_scenarios, scenarios, select
 
     if args.list:
         for sc in scenarios().values():
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1.0 <= args.speed <= 50.0:
         raise CliError("--speed must be within 1..50 m/s")
 
-    from swarmot.drill.run import DrillSettings
+    from swarmot.drill.drill_run import DrillSettings
     from swarmot.drill.suite import run_suite
     from swarmot.mission import load_mission
     from swarmot.runner.bundled import resolve_mission

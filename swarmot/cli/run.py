@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     # Imported here, not at the top: every `swarmot` command builds all subcommand parsers
     # (companions too, once per drone), and the runner pulls in matplotlib.
     from swarmot.runner.bundled import resolve_mission
-    from swarmot.runner.run import RunOptions, default_out_dir, parse_command, parse_vehicles, run_all
+    from swarmot.runner.mission_run import RunOptions, default_out_dir, parse_command, parse_vehicles, run_all
 
     mission_path = resolve_mission(args.mission)
     command = None
@@ -150,7 +150,7 @@ def _faults(specs: list[str], mission_path) -> tuple:
     if not specs:
         return ()
     from swarmot.mission import load_mission
-    from swarmot.runner.faults import parse_fault
+    from swarmot.runner.vehicle_faults import parse_fault
 
     drones = {d.id for d in load_mission(mission_path).drones}
     try:

@@ -36,7 +36,7 @@ from typing import Any
 from swarmot.audit import hover_visits, min_visit_s
 from swarmot.drill.attack import FORGED_READING_MIN, is_forged_content
 from swarmot.drill.nft import attack_comment, measured_loss
-from swarmot.drill.scenarios import Scenario
+from swarmot.drill.drill_scenarios import Scenario
 from swarmot.swarm import reading_to_raw
 
 REPLAY_REASONS = ("replay", "stale")

@@ -1,4 +1,4 @@
-"""Several scenarios, each on its own network, `jobs` at a time (thin shell over `run.py`)."""
+"""Several scenarios, each on its own network, `jobs` at a time (thin shell over `drill_run.py`)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from typing import Callable
 
 from swarmot.drill.checker import Check, Verdict
 from swarmot.drill.netns import DrillEnvError
-from swarmot.drill.report import results_document, table
-from swarmot.drill.run import DrillAborted, DrillSettings, ScenarioRun
-from swarmot.drill.scenarios import Scenario
+from swarmot.drill.drill_report import results_document, table
+from swarmot.drill.drill_run import DrillAborted, DrillSettings, ScenarioRun
+from swarmot.drill.drill_scenarios import Scenario
 from swarmot.mission import Mission
 
 

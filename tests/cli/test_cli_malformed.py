@@ -39,10 +39,10 @@ def _trip(*_a, **_k):
 def tripwires(monkeypatch):
     from swarmot.companion import process
     from swarmot.drill import netns
-    from swarmot.runner import run
+    from swarmot.runner import mission_run
 
     monkeypatch.setattr(process.Companion, "run", _trip)
-    monkeypatch.setattr(run.StrategyFlight, "execute", _trip)
+    monkeypatch.setattr(mission_run.StrategyFlight, "execute", _trip)
     monkeypatch.setattr(netns, "preflight", _trip)
 
 
@@ -128,19 +128,19 @@ def test_real_entry_point_prints_one_line(tmp_path):
 def test_a_bug_is_not_disguised_as_a_user_error(monkeypatch, capsys):
     """Only swarmot's own errors and OSError become `swarmot: error:` lines (issue #13, item 10):
     a ValueError from a bug keeps its traceback instead of looking like bad input."""
-    from swarmot.cli import flight
+    from swarmot.cli import flight_id
     from swarmot.errors import MissionError, SwarmotError
 
     def buggy(args):
         raise ValueError("a bug")
 
-    monkeypatch.setattr(flight, "run", buggy)
+    monkeypatch.setattr(flight_id, "run", buggy)
     with pytest.raises(ValueError, match="a bug"):
         main(["flight-id"])
     for error, code in ((MissionError("m.toml: x: bad"), 2), (OSError(13, "Permission denied", "f"), 2)):
         def user_error(args, error=error):
             raise error
-        monkeypatch.setattr(flight, "run", user_error)
+        monkeypatch.setattr(flight_id, "run", user_error)
         assert main(["flight-id"]) == code
         assert capsys.readouterr().err.count("swarmot: error: ") == 1
     assert issubclass(MissionError, SwarmotError) and issubclass(MissionError, ValueError)

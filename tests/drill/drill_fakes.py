@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 
 from swarmot.drill.checker import MissionFacts, RunData
-from swarmot.drill.scenarios import Expect, Scenario
+from swarmot.drill.drill_scenarios import Expect, Scenario
 
 WAYPOINTS = {1: (-40.0, 30.0), 2: (0.0, 40.0), 3: (40.0, 30.0), 4: (0.0, 90.0)}
 DRONES = (1, 2, 3)

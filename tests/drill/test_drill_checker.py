@@ -9,7 +9,7 @@ from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN
 from swarmot.audit import hover_visits
 from swarmot.drill.checker import check, final_state, loss_tolerance
 from swarmot.drill.nft import attack_comment
-from swarmot.drill.scenarios import Expect
+from swarmot.drill.drill_scenarios import Expect
 
 
 def failed(verdict) -> set[str]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import stat
 
-from swarmot.drill.run import DrillSettings, fast_mission
+from swarmot.drill.drill_run import DrillSettings, fast_mission
 from swarmot.jsonl import last_jsonl, read_jsonl
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import resolve_mission

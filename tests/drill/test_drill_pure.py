@@ -16,8 +16,8 @@ from swarmot.drill.checker import check
 from swarmot.drill.nft import (
     NsRules, attack_port, measured_loss, parse_counters, parse_udp_snmp, ruleset,
 )
-from swarmot.drill.report import COLUMNS, rejection_lines, results_document, table
-from swarmot.drill.scenarios import (
+from swarmot.drill.drill_report import COLUMNS, rejection_lines, results_document, table
+from swarmot.drill.drill_scenarios import (
     SCENARIO_NAMES, Arrivals, Control, Expect, InPhase, KillCompanion, Scenario, Step, scenarios, select,
 )
 from swarmot.swarm import PacketError, Reason, ReplayGuard, decode, encode

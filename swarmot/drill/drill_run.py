@@ -3,7 +3,7 @@
 Per drone K, inside namespace `swd<pid>s<slot>dK`: one simulator (`python3 -m sitl --vehicles 1
 --first-id K --base-port 14540`, so vehicle K talks to 127.0.0.1:14540+K on that namespace's
 own loopback) and one companion broadcasting on the drill subnet. The attacker, if any, runs in
-its own namespace on the same bridge. Everything decided here is in `scenarios.py` (what and
+its own namespace on the same bridge. Everything decided here is in `drill_scenarios.py` (what and
 when) and `checker.py` (verdict); this module only starts, polls, signals and collects.
 """
 
@@ -25,7 +25,7 @@ from swarmot.drill.attack import earlier_flight_capture
 from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
 from swarmot.drill.netns import Network, call_in_namespace
 from swarmot.drill.nft import TABLE, NsRules, parse_counters, parse_udp_snmp, ruleset
-from swarmot.drill.scenarios import (
+from swarmot.drill.drill_scenarios import (
     After, AllJoined, AllVisited, Arrivals, Control, InPhase, KillCompanion, LandedDisarmed, Scenario,
     StartAttacker, StartCompanion, Step, StopAttacker,
 )

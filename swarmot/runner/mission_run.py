@@ -2,7 +2,7 @@
 one companion process per drone, a passive swarm listener and the simulator's control port
 for progress; then ground truth, logs and reports into the output directory.
 
-The pure parts live elsewhere (`report`, `progress`, `observer.SwarmObserver`, `maps`); this
+The pure parts live elsewhere (`results`, `progress`, `observer.SwarmObserver`, `maps`); this
 module is the shell that owns processes, sockets, files and the clock.
 
 Stopping order matters and is the same for a finished run, a timeout and Ctrl-C: companions
@@ -36,11 +36,11 @@ from sitl.truth import load as load_truth
 from swarmot.errors import SwarmotError
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.summary import waypoints_in_sources
-from swarmot.runner.faults import Fault, FaultSchedule
+from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.jsonl import JsonlTail, read_jsonl
-from swarmot.runner import report
+from swarmot.runner import results
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text
@@ -83,7 +83,7 @@ class RunOptions:
     swarm_address: str | None = None
     maps: bool = True
     swarm_faults: str | None = None  # every companion's --faults (radio loss, dup, delay)
-    faults: tuple[Fault, ...] = ()  # battery / swap / link / kill, see faults.py
+    faults: tuple[Fault, ...] = ()  # battery / swap / link / kill, see vehicle_faults.py
     land_wait_s: float = 90.0
     vehicles: tuple[str, ...] = ()  # MAVSDK URLs, one per drone in id order: fly these, no simulator
     sim_ready_timeout_s: float = 15.0
@@ -178,7 +178,7 @@ class StrategyFlight:
         self.flight_id = new_flight_id()  # one per strategy flight: no packet of another run applies
         self.observer = SwarmObserver.for_flight(key, self.flight_id, mission.id)
         self.status: dict[int, dict] = {}
-        self.result = report.StrategyRun(strategy, {i: report.DroneRun(i) for i in self.ids})
+        self.result = results.StrategyRun(strategy, {i: results.DroneRun(i) for i in self.ids})
         self.vehicles = dict(zip(self.ids, options.vehicles)) if options.vehicles else {}
         self.timeout_s = options.timeout_s or (mission_timeout(mission, fs)
                                                + (VEHICLES_PREFLIGHT_S if self.vehicles else 0.0))
@@ -503,7 +503,7 @@ class StrategyFlight:
                 self.result.interrupted = True
                 return
 
-    def execute(self) -> report.StrategyRun:
+    def execute(self) -> results.StrategyRun:
         base, control, swarm_port = self._ports()
         if self.vehicles:
             control = None  # nothing to ask: no simulator
@@ -562,7 +562,7 @@ class StrategyFlight:
         self._collect()
 
     def _collect(self) -> None:
-        self.result.visits = [report.Visit(a.drone, a.waypoint, a.t, a.reading) for a in self.observer.arrivals]
+        self.result.visits = [results.Visit(a.drone, a.waypoint, a.t, a.reading) for a in self.observer.arrivals]
         files: dict[str, Any] = {"mission": "mission.toml", "scenario": "scenario.toml", "drones": {}}
         track = "tlog" if self.vehicles else "truth"
         for drone in self.ids:
@@ -592,15 +592,15 @@ class StrategyFlight:
 # --------------------------------------------------------------------------- whole run
 
 
-def write_outputs(mission: Mission, runs: list[report.StrategyRun], out: Path, fs: FlightSettings,
+def write_outputs(mission: Mission, runs: list[results.StrategyRun], out: Path, fs: FlightSettings,
                   maps: bool, vehicles: tuple[str, ...] = ()) -> dict[str, Any]:
     extra: dict[str, Any] = {"settings": fs.as_dict()}
     if vehicles:
         extra["tracks"] = "vehicle telemetry (the companions' tlogs)"  # no simulator ground truth
-    doc = report.results_document(mission, runs, extra)
+    doc = results.results_document(mission, runs, extra)
     if maps and runs:
         ordered = sorted(runs, key=lambda r: STRATEGIES[::-1].index(r.strategy) if r.strategy in STRATEGIES else 9)
-        panels = {r.strategy: {d: report.truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in ordered}
+        panels = {r.strategy: {d: results.truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in ordered}
         distances = {s: {int(d): v["distance_m"] for d, v in doc["strategies"][s]["drones"].items()}
                      for s in doc["strategies"]}
         chemical = {w.id for w in waypoints_in_sources(mission)}
@@ -642,7 +642,7 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     printer = ProgressPrinter(options.stream, tty=options.tty)
     printer.event(f"swarmot run: mission {mission.name!r} ({mission.source}), {len(mission.drones)} drones x "
                   f"{len(mission.waypoints)} waypoints, strategies {', '.join(options.strategies)}; output {out}")
-    runs: list[report.StrategyRun] = []
+    runs: list[results.StrategyRun] = []
     fatal: str | None = None
     with Interrupts() as interrupts:
         for strategy in options.strategies:
@@ -664,7 +664,7 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
             write_outputs(mission, runs, out, fs, maps=False, vehicles=options.vehicles)  # partial results survive
         doc = write_outputs(mission, runs, out, fs, options.maps, vehicles=options.vehicles)
     printer.finish()
-    table = report.table_one(doc)
+    table = results.table_one(doc)
     (out / "table1.txt").write_text(table + "\n", encoding="utf-8")
     if on_table is not None:
         on_table(table)

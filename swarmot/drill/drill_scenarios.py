@@ -3,7 +3,7 @@
 A scenario is a list of `Step`s. Each step waits for a `Trigger` (read from the companions'
 logs, the simulator's ground truth or the clock) and then performs an `Act` (a simulator
 control command, killing or starting a companion, starting the attacker). The shell
-(`run.py`) evaluates triggers by polling files and carries out the acts; it never decides
+(`drill_run.py`) evaluates triggers by polling files and carries out the acts; it never decides
 anything else. `Expect` names the scenario-specific evidence the checker looks for.
 
 Drone ids in the definitions are *ranks* resolved against the mission (`resolve`): "last"

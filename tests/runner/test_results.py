@@ -9,8 +9,8 @@ import pytest
 
 from swarmot.jsonl import read_jsonl
 from swarmot.mission import load_mission
-from swarmot.runner import report
-from swarmot.runner.report import DroneRun, StrategyRun, Visit
+from swarmot.runner import results
+from swarmot.runner.results import DroneRun, StrategyRun, Visit
 from swarmot.swarm.reports import NO_READING
 
 
@@ -41,21 +41,21 @@ def flight(points, t0=1.0):
 
 def test_takeoff_touchdown_and_landed():
     truth = flight([(0, 0), (0, 30), (0, 0)])
-    assert report.takeoff_t(truth) == 1.0
-    assert report.touchdown_t(truth) == truth[-1]["t"]
-    assert report.landed(truth)
+    assert results.takeoff_t(truth) == 1.0
+    assert results.touchdown_t(truth) == truth[-1]["t"]
+    assert results.landed(truth)
     still_flying = truth[:-1]
-    assert report.touchdown_t(still_flying) is None and not report.landed(still_flying)
-    assert report.takeoff_t([rec(0, 0, 0, in_air=False)]) is None
+    assert results.touchdown_t(still_flying) is None and not results.landed(still_flying)
+    assert results.takeoff_t([rec(0, 0, 0, in_air=False)]) is None
 
 
 def test_between_waypoints_measures_from_first_to_last_arrival():
     # home -> A(0,30) -> B(40,30) -> C(40,0) -> home: 30 + 40 + 30 + 40
     truth = flight([(0, 0), (0, 30), (40, 30), (40, 0), (0, 0)])
     points = [(0, 30), (40, 30), (40, 0)]
-    assert report.between_waypoints_distance(truth, points, 0.5) == pytest.approx(70.0, abs=1e-6)
-    assert report.between_waypoints_distance(truth, points[:1], 0.5) == 0.0
-    assert report.between_waypoints_distance([], points, 0.5) == 0.0
+    assert results.between_waypoints_distance(truth, points, 0.5) == pytest.approx(70.0, abs=1e-6)
+    assert results.between_waypoints_distance(truth, points[:1], 0.5) == 0.0
+    assert results.between_waypoints_distance([], points, 0.5) == 0.0
     # the whole flight is flown_distance
     from sitl.truth import flown_distance
 
@@ -65,10 +65,10 @@ def test_between_waypoints_measures_from_first_to_last_arrival():
 def test_arrival_indices_respect_visit_order():
     # passes B on the way to A, then comes back to B: B's arrival must be the later one
     truth = flight([(0, 0), (10, 0), (20, 0), (10, 0)])
-    idx = report.arrival_indices(truth, [(20, 0), (10, 0)], 0.5)
+    idx = results.arrival_indices(truth, [(20, 0), (10, 0)], 0.5)
     assert truth[idx[0]]["east"] == pytest.approx(20.0)
     assert idx[1] > idx[0] and truth[idx[1]]["east"] == pytest.approx(10.0)
-    assert report.arrival_indices(truth, [(99, 99), (10, 0)], 0.5) == [None, None]
+    assert results.arrival_indices(truth, [(99, 99), (10, 0)], 0.5) == [None, None]
 
 
 def test_visits_from_companion_log_use_raw_fixed_point_readings():
@@ -81,7 +81,7 @@ def test_visits_from_companion_log_use_raw_fixed_point_readings():
         {"t": 110.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 5, "reading": 0},
         {"t": "bad", "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 6, "reading": 0},
     ]
-    visits = report.visits_from_log(2, events)
+    visits = results.visits_from_log(2, events)
     assert visits == [Visit(2, 2, 105.0, 1.0, "log"), Visit(2, 5, 109.0, None, "log")]
 
 
@@ -95,7 +95,7 @@ def test_read_jsonl_skips_torn_lines(tmp_path):
 def test_merge_visits_keeps_earliest_time_and_real_reading():
     swarm = [Visit(1, 3, 10.2, None), Visit(2, 4, 12.0, 0.0)]
     logs = [Visit(1, 3, 10.0, 1.0, "log"), Visit(1, 5, 15.0, 0.0, "log")]
-    merged = report.merge_visits(swarm, logs)
+    merged = results.merge_visits(swarm, logs)
     assert [(v.drone, v.waypoint, v.t, v.reading) for v in merged] == [
         (1, 3, 10.0, 1.0), (2, 4, 12.0, 0.0), (1, 5, 15.0, 0.0)]
 
@@ -112,7 +112,7 @@ def _run(strategy, mission, routes, sim_start=1000.0, errors=(), exit_codes=None
     for d, route in routes.items():
         truth = flight([(0.0, 0.0), *[pos[w] for w in route], (0.0, 0.0)])
         drones[d] = DroneRun(d, truth=truth, exit_code=(exit_codes or {}).get(d, 0))
-        for w, k in zip(route, report.arrival_indices(truth, [pos[w] for w in route], 0.5)):
+        for w, k in zip(route, results.arrival_indices(truth, [pos[w] for w in route], 0.5)):
             chem = 1.0 if w == 3 else 0.0
             visits.append(Visit(d, w, sim_start + truth[k]["t"] + 0.05, chem))
     return StrategyRun(strategy, drones, visits=visits, sim_start=sim_start, launched_at=sim_start - 2,
@@ -121,7 +121,7 @@ def _run(strategy, mission, routes, sim_start=1000.0, errors=(), exit_codes=None
 
 def test_strategy_summary_distances_times_and_finds(mission):
     run = _run("ot", mission, {1: [1, 3], 2: [2]})
-    s = report.strategy_summary(mission, run)
+    s = results.strategy_summary(mission, run)
     d1 = s["drones"]["1"]
     leg = math.hypot(20, 20)  # WP1 (-20, 20) -> WP3 (0, 40)
     assert d1["between_waypoints_m"] == pytest.approx(leg, abs=0.2)
@@ -137,17 +137,17 @@ def test_strategy_summary_distances_times_and_finds(mission):
 
 
 def test_incomplete_when_a_waypoint_is_missing_or_a_companion_crashed(mission):
-    s = report.strategy_summary(mission, _run("ot", mission, {1: [1], 2: [2]}))
+    s = results.strategy_summary(mission, _run("ot", mission, {1: [1], 2: [2]}))
     assert not s["complete"] and s["unvisited"] == [3] and s["chemical_finds"] == []
     crashed = _run("ot", mission, {1: [1, 3], 2: [2]}, exit_codes={2: 1})
     crashed.drones[2].stderr_tail = "boom"
-    s = report.strategy_summary(mission, crashed)
+    s = results.strategy_summary(mission, crashed)
     assert not s["complete"] and s["crashed_drones"] == [2] and s["drones"]["2"]["stderr_tail"] == "boom"
 
 
 def test_results_document_table_and_ratio(mission):
     runs = [_run("ot", mission, {1: [1, 3], 2: [2]}), _run("greedy", mission, {1: [1, 2], 2: [3]})]
-    doc = report.results_document(mission, runs)
+    doc = results.results_document(mission, runs)
     json.dumps(doc)  # serialisable
     ot, greedy = doc["strategies"]["ot"], doc["strategies"]["greedy"]
     assert doc["comparison"]["ratio_flown"] == pytest.approx(ot["total_distance_m"] / greedy["total_distance_m"], abs=1e-3)
@@ -155,7 +155,7 @@ def test_results_document_table_and_ratio(mission):
         ot["total_between_waypoints_m"] / greedy["total_between_waypoints_m"], abs=1e-3)
     assert doc["complete"]
     assert [w["chemical"] for w in doc["mission"]["waypoints"]] == [False, False, True]
-    table = report.table_one(doc)
+    table = results.table_one(doc)
     lines = table.splitlines()
     assert "greedy" in lines[2] and "OT" in lines[2]
     assert any(l.startswith("Total") for l in lines)
@@ -166,17 +166,17 @@ def test_results_document_table_and_ratio(mission):
 
 
 def test_table_for_one_strategy_and_for_nothing(mission):
-    doc = report.results_document(mission, [_run("greedy", mission, {1: [1], 2: [2]})])
-    table = report.table_one(doc)
+    doc = results.results_document(mission, [_run("greedy", mission, {1: [1], 2: [2]})])
+    table = results.table_one(doc)
     assert "OT/greedy" not in table and "INCOMPLETE" in table and "not visited: 3" in table
     assert "not found" in table
-    assert report.table_one({"strategies": {}}) == "no strategy was flown"
+    assert results.table_one({"strategies": {}}) == "no strategy was flown"
 
 
 def test_table_lists_routes(mission):
-    doc = report.results_document(mission, [_run("ot", mission, {1: [1, 3], 2: [2]}),
+    doc = results.results_document(mission, [_run("ot", mission, {1: [1, 3], 2: [2]}),
                                             _run("greedy", mission, {1: [2, 1], 2: [3]})])
-    table = report.table_one(doc)
+    table = results.table_one(doc)
     assert "  greedy UAV 1: 2 > 1;  UAV 2: 3" in table
     assert "  OT     UAV 1: 1 > 3;  UAV 2: 2" in table
 
@@ -185,8 +185,8 @@ def test_concentration_finds_need_more_than_a_trace(small_mission):
     text = small_mission.read_text().replace("[[world.sources]]", '[world.sensor]\nmodel = "concentration"\n\n[[world.sources]]')
     small_mission.write_text(text.replace("radius_m = 5.0", "radius_m = 5.0\nstrength = 2.0"))
     mission = load_mission(small_mission)
-    assert report.find_threshold(mission) == pytest.approx(2.0 * math.exp(-0.5))
+    assert results.find_threshold(mission) == pytest.approx(2.0 * math.exp(-0.5))
     run = _run("ot", mission, {1: [1, 3], 2: [2]})
     run.visits = [Visit(v.drone, v.waypoint, v.t, 0.01 if v.waypoint != 3 else 1.9) for v in run.visits]
-    s = report.strategy_summary(mission, run)
+    s = results.strategy_summary(mission, run)
     assert [f["waypoint"] for f in s["chemical_finds"]] == [3] and s["find_threshold"] == pytest.approx(1.2131, abs=1e-3)

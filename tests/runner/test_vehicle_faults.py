@@ -2,7 +2,7 @@
 
 import pytest
 
-from swarmot.runner.faults import Fault, FaultSchedule, parse_fault
+from swarmot.runner.vehicle_faults import Fault, FaultSchedule, parse_fault
 
 
 def test_specs_parse():
