@@ -39,6 +39,7 @@ from swarmot.mission.summary import waypoints_in_sources
 from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
+from swarmot.audit.truth import truth_path
 from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.runner import results
 from swarmot.runner.maps import draw_maps
@@ -600,7 +601,7 @@ def write_outputs(mission: Mission, runs: list[results.StrategyRun], out: Path, 
     doc = results.results_document(mission, runs, extra)
     if maps and runs:
         ordered = sorted(runs, key=lambda r: STRATEGIES[::-1].index(r.strategy) if r.strategy in STRATEGIES else 9)
-        panels = {r.strategy: {d: results.truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in ordered}
+        panels = {r.strategy: {d: truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in ordered}
         distances = {s: {int(d): v["distance_m"] for d, v in doc["strategies"][s]["drones"].items()}
                      for s in doc["strategies"]}
         chemical = {w.id for w in waypoints_in_sources(mission)}

@@ -10,6 +10,9 @@ the companions' own telemetry):
 * **flown** — the whole flight, take-off to touch-down, including the legs from and back to
   home (`sitl.truth.flown_distance`).
 
+The track geometry (take-off, touch-down, arrivals along a path) is `swarmot.audit.truth`; this
+module assembles the results and prints them.
+
 Times: the simulator's truth clock starts when it printed "ready" (`sim_start`, unix seconds,
 measured by the runner); mission start is the first take-off of any drone, mission end the last
 touch-down. Visit and chemical-find times are seconds since mission start.
@@ -23,6 +26,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
+from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.mission.model import Mission
 from swarmot.mission.summary import waypoints_in_sources
 from swarmot.swarm.reports import NO_READING, READING_SCALE
@@ -141,78 +145,6 @@ def merge_visits(swarm: Iterable[Visit], logs: Iterable[Visit]) -> list[Visit]:
         source = old.source if old.t <= v.t else v.source
         best[key] = Visit(v.drone, v.waypoint, t, reading, source)
     return sorted(best.values(), key=lambda v: (v.t, v.drone, v.waypoint))
-
-
-# --------------------------------------------------------------------------- ground truth
-
-
-def takeoff_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
-    """Truth time of the first record in the air (None if the drone never flew)."""
-    for r in truth:
-        if r.get("in_air"):
-            return float(r["t"])
-    return None
-
-
-def touchdown_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
-    """Truth time of the first record on the ground after the last one in the air.
-
-    None if the drone never flew or was still in the air at the end of the record.
-    """
-    last_air = None
-    for i, r in enumerate(truth):
-        if r.get("in_air"):
-            last_air = i
-    if last_air is None or last_air + 1 >= len(truth):
-        return None
-    return float(truth[last_air + 1]["t"])
-
-
-def landed(truth: Sequence[Mapping[str, Any]]) -> bool:
-    return bool(truth) and takeoff_t(truth) is not None and not truth[-1].get("in_air")
-
-
-def _polyline(truth: Sequence[Mapping[str, Any]], start: int, stop: int) -> float:
-    total = 0.0
-    for a, b in zip(truth[start:stop], truth[start + 1:stop + 1]):
-        total += math.hypot(float(b["east"]) - float(a["east"]), float(b["north"]) - float(a["north"]))
-    return total
-
-
-def arrival_indices(truth: Sequence[Mapping[str, Any]], points: Sequence[tuple[float, float]],
-                    tolerance_m: float) -> list[int | None]:
-    """For each point in visiting order, the first truth index (not before the previous one's)
-    within `tolerance_m` of it horizontally; None from the first point never reached."""
-    out: list[int | None] = []
-    i = 0
-    for east, north in points:
-        found = None
-        for k in range(i, len(truth)):
-            r = truth[k]
-            if math.hypot(float(r["east"]) - east, float(r["north"]) - north) <= tolerance_m:
-                found = k
-                break
-        out.append(found)
-        if found is None:
-            out.extend([None] * (len(points) - len(out)))
-            break
-        i = found
-    return out
-
-
-def between_waypoints_distance(truth: Sequence[Mapping[str, Any]], points: Sequence[tuple[float, float]],
-                               tolerance_m: float) -> float:
-    """Truth path length from arriving at the first of `points` to arriving at the last reached."""
-    if len(points) < 2 or not truth:
-        return 0.0
-    idx = [k for k in arrival_indices(truth, points, tolerance_m) if k is not None]
-    if len(idx) < 2:
-        return 0.0
-    return _polyline(truth, idx[0], idx[-1])
-
-
-def truth_path(truth: Sequence[Mapping[str, Any]]) -> list[tuple[float, float]]:
-    return [(float(r["east"]), float(r["north"])) for r in truth]
 
 
 # --------------------------------------------------------------------------- summaries

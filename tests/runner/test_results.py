@@ -8,6 +8,7 @@ import math
 import pytest
 
 from swarmot.jsonl import read_jsonl
+from swarmot.audit.truth import arrival_indices, between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.mission import load_mission
 from swarmot.runner import results
 from swarmot.runner.results import DroneRun, StrategyRun, Visit
@@ -41,21 +42,21 @@ def flight(points, t0=1.0):
 
 def test_takeoff_touchdown_and_landed():
     truth = flight([(0, 0), (0, 30), (0, 0)])
-    assert results.takeoff_t(truth) == 1.0
-    assert results.touchdown_t(truth) == truth[-1]["t"]
-    assert results.landed(truth)
+    assert takeoff_t(truth) == 1.0
+    assert touchdown_t(truth) == truth[-1]["t"]
+    assert landed(truth)
     still_flying = truth[:-1]
-    assert results.touchdown_t(still_flying) is None and not results.landed(still_flying)
-    assert results.takeoff_t([rec(0, 0, 0, in_air=False)]) is None
+    assert touchdown_t(still_flying) is None and not landed(still_flying)
+    assert takeoff_t([rec(0, 0, 0, in_air=False)]) is None
 
 
 def test_between_waypoints_measures_from_first_to_last_arrival():
     # home -> A(0,30) -> B(40,30) -> C(40,0) -> home: 30 + 40 + 30 + 40
     truth = flight([(0, 0), (0, 30), (40, 30), (40, 0), (0, 0)])
     points = [(0, 30), (40, 30), (40, 0)]
-    assert results.between_waypoints_distance(truth, points, 0.5) == pytest.approx(70.0, abs=1e-6)
-    assert results.between_waypoints_distance(truth, points[:1], 0.5) == 0.0
-    assert results.between_waypoints_distance([], points, 0.5) == 0.0
+    assert between_waypoints_distance(truth, points, 0.5) == pytest.approx(70.0, abs=1e-6)
+    assert between_waypoints_distance(truth, points[:1], 0.5) == 0.0
+    assert between_waypoints_distance([], points, 0.5) == 0.0
     # the whole flight is flown_distance
     from sitl.truth import flown_distance
 
@@ -65,10 +66,10 @@ def test_between_waypoints_measures_from_first_to_last_arrival():
 def test_arrival_indices_respect_visit_order():
     # passes B on the way to A, then comes back to B: B's arrival must be the later one
     truth = flight([(0, 0), (10, 0), (20, 0), (10, 0)])
-    idx = results.arrival_indices(truth, [(20, 0), (10, 0)], 0.5)
+    idx = arrival_indices(truth, [(20, 0), (10, 0)], 0.5)
     assert truth[idx[0]]["east"] == pytest.approx(20.0)
     assert idx[1] > idx[0] and truth[idx[1]]["east"] == pytest.approx(10.0)
-    assert results.arrival_indices(truth, [(99, 99), (10, 0)], 0.5) == [None, None]
+    assert arrival_indices(truth, [(99, 99), (10, 0)], 0.5) == [None, None]
 
 
 def test_visits_from_companion_log_use_raw_fixed_point_readings():
@@ -112,7 +113,7 @@ def _run(strategy, mission, routes, sim_start=1000.0, errors=(), exit_codes=None
     for d, route in routes.items():
         truth = flight([(0.0, 0.0), *[pos[w] for w in route], (0.0, 0.0)])
         drones[d] = DroneRun(d, truth=truth, exit_code=(exit_codes or {}).get(d, 0))
-        for w, k in zip(route, results.arrival_indices(truth, [pos[w] for w in route], 0.5)):
+        for w, k in zip(route, arrival_indices(truth, [pos[w] for w in route], 0.5)):
             chem = 1.0 if w == 3 else 0.0
             visits.append(Visit(d, w, sim_start + truth[k]["t"] + 0.05, chem))
     return StrategyRun(strategy, drones, visits=visits, sim_start=sim_start, launched_at=sim_start - 2,
