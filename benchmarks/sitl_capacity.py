@@ -34,6 +34,7 @@ from sitl.ardupilot.modes import CopterMode  # noqa: E402
 from sitl.config import VehicleConfig  # noqa: E402
 from sitl.fleet import Fleet, FleetConfig  # noqa: E402
 from sitl.multicopter import Result  # noqa: E402
+from swarmot.ports import pick_ports  # noqa: E402
 
 UDP_SINK = r"""
 import selectors, socket, sys
@@ -78,26 +79,11 @@ while True:
 """
 
 
-def _free(kind: int, ports) -> bool:
-    for port in ports:
-        s = socket.socket(socket.AF_INET, kind)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-        finally:
-            s.close()
-    return True
-
-
 def free_base(n: int, autopilot: str) -> int:
-    rng = random.Random()
-    for _ in range(200):
-        base = rng.randrange(20000, 60000 - 10 * n)
-        ports = [base + i for i in range(1, n + 1)] if autopilot == "px4" else [base + 10 * k for k in range(n)]
-        if _free(socket.SOCK_DGRAM if autopilot == "px4" else socket.SOCK_STREAM, ports):
-            return base
-    raise RuntimeError("no free port block")
+    """PX4: vehicle i on base + i (UDP); ArduPilot: instance k on base + 10 k (TCP)."""
+    if autopilot == "px4":
+        return pick_ports([i for i in range(1, n + 1)])
+    return pick_ports([10 * k for k in range(n)], kind=socket.SOCK_STREAM)
 
 
 def _fly_to(fleet: Fleet, v, east: float, north: float, up: float) -> None:

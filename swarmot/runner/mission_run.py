@@ -44,7 +44,8 @@ from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.runner import results
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
-from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text
+from swarmot.ports import NoFreePorts, pick_ports
+from swarmot.runner.processes import Child, ProcessError, stop_all, tail_text
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
 from swarmot.runner.rescue import command_rtl, vehicle_ports
 from swarmot.runner.tracks import track_from_tlog
@@ -652,7 +653,7 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
             flight = StrategyFlight(mission, strategy, options, fs, out, Path(key_file), key, interrupts, printer)
             try:
                 runs.append(flight.execute())
-            except (RunError, ProcessError, OSError, ValueError) as exc:
+            except (RunError, ProcessError, NoFreePorts, OSError, ValueError) as exc:
                 fatal = str(exc) if not isinstance(exc, OSError) else f"{exc.strerror or exc}"
                 runs.append(flight.result)
                 flight.result.errors.append(fatal)

@@ -1,5 +1,5 @@
-"""Child processes of a run: free ports, starting children in their own process groups, and
-stopping them so that nothing outlives the runner.
+"""Child processes of a run: starting children in their own process groups, and stopping
+them so that nothing outlives the runner (free ports: `swarmot.ports`).
 
 Every child is started with ``start_new_session=True``: it leads its own process group, so a
 Ctrl-C on the terminal reaches only the runner, which then stops the children in the right
@@ -16,61 +16,20 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
-import random
 import signal
-import socket
 import subprocess
 import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Sequence
 
 _PR_SET_PDEATHSIG = 1
 
 
 class ProcessError(RuntimeError):
     """A child could not be started or failed; the message is one line for the user."""
-
-
-# --------------------------------------------------------------------------- ports
-
-
-def udp_port_free(port: int, host: str = "0.0.0.0") -> bool:
-    """True if nobody holds UDP `port` (checked on all interfaces, without SO_REUSEADDR)."""
-    if not 1 <= port <= 65535:
-        return False
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.bind((host, port))
-        return True
-    except OSError:
-        return False
-    finally:
-        sock.close()
-
-
-def pick_ports(offsets: Sequence[int], *, avoid: Iterable[int] = (), low: int = 20000, high: int = 60000,
-               rng: random.Random | None = None, attempts: int = 2000) -> int:
-    """A base port B such that every B + offset is a free UDP port not in `avoid`.
-
-    Ports are drawn at random in [low, high) so concurrent runs (and tests) rarely collide;
-    MAVLink's 14540-14560 and swarmot's 14900 are below the default range.
-    """
-    rng = rng or random.Random(os.getpid() ^ time.monotonic_ns())
-    avoid = set(avoid)
-    span = max(offsets, default=0)
-    for _ in range(attempts):
-        base = rng.randrange(low, high - span)
-        ports = [base + k for k in offsets]
-        if not avoid.intersection(ports) and all(udp_port_free(p) for p in ports):
-            return base
-    raise ProcessError(f"no block of free UDP ports found in {low}..{high}")
-
-
-def free_udp_port(*, avoid: Iterable[int] = ()) -> int:
-    return pick_ports([0], avoid=avoid)
 
 
 # --------------------------------------------------------------------------- children

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import textwrap
@@ -13,7 +12,7 @@ import time
 import pytest
 
 from conftest import processes_mentioning
-from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text, udp_port_free
+from swarmot.runner.processes import Child, ProcessError, stop_all, tail_text
 
 # A parent that starts a grandchild (same group) and reacts to SIGINT per its first argument.
 FAMILY = textwrap.dedent("""
@@ -103,23 +102,6 @@ def test_children_die_with_a_killed_parent(tmp_path):
 def test_start_failure_is_one_line(tmp_path):
     with pytest.raises(ProcessError, match="cannot start simulator"):
         Child("simulator", [str(tmp_path / "no-such-program")], tmp_path / "o", tmp_path / "e").start()
-
-
-def test_pick_ports_gives_free_blocks_and_avoids():
-    base = pick_ports([1, 2, 3])
-    assert all(udp_port_free(base + k) for k in (1, 2, 3))
-    other = pick_ports([0], avoid={base + 1, base + 2, base + 3})
-    assert other not in {base + 1, base + 2, base + 3}
-    held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    held.bind(("127.0.0.1", 0))
-    try:
-        assert not udp_port_free(held.getsockname()[1])
-    finally:
-        held.close()
-    import random
-
-    with pytest.raises(ProcessError):
-        pick_ports([0], low=30000, high=30001, avoid={30000}, rng=random.Random(1), attempts=3)
 
 
 def test_tail_text(tmp_path):

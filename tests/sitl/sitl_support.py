@@ -5,8 +5,6 @@
 
 from __future__ import annotations
 
-import os
-import random
 import queue
 import signal
 import socket
@@ -16,28 +14,14 @@ import threading
 import time
 from pathlib import Path
 
+from swarmot.ports import free_block
+
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _port_free(port: int, kind: int) -> bool:
-    s = socket.socket(socket.AF_INET, kind)
-    try:
-        s.bind(("127.0.0.1", port))
-        return True
-    except OSError:
-        return False
-    finally:
-        s.close()
 
 
 def free_ports(count: int, stride: int = 1, kind: int = socket.SOCK_DGRAM) -> int:
     """A base port B such that B + stride * k (k < count) are free, away from 5760 and 14540-14560."""
-    rng = random.Random(os.getpid() ^ time.monotonic_ns())
-    for _ in range(500):
-        base = rng.randrange(20000, 60000 - stride * count)
-        if all(_port_free(base + stride * k, kind) for k in range(count)):
-            return base
-    raise RuntimeError("no free port block")
+    return free_block(count, stride, kind=kind)
 
 
 def free_port_block(count: int) -> int:

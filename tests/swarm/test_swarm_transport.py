@@ -3,21 +3,15 @@
 from __future__ import annotations
 
 import asyncio
-import socket
 
 import pytest
 
+from swarmot.ports import free_port as free_udp_port
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
 from swarmot.swarm.transport import SwarmEndpoint, SwarmTransport, TransportConfig
 from swarm_strategies import KEY, MISSION
 
 FAST = NodeConfig(heartbeat_interval=0.1, orphan_push_interval=0.2, silence_timeout=None)
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("0.0.0.0", 0))
-        return probe.getsockname()[1]
 
 
 def loopback_configs():
