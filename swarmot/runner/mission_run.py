@@ -45,7 +45,7 @@ from swarmot.runner import results
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.ports import NoFreePorts, pick_ports
-from swarmot.runner.processes import Child, ProcessError, stop_all, tail_text
+from swarmot.processes import Child, ProcessError, stop_all, tail_text
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
 from swarmot.runner.rescue import command_rtl, vehicle_ports
 from swarmot.runner.tracks import track_from_tlog

@@ -1,4 +1,4 @@
-"""Child processes: own process groups, escalation, nothing left behind, free ports."""
+"""Child processes: own process groups, escalation, nothing left behind."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import time
 import pytest
 
 from conftest import processes_mentioning
-from swarmot.runner.processes import Child, ProcessError, stop_all, tail_text
+from swarmot.processes import Child, ProcessError, stop_all, tail_text
 
 # A parent that starts a grandchild (same group) and reacts to SIGINT per its first argument.
 FAMILY = textwrap.dedent("""
@@ -79,7 +79,7 @@ def test_children_die_with_a_killed_parent(tmp_path):
     script = textwrap.dedent(f"""
         import sys, time
         from pathlib import Path
-        from swarmot.runner.processes import Child
+        from swarmot.processes import Child
         Child("x", [sys.executable, "-c", "import time; time.sleep(600)", {marker!r}],
               Path({str(tmp_path / 'x.out')!r}), Path({str(tmp_path / 'x.err')!r})).start()
         print("ok", flush=True)
