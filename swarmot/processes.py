@@ -1,5 +1,5 @@
-"""Child processes of a run: starting children in their own process groups, and stopping
-them so that nothing outlives the runner (free ports: `swarmot.ports`).
+"""Child processes (the runner's and the drill's): starting children in their own process
+groups, and stopping them so that nothing outlives the parent (free ports: `swarmot.ports`).
 
 Every child is started with ``start_new_session=True``: it leads its own process group, so a
 Ctrl-C on the terminal reaches only the runner, which then stops the children in the right
@@ -8,7 +8,7 @@ flushes its truth and tlog files). On Linux each child also gets ``PR_SET_PDEATH
 SIGTERM, so even a runner killed with SIGKILL leaves no orphans behind.
 
 Signals go to the whole group (``os.killpg``), so grandchildren (e.g. a console-script
-wrapper around the real interpreter) are reached too.
+wrapper around the real interpreter, or the program `ip netns exec` runs) are reached too.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import IO, Callable, Sequence
 
 _PR_SET_PDEATHSIG = 1
 
@@ -51,12 +51,15 @@ def _child_setup(niceness: int = 0) -> None:  # pragma: no cover - runs in the c
 
 @dataclass
 class Child:
-    """One child process (its own process group) with stdout/stderr captured to files."""
+    """One child process (its own process group) with stdout/stderr appended to files.
+
+    A path of None sends that stream to /dev/null.
+    """
 
     name: str
     argv: list[str]
-    stdout_path: Path
-    stderr_path: Path
+    stdout_path: Path | None
+    stderr_path: Path | None
     env: dict[str, str] | None = None
     cwd: Path | None = None
     niceness: int = 0  # added to the child's nice value (lower priority than ours when > 0)
@@ -65,10 +68,12 @@ class Child:
     returncode: int | None = None
 
     def start(self) -> "Child":
-        self.stdout_path.parent.mkdir(parents=True, exist_ok=True)
-        self.stderr_path.parent.mkdir(parents=True, exist_ok=True)
-        out = open(self.stdout_path, "ab")
-        err = open(self.stderr_path, "ab")
+        out = _open_output(self.stdout_path)
+        try:
+            err = _open_output(self.stderr_path)
+        except BaseException:
+            _close(out)
+            raise
         try:
             self.proc = subprocess.Popen(
                 self.argv, stdin=subprocess.DEVNULL, stdout=out, stderr=err, env=self.env,
@@ -77,8 +82,8 @@ class Child:
         except OSError as exc:
             raise ProcessError(f"cannot start {self.name} ({self.argv[0]}): {exc.strerror or exc}") from None
         finally:
-            out.close()
-            err.close()
+            _close(out)
+            _close(err)
         self.started_at = time.time()
         return self
 
@@ -139,13 +144,27 @@ class Child:
         self.wait(5.0)
 
     def stderr_tail(self, lines: int = 8) -> str:
-        return tail_text(self.stderr_path, lines)
+        return "" if self.stderr_path is None else tail_text(self.stderr_path, lines)
 
     def stdout_text(self) -> str:
+        if self.stdout_path is None:
+            return ""
         try:
             return self.stdout_path.read_text(encoding="utf-8", errors="replace")
         except OSError:
             return ""
+
+
+def _open_output(path: Path | None) -> IO[bytes] | int:
+    if path is None:
+        return subprocess.DEVNULL
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return open(path, "ab")
+
+
+def _close(stream: IO[bytes] | int) -> None:
+    if not isinstance(stream, int):
+        stream.close()
 
 
 def tail_text(path: Path, lines: int = 8, max_bytes: int = 64_000) -> str:

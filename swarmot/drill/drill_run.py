@@ -14,12 +14,10 @@ import json
 import os
 import random
 import signal
-import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
-from typing import IO
 
 from swarmot.drill.attack import earlier_flight_capture
 from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
@@ -31,12 +29,14 @@ from swarmot.drill.drill_scenarios import (
 )
 from swarmot.jsonl import last_jsonl, read_jsonl
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
+from swarmot.processes import Child, stop_all
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 
 BASE_PORT = 14540
 CONTROL_PORT = 14600
 SWARM_PORT = 14900
 POLL_S = 0.2
+STOP_GRACE_S = 8.0  # SIGINT, then this long for a clean exit, then SIGKILL to the group
 
 
 class DrillAborted(Exception):
@@ -68,36 +68,6 @@ def fast_mission(mission: Mission, settings: DrillSettings, out: Path) -> Path:
     return path
 
 
-class Proc:
-    """A process in its own session (so SIGKILL reaches its children too, e.g. mavsdk_server)."""
-
-    def __init__(self, argv: list[str], *, stdout: IO | int, stderr: IO | int, cwd: Path) -> None:
-        self.popen = subprocess.Popen(argv, stdout=stdout, stderr=stderr, cwd=cwd, start_new_session=True,
-                                      stdin=subprocess.DEVNULL)
-
-    def poll(self) -> int | None:
-        return self.popen.poll()
-
-    def signal_group(self, sig: int) -> None:
-        try:
-            os.killpg(self.popen.pid, sig)
-        except (ProcessLookupError, PermissionError):
-            pass
-
-    def stop(self, timeout: float = 8.0) -> None:
-        if self.popen.poll() is None:
-            self.signal_group(signal.SIGINT)
-            try:
-                self.popen.wait(timeout)
-            except subprocess.TimeoutExpired:
-                pass
-        self.signal_group(signal.SIGKILL)  # leftovers of the group (children), if any
-        try:
-            self.popen.wait(5)
-        except subprocess.TimeoutExpired:
-            pass
-
-
 class ScenarioRun:
     """One scenario on its own network. `run()` returns the checker's verdict."""
 
@@ -115,13 +85,14 @@ class ScenarioRun:
         self.abort = abort or threading.Event()
         self.flight_id = new_flight_id()  # every scenario is a flight of its own
         self.net = Network(slot, self.drones, attacker=self.scenario.attack is not None)
-        self.sims: dict[int, Proc] = {}
-        self.companions: dict[int, Proc] = {}
-        self.attacker: Proc | None = None
+        # Every process in its own group (a SIGKILL reaches whatever it started), dying with
+        # the drill (PR_SET_PDEATHSIG), stderr appended to <name>.err in the scenario folder.
+        self.sims: dict[int, Child] = {}
+        self.companions: dict[int, Child] = {}
+        self.attacker: Child | None = None
         self.events: list[dict] = []
         self.started_at: float | None = None
         self.finished_at: float | None = None
-        self._files: list[IO] = []
 
     # paths
     def log_path(self, d: int) -> Path:
@@ -130,10 +101,10 @@ class ScenarioRun:
     def truth_path(self, d: int) -> Path:
         return self.out / "truth" / f"vehicle_{d}.jsonl"
 
-    def _open(self, name: str) -> IO:
-        f = open(self.out / name, "a")
-        self._files.append(f)
-        return f
+    def _start(self, name: str, ns: str, argv: list[str]) -> Child:
+        """Start `argv` inside namespace `ns`, stdout discarded, stderr to `<name>.err`."""
+        return Child(name, self.net.exec_argv(ns, argv), stdout_path=None, stderr_path=self.out / f"{name}.err",
+                     cwd=self.repo).start()
 
     # the whole scenario
     def run(self) -> Verdict:
@@ -159,7 +130,7 @@ class ScenarioRun:
                 self._start_companion(d)
             codes = self._drive()
             if self.attacker is not None:
-                self.attacker.stop()
+                self.attacker.stop(grace_s=STOP_GRACE_S, term_s=0.0)
             for d in self.drones:
                 ns = self.net.drone_ns(d)
                 counters[d] = parse_counters(self.net.nft_json(ns, TABLE))
@@ -168,8 +139,6 @@ class ScenarioRun:
             self.finished_at = time.time()
             self._stop_all()
             self.net.destroy()
-            for f in self._files:
-                f.close()
         (self.out / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in self.events))
         (self.out / "counters.json").write_text(json.dumps({"nft": counters, "udp": udp}, indent=1))
         verdict = check(self.collect(codes, counters, udp))
@@ -214,8 +183,7 @@ class ScenarioRun:
                 "--rtl-alt", str(s.altitude_m), "--disarm-after-land", "1",
                 "--scenario", str(self.world_path), "--truth-dir", str(self.out / "truth"),
                 "--truth-rate", str(s.truth_rate_hz), "--quiet"]
-        self.sims[d] = Proc(self.net.exec_argv(self.net.drone_ns(d), argv), stdout=subprocess.DEVNULL,
-                            stderr=self._open(f"sitl{d}.err"), cwd=self.repo)
+        self.sims[d] = self._start(f"sitl{d}", self.net.drone_ns(d), argv)
 
     def _start_companion(self, d: int) -> None:
         argv = [sys.executable, "-m", "swarmot", "companion", "--id", str(d),
@@ -225,8 +193,7 @@ class ScenarioRun:
                 "--max-mission-time", str(self.scenario.max_mission_s), "--flight", format_flight_id(self.flight_id)]
         if self.scenario.companion_faults:
             argv += ["--faults", f"{self.scenario.companion_faults},seed={self.seed * 100 + d}"]
-        self.companions[d] = Proc(self.net.exec_argv(self.net.drone_ns(d), argv), stdout=subprocess.DEVNULL,
-                                  stderr=self._open(f"companion{d}.err"), cwd=self.repo)
+        self.companions[d] = self._start(f"companion{d}", self.net.drone_ns(d), argv)
 
     def _start_attacker(self) -> None:
         plan = self.scenario.attack
@@ -246,8 +213,7 @@ class ScenarioRun:
                 "--cross-flight", str(capture), "--cross-flight-rate", str(plan.cross_flight_rate),
                 "--max-rate", str(plan.max_rate), "--duration", str(plan.duration_s),
                 "--manifest", str(self.out / "attacker.json"), "--seed", str(self.seed)]
-        self.attacker = Proc(self.net.exec_argv(self.net.attacker_ns, argv), stdout=subprocess.DEVNULL,
-                             stderr=self._open("attacker.err"), cwd=self.repo)
+        self.attacker = self._start("attacker", self.net.attacker_ns, argv)
 
     def _mission_key(self) -> bytes:
         """The key the companions fly with (the drill's mission copy names its key file)."""
@@ -259,20 +225,7 @@ class ScenarioRun:
 
     def _stop_all(self) -> None:
         procs = ([self.attacker] if self.attacker else []) + list(self.companions.values()) + list(self.sims.values())
-        for p in procs:
-            if p.poll() is None:
-                p.signal_group(signal.SIGINT)
-        deadline = time.monotonic() + 8.0
-        for p in procs:
-            try:
-                p.popen.wait(max(deadline - time.monotonic(), 0.1))
-            except subprocess.TimeoutExpired:
-                pass
-            p.signal_group(signal.SIGKILL)
-            try:
-                p.popen.wait(5)
-            except subprocess.TimeoutExpired:
-                pass
+        stop_all(procs, signal.SIGINT, grace_s=STOP_GRACE_S, term_s=0.0)
 
     # triggers and acts
     def _drive(self) -> dict[int, int | None]:
@@ -328,12 +281,8 @@ class ScenarioRun:
             self._event(i, step, "done" if ok else "failed", ok=ok, detail=detail)
         elif isinstance(a, KillCompanion):
             proc = self.companions[a.drone]
-            proc.signal_group(signal.SIGKILL)
-            try:
-                proc.popen.wait(5)
-            except subprocess.TimeoutExpired:
-                pass
-            self._event(i, step, "done", detail=f"SIGKILL companion {a.drone} (pid {proc.popen.pid})")
+            proc.kill()
+            self._event(i, step, "done", detail=f"SIGKILL companion {a.drone} (pid {proc.pid})")
         elif isinstance(a, StartCompanion):
             self._start_companion(a.drone)
             self._event(i, step, "done", detail=f"companion {a.drone} started again")
@@ -342,7 +291,7 @@ class ScenarioRun:
             self._event(i, step, "done", detail="attacker started")
         elif isinstance(a, StopAttacker):
             if self.attacker is not None:
-                self.attacker.stop()
+                self.attacker.stop(grace_s=STOP_GRACE_S, term_s=0.0)
             self._event(i, step, "done", detail="attacker stopped")
 
     def _control(self, a: Control, tries: int = 25) -> tuple[bool, str]:

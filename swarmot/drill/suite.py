@@ -16,6 +16,7 @@ from swarmot.drill.drill_report import results_document, table
 from swarmot.drill.drill_run import DrillAborted, DrillSettings, ScenarioRun
 from swarmot.drill.drill_scenarios import Scenario
 from swarmot.mission import Mission
+from swarmot.processes import ProcessError
 
 
 def error_verdict(name: str, message: str) -> Verdict:
@@ -42,7 +43,7 @@ def run_suite(scenarios: list[Scenario], mission: Mission, out: Path, *, jobs: i
             v = run.run()
         except DrillAborted:
             v, errors[sc.name] = error_verdict(sc.name, "interrupted"), "interrupted"
-        except (DrillEnvError, OSError, ValueError) as exc:
+        except (DrillEnvError, ProcessError, OSError, ValueError) as exc:
             errors[sc.name] = str(exc)
             v = error_verdict(sc.name, str(exc))
         except Exception as exc:  # noqa: BLE001 - one scenario's bug must not hide the others
