@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Iterable, Mapping
 
+from swarmot.companion.log_schema import first_arrivals
+
 
 def repeated_waypoints(visits: Iterable[tuple[int, int]]) -> dict[int, list[int]]:
     """waypoint -> the drones (ascending, with repeats) of every waypoint visited more than once.
@@ -19,17 +21,4 @@ def repeated_waypoints(visits: Iterable[tuple[int, int]]) -> dict[int, list[int]
 
 def arrivals_from_logs(logs: Mapping[int, Iterable[Mapping]]) -> list[tuple[int, int, float]]:
     """(drone, waypoint, t) of every ARRIVED a drone sent itself (first record of each)."""
-    out: list[tuple[int, int, float]] = []
-    for drone, records in logs.items():
-        seen: set[int] = set()
-        for rec in records:
-            if rec.get("kind") != "report_sent" or rec.get("report") != "Arrived":
-                continue
-            try:
-                waypoint, t = int(rec["waypoint"]), float(rec.get("t", 0.0))
-            except (KeyError, TypeError, ValueError):
-                continue
-            if rec.get("drone", drone) == drone and waypoint not in seen:
-                seen.add(waypoint)
-                out.append((drone, waypoint, t))
-    return out
+    return [(drone, a.waypoint, a.t) for drone, records in logs.items() for a in first_arrivals(records, drone)]

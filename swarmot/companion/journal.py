@@ -23,10 +23,12 @@ if it was written by this very flight:
   A drone must not change its mission in mid-flight, and guessing which file is right could
   fly the wrong mission.
 
-Lines that cannot be what a companion wrote are skipped and counted, never fatal: a torn last
-line, but also a syntactically valid line with impossible content (`"waypoint": Infinity`,
-`"report": [1]`, a sequence number in the top half of the 64-bit space, which no clock reaches
-before the year 2248 and which would leave no sequence numbers to send with).
+The record kinds and fields are `log_schema`'s (which also reads the ARRIVED reports back for
+the runner, the drill and the audit). Lines that cannot be what a companion wrote are skipped
+and counted, never fatal: a torn last line, but also a syntactically valid line with impossible
+content (`"waypoint": Infinity`, `"report": [1]`, a sequence number in the top half of the
+64-bit space, which no clock reaches before the year 2248 and which would leave no sequence
+numbers to send with).
 """
 
 from __future__ import annotations
@@ -39,11 +41,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from swarmot.companion.log_schema import ARRIVED, BOOT, PEER_SEQUENCES, READING, REPORT_KINDS, REPORT_SENT
 from swarmot.errors import JournalError
 from swarmot.swarm import Arrived, Dropout, Heading, Join, Report
 
-_REPORTS = {"Arrived": Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Join}
-REPORT_KINDS = ("report_sent", "report_received")
+_REPORTS = {ARRIVED: Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Join}
 # A sequence is (epoch_ms << 20) | counter (`swarm/replay.py`): epochs of 2**43 ms and above
 # (the year 2248) are no clock's, and a floor up there would exhaust the sequence space.
 MAX_PLAUSIBLE_SEQUENCE = 2**63 - 1
@@ -219,19 +221,19 @@ def read_log(path: Path) -> Recovered:
 def _take(record: dict[str, Any], out: Recovered) -> bool:
     """Fold one record into `out`; False (and nothing taken) if its content is impossible."""
     kind = record.get("kind")
-    if kind == "boot":
+    if kind == BOOT:
         out.identities.append(FlightIdentity.from_record(record))
     elif kind in REPORT_KINDS:
         report = report_from_record(record)
         if report is None:
             return False
-        if kind == "report_sent":
+        if kind == REPORT_SENT:
             seq = record.get("sequence")
             if not _plausible_sequence(seq):
                 return False
             out.last_sequence = max(out.last_sequence, seq)
         out.reports.append(report)
-    elif kind == "peer_sequences":
+    elif kind == PEER_SEQUENCES:
         seqs = record.get("seqs")
         if not isinstance(seqs, dict):
             return False
@@ -242,7 +244,7 @@ def _take(record: dict[str, Any], out: Recovered) -> bool:
             parsed[int(sender)] = seq
         for sender, seq in parsed.items():
             out.peer_sequences[sender] = max(seq, out.peer_sequences.get(sender, 0))
-    elif kind == "reading":
+    elif kind == READING:
         waypoint, value = record.get("waypoint"), record.get("value")
         if not _is_int(waypoint) or not (value is None or _is_finite(value)):
             return False

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from swarmot.audit import hover_visits, min_visit_s
+from swarmot.companion.log_schema import BOOT, EXIT, FINAL_STATE, READING, REPORT_RECEIVED, REPORT_SENT, arrivals
 from swarmot.drill.attack import FORGED_READING_MIN, is_forged_content
 from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.drill.drill_scenarios import Scenario
@@ -98,28 +99,16 @@ def _kind(records: list[dict], kind: str) -> list[dict]:
     return [r for r in records if r.get("kind") == kind]
 
 
-def arrivals_sent(records: list[dict]) -> list[dict]:
-    """A companion's own ARRIVED reports (duplicate log lines collapsed)."""
-    seen, out = set(), []
-    for r in records:
-        if r.get("kind") == "report_sent" and r.get("report") == "Arrived":
-            key = (r.get("drone"), r.get("waypoint"), r.get("sequence"))
-            if key not in seen:
-                seen.add(key)
-                out.append(r)
-    return out
-
-
 def final_state(records: list[dict]) -> dict | None:
     """The final_state of the companion's last boot (None if that boot wrote none)."""
-    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == "boot"), default=-1)
-    finals = [r for r in records[last_boot + 1:] if r.get("kind") == "final_state"]
+    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == BOOT), default=-1)
+    finals = [r for r in records[last_boot + 1:] if r.get("kind") == FINAL_STATE]
     return finals[-1] if finals else None
 
 
 def exit_record(records: list[dict]) -> dict | None:
-    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == "boot"), default=-1)
-    exits = [r for r in records[last_boot + 1:] if r.get("kind") == "exit"]
+    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == BOOT), default=-1)
+    exits = [r for r in records[last_boot + 1:] if r.get("kind") == EXIT]
     return exits[-1] if exits else None
 
 
@@ -153,15 +142,15 @@ def check(run: RunData) -> Verdict:
                         "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items()) or "every companion exit 0"))
 
     # Visits from the companions' own reports.
-    arrivals = {d: arrivals_sent(run.logs.get(d, [])) for d in m.drones}
+    sent = {d: arrivals(run.logs.get(d, [])) for d in m.drones}
     by_wp: dict[int, list[int]] = {w: [] for w in wps}
     strays = []
-    for d, recs in arrivals.items():
-        for r in recs:
-            if r.get("waypoint") in by_wp:
-                by_wp[r["waypoint"]].append(d)
+    for d, own in sent.items():
+        for a in own:
+            if a.waypoint in by_wp:
+                by_wp[a.waypoint].append(d)
             else:
-                strays.append(r.get("waypoint"))
+                strays.append(a.waypoint)
     once = [w for w in wps if len(by_wp[w]) == 1]
     never = [w for w in wps if not by_wp[w]]
     twice = {w: ds for w, ds in by_wp.items() if len(ds) > 1}
@@ -188,9 +177,9 @@ def check(run: RunData) -> Verdict:
     # Readings: everything recorded is in every survivor's final state.
     recorded: dict[tuple[int, int], int] = {}
     for d in m.drones:
-        for r in arrivals[d]:
-            recorded[(d, r["waypoint"])] = r.get("reading")
-        for r in _kind(run.logs.get(d, []), "reading"):
+        for a in sent[d]:
+            recorded[(d, a.waypoint)] = a.raw_reading
+        for r in _kind(run.logs.get(d, []), READING):
             key = (d, r.get("waypoint"))
             if key not in recorded:
                 try:
@@ -214,8 +203,8 @@ def check(run: RunData) -> Verdict:
         for d, recs in run.truth.items():
             for w, _, _ in hover_visits(recs, m.waypoints, radius_m=m.acceptance_radius_m, min_s=min_s):
                 hovers[w].append(d)
-        unbacked = [(d, r["waypoint"]) for d, recs in arrivals.items() for r in recs
-                    if r.get("waypoint") in hovers and d not in hovers[r["waypoint"]]]
+        unbacked = [(d, a.waypoint) for d, own in sent.items() for a in own
+                    if a.waypoint in hovers and d not in hovers[a.waypoint]]
         extra = {w: ds for w, ds in hovers.items() if len(ds) > 1}
         checks.append(Check("ground truth", not unbacked and not extra,
                             (f"arrivals without a hover there: {unbacked}; " if unbacked else "")
@@ -225,7 +214,7 @@ def check(run: RunData) -> Verdict:
         checks.append(Check("ground truth", False, "no ground-truth records"))
 
     # Forged content never applied.
-    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), "report_received") if is_forged_content(r)]
+    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), REPORT_RECEIVED) if is_forged_content(r)]
     forged_final = [(d, w) for d, f in finals.items() for w, by in (f.get("arrivals") or {}).items()
                     if any(isinstance(v, int) and v >= FORGED_READING_MIN for v in by.values())]
     checks.append(Check("no forged report applied", not applied and not forged_final,
@@ -237,9 +226,9 @@ def check(run: RunData) -> Verdict:
     for d in m.drones:
         seen: set = set()
         for r in run.logs.get(d, []):
-            if r.get("kind") == "boot":
+            if r.get("kind") == BOOT:
                 seen = set()
-            elif r.get("kind") == "report_received":
+            elif r.get("kind") == REPORT_RECEIVED:
                 key = tuple(sorted((k, v) for k, v in r.items() if k not in ("t", "kind", "sender")))
                 if key in seen:
                     twice_applied.append((d, dict(key)))
@@ -289,7 +278,7 @@ def check(run: RunData) -> Verdict:
                              f"({a['replay_in'] - a['rejected_replay']} of them replays); the kernel dropped "
                              f"{a['udp_errors']} datagrams in that namespace (receive buffer full)")
 
-    times = [r["t"] for d in m.drones for r in run.logs.get(d, []) if r.get("kind") in ("boot", "exit")]
+    times = [r["t"] for d in m.drones for r in run.logs.get(d, []) if r.get("kind") in (BOOT, EXIT)]
     metrics = {
         "waypoints": len(wps), "visited_once": len(once), "unvisited": never,
         "visited_more_than_once": {str(w): ds for w, ds in twice.items()},
@@ -306,7 +295,7 @@ def check(run: RunData) -> Verdict:
         "forged_applied": len(applied) + len(forged_final),
         "udp_receive_errors": dict(sorted((str(k), v) for k, v in run.udp_errors.items())),
         "attack_accounting": attack,
-        "arrivals_by_drone": {str(d): [r["waypoint"] for r in arrivals[d]] for d in m.drones},
+        "arrivals_by_drone": {str(d): [a.waypoint for a in sent[d]] for d in m.drones},
     }
     return Verdict(sc.name, checks, metrics, notes)
 
@@ -317,15 +306,15 @@ def _check_rejoin(run: RunData, d: int, notes: list[str]) -> Check:
     if not drops:
         return Check("battery dropout and rejoin", False, f"drone {d} never dropped out on battery")
     t0 = drops[0]["t"]
-    joins = [r for r in recs if r.get("kind") == "report_sent" and r.get("report") == "Join" and r["t"] > t0]
-    after = [r for r in arrivals_sent(recs) if r["t"] > t0]
+    joins = [r for r in recs if r.get("kind") == REPORT_SENT and r.get("report") == "Join" and r["t"] > t0]
+    after = [a for a in arrivals(recs) if a.t > t0]
     if joins and after:
         return Check("battery dropout and rejoin", True,
-                     f"drone {d} dropped out, rejoined and visited {[r['waypoint'] for r in after]}")
+                     f"drone {d} dropped out, rejoined and visited {[a.waypoint for a in after]}")
     swap = [ev for ev in run.events if ev.get("act") == "battery_swap" and ev.get("status") == "done"]
     if not swap:
         return Check("battery dropout and rejoin", False, f"drone {d} dropped out but its battery was never swapped")
-    last = max((r["t"] for dd in run.mission.drones for r in arrivals_sent(run.logs.get(dd, []))), default=0.0)
+    last = max((a.t for dd in run.mission.drones for a in arrivals(run.logs.get(dd, []))), default=0.0)
     if last <= swap[0]["t"] + REJOIN_GRACE_S:
         note = (f"drone {d} dropped out and was swapped, but the others had taken every waypoint "
                 f"by {last - swap[0]['t']:+.1f} s after the swap ({len(joins)} JOIN)")
@@ -337,7 +326,7 @@ def _check_rejoin(run: RunData, d: int, notes: list[str]) -> Check:
 
 
 def _check_restart(recs: list[dict], d: int) -> Check:
-    boots = _kind(recs, "boot")
+    boots = _kind(recs, BOOT)
     if len(boots) < 2:
         return Check("restart after SIGKILL", False, f"drone {d} booted {len(boots)} time(s)")
     second = boots[-1]

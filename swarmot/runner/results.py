@@ -27,9 +27,9 @@ from typing import Any, Iterable, Mapping, Sequence
 from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
+from swarmot.companion.log_schema import first_arrivals
 from swarmot.mission.model import Mission
 from swarmot.mission.summary import waypoints_in_sources
-from swarmot.swarm.reports import NO_READING, READING_SCALE
 
 PAPER_TABLE_I = {"greedy": {1: 255.0, 2: 122.0, 3: 49.0, "total": 426.0},
                  "ot": {1: 108.0, 2: 59.0, 3: 179.0, "total": 346.0}}
@@ -84,49 +84,10 @@ class StrategyRun:
 # --------------------------------------------------------------------------- companion logs
 
 
-def _int(value: Any) -> int | None:
-    if isinstance(value, bool):
-        return None
-    if isinstance(value, int):
-        return value
-    if isinstance(value, float) and value.is_integer():
-        return int(value)
-    return None
-
-
-def _reading(value: Any) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return None
-    return float(value)
-
-
-def _is_arrived(event: Mapping[str, Any]) -> bool:
-    value = event.get("report")
-    return isinstance(value, str) and value.upper() == "ARRIVED"
-
-
 def visits_from_log(drone: int, events: Iterable[Mapping[str, Any]]) -> list[Visit]:
-    """The drone's own ARRIVED reports from its companion log.
-
-    The companion writes `{"t": .., "kind": "report_sent", "report": "Arrived", "drone": D,
-    "waypoint": W, "reading": RAW, ...}` where RAW is the report's third integer (the reading in
-    fixed point, x1000; INT32_MIN for "no reading"), as on the wire.
-    """
-    out: list[Visit] = []
-    seen: set[int] = set()
-    for event in events:
-        if event.get("kind") != "report_sent" or not _is_arrived(event):
-            continue
-        t = _reading(event.get("t"))
-        waypoint = _int(event.get("waypoint"))
-        sender = _int(event.get("drone", drone))
-        if t is None or waypoint is None or sender != drone or waypoint in seen:
-            continue
-        raw = _int(event.get("reading"))
-        reading = None if raw is None or raw == NO_READING else raw / READING_SCALE
-        seen.add(waypoint)
-        out.append(Visit(drone, waypoint, t, reading, source="log"))
-    return out
+    """The drone's own ARRIVED reports from its companion log, first per waypoint
+    (`swarmot.companion.log_schema` says what the records hold)."""
+    return [Visit(drone, a.waypoint, a.t, a.reading, source="log") for a in first_arrivals(events, drone)]
 
 
 def merge_visits(swarm: Iterable[Visit], logs: Iterable[Visit]) -> list[Visit]:

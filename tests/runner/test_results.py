@@ -191,3 +191,27 @@ def test_concentration_finds_need_more_than_a_trace(small_mission):
     run.visits = [Visit(v.drone, v.waypoint, v.t, 0.01 if v.waypoint != 3 else 1.9) for v in run.visits]
     s = results.strategy_summary(mission, run)
     assert [f["waypoint"] for f in s["chemical_finds"]] == [3] and s["find_threshold"] == pytest.approx(1.2131, abs=1e-3)
+
+
+def test_one_arrival_reader_for_runner_drill_and_audit():
+    """`log_schema.arrivals` decides what an ARRIVED record is, for every reader of the log."""
+    from swarmot.audit.visits import arrivals_from_logs
+    from swarmot.companion.log_schema import arrivals, first_arrivals
+    from swarmot.drill.checker import arrivals as checker_arrivals
+
+    log = [
+        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500, "sequence": 7},
+        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500, "sequence": 7},
+        {"t": 6.0, "kind": "report_sent", "report": "ARRIVED", "drone": 1, "waypoint": 4, "sequence": 8},  # no companion writes it
+        {"t": 7.0, "kind": "report_received", "report": "Arrived", "drone": 2, "waypoint": 5, "sequence": 3},
+        {"t": 8.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": NO_READING, "sequence": 9},
+        {"t": None, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 6, "sequence": 10},
+        {"t": 9.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": "6", "sequence": 11},
+    ]
+    every = arrivals(log)
+    assert [(a.waypoint, a.t, a.reading, a.sequence) for a in every] == [(3, 5.0, 1.5, 7), (3, 8.0, None, 9)]
+    assert checker_arrivals is arrivals
+    assert [(a.waypoint, a.t) for a in first_arrivals(log, 1)] == [(3, 5.0)]
+    assert first_arrivals(log, 2) == []
+    assert arrivals_from_logs({1: log}) == [(1, 3, 5.0)]
+    assert results.visits_from_log(1, log) == [Visit(1, 3, 5.0, 1.5, "log")]

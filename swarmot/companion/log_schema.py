@@ -1,0 +1,118 @@
+"""The companion log's schema: the record kinds a companion writes, and the one reader of its
+ARRIVED reports (pure: records in, facts out).
+
+A log is one JSON object per line (`journal.Journal` writes it): `{"t": unix seconds, "kind":
+KIND, ...}`. A report the companion sent or applied is `{"kind": "report_sent" |
+"report_received", "report": NAME, ...fields}` with NAME the report's class name in
+`swarmot.swarm.reports` ("Arrived", "Heading", "Dropout", "Join") and its fields by name; an
+arrival is `{"kind": "report_sent", "report": "Arrived", "drone": D, "waypoint": W,
+"reading": RAW, "sequence": S}`, RAW being the report's third integer as on the wire (the
+reading in fixed point, x1000; INT32_MIN for "no reading").
+
+The journal's recovery, the runner's results, the drill's checker and triggers, and the audit
+all read arrivals through `arrivals` / `first_arrivals`, so they agree on what one is: names
+match exactly (a companion writes nothing else), and a record whose content no companion
+writes (a time that is not a finite number, a waypoint that is not an integer) is skipped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping
+
+from swarmot.swarm.reports import NO_READING, READING_SCALE
+
+# Record kinds (the "kind" field).
+BOOT = "boot"
+REPORT_SENT = "report_sent"
+REPORT_RECEIVED = "report_received"
+REPORT_KINDS = (REPORT_SENT, REPORT_RECEIVED)
+READING = "reading"
+PEER_SEQUENCES = "peer_sequences"
+STATE = "state"
+FINAL_STATE = "final_state"
+EXIT = "exit"
+
+# The "report" field of an arrival record: the report's class name.
+ARRIVED = "Arrived"
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """One ARRIVED report a companion sent: `drone` reached `waypoint` at unix time `t`."""
+
+    drone: int
+    waypoint: int
+    t: float
+    raw_reading: int | None  # the report's third integer (None: the record has none)
+    sequence: int | None = None
+
+    @property
+    def reading(self) -> float | None:
+        """The sensor value (None: no reading, or none in the record)."""
+        if self.raw_reading is None or self.raw_reading == NO_READING:
+            return None
+        return self.raw_reading / READING_SCALE
+
+
+def is_own_arrival(record: Mapping[str, Any]) -> bool:
+    """True for the record of an ARRIVED report the companion itself sent."""
+    return record.get("kind") == REPORT_SENT and record.get("report") == ARRIVED
+
+
+def arrivals(records: Iterable[Mapping[str, Any]], drone: int | None = None) -> list[Arrival]:
+    """The ARRIVED reports a companion sent, in log order.
+
+    With `drone`, only that drone's (a record without a "drone" field is taken as its). A line
+    written twice (same drone, waypoint and sequence number) is one report; the same waypoint
+    reported again under another sequence number is another one.
+    """
+    out: list[Arrival] = []
+    seen: set[tuple[int, int, int | None]] = set()
+    for record in records:
+        if not is_own_arrival(record):
+            continue
+        t = _finite(record.get("t"))
+        waypoint = _int(record.get("waypoint"))
+        sender = _int(record.get("drone", drone))
+        if t is None or waypoint is None or sender is None or (drone is not None and sender != drone):
+            continue
+        sequence = _int(record.get("sequence"))
+        key = (sender, waypoint, sequence)
+        if key in seen:
+            continue
+        seen.add(key)
+        out.append(Arrival(sender, waypoint, t, _int(record.get("reading")), sequence))
+    return out
+
+
+def first_arrivals(records: Iterable[Mapping[str, Any]], drone: int) -> list[Arrival]:
+    """`drone`'s first ARRIVED per waypoint, in log order (what it visited, once each)."""
+    out: list[Arrival] = []
+    seen: set[int] = set()
+    for a in arrivals(records, drone):
+        if a.waypoint not in seen:
+            seen.add(a.waypoint)
+            out.append(a)
+    return out
+
+
+def _int(value: Any) -> int | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int):
+        return value
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return None
+
+
+def _finite(value: Any) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        value = float(value)
+    except OverflowError:  # an int too large for a float
+        return None
+    return value if math.isfinite(value) else None
