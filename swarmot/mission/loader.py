@@ -57,9 +57,9 @@ from swarmot.mission.model import (
     World,
 )
 from swarmot.mission.writer import plan_document
+from swarmot.swarm.keys import MIN_KEY_BYTES, key_from_hex
 
 MAX_DISTANCE_FROM_HOME_M = 10_000.0
-MIN_KEY_BYTES = 16
 MAX_DRONE_ID = 255
 # Importance is relative (the planner weighs it against distance, `allocation/utilities.py`);
 # a bound keeps every utility and every sum of them far from float overflow.
@@ -343,7 +343,7 @@ def _read_key(t: _Table, key_file: Path) -> bytes:
     except (OSError, UnicodeDecodeError) as exc:
         t.fail("key_file", f"cannot read {key_file}: {exc}")
     try:
-        key = bytes.fromhex(text)
+        key = key_from_hex(text)
     except ValueError:
         t.fail("key_file", f"{key_file} must contain one hexadecimal string (e.g. from "
                            "`python3 -c 'import secrets; print(secrets.token_hex(32))'`)")

@@ -31,13 +31,21 @@ DEFAULT_KEY_ENV = "SWARMOT_KEY"
 DEMO_KEY_SHA256 = "a28acc513f19c0548062e79b04c116af3959408e67c122ae5bd96d723c05e33c"
 
 
+def key_from_hex(text: str) -> bytes:
+    """The key bytes of hex key text (whitespace anywhere ignored); ValueError if not hex.
+
+    The one decoder of key text: key files, $SWARMOT_KEY and the mission loader's `key_file`.
+    The length is the caller's to check against `MIN_KEY_BYTES` (each says it its own way).
+    """
+    return bytes.fromhex("".join(text.split()))
+
+
 def parse_key(text: str, source: str) -> bytes:
     """Decode hex key text from `source` (used in error messages) and check its length."""
-    stripped = "".join(text.split())
-    if not stripped:
+    if not text.strip():
         raise KeyLoadError(f"mission key from {source} is empty")
     try:
-        key = bytes.fromhex(stripped)
+        key = key_from_hex(text)
     except ValueError:
         raise KeyLoadError(f"mission key from {source} is not hex text") from None
     if len(key) < MIN_KEY_BYTES:
