@@ -35,6 +35,7 @@ from swarmot.cli import CliError
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
 from swarmot.errors import FlightIdError
 from swarmot.mission import load_mission
+from swarmot.mission.model import STRATEGIES
 from swarmot.swarm import FaultConfig, load_key
 from swarmot.swarm.flight import HOW_TO_GET_ONE, parse_flight_id
 
@@ -58,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="swarm broadcast address or multicast group and port (default: the mission's)")
     p.add_argument("--key", type=Path, help="mission key file (default: the mission's key_file, else $SWARMOT_KEY)")
     p.add_argument("--log", type=Path, help="durable log (default: swarmot-drone-ID.jsonl)")
-    p.add_argument("--strategy", choices=("ot", "greedy"), default=None)
+    p.add_argument("--strategy", choices=STRATEGIES, default=None)
     p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_M_S),
                    help="cruise speed override, m/s (as flown by the simulator)")
     p.add_argument("--bind", default="0.0.0.0", help="local IPv4 address for the swarm socket")

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from swarmot.cli import CliError
 from swarmot.cli.checks import bounded_float
+from swarmot.mission.model import STRATEGIES
 
 EPILOG = """output (in --out DIR, default runs/<timestamp>/):
   results.json           per strategy and drone: distance (ground truth), waypoints visited in
@@ -52,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="fly a mission in the simulator (OT and greedy) and print Table I",
                        description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mission", nargs="?", help="mission file or bundled mission name (default: the bundled default)")
-    p.add_argument("--strategy", choices=["ot", "greedy", "both"], default="both",
+    p.add_argument("--strategy", choices=[*STRATEGIES, "both"], default="both",
                    help="allocation to fly (default both: OT, then greedy)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_M_S), metavar="M/S",
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"--swarm-address must be an IPv4 address, got {args.swarm_address!r}") from None
     options = RunOptions(
         mission_path=mission_path,
-        strategies=("ot", "greedy") if args.strategy == "both" else (args.strategy,),
+        strategies=STRATEGIES if args.strategy == "both" else (args.strategy,),
         speed=args.speed, speed_up=args.speed_up, dwell=args.dwell,
         out_dir=args.out if args.out is not None else default_out_dir(),
         timeout_s=args.timeout, key_file=args.key, companion_command=command,

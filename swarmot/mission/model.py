@@ -12,6 +12,8 @@ from pathlib import Path
 from swarmot.errors import MissionError  # noqa: F401 - defined there, imported from here too
 from swarmot.geo import GeoPoint, LocalFrame
 
+# The allocation strategies, listed here only (the mission schema, `swarmot run`, `swarmot
+# companion`, the results): the paper's OT allocator, then its greedy baseline (§V-A).
 STRATEGIES = ("ot", "greedy")
 SENSOR_MODELS = ("binary", "concentration")
 

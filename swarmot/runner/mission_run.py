@@ -35,6 +35,7 @@ from sitl.control import send_command
 from sitl.truth import load as load_truth
 from swarmot.errors import SwarmotError
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
+from swarmot.mission.model import STRATEGIES
 from swarmot.mission.summary import waypoints_in_sources
 from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
@@ -42,6 +43,7 @@ from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
 from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.runner import results
+from swarmot.runner.results import TABLE_ORDER
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.ports import NoFreePorts, pick_ports
@@ -53,7 +55,6 @@ from swarmot.swarm.flight import format_flight_id, new_flight_id
 from swarmot.swarm.keys import load_key
 from swarmot.swarm.reports import DropCause
 
-STRATEGIES = ("ot", "greedy")
 SIM_READY = "swarmot-sitl: ready"
 LOOP_S = 0.1
 STATUS_EVERY_S = 1.0
@@ -601,7 +602,7 @@ def write_outputs(mission: Mission, runs: list[results.StrategyRun], out: Path, 
         extra["tracks"] = "vehicle telemetry (the companions' tlogs)"  # no simulator ground truth
     doc = results.results_document(mission, runs, extra)
     if maps and runs:
-        ordered = sorted(runs, key=lambda r: STRATEGIES[::-1].index(r.strategy) if r.strategy in STRATEGIES else 9)
+        ordered = sorted(runs, key=lambda r: TABLE_ORDER.index(r.strategy) if r.strategy in TABLE_ORDER else 9)
         panels = {r.strategy: {d: truth_path(r.drones[d].truth) for d in sorted(r.drones)} for r in ordered}
         distances = {s: {int(d): v["distance_m"] for d, v in doc["strategies"][s]["drones"].items()}
                      for s in doc["strategies"]}

@@ -28,13 +28,14 @@ from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.companion.log_schema import first_arrivals
-from swarmot.mission.model import Mission
+from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
 
 PAPER_TABLE_I = {"greedy": {1: 255.0, 2: 122.0, 3: 49.0, "total": 426.0},
                  "ot": {1: 108.0, 2: 59.0, 3: 179.0, "total": 346.0}}
 PAPER_RATIO = PAPER_TABLE_I["ot"]["total"] / PAPER_TABLE_I["greedy"]["total"]
 STRATEGY_TITLES = {"ot": "OT", "greedy": "greedy"}
+TABLE_ORDER = STRATEGIES[::-1]  # the paper's Table I: greedy, then OT
 
 
 @dataclass(frozen=True)
@@ -285,7 +286,7 @@ def _s(value: float | None) -> str:
 def table_one(results: Mapping[str, Any]) -> str:
     """The paper's Table I for this run's world, plus mission times and chemical finds."""
     strategies: Mapping[str, Any] = results.get("strategies", {})
-    order = [s for s in ("greedy", "ot") if s in strategies] + [s for s in strategies if s not in ("greedy", "ot")]
+    order = [s for s in TABLE_ORDER if s in strategies] + [s for s in strategies if s not in TABLE_ORDER]
     if not order:
         return "no strategy was flown"
     drones = sorted({int(d) for s in order for d in strategies[s]["drones"]})
