@@ -2,8 +2,10 @@
 
 Missions span a few kilometres at most, so a local tangent plane on the WGS-84 ellipsoid
 (meridian and prime-vertical radii of curvature at the home latitude) is accurate to
-centimetres there and, unlike a full ECEF round trip, is trivially invertible. The simulator
-and the companion both use this one module, so their notions of "100 m east" agree.
+centimetres there and, unlike a full ECEF round trip, is trivially invertible. The companion,
+the mission loader and the runner use this module; the simulator, which must not import
+swarmot, has its own copy of the construction (`sitl.geo`), and
+`tests/sitl/test_sitl_standalone.py` checks that both mean the same by "100 m east".
 """
 
 from __future__ import annotations
