@@ -2,24 +2,50 @@
 
 `solve` (`solvers.py`) is the one-shot entry point, returning an `AllocationResult`;
 `DynamicAllocator` (`dynamic.py`) is the long-lived solver a companion runs (Alg. 2).
+
+The names below are imported on first use (PEP 562), not with the package: numpy and
+scipy.optimize take about a second to import, and `swarmot ... --help`, the method names
+(`methods.py`) and the swarm's pure cores must not pay for that.
 """
 
-from swarmot.allocation.certificate import Certificate, certify, default_tolerance
-from swarmot.allocation.dynamic import DynamicAllocator
-from swarmot.allocation.greedy import greedy_routes
-from swarmot.allocation.problem import Problem, default_bounds, make_problem
-from swarmot.allocation.solvers import METHODS, AllocationResult, solve
+from __future__ import annotations
 
-__all__ = [
-    "AllocationResult",
-    "Certificate",
-    "DynamicAllocator",
-    "METHODS",
-    "Problem",
-    "certify",
-    "default_bounds",
-    "default_tolerance",
-    "greedy_routes",
-    "make_problem",
-    "solve",
-]
+import importlib as _importlib
+from typing import TYPE_CHECKING
+
+_EXPORTS = {
+    "AllocationResult": "solvers",
+    "Certificate": "certificate",
+    "DynamicAllocator": "dynamic",
+    "METHODS": "methods",
+    "Problem": "problem",
+    "certify": "certificate",
+    "default_bounds": "problem",
+    "default_tolerance": "certificate",
+    "greedy_routes": "greedy",
+    "make_problem": "problem",
+    "solve": "solvers",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:
+    from swarmot.allocation.certificate import Certificate, certify, default_tolerance
+    from swarmot.allocation.dynamic import DynamicAllocator
+    from swarmot.allocation.greedy import greedy_routes
+    from swarmot.allocation.methods import METHODS
+    from swarmot.allocation.problem import Problem, default_bounds, make_problem
+    from swarmot.allocation.solvers import AllocationResult, solve
+
+
+def __getattr__(name: str) -> object:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(_EXPORTS) | {n for n in globals() if n.startswith('__')})

@@ -18,10 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmot.allocation.methods import PAPER_ETA
 from swarmot.allocation.problem import BoolArray, FloatArray, Problem
 from swarmot.allocation.projection import project_capped_simplex, segment_sums
-
-PAPER_ETA = 10.0
 
 
 @dataclass

@@ -24,14 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmot.allocation.admm import PAPER_ETA
 from swarmot.allocation.certificate import default_tolerance
+from swarmot.allocation.methods import ALIASES, METHODS, PAPER_ETA
 from swarmot.allocation.problem import BoolArray, Problem, make_problem
 from swarmot.allocation.pruned_admm import DEFAULT_ETA
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper, run
 
-METHODS = ("admm-bellman-ford", "pruned-admm", "admm", "auction", "assignment", "highs")
-ALIASES = {"fast": "admm-bellman-ford"}
 
 
 @dataclass(frozen=True)

@@ -28,10 +28,9 @@ line on stderr and the log's "exit" record):
 from __future__ import annotations
 
 import argparse
-import asyncio
 from pathlib import Path
 
-from swarmot.cli import CliError
+from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
 from swarmot.errors import FlightIdError
 from swarmot.mission import load_mission
@@ -47,8 +46,7 @@ FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("companion", help="run one drone's companion (MAVSDK + allocator + swarm)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id (its MAVLink system id)")
     p.add_argument("--connect", required=True,
                    help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14541 (PX4 SITL "
@@ -77,6 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import asyncio
+
     from swarmot.companion.process import Companion, CompanionOptions
     from swarmot.swarm.transport import TransportConfig, open_socket
 

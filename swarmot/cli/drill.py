@@ -18,14 +18,13 @@ import sys
 import time
 from pathlib import Path
 
-from swarmot.cli import CliError
+from swarmot.cli import CliError, add_command
 
 MAX_JOBS = 16  # scenarios at once: each is a whole swarm of simulators and companions
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("drill", help="fault drill: one network namespace per drone, faults, checked results",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "drill", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="all",
                    help="loss, battery, crash, link, attack, a comma list, or all (default); crash-late: a reproducer")
     p.add_argument("--mission", help="mission file or bundled mission name (default: the bundled default)")

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import argparse
 
+from swarmot.cli import add_command
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("flight-id", help="print a fresh flight id (give the same one to every drone of a flight)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "flight-id", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.set_defaults(func=run)
 
 

@@ -11,6 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from swarmot.cli import add_command
 from swarmot.cli.checks import bounded_int, is_bundled
 from swarmot.errors import KeyLoadError
 from swarmot.geo import GeoPoint
@@ -29,8 +30,7 @@ from swarmot.swarm.keys import generate_key_file, key_warnings
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("mission", help="check, import and inspect mission files",
-                            description=__doc__.splitlines()[0])
+    parser = add_command(sub, "mission", description=__doc__.splitlines()[0])
     actions = parser.add_subparsers(dest="mission_command", required=True, metavar="ACTION")
 
     check = actions.add_parser("check", help="validate a mission file and print a summary")

@@ -21,7 +21,7 @@ import argparse
 import ipaddress
 from pathlib import Path
 
-from swarmot.cli import CliError
+from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float
 from swarmot.mission.model import STRATEGIES
 
@@ -50,8 +50,7 @@ MAX_TIMEOUT_S = 7 * 24 * 3600.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="fly a mission in the simulator (OT and greedy) and print Table I",
-                       description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "run", description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mission", nargs="?", help="mission file or bundled mission name (default: the bundled default)")
     p.add_argument("--strategy", choices=[*STRATEGIES, "both"], default="both",
                    help="allocation to fly (default both: OT, then greedy)")

@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from swarmot.allocation import METHODS, AllocationResult, solve
-from swarmot.allocation import case_study
-from swarmot.allocation.admm import PAPER_ETA
-from swarmot.allocation.solvers import ALIASES
-from swarmot.cli import CliError
-from swarmot.cli.solve_input import check_options, read_inputs
+from swarmot.allocation.methods import ALIASES, METHODS, PAPER_ETA
+from swarmot.cli import CliError, add_command
+
+if TYPE_CHECKING:
+    from swarmot.allocation import AllocationResult
+
+# The solvers (numpy, scipy) and the input readers (numpy) are imported in `run`, not here:
+# `swarmot solve --help` needs only the method names.
 
 HELP = """Input files: JSON {"gamma": [[...]], "delta": [[...]], "row_bounds": [[lo, hi], ...],
 "col_bounds": [...], "edges": [[true, ...]]} (only gamma is required), or CSV: one row per
@@ -21,8 +23,7 @@ Drones and waypoints are printed one-based, as in the paper."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("solve", help="allocate drones to waypoints from utilities",
-                       description=__doc__, epilog=HELP,
+    p = add_command(sub, "solve", description=__doc__, epilog=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", nargs="?", type=Path, help="utilities as JSON or CSV")
     p.add_argument("--delta", type=Path, help="CSV of waypoint-side utilities delta")
@@ -38,6 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from swarmot.allocation import solve
+    from swarmot.cli.solve_input import check_options, read_inputs
+
     if args.case_study == (args.file is not None):
         raise CliError("give a utility file or --case-study (one of the two)")
     check_options(args.eta, args.max_iterations)
@@ -55,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _case_study(args: argparse.Namespace) -> int:
+    from swarmot.allocation import case_study, solve
+
     runs = {
         "printed delta + gamma matrix": dict(gamma=case_study.PRINTED_SUM),
         "printed delta and gamma": dict(gamma=case_study.GAMMA, delta=case_study.DELTA),
