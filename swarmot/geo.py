@@ -63,8 +63,3 @@ def wrap_longitude(lon: float) -> float:
     if -180.0 <= lon <= 180.0:
         return lon
     return (lon + 180.0) % 360.0 - 180.0
-
-
-def horizontal_distance(a: tuple[float, ...], b: tuple[float, ...]) -> float:
-    """Ground distance in metres between two local (east, north, ...) points."""
-    return math.hypot(a[0] - b[0], a[1] - b[1])

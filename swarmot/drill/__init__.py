@@ -1,7 +1,7 @@
-"""The fault drill (issue #8): a whole swarm, one network namespace per drone, under faults.
+"""The fault drill: a whole swarm, one network namespace per drone, under faults.
 
 Pure cores: `drill_scenarios` (what happens when), `nft` (rule text, counter parsing), `attack`
 (hostile packets), `checker` (logs + ground truth + counters -> verdict), `drill_report` (table,
 results JSON). Thin shells: `netns` (ip netns / veth / bridge / nft), `drill_run` (one scenario's
-processes and triggers), `attacker` (the attacker process), `drill` (several scenarios).
+processes and triggers), `attacker` (the attacker process), `suite` (several scenarios at once).
 """

@@ -16,7 +16,7 @@ namespaces' nft counters tell them apart (`nft.attack_port`):
   the right magic; the sender field of 38-byte ones is 0 (no drone has id 0), so every drone
   must count every one of them as rejected.
 * **crossflight**: packets captured during an *earlier flight of the same mission*, replayed
-  into this one (issue #13). They are signed with the real mission key, under the earlier
+  into this one. They are signed with the real mission key, under the earlier
   flight's id (`swarm/flight.py`), so only the flight binding tells them apart: every one must
   fail the tag check. A scenario is one flight, so the capture is made by the drill itself
   (`earlier_flight_capture`, from the mission key it flies with) and handed to the attacker as

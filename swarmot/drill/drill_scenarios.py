@@ -172,7 +172,7 @@ class Scenario:
 
 
 def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
-    """The five drills of issue #8, by name, in order. `dropout_percent`: the mission's threshold."""
+    """The five drills (`all`), by name, in order. `dropout_percent`: the mission's threshold."""
     failed = max(dropout_percent - 10.0, 1.0)
     return {s.name: s for s in (
         Scenario(

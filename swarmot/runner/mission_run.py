@@ -19,7 +19,6 @@ tracks for Table I and the maps from those tlogs (`tracks`), as there is no grou
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import os
 import shlex
@@ -115,13 +114,6 @@ def _child_env() -> dict[str, str]:
 
 def default_companion_command() -> list[str]:
     return [sys.executable, "-m", "swarmot", "companion"]
-
-
-def companion_available() -> bool:
-    try:
-        return importlib.util.find_spec("swarmot.cli.companion") is not None
-    except (ImportError, ValueError):
-        return False
 
 
 class Interrupts:
@@ -561,7 +553,6 @@ class StrategyFlight:
             self.listener.close()
         if self.sim is not None:
             self.sim.stop(signal.SIGINT, grace_s=5.0, term_s=2.0)  # SIGINT: flush truth and tlog
-        self.result.ended_at = time.time()
         self._collect()
 
     def _collect(self) -> None:
@@ -630,9 +621,6 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
         raise RunError(f"{mission.source}: swarm.key_file is not set; give --key FILE "
                        "(see missions/README.md, 'Keys')")
     key = load_key(key_file)
-    if options.companion_command is None and not companion_available():
-        raise RunError("this swarmot has no companion (swarmot.cli.companion); "
-                       "install a version with `swarmot companion` or pass --companion-command")
     fs = flight_settings(mission, options.speed, options.speed_up, options.dwell)
     if options.vehicles:
         check_vehicles(mission, options)

@@ -87,9 +87,6 @@ class SwarmObserver:
         """drone -> waypoint it holds a reservation for (conflict rule applied)."""
         return self.state.reservations()
 
-    def visits_by(self, drone: int) -> list[ArrivalSeen]:
-        return [a for a in self.arrivals if a.drone == drone]
-
     def visited_count(self, drone: int) -> int:
         return sum(1 for a in self.arrivals if a.drone == drone)
 

@@ -72,7 +72,6 @@ class StrategyRun:
     visits: list[Visit] = field(default_factory=list)  # from the swarm observer
     sim_start: float | None = None  # unix time of truth t = 0
     launched_at: float | None = None  # unix time the companions were started
-    ended_at: float | None = None
     timeout_s: float | None = None
     timed_out: bool = False
     interrupted: bool = False
