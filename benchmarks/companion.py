@@ -23,6 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(REPO), str(REPO / "tests" / "companion")]
 
 from companion_harness import DEFAULT_MISSION, SwarmRun, fast_mission  # noqa: E402
+from swarmot.companion.log_schema import is_own_arrival  # noqa: E402
 
 TICKS = 100.0  # os.sysconf("SC_CLK_TCK") on Linux
 
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         for d in run.ids:
             recs = run.records(d)
             for k, r in enumerate(recs):
-                if r["kind"] == "report_sent" and r.get("report") == "Arrived":
+                if is_own_arrival(r):
                     nxt = next((x for x in recs[k + 1:] if x["kind"] == "command"), None)
                     if nxt and nxt["command"]["name"] == "Goto":
                         latencies.append(1e3 * (nxt["t"] - r["t"]))

@@ -13,7 +13,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
-MEASURED = ("Heading", "Arrived")
+from swarmot.companion.log_schema import ARRIVED, REPORT_KINDS, REPORT_SENT
+
+MEASURED = ("Heading", ARRIVED)
 
 
 @dataclass(frozen=True)
@@ -64,13 +66,13 @@ class LatencyTracker:
     def feed(self, drone: int, records: Iterable[Mapping[str, Any]]) -> None:
         for rec in records:
             kind = rec.get("kind")
-            if kind not in ("report_sent", "report_received"):
+            if kind not in REPORT_KINDS:
                 continue
             ident = _identity(rec)
             t = rec.get("t")
             if ident is None or isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
                 continue
-            if kind == "report_sent":
+            if kind == REPORT_SENT:
                 if ident[1] == drone and ident not in self._sent:
                     self._sent[ident] = float(t)
                     for receiver, at in self._waiting.pop(ident, []):

@@ -30,6 +30,7 @@ from __future__ import annotations
 import random
 import struct
 
+from swarmot.companion.log_schema import ARRIVED
 from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, encode
 from swarmot.swarm.flight import flight_key
 from swarmot.swarm.packet import MAGIC, PACKET_SIZE, WIRE_VERSION
@@ -95,7 +96,7 @@ def garbage_packet(rng: random.Random) -> bytes:
 
 def is_forged_content(record: dict) -> bool:
     """True if a `report_received` log record carries the attacker's marked content."""
-    if record.get("report") == "Arrived":
+    if record.get("report") == ARRIVED:
         return isinstance(record.get("reading"), int) and record["reading"] >= FORGED_READING_MIN
     version = record.get("version")
     return isinstance(version, int) and version >= FORGED_VERSION_MIN
