@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize  # noqa: E402
-from swarmot.audit.visits import arrivals_from_logs  # noqa: E402
+from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
 from swarmot.mission import load_mission  # noqa: E402
 from swarmot.mission.synthetic import survey_document, survey_mission  # noqa: E402

@@ -13,9 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
-from swarmot.companion.log_schema import ARRIVED, REPORT_KINDS, REPORT_SENT
-
-MEASURED = ("Heading", ARRIVED)
+MEASURED = ("Heading", "Arrived")
 
 
 @dataclass(frozen=True)
@@ -66,13 +64,13 @@ class LatencyTracker:
     def feed(self, drone: int, records: Iterable[Mapping[str, Any]]) -> None:
         for rec in records:
             kind = rec.get("kind")
-            if kind not in REPORT_KINDS:
+            if kind not in ("report_sent", "report_received"):
                 continue
             ident = _identity(rec)
             t = rec.get("t")
             if ident is None or isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
                 continue
-            if kind == REPORT_SENT:
+            if kind == "report_sent":
                 if ident[1] == drone and ident not in self._sent:
                     self._sent[ident] = float(t)
                     for receiver, at in self._waiting.pop(ident, []):

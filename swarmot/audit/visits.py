@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Iterable, Mapping
-
-from swarmot.companion.log_schema import first_arrivals
+from typing import Iterable
 
 
 def repeated_waypoints(visits: Iterable[tuple[int, int]]) -> dict[int, list[int]]:
@@ -18,7 +16,3 @@ def repeated_waypoints(visits: Iterable[tuple[int, int]]) -> dict[int, list[int]
         by_waypoint.setdefault(int(waypoint), []).append(int(drone))
     return {w: sorted(ds) for w, ds in sorted(by_waypoint.items()) if len(ds) > 1}
 
-
-def arrivals_from_logs(logs: Mapping[int, Iterable[Mapping]]) -> list[tuple[int, int, float]]:
-    """(drone, waypoint, t) of every ARRIVED a drone sent itself (first record of each)."""
-    return [(drone, a.waypoint, a.t) for drone, records in logs.items() for a in first_arrivals(records, drone)]

@@ -9,10 +9,12 @@ arrival is `{"kind": "report_sent", "report": "Arrived", "drone": D, "waypoint":
 "reading": RAW, "sequence": S}`, RAW being the report's third integer as on the wire (the
 reading in fixed point, x1000; INT32_MIN for "no reading").
 
-The journal's recovery, the runner's results, the drill's checker and triggers, and the audit
-all read arrivals through `arrivals` / `first_arrivals`, so they agree on what one is: names
-match exactly (a companion writes nothing else), and a record whose content no companion
-writes (a time that is not a finite number, a waypoint that is not an integer) is skipped.
+The journal's recovery takes its kinds from here; the runner's results, the drill's checker
+and triggers, the in-memory fleet and the benchmarks read arrivals through `arrivals` /
+`first_arrivals`, so they agree on what one is: names match exactly (a companion writes
+nothing else), and a record whose content no companion writes (a time that is not a finite
+number, a waypoint that is not an integer) is skipped. (`swarmot.audit`, a floor below the
+companion, takes records in and never reads the log's schema from here.)
 """
 
 from __future__ import annotations
@@ -96,6 +98,11 @@ def first_arrivals(records: Iterable[Mapping[str, Any]], drone: int) -> list[Arr
             seen.add(a.waypoint)
             out.append(a)
     return out
+
+
+def arrivals_from_logs(logs: Mapping[int, Iterable[Mapping[str, Any]]]) -> list[tuple[int, int, float]]:
+    """(drone, waypoint, t) of each drone's first ARRIVED per waypoint, over several logs."""
+    return [(drone, a.waypoint, a.t) for drone, records in logs.items() for a in first_arrivals(records, drone)]
 
 
 def _int(value: Any) -> int | None:

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 from swarmot.mission.files import read_text_and_digest, shown
 from swarmot.mission.importers import IMPORT_SUFFIXES, parse_plan_text
 from swarmot.mission.model import (
@@ -57,7 +58,6 @@ from swarmot.mission.model import (
     World,
 )
 from swarmot.mission.writer import plan_document
-from swarmot.swarm.keys import MIN_KEY_BYTES, key_from_hex
 
 MAX_DISTANCE_FROM_HOME_M = 10_000.0
 MAX_DRONE_ID = 255

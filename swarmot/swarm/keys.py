@@ -22,22 +22,13 @@ import stat
 from pathlib import Path
 
 from swarmot.errors import KeyLoadError
+from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 
-MIN_KEY_BYTES = 16
 GENERATED_KEY_BYTES = 32
 DEFAULT_KEY_ENV = "SWARMOT_KEY"
 # SHA-256 of the bundled demo key's bytes (missions/default.key): recognised by content, so a
 # copy of it under another name is still the public demo key.
 DEMO_KEY_SHA256 = "a28acc513f19c0548062e79b04c116af3959408e67c122ae5bd96d723c05e33c"
-
-
-def key_from_hex(text: str) -> bytes:
-    """The key bytes of hex key text (whitespace anywhere ignored); ValueError if not hex.
-
-    The one decoder of key text: key files, $SWARMOT_KEY and the mission loader's `key_file`.
-    The length is the caller's to check against `MIN_KEY_BYTES` (each says it its own way).
-    """
-    return bytes.fromhex("".join(text.split()))
 
 
 def parse_key(text: str, source: str) -> bytes:

@@ -33,7 +33,7 @@ from sitl.scenario import Scenario, SensorSpec, Source
 from sitl.config import VehicleConfig
 from sitl.px4.vehicle import Px4Vehicle as Vehicle  # sitl/vehicle.py moved with the personalities
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
-from swarmot.audit.visits import arrivals_from_logs
+from swarmot.companion.log_schema import arrivals_from_logs
 from swarmot.companion.build import build_core
 from swarmot.companion.core import (
     Arm, Broadcast, Command, CommandDone, CompanionCore, Exit, Goto, Record, ReturnToLaunch, SetReturnAltitude,

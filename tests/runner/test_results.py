@@ -195,8 +195,7 @@ def test_concentration_finds_need_more_than_a_trace(small_mission):
 
 def test_one_arrival_reader_for_runner_drill_and_audit():
     """`log_schema.arrivals` decides what an ARRIVED record is, for every reader of the log."""
-    from swarmot.audit.visits import arrivals_from_logs
-    from swarmot.companion.log_schema import arrivals, first_arrivals
+    from swarmot.companion.log_schema import arrivals, arrivals_from_logs, first_arrivals
     from swarmot.drill.checker import arrivals as checker_arrivals
 
     log = [

@@ -95,11 +95,12 @@ def test_the_bundled_demo_key_is_warned_about_outside_the_bundled_missions():
 
 def test_one_hex_key_decoder_for_key_files_and_missions(tmp_path):
     """The mission loader's key_file and `load_key` decode the same text the same way."""
+    from swarmot import hexkey
     from swarmot.mission import loader
     from swarmot.swarm import keys
 
-    assert loader.MIN_KEY_BYTES is keys.MIN_KEY_BYTES
+    assert loader.MIN_KEY_BYTES is keys.MIN_KEY_BYTES is hexkey.MIN_KEY_BYTES
     text = "00112233 44556677\n8899aabb ccddeeff\n"
     path = tmp_path / "k.key"
     path.write_text(text)
-    assert keys.key_from_hex(text) == keys.load_key(path) == bytes.fromhex("00112233445566778899aabbccddeeff")
+    assert hexkey.key_from_hex(text) == keys.load_key(path) == bytes.fromhex("00112233445566778899aabbccddeeff")
