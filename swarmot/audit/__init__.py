@@ -1,9 +1,8 @@
 """What happened in a flight, from its evidence (pure: records in, facts out).
 
 Ground truth (the simulator's true tracks: `truth` for take-off, touch-down and path lengths,
-`hovers` for stops), the companions' durable logs
-(`latency`: how long reports took to reach each peer) and the two together (`visits`: which
-waypoint was visited by whom, and which more than once). The runner's results, the drill's
+`hovers` for stops), the companions' durable logs (`latency`: how long reports took to reach
+each peer) and the two together (`visits`: which waypoint was visited more than once). The runner's results, the drill's
 checks, the in-memory fleet and the benchmarks all judge a flight with these same functions.
 """
 
