@@ -28,13 +28,13 @@ line on stderr and the log's "exit" record):
 from __future__ import annotations
 
 import argparse
-import asyncio
 from pathlib import Path
 
-from swarmot.cli import CliError
+from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
 from swarmot.errors import FlightIdError
 from swarmot.mission import load_mission
+from swarmot.mission.model import STRATEGIES
 from swarmot.swarm import FaultConfig, load_key
 from swarmot.swarm.flight import HOW_TO_GET_ONE, parse_flight_id
 
@@ -46,8 +46,7 @@ FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("companion", help="run one drone's companion (MAVSDK + allocator + swarm)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id (its MAVLink system id)")
     p.add_argument("--connect", required=True,
                    help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14541 (PX4 SITL "
@@ -58,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="swarm broadcast address or multicast group and port (default: the mission's)")
     p.add_argument("--key", type=Path, help="mission key file (default: the mission's key_file, else $SWARMOT_KEY)")
     p.add_argument("--log", type=Path, help="durable log (default: swarmot-drone-ID.jsonl)")
-    p.add_argument("--strategy", choices=("ot", "greedy"), default=None)
+    p.add_argument("--strategy", choices=STRATEGIES, default=None)
     p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_M_S),
                    help="cruise speed override, m/s (as flown by the simulator)")
     p.add_argument("--bind", default="0.0.0.0", help="local IPv4 address for the swarm socket")
@@ -76,6 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import asyncio
+
     from swarmot.companion.process import Companion, CompanionOptions
     from swarmot.swarm.transport import TransportConfig, open_socket
 

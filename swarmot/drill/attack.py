@@ -16,7 +16,7 @@ namespaces' nft counters tell them apart (`nft.attack_port`):
   the right magic; the sender field of 38-byte ones is 0 (no drone has id 0), so every drone
   must count every one of them as rejected.
 * **crossflight**: packets captured during an *earlier flight of the same mission*, replayed
-  into this one (issue #13). They are signed with the real mission key, under the earlier
+  into this one. They are signed with the real mission key, under the earlier
   flight's id (`swarm/flight.py`), so only the flight binding tells them apart: every one must
   fail the tag check. A scenario is one flight, so the capture is made by the drill itself
   (`earlier_flight_capture`, from the mission key it flies with) and handed to the attacker as
@@ -30,6 +30,7 @@ from __future__ import annotations
 import random
 import struct
 
+from swarmot.companion.log_schema import ARRIVED
 from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, encode
 from swarmot.swarm.flight import flight_key
 from swarmot.swarm.packet import MAGIC, PACKET_SIZE, WIRE_VERSION
@@ -95,7 +96,7 @@ def garbage_packet(rng: random.Random) -> bytes:
 
 def is_forged_content(record: dict) -> bool:
     """True if a `report_received` log record carries the attacker's marked content."""
-    if record.get("report") == "Arrived":
+    if record.get("report") == ARRIVED:
         return isinstance(record.get("reading"), int) and record["reading"] >= FORGED_READING_MIN
     version = record.get("version")
     return isinstance(version, int) and version >= FORGED_VERSION_MIN
