@@ -144,10 +144,10 @@ def build_run_parser() -> argparse.ArgumentParser:
 def build_ctl_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="swarmot-sitl ctl", description="Send a control command to a running simulator.")
     p.add_argument("--port", type=_bounded(int, 1, 65535, "--port"), required=True)
-    p.add_argument("--vehicle", type=int, default=None)
-    p.add_argument("--timeout", type=float, default=2.0)
+    p.add_argument("--vehicle", type=_bounded(int, 0, 255, "--vehicle"), default=None)
+    p.add_argument("--timeout", type=_bounded(float, 0.01, 3600, "--timeout"), default=2.0, help="seconds to wait for the reply")
     p.add_argument("action", choices=["status", "battery", "link_cut", "kill", "battery_swap", "drain", "list", "ping"])
-    p.add_argument("value", nargs="?", type=float, help="percent / seconds / multiplier")
+    p.add_argument("value", nargs="?", type=_bounded(float, 0, 1_000_000, "value"), help="percent / seconds / multiplier")
     return p
 
 

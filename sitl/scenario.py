@@ -77,9 +77,20 @@ def _number(table: dict, key: str, where: str, default: float | None = None) -> 
             raise ScenarioError(f"{where}: missing '{key}'")
         return default
     value = table[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{where}: '{key}' must be a finite number, got {value!r}")
-    return float(value)
+    try:
+        number = float(value)  # an integer of hundreds of digits does not fit a float
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise ScenarioError(f"{where}: '{key}' must be a finite number, got {_shown(value)}")
+    return number
+
+
+def _shown(value: object, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def _check_keys(table: dict, allowed: set[str], where: str) -> None:
