@@ -66,7 +66,7 @@ from .events import (
     CannotReport, Event, PacketRejected, PeerSilent, ReportApplied, ReservationLost, SilenceRefuted,
 )
 from .packet import PACKET_SIZE, Packet, PacketError, Reason, decode, encode
-from .replay import COUNTER_BITS, ReplayGuard, SequenceSource, sequence_time_ms
+from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
 from .reports import (
     VERSION_MAX, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Report, StatusReport, Want, reading_to_raw,
 )
@@ -125,14 +125,18 @@ class SwarmNode:
         skew = None if config.max_clock_skew_s is None else int(config.max_clock_skew_s * 1000)
         self._guard = ReplayGuard(window_ms=int(config.replay_window_s * 1000), skew_ms=skew)
         # After a restart, what peers sent before it stays used: a capture can't be replayed.
-        # A journaled sequence from the far future (a forged packet accepted before it was
-        # refused as such) would mute its sender: leave that one out.
+        # A journaled sequence from the future (a key holder's packet from just inside the
+        # skew, or from beyond it before that was refused) would mute its sender until our
+        # clock got there: the floor stops at our own clock, and one from beyond the skew is
+        # left out and counted. (A peer whose clock runs ahead may then have its packets of
+        # the last moments before our restart replayed to us once: facts are idempotent.)
+        now_seq = (sequence.epoch << COUNTER_BITS) | COUNTER_MASK
         latest = None if skew is None else (sequence.epoch + skew) << COUNTER_BITS
         for sender, seq in (peer_sequences or {}).items():
             if latest is not None and seq > latest:
                 self.stats["future_floors"] += 1
                 continue
-            self._guard.floor(sender, seq)
+            self._guard.floor(sender, seq if skew is None else min(seq, now_seq))
         self.state = MissionState()
         for report in reports:
             if self._admissible(report, self.drone) is None:

@@ -17,7 +17,10 @@ Receiver side (`ReplayGuard`)
     Per sender, the highest sequence accepted and the set of sequences accepted within the last
     `window_ms` below it. A sequence above the highest is accepted; one within the window is
     accepted once ("replay" the second time), so reordering by up to `window_ms` is harmless;
-    one below the window is "stale". With the receiver's clock (`now_ms`) and a `skew_ms`
+    one below the window is "stale". With the receiver's clock the window ends at the earlier
+    of the highest sequence's time and the receiver's now: a key holder who gets one sequence
+    accepted from just inside the skew (say 2 minutes ahead) cannot make the real sender's
+    packets, made now, look stale. With the receiver's clock (`now_ms`) and a `skew_ms`
     bound, a packet made more than `skew_ms` in the future is "future" (an insider's sequence
     of 2**64 - 1 would otherwise mute that sender for good) and one made more than `skew_ms`
     in the past is "stale" even from a sender never heard before (a capture from an earlier
@@ -87,10 +90,19 @@ class ReplayGuard:
     window_ms: int = WINDOW_MS
     skew_ms: int | None = None  # None: do not judge packets by the receiver's clock
     _senders: dict[int, _Window] = field(default_factory=dict)
+    _now_ms: int | None = None  # the receiver's clock at the last check that gave one
+
+    def _horizon_ms(self, highest: int) -> int:
+        """Sequences made before this are stale (their records may have been pruned)."""
+        newest = sequence_time_ms(highest)
+        if self._now_ms is not None and self.skew_ms is not None:
+            newest = min(newest, self._now_ms)
+        return newest - self.window_ms
 
     def check(self, sender: int, seq: int, now_ms: int | None = None) -> str | None:
         """None if (sender, seq) is fresh, else the reason: "replay", "stale" or "future"."""
         if now_ms is not None and self.skew_ms is not None:
+            self._now_ms = max(now_ms, self._now_ms or now_ms)
             made = sequence_time_ms(seq)
             if made > now_ms + self.skew_ms:
                 return "future"
@@ -103,7 +115,7 @@ class ReplayGuard:
             return "replay"
         if seq > state.highest:
             return None
-        if sequence_time_ms(state.highest) - sequence_time_ms(seq) > self.window_ms:
+        if sequence_time_ms(seq) < self._horizon_ms(state.highest):
             return "stale"
         return "replay" if seq in state.recent or seq == state.highest else None
 
@@ -117,7 +129,7 @@ class ReplayGuard:
             state.recent.add(state.highest)
             state.highest = seq
             if len(state.recent) > state.prune_at:  # amortised: each entry is looked at O(1) times
-                horizon = (sequence_time_ms(seq) - self.window_ms) << COUNTER_BITS
+                horizon = self._horizon_ms(seq) << COUNTER_BITS
                 state.recent = {s for s in state.recent if s >= horizon}
                 state.prune_at = max(64, 2 * len(state.recent))
         else:

@@ -87,6 +87,25 @@ def test_a_far_future_sequence_cannot_mute_a_drone():
     assert receiver.peer_sequence(1) == NOW_MS << COUNTER_BITS
 
 
+def test_a_jump_just_inside_the_clock_skew_cannot_mute_a_drone_live_or_after_a_restart():
+    """A key holder's sequence 59 s ahead (skew 60 s, window 30 s) is accepted, but the real
+    drone's packets made now are still fresh: "stale" is judged against the receiver's clock,
+    not against the highest sequence a sender ever claimed."""
+    receiver = node(2)
+    assert receiver.receive_datagram(forged(Join(1, 7), ms=NOW_MS + 59_000), 0.0)[0].report == Join(1, 7)
+    for k in range(1, 4):
+        events = receiver.receive_datagram(forged(Heading(1, k, 7 + k), ms=NOW_MS + 100 * k), 0.1 * k)
+        assert [type(e).__name__ for e in events] != ["PacketRejected"], events
+    assert receiver.state.claims().get(1) == 3
+    replayed = receiver.receive_datagram(forged(Heading(1, 1, 8), ms=NOW_MS + 100), 0.5)
+    assert [e.reason for e in replayed] == [Reason.REPLAY]  # still refused once seen
+    restarted = SwarmNode(2, mission=MISSION, key=KEY, sequence=SequenceSource(NOW_MS + 1_000),
+                          config=NodeConfig(max_clock_skew_s=60.0), members=MEMBERS, waypoints=WAYPOINTS,
+                          wall_offset_s=NOW_MS / 1000, peer_sequences=receiver.peer_sequences())
+    events = restarted.receive_datagram(forged(Heading(1, 5, 20), ms=NOW_MS + 1_500), 0.0)
+    assert [type(e).__name__ for e in events] != ["PacketRejected"], events
+
+
 def test_a_future_floor_from_the_journal_cannot_mute_a_drone_after_a_restart():
     far = (NOW_MS + 3_600_000) << COUNTER_BITS  # journaled from a forged packet before the fix
     restarted = SwarmNode(2, mission=MISSION, key=KEY, sequence=SequenceSource(NOW_MS),

@@ -230,7 +230,7 @@ def test_fuzz_decode_only_raises_packet_error_and_counts_every_rejection():
     for _ in range(count):
         data = next(mutations)
         try:
-            decode(data, KEY, mission=MISSION, replay=guard, now_ms=1)
+            decode(data, KEY, mission=MISSION, replay=guard, now_ms=45_000)  # 45 s after the first
         except PacketError as exc:
             rejected[exc.reason.value] += 1
         else:
