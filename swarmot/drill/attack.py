@@ -1,6 +1,6 @@
 """What the drill's attacker sends (pure: bytes from a seeded RNG, no sockets).
 
-Four kinds of hostile datagram, each sent from its own UDP source port so the drone
+Five kinds of hostile datagram, each sent from its own UDP source port so the drone
 namespaces' nft counters tell them apart (`nft.attack_port`):
 
 * **forged**: well-formed 38-byte packets for the right mission, claiming to come from a real
@@ -32,18 +32,19 @@ import struct
 
 from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, encode
 from swarmot.swarm.flight import flight_key
-from swarmot.swarm.packet import MAGIC, PACKET_SIZE, WIRE_VERSION
+from swarmot.swarm.packet import MAGIC, PACKET_SIZE, SENDER_OFFSET, WIRE_VERSION, claimed_sender, encode_fields
+from swarmot.swarm.replay import COUNTER_BITS, SEQ_MAX
+from swarmot.swarm.reports import INT32_MAX, VERSION_MAX, Kind
 
 FORGED_READING_MIN = 1_500_000_000
 FORGED_VERSION_MIN = 15_000_000  # below reports.VERSION_MAX, far above any real drone's versions
-SENDER_OFFSET = 8  # bytes 8..9 of a packet: the u16 sender field
+sender_of = claimed_sender  # the claimed sender of a 38-byte datagram (0 for anything else)
 
-
-def sender_of(packet: bytes) -> int:
-    """The claimed sender of a 38-byte datagram (0 for anything else)."""
-    if len(packet) != PACKET_SIZE:
-        return 0
-    return int.from_bytes(packet[SENDER_OFFSET:SENDER_OFFSET + 2], "big")
+# insider sub-kind -> the rejection reason every one of its packets must be counted under
+INSIDER_KINDS = {"insider-payload": "payload", "insider-future": "future", "insider-sender": "sender",
+                 "insider-drone": "drone", "insider-waypoint": "waypoint"}
+NON_MEMBER = 999  # a drone id no drill mission has (drills fly at most tens of drones)
+INSIDER_OUTSIDERS = (0, NON_MEMBER)  # the claimed senders of "insider-sender"
 
 
 def forged_packet(rng: random.Random, *, key: bytes, mission: int, drones: list[int],
@@ -75,6 +76,39 @@ def earlier_flight_capture(rng: random.Random, *, mission_key: bytes, mission: i
     earlier = flight_key(mission_key, rng.randbytes(16), mission_id=mission)
     return [forged_packet(rng, key=earlier, mission=mission, drones=drones, waypoints=waypoints, now_ms=now_ms)[1]
             for _ in range(count)]
+
+
+def insider_packet(rng: random.Random, *, key: bytes, mission: int, drones: list[int], waypoints: list[int],
+                   now_ms: int, skew_ms: int) -> tuple[str, int, bytes]:
+    """(sub-kind, claimed sender, datagram): signed with the flight's real `key`, fresh for the
+    receivers' clocks (except "insider-future"), and refused only for what it claims."""
+    kind = rng.choice(list(INSIDER_KINDS))
+    sender = rng.choice(drones)
+    seq = (now_ms << COUNTER_BITS) | rng.randrange(1 << COUNTER_BITS)
+    marked_reading = FORGED_READING_MIN + rng.randrange(1_000_000)
+    marked_version = FORGED_VERSION_MIN + rng.randrange(700_000)
+    if kind == "insider-payload":
+        fields = rng.choice([
+            (Kind.DROPOUT, (sender, INT32_MAX, 1)), (Kind.JOIN, (sender, INT32_MAX, 0)),
+            (Kind.DROPOUT, (sender, VERSION_MAX + 1 + rng.randrange(1000), 1)),
+            (Kind.DROPOUT, (sender, marked_version, 99)),  # no such drop cause
+            (Kind.HEADING, (sender, rng.choice(waypoints), INT32_MAX)),
+        ])
+        return kind, sender, encode_fields(fields[0], fields[1], key=key, mission=mission, sender=sender, seq=seq)
+    if kind == "insider-future":
+        made = rng.choice([SEQ_MAX >> COUNTER_BITS, now_ms + skew_ms + 5_000 + rng.randrange(3_600_000)])
+        seq = min((made << COUNTER_BITS) | rng.randrange(1 << COUNTER_BITS), SEQ_MAX)
+        report = Arrived(sender, rng.choice(waypoints), marked_reading)
+    elif kind == "insider-sender":
+        sender = rng.choice(INSIDER_OUTSIDERS)
+        report = rng.choice([Arrived(sender, rng.choice(waypoints), marked_reading),
+                             Heading(sender, rng.choice(waypoints), marked_version)])
+    elif kind == "insider-drone":
+        report = Arrived(NON_MEMBER, rng.choice(waypoints), marked_reading)
+    else:
+        outside = max(waypoints) + 1 + rng.randrange(10_000)
+        report = rng.choice([Arrived(sender, outside, marked_reading), Heading(sender, outside, marked_version)])
+    return kind, sender, encode(report, key=key, mission=mission, sender=sender, seq=seq)
 
 
 def garbage_packet(rng: random.Random) -> bytes:

@@ -6,8 +6,9 @@
 Listens to the swarm broadcast and records genuine packets, re-sends each of them later
 (`--replay-after`), sends forged and garbage datagrams at the given rates, and replays a
 capture of an earlier flight (`--cross-flight FILE`, one hex datagram per line) at
-`--cross-flight-rate`, cycling through it, everything together bounded by `--max-rate` (at
-most 2,000 packets/s). Stops by itself after
+`--cross-flight-rate`, cycling through it, and, given this flight's key (`--insider-key FILE`,
+hex: what a key holder has), the insider's packets at `--insider-rate`; everything together
+bounded by `--max-rate` (at most 2,000 packets/s). Stops by itself after
 `--duration` seconds, or on SIGTERM / SIGINT. `--manifest` (JSON) says how many packets of
 each kind, per claimed sender, it sent; it is rewritten every second and at exit.
 """
@@ -26,7 +27,7 @@ import sys
 import time
 from pathlib import Path
 
-from swarmot.drill.attack import RateLimiter, forged_packet, garbage_packet, sender_of
+from swarmot.drill.attack import INSIDER_KINDS, RateLimiter, forged_packet, garbage_packet, insider_packet, sender_of
 from swarmot.swarm.packet import PACKET_SIZE
 from swarmot.drill.nft import attack_port
 
@@ -64,6 +65,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--replay-after", type=_floats, default=[1.0, 8.0])
     p.add_argument("--cross-flight", type=Path, help="capture of an earlier flight: one hex datagram per line")
     p.add_argument("--cross-flight-rate", type=float, default=100.0)
+    p.add_argument("--insider-key", type=Path, help="this flight's key in hex (a key holder's packets)")
+    p.add_argument("--insider-rate", type=float, default=100.0)
+    p.add_argument("--skew-s", type=float, default=120.0, help="the receivers' clock-skew bound")
     p.add_argument("--max-rate", type=float, default=1500.0)
     p.add_argument("--duration", type=float, default=150.0)
     p.add_argument("--manifest", type=Path, required=True)
@@ -71,9 +75,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if not 0 < args.max_rate <= HARD_MAX_RATE:
         p.error(f"--max-rate must be in (0, {HARD_MAX_RATE:g}]")
-    if args.forged_rate < 0 or args.garbage_rate < 0 or args.cross_flight_rate < 0 or args.duration <= 0:
-        p.error("rates must be >= 0 and --duration > 0")
+    rates = (args.forged_rate, args.garbage_rate, args.cross_flight_rate, args.insider_rate)
+    if not all(0 <= r <= HARD_MAX_RATE for r in rates) or not 0 < args.duration <= 86_400:
+        p.error(f"rates must be within 0..{HARD_MAX_RATE:g} and --duration within (0, 86400]")
+    if not 0 < args.skew_s <= 86_400:
+        p.error("--skew-s must be within (0, 86400]")
     return args
+
+
+def read_key(path: Path | None) -> bytes | None:
+    """The flight key an insider holds (hex in a file), or None."""
+    if path is None:
+        return None
+    try:
+        return bytes.fromhex(path.read_text().strip())
+    except ValueError:
+        raise ValueError(f"{path}: not a hex key") from None
 
 
 def read_capture(path: Path | None) -> list[bytes]:
@@ -100,8 +117,10 @@ class Attacker:
         self.senders: dict[int, socket.socket] = {}
         self.replays: list[tuple[float, int, bytes]] = []  # (due, tie, packet)
         self.limiter = RateLimiter(args.max_rate)
-        self.counts: dict[str, dict[str, int]] = {"forged": {}, "replay": {}, "garbage": {}, "crossflight": {}}
+        self.counts: dict[str, dict[str, int]] = {
+            "forged": {}, "replay": {}, "garbage": {}, "crossflight": {}, **{k: {} for k in INSIDER_KINDS}}
         self.earlier_flight = read_capture(args.cross_flight)
+        self.insider_key = read_key(args.insider_key)
         self.captured = 0
         self.refused_by_cap = 0
         self.send_errors = 0
@@ -145,9 +164,12 @@ class Attacker:
                 heapq.heappush(self.replays, (now + after, self._tie, data))
 
     def write_manifest(self, final: bool = False) -> None:
+        insider = {k: self.counts[k] for k in INSIDER_KINDS}
         doc = {
             "forged": self.counts["forged"], "replay": self.counts["replay"],
             "garbage": self.counts["garbage"], "crossflight": self.counts["crossflight"],
+            "insider": insider,
+            "insider_total": sum(sum(by.values()) for by in insider.values()),
             "captured": self.captured, "earlier_flight_capture": len(self.earlier_flight),
             "forged_total": sum(self.counts["forged"].values()),
             "replay_total": sum(self.counts["replay"].values()),
@@ -164,7 +186,7 @@ class Attacker:
     def run(self) -> int:
         args = self.args
         start = time.monotonic()
-        forged_due = garbage_due = cross_due = 0.0
+        forged_due = garbage_due = cross_due = insider_due = 0.0
         next_manifest = start + 1.0
         waypoints, drones = args.waypoints, args.drones
         while not self.stop:
@@ -192,6 +214,12 @@ class Attacker:
                 packet = self.earlier_flight[int(cross_due) % len(self.earlier_flight)]
                 cross_due += 1
                 self._send("crossflight", sender_of(packet), packet, now)
+            while self.insider_key and insider_due < elapsed * args.insider_rate:
+                insider_due += 1
+                kind, sender, data = insider_packet(
+                    self.rng, key=self.insider_key, mission=args.mission_id, drones=drones, waypoints=waypoints,
+                    now_ms=int(time.time() * 1000), skew_ms=int(args.skew_s * 1000))
+                self._send(kind, sender, data, now)
             if now >= next_manifest:
                 self.write_manifest()
                 next_manifest = now + 1.0

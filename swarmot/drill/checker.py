@@ -23,7 +23,8 @@ JOIN and more ARRIVED reports after the swap (or, if the others had already take
 waypoint, a note saying so); two boots and a resume after a SIGKILL; vehicle link lost then
 restored; every hostile packet that nft counted into a drone namespace was rejected by that
 drone (replays as "replay" / "stale"; forged packets and an earlier flight's packets, which
-carry a valid mission key but another flight's, as "tag").
+carry a valid mission key but another flight's, as "tag"; a key holder's packets each under the
+reason its sub-kind aims at: "payload", "future", "sender", "drone" or "waypoint").
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from swarmot.audit import hover_visits, min_visit_s
-from swarmot.drill.attack import FORGED_READING_MIN, is_forged_content
+from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
 from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.drill.scenarios import Scenario
 from swarmot.swarm import reading_to_raw
@@ -283,7 +284,7 @@ def check(run: RunData) -> Verdict:
         checks.append(chk)
         for d, a in attack.items():
             missing = (a["forged_in"] + a["garbage_in"] + a["replay_in"] + a["crossflight_in"]
-                       - a["rejected_other"] - a["rejected_replay"])
+                       + sum(a["insider_in"].values()) - a["rejected_other"] - a["rejected_replay"])
             if missing > 0:
                 notes.append(f"drone {d}: {missing} hostile datagrams counted by nft but not by the companion "
                              f"({a['replay_in'] - a['rejected_replay']} of them replays); the kernel dropped "
@@ -303,6 +304,7 @@ def check(run: RunData) -> Verdict:
         "replayed_sent": (run.attacker or {}).get("replay_total", 0),
         "garbage_sent": (run.attacker or {}).get("garbage_total", 0),
         "crossflight_sent": (run.attacker or {}).get("crossflight_total", 0),
+        "insider_sent": (run.attacker or {}).get("insider_total", 0),
         "forged_applied": len(applied) + len(forged_final),
         "udp_receive_errors": dict(sorted((str(k), v) for k, v in run.udp_errors.items())),
         "attack_accounting": attack,
@@ -348,6 +350,11 @@ def _check_restart(recs: list[dict], d: int) -> Check:
                  f"{'resumed in the air' if resumed else 'no resume record'}")
 
 
+def _claimed(kind: str, drones) -> tuple[int, ...]:
+    """The senders an insider sub-kind claims (as the nft rules count them)."""
+    return INSIDER_OUTSIDERS if kind == "insider-sender" else tuple(drones)
+
+
 def _check_attacker(run: RunData, finals: dict[int, dict]) -> tuple[Check, dict]:
     man = run.attacker
     if not man:
@@ -364,26 +371,34 @@ def _check_attacker(run: RunData, finals: dict[int, dict]) -> tuple[Check, dict]
         rej_replay = sum(rej[r] for r in REPLAY_REASONS)
         rej_other = sum(rej.values()) - rej_replay
         slack = run.udp_errors.get(d, 0)
+        insider = {kind: sum(c.get(attack_comment(kind, s), 0) for s in _claimed(kind, drones) if s != d)
+                   for kind in INSIDER_KINDS}
         table[str(d)] = {"forged_in": forged, "replay_in": replay, "garbage_in": garbage, "crossflight_in": cross,
-                         "rejected_replay": rej_replay, "rejected_tag": rej[TAG_REASON],
-                         "rejected_other": rej_other, "udp_errors": slack}
+                         "insider_in": insider, "rejected_replay": rej_replay, "rejected_tag": rej[TAG_REASON],
+                         "rejected_other": rej_other, "rejected": dict(sorted(rej.items())), "udp_errors": slack}
         if d not in finals:
             problems.append(f"drone {d}: no final state")
             continue
         if rej_replay + slack < replay:
             problems.append(f"drone {d}: {replay} replays arrived, only {rej_replay} rejected as replay/stale")
-        if rej_other + slack < forged + garbage + cross:
-            problems.append(f"drone {d}: {forged + garbage + cross} forged/garbage/earlier-flight arrived, "
+        hostile = forged + garbage + cross + sum(insider.values())
+        if rej_other + slack < hostile:
+            problems.append(f"drone {d}: {hostile} forged/garbage/earlier-flight/insider arrived, "
                             f"only {rej_other} rejected")
         if rej[TAG_REASON] + slack < forged + cross:
             problems.append(f"drone {d}: {forged} forged and {cross} earlier-flight packets arrived, only "
                             f"{rej[TAG_REASON]} failed the tag check")
-    sent = {k: man.get(f"{k}_total", 0) for k in ("forged", "replay", "garbage", "crossflight")}
+        for kind, arrived in insider.items():  # each reason is earned by that insider sub-kind alone
+            reason = INSIDER_KINDS[kind]
+            if rej[reason] + slack < arrived:
+                problems.append(f"drone {d}: {arrived} {kind} packets arrived, only {rej[reason]} "
+                                f"rejected as {reason!r}")
+    sent = {k: man.get(f"{k}_total", 0) for k in ("forged", "replay", "garbage", "crossflight", "insider")}
     for k, n in sent.items():
         if n <= 0:
             problems.append(f"the attacker sent no {k} packets")
     detail = "; ".join(problems) or (
         f"sent forged {sent['forged']}, replayed {sent['replay']}, garbage {sent['garbage']}, "
-        f"earlier flight {sent['crossflight']}; "
+        f"earlier flight {sent['crossflight']}, insider {sent['insider']}; "
         f"every one that reached a drone was rejected")
     return Check("hostile packets rejected", not problems, detail), table

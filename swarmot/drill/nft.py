@@ -21,6 +21,8 @@ import ipaddress
 import json
 from dataclasses import dataclass
 
+from swarmot.drill.attack import INSIDER_KINDS, INSIDER_OUTSIDERS
+
 TABLE = "swarmot_drill"
 SWARM_IN = "swarm-in"
 SWARM_LOSS = "swarm-loss"
@@ -30,6 +32,8 @@ FORGED_PORT_BASE = 41000
 REPLAY_PORT_BASE = 42000
 GARBAGE_PORT = 43000
 CROSS_FLIGHT_PORT_BASE = 44000
+INSIDER_PORT_BASE = 45000  # + 1000 x the insider sub-kind's index + sender (0..999)
+_INSIDER_INDEX = {kind: k for k, kind in enumerate(INSIDER_KINDS)}
 
 
 def attack_comment(kind: str, sender: int) -> str:
@@ -45,6 +49,8 @@ def attack_port(kind: str, sender: int) -> int:
         return GARBAGE_PORT
     if kind == "crossflight":
         return CROSS_FLIGHT_PORT_BASE + sender
+    if kind in _INSIDER_INDEX and 0 <= sender < 1000:
+        return INSIDER_PORT_BASE + 1000 * _INSIDER_INDEX[kind] + sender
     raise ValueError(f"unknown attack kind {kind!r}")
 
 
@@ -76,8 +82,10 @@ def ruleset(r: NsRules) -> str:
     match = f'iifname "{r.interface}" udp dport {r.swarm_port}'
     lines = []
     if r.attacker:
+        insiders = tuple((kind, INSIDER_OUTSIDERS if kind == "insider-sender" else r.drone_ids)
+                         for kind in INSIDER_KINDS)
         for kind, senders in (("forged", r.drone_ids), ("replay", r.drone_ids), ("garbage", (0,)),
-                              ("crossflight", r.drone_ids)):
+                              ("crossflight", r.drone_ids), *insiders):
             for s in senders:
                 lines.append(f'{match} ip saddr {r.attacker} udp sport {attack_port(kind, s)} '
                              f'counter comment "{attack_comment(kind, s)}"')

@@ -6,7 +6,7 @@ from typing import Any
 
 from swarmot.drill.checker import Verdict
 
-COLUMNS = ("scenario", "loss cfg", "loss meas", "forged", "replayed", "x-flight", "garbage", "rejected", "waypoints",
+COLUMNS = ("scenario", "loss cfg", "loss meas", "forged", "replayed", "x-flight", "insider", "garbage", "rejected", "waypoints",
            "visited once", "readings lost", "mission s", "result")
 
 
@@ -19,7 +19,7 @@ def row(v: Verdict) -> tuple[str, ...]:
     return (
         v.scenario, _pct(m.get("loss_configured")), _pct(m.get("loss_measured")),
         str(m.get("forged_sent", 0)), str(m.get("replayed_sent", 0)), str(m.get("crossflight_sent", 0)),
-        str(m.get("garbage_sent", 0)),
+        str(m.get("insider_sent", 0)), str(m.get("garbage_sent", 0)),
         str(sum((m.get("rejections") or {}).values())),
         str(m.get("waypoints", 0)), f"{m.get('visited_once', 0)}/{m.get('waypoints', 0)}",
         str(m.get("readings_lost", 0)),

@@ -31,7 +31,8 @@ from swarmot.drill.scenarios import (
 )
 from swarmot.jsonl import last_jsonl, read_jsonl
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
-from swarmot.swarm.flight import format_flight_id, new_flight_id
+from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
+from swarmot.swarm.flight import flight_key, format_flight_id, new_flight_id
 
 BASE_PORT = 14540
 CONTROL_PORT = 14600
@@ -237,6 +238,10 @@ class ScenarioRun:
             drones=list(self.drones), waypoints=[w.id for w in self.mission.waypoints],
             now_ms=int(time.time() * 1000))
         capture.write_text("".join(p.hex() + "\n" for p in packets))
+        insider_key = self.out / "insider.key"  # what a key holder has: this flight's key
+        fd = os.open(insider_key, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(flight_key(self._mission_key(), self.flight_id, mission_id=self.mission.id).hex() + "\n")
         argv = [sys.executable, "-m", "swarmot.drill.attacker", "--address", self.net.broadcast,
                 "--port", str(SWARM_PORT), "--bind-ip", self.net.attacker_address,
                 "--mission-id", str(self.mission.id), "--drones", ",".join(map(str, self.drones)),
@@ -244,6 +249,8 @@ class ScenarioRun:
                 "--forged-rate", str(plan.forged_rate), "--garbage-rate", str(plan.garbage_rate),
                 "--replay-after", ",".join(str(a) for a in plan.replay_after_s),
                 "--cross-flight", str(capture), "--cross-flight-rate", str(plan.cross_flight_rate),
+                "--insider-key", str(insider_key), "--insider-rate", str(plan.insider_rate),
+                "--skew-s", str(FIELD_CLOCK_SKEW_S),
                 "--max-rate", str(plan.max_rate), "--duration", str(plan.duration_s),
                 "--manifest", str(self.out / "attacker.json"), "--seed", str(self.seed)]
         self.attacker = Proc(self.net.exec_argv(self.net.attacker_ns, argv), stdout=subprocess.DEVNULL,

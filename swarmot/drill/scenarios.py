@@ -119,6 +119,7 @@ class AttackPlan:
     garbage_rate: float = 400.0  # random bytes, random lengths (some exactly 38)
     replay_after_s: tuple[float, ...] = (1.0, 8.0)  # re-send each captured packet this much later
     cross_flight_rate: float = 100.0  # packets of an earlier flight's capture (right key, other flight)
+    insider_rate: float = 100.0  # a key holder's packets the mission cannot contain (this flight's key)
     max_rate: float = 1500.0  # hard bound for everything the attacker sends
     duration_s: float = 150.0  # stops by itself after this long
 

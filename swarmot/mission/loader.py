@@ -57,6 +57,7 @@ from swarmot.mission.model import (
     World,
 )
 from swarmot.mission.writer import plan_document
+from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 MAX_DISTANCE_FROM_HOME_M = 10_000.0
 MIN_KEY_BYTES = 16
@@ -362,8 +363,8 @@ def _parse_swarm(t: _Table, base_dir: Path) -> SwarmSettings:
         t.fail("address", f"expected an IPv4 address: the swarm transport is IPv4 only (broadcast or "
                           f"multicast), got {address!r}")
     port = t.integer("port", 14900, lo=1, hi=65535)
-    heartbeat_s = t.number("heartbeat_s", 1.0, lo=0.0, hi=3600.0, lo_open=True)
-    silence_timeout_s = t.number("silence_timeout_s", 5.0, lo=0.0, hi=3600.0, lo_open=True)
+    heartbeat_s = t.number("heartbeat_s", DEFAULT_HEARTBEAT_S, lo=0.0, hi=3600.0, lo_open=True)
+    silence_timeout_s = t.number("silence_timeout_s", DEFAULT_SILENCE_TIMEOUT_S, lo=0.0, hi=3600.0, lo_open=True)
     if silence_timeout_s <= heartbeat_s:
         t.fail("silence_timeout_s", f"must be longer than heartbeat_s ({heartbeat_s:g}), "
                                     "or every peer looks silent between heartbeats")

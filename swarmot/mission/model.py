@@ -11,6 +11,7 @@ from pathlib import Path
 
 from swarmot.errors import MissionError  # noqa: F401 - defined there, imported from here too
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 STRATEGIES = ("ot", "greedy")
 SENSOR_MODELS = ("binary", "concentration")
@@ -90,8 +91,8 @@ class SwarmSettings:
     port: int = 14900
     key_file: Path | None = None
     key: bytes | None = field(default=None, repr=False)
-    heartbeat_s: float = 1.0
-    silence_timeout_s: float = 5.0
+    heartbeat_s: float = DEFAULT_HEARTBEAT_S
+    silence_timeout_s: float = DEFAULT_SILENCE_TIMEOUT_S
 
 
 @dataclass(frozen=True)

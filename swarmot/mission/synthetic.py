@@ -15,6 +15,7 @@ from typing import Any
 from swarmot.geo import GeoPoint
 from swarmot.mission.loader import parse_mission
 from swarmot.mission.model import Mission
+from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 HOME = GeoPoint(41.3905, -73.957, 55.0)  # the field of the bundled default mission
 
@@ -43,7 +44,7 @@ def survey_document(*, name: str, mission_id: int, drones: int, waypoints: int, 
     swarm: dict[str, Any] = {"address": "127.255.255.255", "port": port}
     if key_file is not None:
         swarm["key_file"] = key_file
-    swarm.update(heartbeat_s=1.0, silence_timeout_s=5.0)
+    swarm.update(heartbeat_s=DEFAULT_HEARTBEAT_S, silence_timeout_s=DEFAULT_SILENCE_TIMEOUT_S)
     return {
         "mission": {"name": name, "id": mission_id, "altitude_m": 25.0, "cruise_speed_m_s": cruise_m_s,
                     "acceptance_radius_m": 2.0, "dwell_s": 2.0, "strategy": "ot"},

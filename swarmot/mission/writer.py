@@ -15,6 +15,7 @@ from typing import Any
 
 from swarmot.mission.importers import ImportedPlan
 from swarmot.mission.model import Mission
+from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 DEFAULT_ALTITUDE_M = 20.0
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -41,8 +42,8 @@ def plan_document(plan: ImportedPlan, *, name: str, drone_count: int = 3,
             {"lat": w.lat, "lon": w.lon, **({"name": w.name} if w.name else {})}
             for w in plan.waypoints
         ],
-        "swarm": {"address": "127.255.255.255", "port": 14900, "heartbeat_s": 1.0,
-                  "silence_timeout_s": 5.0},
+        "swarm": {"address": "127.255.255.255", "port": 14900, "heartbeat_s": DEFAULT_HEARTBEAT_S,
+                  "silence_timeout_s": DEFAULT_SILENCE_TIMEOUT_S},
     }
     if key_file is not None:
         doc["swarm"]["key_file"] = key_file

@@ -65,7 +65,7 @@ from typing import Collection, Iterable, Mapping
 from .events import (
     CannotReport, Event, PacketRejected, PeerSilent, ReportApplied, ReservationLost, SilenceRefuted,
 )
-from .packet import PACKET_SIZE, Packet, PacketError, Reason, decode, encode
+from .packet import Packet, PacketError, Reason, claimed_sender, decode, encode
 from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
 from .reports import (
     VERSION_MAX, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Report, StatusReport, Want, reading_to_raw,
@@ -75,15 +75,19 @@ from .state import MissionState, StatusKind
 __all__ = ["CannotReport", "Event", "NodeConfig", "PacketRejected", "PeerSilent", "ReportApplied",
            "ReservationLost", "SilenceRefuted", "SwarmNode"]
 
-_SENDER = slice(8, 10)
+
+
+DEFAULT_HEARTBEAT_S = 1.0  # a mission's [swarm] heartbeat_s unless it says otherwise
+DEFAULT_SILENCE_TIMEOUT_S = 5.0  # ... and its silence_timeout_s
+FIELD_CLOCK_SKEW_S = 120.0  # how far apart companions' clocks may be (GPS time or NTP)
 
 
 @dataclass(frozen=True)
 class NodeConfig:
     """Protocol timing, in the caller's time unit (seconds in the shells)."""
 
-    heartbeat_interval: float = 1.0
-    silence_timeout: float | None = 10.0
+    heartbeat_interval: float = DEFAULT_HEARTBEAT_S
+    silence_timeout: float | None = DEFAULT_SILENCE_TIMEOUT_S
     refute_silence: bool = True
     report_repeats: int = 1  # extra copies of each own report, one per following heartbeat
     orphan_mismatches: int = 3  # heartbeats in a row with a foreign digest before orphans are pushed
@@ -236,7 +240,7 @@ class SwarmNode:
         newest_lag = 0.0
         for data in batch:
             self.stats["received"] += 1
-            if len(data) == PACKET_SIZE and int.from_bytes(data[_SENDER], "big") == self.drone:
+            if claimed_sender(data) == self.drone:
                 self.stats["own_echo"] += 1  # our own broadcast looped back
                 continue
             packet = self._verify(data, now_ms)

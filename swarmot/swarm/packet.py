@@ -51,6 +51,7 @@ SIGNED_SIZE = HEADER.size + PAYLOAD.size
 PACKET_SIZE = SIGNED_SIZE + TAG_SIZE
 _SIGNED = struct.Struct("!2sBBIHQiii")
 _KINDS = {int(k): k for k in Kind}
+SENDER_OFFSET = HEADER.size - 8 - 2  # the u16 sender sits before the u64 sequence
 
 assert PACKET_SIZE == 38
 
@@ -103,12 +104,27 @@ def _tag(key: bytes, signed: bytes) -> bytes:
     return hmac.digest(key, signed, hashlib.sha256)[:TAG_SIZE]
 
 
+def claimed_sender(data: bytes) -> int:
+    """The sender a 38-byte datagram claims, unverified (0 for any other length): enough to
+    drop our own looped-back broadcasts and to label captures, never to trust."""
+    if len(data) != PACKET_SIZE:
+        return 0
+    return int.from_bytes(data[SENDER_OFFSET:SENDER_OFFSET + 2], "big")
+
+
 def encode(report: Report, *, key: bytes, mission: int, sender: int, seq: int) -> bytes:
     """Serialize and sign `report` as sent by drone `sender` with sequence `seq`."""
+    return encode_fields(report.kind, report.payload(), key=key, mission=mission, sender=sender, seq=seq)
+
+
+def encode_fields(kind: int, payload: tuple[int, int, int], *, key: bytes, mission: int, sender: int,
+                  seq: int) -> bytes:
+    """Sign any three int32s as a packet of `kind`, without the reports' own checks: what a
+    key holder can put on the air (the drill's insider and the tests use it)."""
     try:
-        signed = _SIGNED.pack(MAGIC, WIRE_VERSION, report.kind, mission, sender, seq, *report.payload())
+        signed = _SIGNED.pack(MAGIC, WIRE_VERSION, kind, mission, sender, seq, *payload)
     except struct.error as exc:
-        raise ValueError(f"cannot encode {report!r}: {exc}") from None
+        raise ValueError(f"cannot encode kind {kind} {payload!r}: {exc}") from None
     return signed + _tag(key, signed)
 
 

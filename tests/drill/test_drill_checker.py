@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
-from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN
+from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS
 from swarmot.audit import hover_visits
 from swarmot.drill.checker import check, final_state, loss_tolerance
 from swarmot.drill.nft import attack_comment
@@ -258,33 +258,51 @@ def test_link_cut_needs_lost_then_restored():
 
 
 def _attack_run(*, rejected_replay: int = None, rejected_other: int = None, udp_errors: int = 0,
-                rejected_tag: int = None):
+                rejected_tag: int = None, insider_rejected: dict | None = None):
     run = good_run(scenario(name="attack", expect=Expect(attacker=True)))
-    run.attacker = {"forged_total": 30, "replay_total": 12, "garbage_total": 50, "crossflight_total": 18}
+    run.attacker = {"forged_total": 30, "replay_total": 12, "garbage_total": 50, "crossflight_total": 18,
+                    "insider_total": 40}
     for d in DRONES:
         c = {"swarm-in": 100, attack_comment("garbage", 0): 50}
         for s in DRONES:
             c[attack_comment("forged", s)] = 10
             c[attack_comment("replay", s)] = 4
             c[attack_comment("crossflight", s)] = 6
+        for kind in INSIDER_KINDS:  # 2 per claimed sender: 4 of each sub-kind reach each drone
+            for s in (INSIDER_OUTSIDERS if kind == "insider-sender" else DRONES):
+                c[attack_comment(kind, s)] = 2
         run.counters[d] = c
         run.udp_errors[d] = udp_errors
         # own-sender forged / replayed packets are dropped by the companion as echoes
         other = 50 + 20 + 12 if rejected_other is None else rejected_other
         tag = other - 30 if rejected_tag is None else rejected_tag
+        insider = {reason: 4 for reason in INSIDER_KINDS.values()} | (insider_rejected or {})
         final(run, d)["rejections"] = {"tag": tag, "short": 20, "long": other - 20 - tag,
-                                       "replay": 5 if rejected_replay is None else rejected_replay, "stale": 3}
+                                       "replay": 5 if rejected_replay is None else rejected_replay, "stale": 3,
+                                       **insider}
     return run
 
 
 def test_every_hostile_packet_rejected_passes():
     v = check(_attack_run())
     assert v.ok, v.failures()
-    assert v.metrics["attack_accounting"]["1"] == {
+    accounting = v.metrics["attack_accounting"]["1"]
+    assert {k: accounting[k] for k in ("forged_in", "replay_in", "garbage_in", "crossflight_in", "rejected_replay",
+                                       "rejected_tag", "rejected_other", "udp_errors")} == {
         "forged_in": 20, "replay_in": 8, "garbage_in": 50, "crossflight_in": 12, "rejected_replay": 8,
-        "rejected_tag": 52, "rejected_other": 82, "udp_errors": 0}
+        "rejected_tag": 52, "rejected_other": 82 + 20, "udp_errors": 0}
+    assert accounting["insider_in"] == {kind: 4 for kind in INSIDER_KINDS}
     assert v.metrics["forged_sent"] == 30 and v.metrics["replayed_sent"] == 12
-    assert v.metrics["crossflight_sent"] == 18
+    assert v.metrics["crossflight_sent"] == 18 and v.metrics["insider_sent"] == 40
+
+
+@pytest.mark.parametrize("kind", list(INSIDER_KINDS))
+def test_an_insider_packet_not_refused_for_its_own_reason_fails(kind):
+    """3 of 4 refused as what they aim at is one too few, whatever else was refused."""
+    reason = INSIDER_KINDS[kind]
+    v = check(_attack_run(insider_rejected={reason: 3}))
+    assert failed(v) == {"hostile packets rejected"}
+    assert f"4 {kind} packets arrived, only 3 rejected as {reason!r}" in v.failures()[0].detail
 
 
 def test_a_replay_not_rejected_fails():
@@ -312,6 +330,9 @@ def test_attacker_that_sent_nothing_fails():
     run = _attack_run()
     run.attacker["replay_total"] = 0
     assert failed(check(run)) == {"hostile packets rejected"}
+    run = _attack_run()
+    del run.attacker["insider_total"]
+    assert "the attacker sent no insider packets" in check(run).failures()[0].detail
     run.attacker = None
     assert failed(check(run)) == {"hostile packets rejected"}
 

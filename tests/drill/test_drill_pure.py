@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import random
+from collections import Counter
 
 import pytest
 
 from drill_fakes import good_run
 from swarmot.drill.attack import (
-    FORGED_READING_MIN, FORGED_VERSION_MIN, RateLimiter, forged_packet, garbage_packet, is_forged_content,
-    sender_of,
+    FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER_KINDS, NON_MEMBER, RateLimiter, forged_packet, garbage_packet,
+    insider_packet, is_forged_content, sender_of,
 )
 from swarmot.drill.checker import check
 from swarmot.drill.nft import (
@@ -36,7 +37,8 @@ def rules(**kw) -> NsRules:
 def test_ruleset_only_touches_the_swarm_port_on_the_drill_interface():
     text = ruleset(rules(loss_percent=30, attacker="10.231.1.254", drone_ids=(1, 2, 3)))
     body = [line.strip() for line in text.splitlines() if "udp dport" in line]
-    assert len(body) == 3 + 3 + 1 + 3 + 2  # forged, replay, garbage, earlier flight; peers in, loss
+    # forged, replay, garbage, earlier flight, insider (4 sub-kinds x 3 drones + 2 outsiders); peers in, loss
+    assert len(body) == 3 + 3 + 1 + 3 + 4 * 3 + 2 + 2
     assert all(line.startswith('iifname "eth0" udp dport 14900 ') for line in body)
     assert not any("lo" == w.strip('"') for line in body for w in line.split())
     loss = [line for line in body if "drop" in line]
@@ -63,6 +65,8 @@ def test_rules_validate_their_inputs(bad):
 def test_attack_ports_are_distinct_per_kind_and_sender():
     ports = {attack_port(k, s) for k in ("forged", "replay", "crossflight") for s in (1, 2, 3)}
     assert len(ports | {attack_port("garbage", 0)}) == 10
+    insider = {attack_port(k, s) for k in INSIDER_KINDS for s in (0, 1, 2, 3, NON_MEMBER)}
+    assert len(insider) == 5 * len(INSIDER_KINDS) and not insider & ports and max(insider) < 65536
     with pytest.raises(ValueError):
         attack_port("other", 1)
 
@@ -112,6 +116,30 @@ def test_forged_packets_are_plausible_but_never_decode_with_the_mission_key():
             rec = {"report": type(content).__name__, "reading": getattr(content, "reading", None),
                    "version": getattr(content, "version", None)}
             assert is_forged_content(rec), content
+
+
+def test_insider_packets_are_refused_by_a_node_for_exactly_the_reason_they_aim_at():
+    """A key holder's packets (this flight's key, fresh sequences): none is applied, none
+    raises, and each is counted under its sub-kind's reason, the one the drill checks."""
+    from swarmot.swarm import NodeConfig, SequenceSource, SwarmNode
+    from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
+
+    now_ms = 1_800_000_000_000
+    rng = random.Random(4)
+    receiver = SwarmNode(3, mission=1, key=KEY, sequence=SequenceSource(now_ms), members=(1, 2, 3),
+                         waypoints=range(1, 13), wall_offset_s=now_ms / 1000,
+                         config=NodeConfig(silence_timeout=None, max_clock_skew_s=FIELD_CLOCK_SKEW_S))
+    seen = {kind: 0 for kind in INSIDER_KINDS}
+    for k in range(2000):
+        kind, sender, data = insider_packet(rng, key=KEY, mission=1, drones=[1, 2], waypoints=list(range(1, 13)),
+                                            now_ms=now_ms + k, skew_ms=int(FIELD_CLOCK_SKEW_S * 1000))
+        assert sender_of(data) == sender and attack_port(kind, sender)
+        events = receiver.receive_datagram(data, k / 1000)
+        assert [e.reason.value for e in events] == [INSIDER_KINDS[kind]], (kind, events)
+        seen[kind] += 1
+    assert min(seen.values()) > 300
+    assert receiver.state.fact_count() == 0 and receiver.rejections == Counter(
+        {INSIDER_KINDS[k]: n for k, n in seen.items()})
 
 
 def test_garbage_never_decodes_and_never_claims_a_drone():
