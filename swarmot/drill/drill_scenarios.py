@@ -208,7 +208,7 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
         ),
         Scenario(
             "attack", "an attacker on the bridge forges (wrong key), replays captures of this and an earlier "
-                      "flight and floods garbage",
+                      "flight, floods garbage and, holding the key, sends what the mission cannot contain",
             steps=(Step(AllJoined(), StartAttacker()), Step(AllVisited(), StopAttacker())),
             attack=AttackPlan(),
             expect=Expect(attacker=True),
