@@ -18,14 +18,13 @@ import sys
 import time
 from pathlib import Path
 
-from swarmot.cli import CliError
+from swarmot.cli import CliError, add_command
 
 MAX_JOBS = 16  # scenarios at once: each is a whole swarm of simulators and companions
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("drill", help="fault drill: one network namespace per drone, faults, checked results",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "drill", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="all",
                    help="loss, battery, crash, link, attack, a comma list, or all (default); crash-late: a reproducer")
     p.add_argument("--mission", help="mission file or bundled mission name (default: the bundled default)")
@@ -44,8 +43,8 @@ def _on_sigterm(signum, frame) -> None:  # noqa: ARG001
 
 def run(args: argparse.Namespace) -> int:
     from swarmot.drill import netns
-    from swarmot.drill.report import failure_lines, rejection_lines, table
-    from swarmot.drill.scenarios import extra_scenarios, scenarios, select
+    from swarmot.drill.drill_report import failure_lines, rejection_lines, table
+    from swarmot.drill.drill_scenarios import extra_scenarios, scenarios, select
 
     if args.list:
         for sc in scenarios().values():
@@ -68,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1.0 <= args.speed <= 50.0:
         raise CliError("--speed must be within 1..50 m/s")
 
-    from swarmot.drill.run import DrillSettings
+    from swarmot.drill.drill_run import DrillSettings
     from swarmot.drill.suite import run_suite
     from swarmot.mission import load_mission
     from swarmot.runner.bundled import resolve_mission

@@ -21,8 +21,9 @@ import argparse
 import ipaddress
 from pathlib import Path
 
-from swarmot.cli import CliError
+from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float
+from swarmot.mission.model import STRATEGIES
 
 EPILOG = """output (in --out DIR, default runs/<timestamp>/):
   results.json           per strategy and drone: distance (ground truth), waypoints visited in
@@ -49,10 +50,9 @@ MAX_TIMEOUT_S = 7 * 24 * 3600.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="fly a mission in the simulator (OT and greedy) and print Table I",
-                       description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "run", description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mission", nargs="?", help="mission file or bundled mission name (default: the bundled default)")
-    p.add_argument("--strategy", choices=["ot", "greedy", "both"], default="both",
+    p.add_argument("--strategy", choices=[*STRATEGIES, "both"], default="both",
                    help="allocation to fly (default both: OT, then greedy)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_M_S), metavar="M/S",
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     # Imported here, not at the top: every `swarmot` command builds all subcommand parsers
     # (companions too, once per drone), and the runner pulls in matplotlib.
     from swarmot.runner.bundled import resolve_mission
-    from swarmot.runner.run import RunOptions, default_out_dir, parse_command, parse_vehicles, run_all
+    from swarmot.runner.mission_run import RunOptions, default_out_dir, parse_command, parse_vehicles, run_all
 
     mission_path = resolve_mission(args.mission)
     command = None
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"--swarm-address must be an IPv4 address, got {args.swarm_address!r}") from None
     options = RunOptions(
         mission_path=mission_path,
-        strategies=("ot", "greedy") if args.strategy == "both" else (args.strategy,),
+        strategies=STRATEGIES if args.strategy == "both" else (args.strategy,),
         speed=args.speed, speed_up=args.speed_up, dwell=args.dwell,
         out_dir=args.out if args.out is not None else default_out_dir(),
         timeout_s=args.timeout, key_file=args.key, companion_command=command,
@@ -150,7 +150,7 @@ def _faults(specs: list[str], mission_path) -> tuple:
     if not specs:
         return ()
     from swarmot.mission import load_mission
-    from swarmot.runner.faults import parse_fault
+    from swarmot.runner.vehicle_faults import parse_fault
 
     drones = {d.id for d in load_mission(mission_path).drones}
     try:

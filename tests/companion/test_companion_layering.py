@@ -12,7 +12,7 @@ from pathlib import Path
 import swarmot.companion
 
 PACKAGE = Path(swarmot.companion.__file__).parent
-PURE = ("core", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots")
+PURE = ("core", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots", "log_schema")
 SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog")
 IO_MODULES = {"socket", "asyncio", "selectors", "time", "signal", "subprocess", "threading", "mavsdk", "pymavlink"}
 NEVER_LOADED = ("socket", "asyncio", "selectors", "mavsdk", "pymavlink", "sitl")

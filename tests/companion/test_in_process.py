@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from swarmot.audit import hover_visits, min_visit_s, repeated_waypoints
+from swarmot.companion import log_schema
 from swarmot.companion.phases import Phase, allowed
 from swarmot.companion.process import Companion, CompanionOptions
 from swarmot.companion.virtual_vehicle import VirtualVehicle
@@ -132,14 +133,10 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
     logs = {i: records(tmp_path / f"drone-{i}.jsonl") for i in ids}
     assert codes == [0] * len(ids), {i: [r for r in logs[i] if r["kind"] in ("exit", "fatal")] for i in ids}
 
-    arrivals = [(i, r["waypoint"]) for i in ids for r in logs[i]
-                if r["kind"] == "report_sent" and r.get("report") == "Arrived"]
-    assert sorted(w for _, w in arrivals) == sorted(w.id for w in mission.waypoints)
-    first = {i: next(w for d, w in arrivals if d == i) for i in ids}
-    assert first == {1: 1, 2: 2, 3: 3}  # the fixed first hops of §V-A
-    chem = {r["waypoint"] for i in ids for r in logs[i]
-            if r["kind"] == "report_sent" and r.get("report") == "Arrived" and r["reading"] > 0}
-    assert chem == {5, 7, 8}
+    sent = {i: log_schema.arrivals(logs[i], i) for i in ids}
+    assert sorted(a.waypoint for i in ids for a in sent[i]) == sorted(w.id for w in mission.waypoints)
+    assert {i: sent[i][0].waypoint for i in ids} == {1: 1, 2: 2, 3: 3}  # the fixed first hops of §V-A
+    assert {a.waypoint for i in ids for a in sent[i] if a.reading} == {5, 7, 8}
     positions = {w.id: (w.east, w.north) for w in mission.waypoints}
     stops = [(i, w) for i in ids for w, _, _ in hover_visits(
         truth[i], positions, radius_m=mission.acceptance_radius_m, min_s=min_visit_s(mission.dwell_s))]
@@ -148,7 +145,7 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
     for i in ids:
         kinds = {r["kind"] for r in logs[i]}
         assert {"vehicle_connected", "final_state", "exit"} <= kinds and "command_refused" not in kinds
-        phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == "state"]
+        phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == log_schema.STATE]
         assert all(allowed(a, b) for a, b in zip(phases, phases[1:])), phases
         assert phases[-1] is Phase.DONE
     assert skipped > 60.0 > wall, (skipped, wall)  # minutes of mission time in seconds (~2 s idle here)

@@ -10,6 +10,9 @@ the companions' own telemetry):
 * **flown** — the whole flight, take-off to touch-down, including the legs from and back to
   home (`sitl.truth.flown_distance`).
 
+The track geometry (take-off, touch-down, arrivals along a path) is `swarmot.audit.truth`; this
+module assembles the results and prints them.
+
 Times: the simulator's truth clock starts when it printed "ready" (`sim_start`, unix seconds,
 measured by the runner); mission start is the first take-off of any drone, mission end the last
 touch-down. Visit and chemical-find times are seconds since mission start.
@@ -23,14 +26,16 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
-from swarmot.mission.model import Mission
+from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
+from swarmot.companion.log_schema import first_arrivals
+from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
-from swarmot.swarm.reports import NO_READING, READING_SCALE
 
 PAPER_TABLE_I = {"greedy": {1: 255.0, 2: 122.0, 3: 49.0, "total": 426.0},
                  "ot": {1: 108.0, 2: 59.0, 3: 179.0, "total": 346.0}}
 PAPER_RATIO = PAPER_TABLE_I["ot"]["total"] / PAPER_TABLE_I["greedy"]["total"]
 STRATEGY_TITLES = {"ot": "OT", "greedy": "greedy"}
+TABLE_ORDER = STRATEGIES[::-1]  # the paper's Table I: greedy, then OT
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,6 @@ class StrategyRun:
     visits: list[Visit] = field(default_factory=list)  # from the swarm observer
     sim_start: float | None = None  # unix time of truth t = 0
     launched_at: float | None = None  # unix time the companions were started
-    ended_at: float | None = None
     timeout_s: float | None = None
     timed_out: bool = False
     interrupted: bool = False
@@ -80,49 +84,10 @@ class StrategyRun:
 # --------------------------------------------------------------------------- companion logs
 
 
-def _int(value: Any) -> int | None:
-    if isinstance(value, bool):
-        return None
-    if isinstance(value, int):
-        return value
-    if isinstance(value, float) and value.is_integer():
-        return int(value)
-    return None
-
-
-def _reading(value: Any) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return None
-    return float(value)
-
-
-def _is_arrived(event: Mapping[str, Any]) -> bool:
-    value = event.get("report")
-    return isinstance(value, str) and value.upper() == "ARRIVED"
-
-
 def visits_from_log(drone: int, events: Iterable[Mapping[str, Any]]) -> list[Visit]:
-    """The drone's own ARRIVED reports from its companion log.
-
-    The companion writes `{"t": .., "kind": "report_sent", "report": "Arrived", "drone": D,
-    "waypoint": W, "reading": RAW, ...}` where RAW is the report's third integer (the reading in
-    fixed point, x1000; INT32_MIN for "no reading"), as on the wire.
-    """
-    out: list[Visit] = []
-    seen: set[int] = set()
-    for event in events:
-        if event.get("kind") != "report_sent" or not _is_arrived(event):
-            continue
-        t = _reading(event.get("t"))
-        waypoint = _int(event.get("waypoint"))
-        sender = _int(event.get("drone", drone))
-        if t is None or waypoint is None or sender != drone or waypoint in seen:
-            continue
-        raw = _int(event.get("reading"))
-        reading = None if raw is None or raw == NO_READING else raw / READING_SCALE
-        seen.add(waypoint)
-        out.append(Visit(drone, waypoint, t, reading, source="log"))
-    return out
+    """The drone's own ARRIVED reports from its companion log, first per waypoint
+    (`swarmot.companion.log_schema` says what the records hold)."""
+    return [Visit(drone, a.waypoint, a.t, a.reading, source="log") for a in first_arrivals(events, drone)]
 
 
 def merge_visits(swarm: Iterable[Visit], logs: Iterable[Visit]) -> list[Visit]:
@@ -141,78 +106,6 @@ def merge_visits(swarm: Iterable[Visit], logs: Iterable[Visit]) -> list[Visit]:
         source = old.source if old.t <= v.t else v.source
         best[key] = Visit(v.drone, v.waypoint, t, reading, source)
     return sorted(best.values(), key=lambda v: (v.t, v.drone, v.waypoint))
-
-
-# --------------------------------------------------------------------------- ground truth
-
-
-def takeoff_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
-    """Truth time of the first record in the air (None if the drone never flew)."""
-    for r in truth:
-        if r.get("in_air"):
-            return float(r["t"])
-    return None
-
-
-def touchdown_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
-    """Truth time of the first record on the ground after the last one in the air.
-
-    None if the drone never flew or was still in the air at the end of the record.
-    """
-    last_air = None
-    for i, r in enumerate(truth):
-        if r.get("in_air"):
-            last_air = i
-    if last_air is None or last_air + 1 >= len(truth):
-        return None
-    return float(truth[last_air + 1]["t"])
-
-
-def landed(truth: Sequence[Mapping[str, Any]]) -> bool:
-    return bool(truth) and takeoff_t(truth) is not None and not truth[-1].get("in_air")
-
-
-def _polyline(truth: Sequence[Mapping[str, Any]], start: int, stop: int) -> float:
-    total = 0.0
-    for a, b in zip(truth[start:stop], truth[start + 1:stop + 1]):
-        total += math.hypot(float(b["east"]) - float(a["east"]), float(b["north"]) - float(a["north"]))
-    return total
-
-
-def arrival_indices(truth: Sequence[Mapping[str, Any]], points: Sequence[tuple[float, float]],
-                    tolerance_m: float) -> list[int | None]:
-    """For each point in visiting order, the first truth index (not before the previous one's)
-    within `tolerance_m` of it horizontally; None from the first point never reached."""
-    out: list[int | None] = []
-    i = 0
-    for east, north in points:
-        found = None
-        for k in range(i, len(truth)):
-            r = truth[k]
-            if math.hypot(float(r["east"]) - east, float(r["north"]) - north) <= tolerance_m:
-                found = k
-                break
-        out.append(found)
-        if found is None:
-            out.extend([None] * (len(points) - len(out)))
-            break
-        i = found
-    return out
-
-
-def between_waypoints_distance(truth: Sequence[Mapping[str, Any]], points: Sequence[tuple[float, float]],
-                               tolerance_m: float) -> float:
-    """Truth path length from arriving at the first of `points` to arriving at the last reached."""
-    if len(points) < 2 or not truth:
-        return 0.0
-    idx = [k for k in arrival_indices(truth, points, tolerance_m) if k is not None]
-    if len(idx) < 2:
-        return 0.0
-    return _polyline(truth, idx[0], idx[-1])
-
-
-def truth_path(truth: Sequence[Mapping[str, Any]]) -> list[tuple[float, float]]:
-    return [(float(r["east"]), float(r["north"])) for r in truth]
 
 
 # --------------------------------------------------------------------------- summaries
@@ -392,7 +285,7 @@ def _s(value: float | None) -> str:
 def table_one(results: Mapping[str, Any]) -> str:
     """The paper's Table I for this run's world, plus mission times and chemical finds."""
     strategies: Mapping[str, Any] = results.get("strategies", {})
-    order = [s for s in ("greedy", "ot") if s in strategies] + [s for s in strategies if s not in ("greedy", "ot")]
+    order = [s for s in TABLE_ORDER if s in strategies] + [s for s in strategies if s not in TABLE_ORDER]
     if not order:
         return "no strategy was flown"
     drones = sorted({int(d) for s in order for d in strategies[s]["drones"]})
