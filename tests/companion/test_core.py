@@ -171,6 +171,22 @@ def test_predicted_shortfall_drops_out_before_the_next_hop():
     assert not any(isinstance(c, Goto) for c in commands(a))
 
 
+@pytest.mark.parametrize("reserve, leaves", [(None, True), (0.0, False), (5.0, False), (12.0, True)])
+def test_an_explicit_reserve_is_the_floor_even_zero(reserve, leaves):
+    """Predicted ~11 % after the next hop and the way home (as above): below the 25 % dropout
+    threshold, which is the floor only while reserve_percent is unset; 0 is a reserve too."""
+    core = make_core(dropout_percent=25.0, cruise_speed_m_s=5.0, reserve_percent=reserve)
+    now = fly_to_first_hop(core)
+    for k in range(25):
+        core.on_telemetry(at(0, 10 + 1.6 * k, battery=70.0 - k), now + k)
+    a = core.on_reading(0.0, now + 25) + core.on_telemetry(at(0, 50, battery=44.0), now + 26.5)
+    for k in range(20):
+        core.think(50, 0.0)
+        a += core.on_tick(now + 26.6 + 0.1 * k)
+    assert (ReturnToLaunch() in commands(a)) is leaves
+    assert any(isinstance(c, Goto) for c in commands(a)) is not leaves
+
+
 def test_rejoins_after_battery_swap_when_waypoints_remain():
     core = make_core(dropout_percent=25.0, rejoin_percent=90.0)
     now = fly_to_first_hop(core)
@@ -283,16 +299,14 @@ def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
 
 def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
     from companion_harness import fast_mission
-    from swarmot.companion.process import CompanionOptions, build_core
+    from swarmot.companion.build import build_core
     from swarmot.mission import MissionError, load_mission
 
     mission = load_mission(fast_mission(tmp_path, altitude_step_m="3.0"))
     alts = []
     for drone in (1, 2, 3):
-        opts = CompanionOptions(drone=drone, connect="-", mission=mission, swarm_address="-",
-                                swarm_port=1, key=KEY, log_path=tmp_path / "x", flight_id=bytes(16))
         node = SwarmNode(drone, mission=1, key=KEY, sequence=SequenceSource(boot_ms=1))
-        alts.append(build_core(opts, node).settings.altitude_m)
+        alts.append(build_core(mission, drone, node).settings.altitude_m)
     assert alts == [8.0, 11.0, 14.0]
     with pytest.raises(MissionError, match="altitude_step_m"):
         load_mission(fast_mission(tmp_path, altitude_step_m="-1"))
