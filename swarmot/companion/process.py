@@ -28,6 +28,7 @@ from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.mission import Mission
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
+from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 from swarmot.swarm.flight import flight_key, format_flight_id
 from swarmot.swarm.radio import Radio, RadioOpener
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
@@ -45,7 +46,7 @@ REPORT_REPEATS = 3
 # refused (captures from earlier flights, an insider's far-future sequence). Drones' clocks
 # must agree to this (GPS time or NTP on the companion; the preflight log names a peer whose
 # packets arrive refused as "future" or "stale").
-MAX_CLOCK_SKEW_S = 120.0
+MAX_CLOCK_SKEW_S = FIELD_CLOCK_SKEW_S
 # While the allocator is not certified it gets at most THINK_SLICE_S of every
 # THINK_SLICE_S + THINK_PAUSE_S: 50 companions on two cores cannot each spin a core.
 THINK_SLICE_S = 0.01
