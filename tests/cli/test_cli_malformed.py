@@ -17,7 +17,7 @@ import sys
 
 import pytest
 
-from hostile_inputs import REPO, invocations, write_files
+from .hostile_inputs import REPO, invocations, write_files
 from swarmot.cli import main
 
 WATCHDOG_S = 10

@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-from companion_harness import REPO, fast_mission, free_ports
+from .companion_harness import REPO, fast_mission, free_ports
 
 FLIGHT = "0123456789abcdef0123456789abcdef"
 

@@ -282,7 +282,7 @@ def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
 
 
 def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
-    from companion_harness import fast_mission
+    from .companion_harness import fast_mission
     from swarmot.companion.process import CompanionOptions, build_core
     from swarmot.mission import MissionError, load_mission
 

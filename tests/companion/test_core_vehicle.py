@@ -8,7 +8,7 @@ from swarmot.companion.core import (
     ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
 )
 from swarmot.geo import GeoPoint
-from test_core import FRAME, HOME, at, commands, fly_to_first_hop, make_core, ok
+from .test_core import FRAME, HOME, at, commands, fly_to_first_hop, make_core, ok
 
 
 def records(actions, kind) -> list[Record]:

@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from companion_harness import SwarmRun, fast_mission
+from .companion_harness import SwarmRun, fast_mission
 from swarmot.swarm.flight import format_flight_id
 from swarmot.swarm.transport import TransportConfig, open_socket
 

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from companion_harness import SwarmRun, fast_mission
+from .companion_harness import SwarmRun, fast_mission
 
 
 @pytest.fixture

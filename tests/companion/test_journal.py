@@ -125,7 +125,7 @@ def test_unparseable_lines_are_torn_lines(tmp_path, line):
 
 
 def test_companion_moves_an_earlier_flights_log_aside_and_says_so(tmp_path, capsys):
-    from companion_harness import fast_mission
+    from .companion_harness import fast_mission
     from swarmot.companion.process import Companion, CompanionOptions
     from swarmot.mission import load_mission
 
@@ -147,7 +147,7 @@ def test_companion_moves_an_earlier_flights_log_aside_and_says_so(tmp_path, caps
 
 
 def test_companion_refuses_a_log_of_this_flight_for_another_mission_file(tmp_path, capsys):
-    from companion_harness import fast_mission
+    from .companion_harness import fast_mission
     from swarmot.cli import main
 
     mission = fast_mission(tmp_path)

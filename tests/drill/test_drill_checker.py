@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
+from .drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
 from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN
 from swarmot.audit import hover_visits
 from swarmot.drill.checker import check, final_state, loss_tolerance

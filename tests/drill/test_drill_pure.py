@@ -7,7 +7,7 @@ import random
 
 import pytest
 
-from drill_fakes import good_run
+from .drill_fakes import good_run
 from swarmot.drill.attack import (
     FORGED_READING_MIN, FORGED_VERSION_MIN, RateLimiter, forged_packet, garbage_packet, is_forged_content,
     sender_of,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mission_texts import KEY_HEX
+from .mission_texts import KEY_HEX
 
 
 @pytest.fixture

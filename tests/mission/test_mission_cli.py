@@ -122,7 +122,7 @@ def test_import_creates_the_key_private_from_the_start(tmp_path, monkeypatch, ca
 
 
 def test_check_warns_about_a_key_others_can_read_and_the_demo_key(write_mission, tmp_path, capsys) -> None:
-    from mission_texts import VALID
+    from .mission_texts import VALID
 
     path = write_mission(VALID)
     (tmp_path / "k.key").chmod(0o644)

@@ -10,7 +10,7 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission_texts import VALID
+from .mission_texts import VALID
 from swarmot.mission import MissionError, parse_mission, parse_qgc_plan, parse_wpl
 
 SCHEMA_KEYS = ["mission", "home", "drones", "waypoints", "world", "swarm", "sensor", "sources",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from mission_texts import VALID
+from .mission_texts import VALID
 from swarmot.mission import MissionError, load_mission
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, fake_companion_command, processes_mentioning, run_env
+from .runner_support import REPO, fake_companion_command, processes_mentioning, run_env
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import MissionNotFound, missions_dir, resolve_mission
 from swarmot.runner.run import flight_settings, mission_timeout

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from conftest import processes_mentioning
+from .runner_support import processes_mentioning
 from swarmot.runner.processes import Child, ProcessError, pick_ports, stop_all, tail_text, udp_port_free
 
 # A parent that starts a grandchild (same group) and reacts to SIGINT per its first argument.

@@ -12,7 +12,7 @@ import subprocess
 import sys
 import time
 
-from conftest import REPO, processes_mentioning, run_env
+from .runner_support import REPO, processes_mentioning, run_env
 from swarmot.mission import load_mission
 from swarmot.mission.summary import waypoints_in_sources
 

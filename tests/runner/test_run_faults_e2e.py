@@ -10,7 +10,7 @@ import subprocess
 import sys
 from collections import Counter
 
-from conftest import REPO, run_env
+from .runner_support import REPO, run_env
 
 
 def test_rehearsed_faults_do_not_lose_the_mission(tmp_path):

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from conftest import REPO, processes_mentioning, run_env
+from .runner_support import REPO, processes_mentioning, run_env
 
 
 @pytest.mark.realtime

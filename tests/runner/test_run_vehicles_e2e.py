@@ -12,11 +12,10 @@ import sys
 
 import pytest
 
-from conftest import REPO, processes_mentioning, run_env
 from swarmot.mission import load_mission, world_scenario_toml
 
-sys.path.insert(0, str(REPO / "tests" / "companion"))
-from companion_harness import free_ports, free_tcp_ports  # noqa: E402
+from ..companion.companion_harness import free_ports, free_tcp_ports
+from .runner_support import REPO, processes_mentioning, run_env
 
 
 def start_simulator(tmp_path, mission_path, autopilot: str) -> tuple[subprocess.Popen, list[str]]:

@@ -25,7 +25,7 @@ from swarmot.swarm.packet import MAGIC, WIRE_VERSION
 from swarmot.swarm.replay import COUNTER_BITS
 from swarmot.swarm.reports import Kind
 from swarmot.swarm.reports import INT32_MAX, VERSION_MAX, Want
-from swarm_strategies import KEY, MISSION
+from .swarm_strategies import KEY, MISSION
 
 MEMBERS = (1, 2, 3)
 WAYPOINTS = tuple(range(1, 13))

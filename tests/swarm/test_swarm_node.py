@@ -19,7 +19,7 @@ from swarmot.swarm import (
     encode,
 )
 from swarmot.swarm.reports import DropCause
-from swarm_strategies import KEY, MISSION, OTHER_KEY
+from .swarm_strategies import KEY, MISSION, OTHER_KEY
 
 CONFIG = NodeConfig(heartbeat_interval=1.0, orphan_push_interval=1.0, silence_timeout=5.0)
 

@@ -29,7 +29,7 @@ from swarmot.swarm import (
     raw_to_reading,
     reading_to_raw,
 )
-from swarm_strategies import KEY, MISSION, OTHER_KEY, any_report, arrived, dropout, heading, heartbeat, join, want
+from .swarm_strategies import KEY, MISSION, OTHER_KEY, any_report, arrived, dropout, heading, heartbeat, join, want
 
 seqs = st.integers(0, 2**64 - 1)
 senders = st.integers(0, 0xFFFF)

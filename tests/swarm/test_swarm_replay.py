@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from swarmot.swarm import Arrived, PacketError, Reason, ReplayGuard, SequenceSource, decode, encode
 from swarmot.swarm.replay import COUNTER_BITS, sequence_time_ms
-from swarm_strategies import KEY, MISSION
+from .swarm_strategies import KEY, MISSION
 
 import pytest
 

@@ -1,0 +1,1 @@
+"""Allocator tests (pure: no processes, no sockets)."""

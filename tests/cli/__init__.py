@@ -1,0 +1,1 @@
+"""CLI robustness tests; helpers: hostile_inputs (malformed invocations)."""

@@ -1,0 +1,1 @@
+"""Companion tests; helpers: companion_harness (missions, processes, ports for real-time flights)."""

@@ -1,0 +1,1 @@
+"""Network drill tests; helpers: drill_fakes (run data for the checker)."""

@@ -1,0 +1,1 @@
+"""Mission file tests; helpers: mission_texts (valid mission texts and key)."""
