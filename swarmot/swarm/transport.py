@@ -29,16 +29,14 @@ import asyncio
 import random
 import socket
 import struct
-import time
 from collections import Counter
 from typing import Callable
 
 from .faults import plan_delivery
-from .node import Event, SwarmNode
 from .radio import DEFAULT_GROUP, DEFAULT_PORT, TransportConfig
 
-__all__ = ["DEFAULT_GROUP", "DEFAULT_PORT", "MAX_BATCH", "RECEIVE_BUFFER_BYTES", "SwarmEndpoint", "SwarmTransport",
-           "TransportConfig", "open_socket"]
+__all__ = ["DEFAULT_GROUP", "DEFAULT_PORT", "MAX_BATCH", "RECEIVE_BUFFER_BYTES", "SwarmTransport", "TransportConfig",
+           "open_socket"]
 
 RECEIVE_BUFFER_BYTES = 4 << 20
 
@@ -164,65 +162,3 @@ class SwarmTransport:
                 self._loop.remove_reader(self._sock.fileno())
             self._sock.close()
             self._sock = None
-
-
-class SwarmEndpoint:
-    """Glue: one `SwarmNode` on one `SwarmTransport`, ticked on a timer. Events go to a queue."""
-
-    def __init__(
-        self,
-        node: SwarmNode,
-        config: TransportConfig,
-        *,
-        tick_interval: float = 0.1,
-        clock: Callable[[], float] = time.monotonic,
-    ) -> None:
-        self.node = node
-        self.config = config
-        self.tick_interval = tick_interval
-        self.clock = clock
-        self.events: asyncio.Queue[Event] = asyncio.Queue()
-        self.transport: SwarmTransport | None = None
-        self._task: asyncio.Task[None] | None = None
-
-    async def start(self) -> None:
-        seed = self.config.faults.seed
-        rng = random.Random(f"{seed}:{self.node.drone}") if seed is not None else None  # per drone
-        self.transport = await SwarmTransport.open(self.config, self._received, rng=rng)
-        self._task = asyncio.create_task(self._run(), name=f"swarm-node-{self.node.drone}")
-
-    def flush(self) -> None:
-        """Send whatever the node has queued (call after local reports for low latency)."""
-        if self.transport is not None:
-            for data in self.node.datagrams_to_send(self.clock()):
-                self.transport.send(data)
-
-    async def stop(self) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            try:
-                await self._task
-            except asyncio.CancelledError:
-                pass
-            self._task = None
-        if self.transport is not None:
-            self.transport.close()
-            self.transport = None
-
-    async def __aenter__(self) -> "SwarmEndpoint":
-        await self.start()
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        await self.stop()
-
-    def _received(self, batch: list[bytes]) -> None:
-        for event in self.node.receive_datagrams(batch, self.clock()):
-            self.events.put_nowait(event)
-
-    async def _run(self) -> None:
-        while True:
-            for event in self.node.tick(self.clock()):
-                self.events.put_nowait(event)
-            self.flush()
-            await asyncio.sleep(self.tick_interval)

@@ -8,8 +8,10 @@ import socket
 import pytest
 
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
-from swarmot.swarm.transport import SwarmEndpoint, SwarmTransport, TransportConfig
-from swarm_strategies import KEY, MISSION
+from swarmot.swarm.transport import SwarmTransport, TransportConfig
+
+from .swarm_endpoint import SwarmEndpoint
+from .swarm_strategies import KEY, MISSION
 
 FAST = NodeConfig(heartbeat_interval=0.1, orphan_push_interval=0.2, silence_timeout=None)
 
