@@ -9,6 +9,7 @@ from swarmot.allocation import case_study, make_problem, solve
 from swarmot.allocation.admm import ADMMState, admm_step, admm_step_per_node
 from swarmot.allocation.certificate import certify, dual_bound, round_plan
 from swarmot.allocation.exact import optimal_value, solve_highs
+from ..hypothesis_profiles import examples
 
 
 def test_case_study_printed_sum_gives_paper_assignment():
@@ -43,7 +44,7 @@ def utilities(draw, max_n=5, max_m=9, integer=False):
     return rng.uniform(1, 10, (n, m)), rng.uniform(1, 10, (n, m))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(utilities())
 def test_admm_value_equals_exact_optimum(gd):
     gamma, delta = gd
@@ -54,7 +55,7 @@ def test_admm_value_equals_exact_optimum(gd):
     _assert_valid_one_to_one(result.matrix)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(utilities(integer=True))
 def test_admm_with_ties_is_optimal_valid_and_deterministic(gd):
     gamma, delta = gd
@@ -67,7 +68,7 @@ def test_admm_with_ties_is_optimal_valid_and_deterministic(gd):
 
 
 @pytest.mark.parametrize("method", ["admm", "admm-bellman-ford"])
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_general_bounds_match_highs(method, seed):
     rng = np.random.default_rng(seed)
@@ -90,7 +91,7 @@ def test_general_bounds_match_highs(method, seed):
     assert np.all((cols[:, 0] <= m_int.sum(0)) & (m_int.sum(0) <= cols[:, 1]))
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(utilities(max_n=4, max_m=7), st.floats(0.5, 50))
 def test_per_node_form_is_bit_identical_to_vectorised(gd, eta):
     gamma, delta = gd

@@ -8,9 +8,10 @@ from hypothesis import strategies as st
 from swarmot.allocation import make_problem, solve
 from swarmot.allocation.auction import solve_auction
 from swarmot.allocation.certificate import default_tolerance
+from ..hypothesis_profiles import examples
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.integers(0, 2**32 - 1), st.booleans())
 def test_auction_is_optimal_and_certified(seed, ties):
     rng = np.random.default_rng(seed)

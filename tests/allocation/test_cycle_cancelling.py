@@ -15,6 +15,7 @@ from swarmot.allocation.pruned_admm import DEFAULT_ETA
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import gamma_from_distance
+from ..hypothesis_profiles import examples
 
 seeds = st.integers(0, 2**32 - 1)
 
@@ -43,7 +44,7 @@ def test_clustered_starts_certify_the_optimum_within_fifty_rounds(seed, fields):
     assert result.iterations <= 50
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seeds, st.sampled_from([0.0, 1.0, 10.0, 50.0]), st.integers(1, 2))
 def test_any_take_off_field_certifies_the_exact_optimum(seed, field, fields):
     """Fields from a single point (every row identical: all tied) to 50 m, one or two."""
@@ -75,7 +76,7 @@ def _relaxation(problem):
     return CycleCancelling(problem, layout, certifier, default_tolerance(problem)), layout
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seeds, st.booleans())
 def test_settled_relaxation_proves_only_optima_and_improves_any_start(seed, clustered):
     """From a random assignment and random prices, the passes only ever improve the
@@ -101,7 +102,7 @@ def test_settled_relaxation_proves_only_optima_and_improves_any_start(seed, clus
     assert cert.certified and cert.value == pytest.approx(optimal_value(problem), abs=1e-6 * problem.scale())
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(seeds)
 def test_per_node_passes_are_bit_identical_to_vectorised(seed):
     rng = np.random.default_rng(seed)
@@ -122,7 +123,7 @@ def test_per_node_passes_are_bit_identical_to_vectorised(seed):
             break
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seeds, st.booleans())
 def test_market_prices_are_each_waypoints_own_sum_and_never_a_worse_start(seed, clustered):
     rng = np.random.default_rng(seed)

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmot.allocation import DynamicAllocator, solve
+from ..hypothesis_profiles import examples
 
 
 def _event(rng, gamma, delta, visited):
@@ -79,7 +80,7 @@ def test_bad_updates_are_named():
         DynamicAllocator([1, 1], [1, 2], np.ones((2, 2)))
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(st.integers(0, 2**32 - 1), st.booleans())
 def test_any_event_sequence_stays_certified_optimal(seed, ties):
     """Random events (visits, utility changes, delta changes, leaving, joining, new waypoints):

@@ -5,6 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmot.allocation.projection import project_capped_simplex
+from ..hypothesis_profiles import examples
 
 
 def _oracle(v, lo, hi):
@@ -20,7 +21,7 @@ def _oracle(v, lo, hi):
     return np.clip(v - (a + b) / 2, 0, 1)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(
     st.lists(st.floats(-20, 20, allow_nan=False), min_size=1, max_size=12),
     st.data(),

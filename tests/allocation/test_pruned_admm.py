@@ -13,6 +13,7 @@ from swarmot.allocation.pruned_admm import DEFAULT_ETA, WIDEN_AFTER, PrunedADMM
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
+from ..hypothesis_profiles import examples
 
 seeds = st.integers(0, 2**32 - 1)
 
@@ -42,7 +43,7 @@ def _valid_one_to_one(matrix):
 
 
 @pytest.mark.parametrize("method", ["pruned-admm", "fast"])  # "fast": the default's old name
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seeds, st.sampled_from(["uniform", "distance", "ties"]))
 def test_pruned_methods_reach_the_exact_optimum_and_certify_it(method, seed, kind):
     gamma, delta = _instance(seed, kind)
@@ -55,7 +56,7 @@ def test_pruned_methods_reach_the_exact_optimum_and_certify_it(method, seed, kin
     _valid_one_to_one(result.matrix)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seeds)
 def test_ties_are_deterministic(seed):
     gamma, delta = _instance(seed, "ties")
@@ -64,7 +65,7 @@ def test_ties_are_deterministic(seed):
     assert np.array_equal(a.assignment, b.assignment)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seeds)
 def test_pruning_keeps_the_optimum(seed):
     rng = np.random.default_rng(seed)
@@ -91,7 +92,7 @@ def test_pruning_keeps_n_edges_per_drone_at_scale():
     assert np.all(kept_edges(problem).sum(axis=1) == 20)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seeds)
 def test_price_bound_covers_the_full_network_for_any_prices(seed):
     """Whatever the prices and the assignment, the bound is at least the full optimum."""
@@ -108,7 +109,7 @@ def test_price_bound_covers_the_full_network_for_any_prices(seed):
     assert cert.value == pytest.approx(problem.value(cert.matrix))
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(seeds, st.booleans())
 def test_certificate_never_certifies_a_suboptimal_assignment(seed, ties):
     """Random assignments with random (or ADMM-like) prices: certified implies optimal."""
@@ -129,7 +130,7 @@ def test_certificate_never_certifies_a_suboptimal_assignment(seed, ties):
         assert cert.bound >= optimum - 1e-9
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(seeds, st.floats(0.02, 3.0), st.booleans())
 def test_per_node_form_is_bit_identical_to_vectorised(seed, eta, general):
     rng = np.random.default_rng(seed)
@@ -236,7 +237,7 @@ def test_narrow_table_widens_when_the_optimum_needs_a_dropped_edge(cycles):
     assert cert.value == pytest.approx(29.8) == optimal_value(problem)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seeds, st.integers(1, 4))
 def test_narrow_tables_still_end_certified_optimal(seed, keep):
     """Correlated rows (a common value per waypoint plus a drone's own): the optimum often

@@ -10,6 +10,7 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ..hypothesis_profiles import examples
 from .mission_texts import VALID
 from swarmot.mission import MissionError, parse_mission, parse_qgc_plan, parse_wpl
 
@@ -36,7 +37,7 @@ def _mutate(doc: dict, path: list[str], value) -> dict:
     return out
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(path=st.lists(st.sampled_from(SCHEMA_KEYS), min_size=1, max_size=3), value=values)
 def test_any_mutation_gives_mission_error_or_a_mission(path, value) -> None:
     doc = _mutate(tomllib.loads(VALID), path, value)
@@ -46,7 +47,7 @@ def test_any_mutation_gives_mission_error_or_a_mission(path, value) -> None:
         assert str(exc).startswith("fuzz.toml: ")
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(st.text(max_size=300))
 def test_importers_never_crash_on_garbage(text: str) -> None:
     for parse in (parse_qgc_plan, parse_wpl):
@@ -69,7 +70,7 @@ plan_values = st.recursive(
     max_leaves=30)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(mission=plan_values)
 def test_plan_importer_never_crashes_on_odd_structures(mission) -> None:
     text = json.dumps({"fileType": "Plan", "version": 1, "mission": mission})

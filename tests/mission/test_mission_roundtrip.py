@@ -21,6 +21,7 @@ from swarmot.mission import (
     world_scenario_toml,
 )
 from swarmot.mission.writer import toml_document
+from ..hypothesis_profiles import examples
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -77,7 +78,7 @@ jitter = st.floats(-4e-5, 4e-5)
 names = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=12).filter(str.strip)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(home=homes, points=st.lists(st.tuples(cells, jitter, jitter, names), min_size=1, max_size=40,
                                    unique_by=(lambda p: p[0], lambda p: p[3])))
 def test_random_waypoint_sets_round_trip_through_toml(home: GeoPoint, points) -> None:

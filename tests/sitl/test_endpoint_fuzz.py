@@ -18,6 +18,7 @@ from sitl.geo import GeoPoint, LocalFrame
 from sitl.links import UdpLink
 from sitl.personality import personality
 from sitl.scenario import Scenario
+from ..hypothesis_profiles import examples
 
 FRAME = LocalFrame(GeoPoint(47.0, 8.0, 400.0))
 PEER = ("127.0.0.1", 40000)
@@ -70,7 +71,7 @@ def decode(transport: FakeTransport) -> list:
 
 
 @pytest.mark.parametrize("autopilot", AUTOPILOTS)
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(200), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(blobs=st.lists(st.binary(min_size=0, max_size=300), max_size=5))
 def test_random_bytes_never_raise(autopilot, blobs):
     endpoint, transport = make_endpoint(autopilot=autopilot)
@@ -86,7 +87,7 @@ commands = st.one_of(st.sampled_from([20, 21, 22, 176, 178, 179, 192, 400, 410, 
 
 
 @pytest.mark.parametrize("autopilot", AUTOPILOTS)
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(command=commands, params=st.lists(floats, min_size=7, max_size=7), as_int=st.booleans(),
        x=st.integers(-(2**31), 2**31 - 1), y=st.integers(-(2**31), 2**31 - 1), frame=st.integers(0, 20))
 def test_every_command_gets_one_valid_ack(autopilot, command, params, as_int, x, y, frame):
@@ -139,7 +140,7 @@ names = st.one_of(st.sampled_from(["MIS_TAKEOFF_ALT", "MPC_XY_CRUISE", "MAV_SYS_
                   st.text(alphabet="ABCDEFGHIJKLMNOPQRSTUVWXYZ_", max_size=16))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(names, floats, st.integers(0, 20), st.integers(-5, 40))
 def test_px4_param_requests_never_raise_and_echo_known_names(name, value, ptype, index):
     endpoint, transport = make_endpoint()
@@ -161,7 +162,7 @@ ap_names = st.one_of(st.sampled_from(["RTL_ALT_M", "WP_SPD", "MAV_SYSID", "DISAR
                      st.text(alphabet="ABCDEFGHIJKLMNOPQRSTUVWXYZ_1", max_size=16))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(ap_names, floats)
 def test_ardupilot_param_set_stores_any_finite_value_and_the_vehicle_still_flies(name, value):
     endpoint, transport = make_endpoint(autopilot="ardupilot")

@@ -9,9 +9,10 @@ from swarmot.swarm import FaultConfig, NodeConfig
 from swarmot.swarm.simulation import LossyBus, run_mission, script
 
 import random
+from ..hypothesis_profiles import examples
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(
     n_drones=st.integers(2, 6),
     n_waypoints=st.integers(3, 16),
@@ -50,7 +51,7 @@ def test_bus_drops_duplicates_and_reorders():
     assert all(receiver == 1 for receiver, _ in bus.due(10.0)) and len(bus) == 0
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n_drones=st.integers(2, 5), when=st.integers(1, 12))
 def test_sigkilled_and_restarted_companion_rejoins_the_converged_state(seed, n_drones, when):
     faults = FaultConfig(drop=0.3, dup=0.1, delay=0.1, delay_max=1.0, seed=seed)
@@ -59,7 +60,7 @@ def test_sigkilled_and_restarted_companion_rejoins_the_converged_state(seed, n_d
     assert run.truth.visited() == frozenset(range(10))
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=examples(10), deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_converges_with_silence_detection_on_under_50_percent_loss(seed):
     """False "silent" verdicts under heavy loss are refuted and still end in one state."""

@@ -29,6 +29,7 @@ from swarmot.swarm import (
     raw_to_reading,
     reading_to_raw,
 )
+from ..hypothesis_profiles import examples
 from .swarm_strategies import KEY, MISSION, OTHER_KEY, any_report, arrived, dropout, heading, heartbeat, join, want
 
 seqs = st.integers(0, 2**64 - 1)
@@ -48,7 +49,7 @@ def test_packet_is_38_bytes_and_payload_is_three_int32():
 
 
 @pytest.mark.parametrize("strategy", [arrived, heading, dropout, join, heartbeat, want], ids=lambda s: repr(s)[:30])
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(data=st.data())
 def test_round_trip_every_kind(strategy, data):
     report = data.draw(strategy)

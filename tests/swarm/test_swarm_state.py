@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from swarmot.swarm import NO_READING, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, MissionState
 from swarmot.swarm.state import StatusKind
+from ..hypothesis_profiles import examples
 
 small_drone = st.integers(1, 5)
 small_wp = st.integers(0, 8)
@@ -19,7 +20,7 @@ small_reports = st.one_of(
 )
 
 
-@settings(max_examples=300)
+@settings(max_examples=examples(300))
 @given(st.lists(small_reports, max_size=40), st.randoms(use_true_random=False))
 def test_any_order_with_duplicates_gives_an_equal_state(reports, rnd):
     shuffled = reports + rnd.sample(reports, k=len(reports) // 2)
