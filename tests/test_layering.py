@@ -1,0 +1,100 @@
+"""The house's ground floor stays pure: every pure core the README's Architecture section names
+imports no sockets, event loop, processes, threads or MAVSDK, and no import runs back up.
+
+Read from each file's AST (every `import`, also inside functions), not from what importing it
+does, so a lazy import inside a function counts too. A module that must do I/O is listed below
+as a documented shell, with what it may import and why; anything else in a core folder is pure.
+(tests/swarm/test_swarm_layering.py holds the swarm to a stricter rule: no clock, stdlib only.)
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+IO_MODULES = frozenset({"socket", "selectors", "asyncio", "subprocess", "multiprocessing", "threading", "signal",
+                        "mavsdk"})
+
+# folder -> the swarmot packages (besides itself) it may import: lower floors only.
+GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.jsonl"}
+CORES: dict[str, set[str]] = {
+    "swarmot/allocation": GROUND,
+    "swarmot/swarm": GROUND,
+    "swarmot/mission": GROUND,
+    "swarmot/audit": GROUND,
+    "swarmot/companion": GROUND | {"swarmot.allocation", "swarmot.swarm", "swarmot.mission"},
+    "sitl": set(),  # the simulator stands alone: the runner depends on it, never the reverse
+    "sitl/px4": set(),
+    "sitl/ardupilot": set(),
+}
+
+# file -> (what it may import of IO_MODULES, why). Shells and twins around the pure cores.
+SHELLS: dict[str, tuple[set[str], str]] = {
+    "swarmot/swarm/transport.py": ({"socket", "asyncio"}, "the UDP radio (SwarmTransport)"),
+    "swarmot/swarm/virtual_radio.py": ({"asyncio"}, "the radio's in-memory twin: deliveries are event-loop timers"),
+    "swarmot/companion/vehicle.py": ({"asyncio", "mavsdk"}, "the autopilot link (MavsdkVehicle)"),
+    "swarmot/companion/process.py": ({"asyncio", "signal"}, "the companion process: event loop, SIGTERM"),
+    "swarmot/companion/virtual_vehicle.py": ({"asyncio"}, "the vehicle's in-memory twin (when present)"),
+    "sitl/cli.py": ({"asyncio", "signal"}, "the simulator process"),
+    "sitl/fleet.py": ({"asyncio"}, "N vehicles ticked in one event loop"),
+    "sitl/links.py": ({"asyncio"}, "MAVLink over UDP or TCP"),
+    "sitl/control.py": ({"socket"}, "the fault-injection socket and its client"),
+    "sitl/mavsdk_sensor.py": ({"mavsdk"}, "reads the payload sensor through MAVSDK (a client-side helper)"),
+}
+PENDING_SHELLS = {"swarmot/companion/virtual_vehicle.py"}  # being added by the companion refactor (issue 15)
+
+
+def imports(path: Path) -> set[str]:
+    """Absolute dotted names of everything `path` imports (relative imports resolved)."""
+    package = list(path.relative_to(REPO).with_suffix("").parts[:-1])
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):  # `from a.b import c` counts as a.b.c (c may be a module)
+            base = package[: len(package) - node.level + 1] if node.level else []
+            module = ".".join(base + ([node.module] if node.module else []))
+            names |= {f"{module}.{alias.name}" for alias in node.names}
+    return names
+
+
+def core_files(folder: str) -> list[Path]:
+    return sorted((REPO / folder).glob("*.py"))
+
+
+@pytest.mark.parametrize("folder", sorted(CORES))
+def test_pure_cores_do_no_io(folder):
+    problems = []
+    for path in core_files(folder):
+        rel = path.relative_to(REPO).as_posix()
+        allowed = SHELLS.get(rel, (set(), ""))[0]
+        io = {name.split(".")[0] for name in imports(path)} & IO_MODULES
+        if io - allowed:
+            problems.append(f"{rel} imports {sorted(io - allowed)}")
+    assert not problems, "pure cores must not do I/O (or list the module in SHELLS with a reason):\n" + "\n".join(problems)
+
+
+@pytest.mark.parametrize("folder", sorted(CORES))
+def test_no_import_runs_back_up(folder):
+    own = folder.replace("/", ".")
+    own_package = own if own.startswith("swarmot") else "sitl"
+    problems = []
+    for path in core_files(folder):
+        for name in imports(path):
+            parts = name.split(".")
+            if parts[0] not in ("swarmot", "sitl"):
+                continue
+            target = ".".join(parts[:2]) if parts[0] == "swarmot" else "sitl"
+            if target == own_package or target in CORES[folder] or name in CORES[folder]:
+                continue
+            problems.append(f"{path.relative_to(REPO).as_posix()} imports {name}")
+    assert not problems, "\n".join(problems)
+
+
+def test_every_documented_shell_exists():
+    missing = [rel for rel in SHELLS if rel not in PENDING_SHELLS and not (REPO / rel).is_file()]
+    assert not missing, f"SHELLS lists modules that are gone (update the list and the README): {missing}"
