@@ -27,6 +27,8 @@ from swarmot.drill.nft import TABLE, NsRules, parse_counters, ruleset
 REPO = Path(__file__).resolve().parents[2]
 DRILL_TIMEOUT_S = 420
 
+pytestmark = pytest.mark.realtime  # drills fly in real time in network namespaces (minutes)
+
 
 def _cannot_run(reason: str) -> None:
     if os.environ.get("CI"):

@@ -12,9 +12,13 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from .runner_support import REPO, processes_mentioning, run_env
 from swarmot.mission import load_mission
 from swarmot.mission.summary import waypoints_in_sources
+
+pytestmark = pytest.mark.realtime  # `swarmot run` flies both strategies in real time (~80 s)
 
 
 def test_default_mission_both_strategies(tmp_path):

@@ -10,7 +10,11 @@ import subprocess
 import sys
 from collections import Counter
 
+import pytest
+
 from .runner_support import REPO, run_env
+
+pytestmark = pytest.mark.realtime  # `swarmot run` flies a faulted mission in real time
 
 
 def test_rehearsed_faults_do_not_lose_the_mission(tmp_path):
