@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from .companion_harness import REPO, fast_mission, free_ports
 
 FLIGHT = "0123456789abcdef0123456789abcdef"
@@ -16,6 +18,7 @@ def companion(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.realtime
 def test_vehicle_that_never_answers_is_a_clear_error_not_a_hang(tmp_path):
     mission = fast_mission(tmp_path)
     port = free_ports(2)

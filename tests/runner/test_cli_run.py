@@ -119,6 +119,7 @@ def test_simulator_failing_to_start_is_one_line(tmp_path, small_mission):
 # --------------------------------------------------------------------------- processes
 
 
+@pytest.mark.realtime
 def test_crashed_companion_is_reported_with_its_stderr(tmp_path, small_mission):
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "swarmot", "run", small_mission, "--strategy", "greedy", "--out", out,
@@ -138,6 +139,7 @@ def test_crashed_companion_is_reported_with_its_stderr(tmp_path, small_mission):
     assert_nothing_left(out)
 
 
+@pytest.mark.realtime
 def test_timeout_marks_the_run_incomplete(tmp_path, small_mission):
     out = tmp_path / "out"
     t0 = time.monotonic()
@@ -160,6 +162,7 @@ def test_timeout_marks_the_run_incomplete(tmp_path, small_mission):
     assert_nothing_left(out)
 
 
+@pytest.mark.realtime
 def test_ctrl_c_stops_everything_and_writes_partial_results(tmp_path, small_mission):
     out = tmp_path / "out"
     proc = start_run(small_mission, "--out", out, mode="sleep")
@@ -179,6 +182,7 @@ def test_ctrl_c_stops_everything_and_writes_partial_results(tmp_path, small_miss
     assert (out / "ot" / "truth" / "vehicle_2.jsonl").read_text().strip()  # flushed by the simulator
 
 
+@pytest.mark.realtime
 def test_second_ctrl_c_does_not_wait_for_stubborn_companions(tmp_path, small_mission):
     out = tmp_path / "out"
     proc = start_run(small_mission, "--out", out, "--strategy", "greedy", mode="ignore")
@@ -194,6 +198,7 @@ def test_second_ctrl_c_does_not_wait_for_stubborn_companions(tmp_path, small_mis
     assert json.loads((out / "results.json").read_text())["strategies"]["greedy"]["interrupted"]
 
 
+@pytest.mark.realtime
 def test_sigkill_of_the_runner_leaves_no_orphans(tmp_path, small_mission):
     out = tmp_path / "out"
     proc = start_run(small_mission, "--out", out, mode="sleep")
@@ -206,6 +211,7 @@ def test_sigkill_of_the_runner_leaves_no_orphans(tmp_path, small_mission):
     assert processes_mentioning(str(out)) == []
 
 
+@pytest.mark.realtime
 def test_companion_contract_arguments(tmp_path, small_mission):
     out = tmp_path / "out"
     text = small_mission.read_text().replace("count = 2", "count = 2\n\n[[drones.overrides]]\nid = 2\nstart_percent = 60.0")
@@ -272,6 +278,7 @@ def test_an_used_output_directory_is_refused(tmp_path, small_mission):
     assert r.returncode == 2 and "already holds a run" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.realtime
 def test_a_drone_left_in_the_air_by_a_crashed_companion_is_sent_home(tmp_path, small_mission):
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "swarmot", "run", small_mission, "--strategy", "ot", "--speed-up", "4",

@@ -52,6 +52,7 @@ def test_stop_ends_the_whole_group(tmp_path):
     assert "some error" in child.stderr_tail(50)
 
 
+@pytest.mark.realtime
 def test_stop_escalates_to_sigkill(tmp_path):
     child, marker = _child(tmp_path, "ignore")
     t0 = time.monotonic()
@@ -62,6 +63,7 @@ def test_stop_escalates_to_sigkill(tmp_path):
     assert processes_mentioning(marker) == []
 
 
+@pytest.mark.realtime
 def test_stop_all_in_parallel_with_hurry(tmp_path):
     a, ma = _child(tmp_path, "ignore", "a")
     b, mb = _child(tmp_path, "normal", "b")

@@ -114,6 +114,7 @@ def test_transport_config_knows_multicast_from_broadcast():
     assert not TransportConfig().multicast
 
 
+@pytest.mark.realtime
 @pytest.mark.timeout(40)
 def test_sigkilled_companion_restarts_from_its_log_and_is_not_taken_for_a_replay(tmp_path):
     """A real process on loopback: kill -9 it mid-mission, restart it, peers accept it at once."""
