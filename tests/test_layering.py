@@ -20,11 +20,11 @@ IO_MODULES = frozenset({"socket", "selectors", "asyncio", "subprocess", "multipr
                         "mavsdk"})
 
 # folder -> the swarmot packages (besides itself) it may import: lower floors only.
-GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.jsonl"}
+GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl"}
 CORES: dict[str, set[str]] = {
     "swarmot/allocation": GROUND,
     "swarmot/swarm": GROUND,
-    "swarmot/mission": GROUND,
+    "swarmot/mission": GROUND | {"swarmot.swarm"},  # the protocol's defaults live once, in swarm/node.py
     "swarmot/audit": GROUND,
     "swarmot/companion": GROUND | {"swarmot.allocation", "swarmot.swarm", "swarmot.mission"},
     "sitl": set(),  # the simulator stands alone: the runner depends on it, never the reverse
@@ -98,3 +98,13 @@ def test_no_import_runs_back_up(folder):
 def test_every_documented_shell_exists():
     missing = [rel for rel in SHELLS if rel not in PENDING_SHELLS and not (REPO / rel).is_file()]
     assert not missing, f"SHELLS lists modules that are gone (update the list and the README): {missing}"
+
+
+def test_the_ground_floor_imports_only_itself():
+    for name in sorted(GROUND):
+        path = REPO / (name.replace(".", "/") + ".py")
+        io = {imported.split(".")[0] for imported in imports(path)} & IO_MODULES
+        assert not io, f"{name} imports {sorted(io)}"
+        above = {imported for imported in imports(path) if imported.split(".")[0] in ("swarmot", "sitl")
+                 and ".".join(imported.split(".")[:2]) not in GROUND}
+        assert not above, f"{name} imports {sorted(above)}"

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 from swarmot.mission.files import read_text_and_digest, shown
 from swarmot.mission.importers import IMPORT_SUFFIXES, parse_plan_text
 from swarmot.mission.model import (
@@ -57,9 +58,9 @@ from swarmot.mission.model import (
     World,
 )
 from swarmot.mission.writer import plan_document
+from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 MAX_DISTANCE_FROM_HOME_M = 10_000.0
-MIN_KEY_BYTES = 16
 MAX_DRONE_ID = 255
 # Importance is relative (the planner weighs it against distance, `allocation/utilities.py`);
 # a bound keeps every utility and every sum of them far from float overflow.
@@ -343,7 +344,7 @@ def _read_key(t: _Table, key_file: Path) -> bytes:
     except (OSError, UnicodeDecodeError) as exc:
         t.fail("key_file", f"cannot read {key_file}: {exc}")
     try:
-        key = bytes.fromhex(text)
+        key = key_from_hex(text)
     except ValueError:
         t.fail("key_file", f"{key_file} must contain one hexadecimal string (e.g. from "
                            "`python3 -c 'import secrets; print(secrets.token_hex(32))'`)")
@@ -362,8 +363,8 @@ def _parse_swarm(t: _Table, base_dir: Path) -> SwarmSettings:
         t.fail("address", f"expected an IPv4 address: the swarm transport is IPv4 only (broadcast or "
                           f"multicast), got {address!r}")
     port = t.integer("port", 14900, lo=1, hi=65535)
-    heartbeat_s = t.number("heartbeat_s", 1.0, lo=0.0, hi=3600.0, lo_open=True)
-    silence_timeout_s = t.number("silence_timeout_s", 5.0, lo=0.0, hi=3600.0, lo_open=True)
+    heartbeat_s = t.number("heartbeat_s", DEFAULT_HEARTBEAT_S, lo=0.0, hi=3600.0, lo_open=True)
+    silence_timeout_s = t.number("silence_timeout_s", DEFAULT_SILENCE_TIMEOUT_S, lo=0.0, hi=3600.0, lo_open=True)
     if silence_timeout_s <= heartbeat_s:
         t.fail("silence_timeout_s", f"must be longer than heartbeat_s ({heartbeat_s:g}), "
                                     "or every peer looks silent between heartbeats")

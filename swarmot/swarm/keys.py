@@ -22,8 +22,8 @@ import stat
 from pathlib import Path
 
 from swarmot.errors import KeyLoadError
+from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 
-MIN_KEY_BYTES = 16
 GENERATED_KEY_BYTES = 32
 DEFAULT_KEY_ENV = "SWARMOT_KEY"
 # SHA-256 of the bundled demo key's bytes (missions/default.key): recognised by content, so a
@@ -33,11 +33,10 @@ DEMO_KEY_SHA256 = "a28acc513f19c0548062e79b04c116af3959408e67c122ae5bd96d723c05e
 
 def parse_key(text: str, source: str) -> bytes:
     """Decode hex key text from `source` (used in error messages) and check its length."""
-    stripped = "".join(text.split())
-    if not stripped:
+    if not text.strip():
         raise KeyLoadError(f"mission key from {source} is empty")
     try:
-        key = bytes.fromhex(stripped)
+        key = key_from_hex(text)
     except ValueError:
         raise KeyLoadError(f"mission key from {source} is not hex text") from None
     if len(key) < MIN_KEY_BYTES:

@@ -3,7 +3,7 @@
 A scenario is a list of `Step`s. Each step waits for a `Trigger` (read from the companions'
 logs, the simulator's ground truth or the clock) and then performs an `Act` (a simulator
 control command, killing or starting a companion, starting the attacker). The shell
-(`run.py`) evaluates triggers by polling files and carries out the acts; it never decides
+(`drill_run.py`) evaluates triggers by polling files and carries out the acts; it never decides
 anything else. `Expect` names the scenario-specific evidence the checker looks for.
 
 Drone ids in the definitions are *ranks* resolved against the mission (`resolve`): "last"
@@ -119,6 +119,7 @@ class AttackPlan:
     garbage_rate: float = 400.0  # random bytes, random lengths (some exactly 38)
     replay_after_s: tuple[float, ...] = (1.0, 8.0)  # re-send each captured packet this much later
     cross_flight_rate: float = 100.0  # packets of an earlier flight's capture (right key, other flight)
+    insider_rate: float = 100.0  # a key holder's packets the mission cannot contain (this flight's key)
     max_rate: float = 1500.0  # hard bound for everything the attacker sends
     duration_s: float = 150.0  # stops by itself after this long
 
@@ -172,7 +173,7 @@ class Scenario:
 
 
 def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
-    """The five drills of issue #8, by name, in order. `dropout_percent`: the mission's threshold."""
+    """The five drills (`all`), by name, in order. `dropout_percent`: the mission's threshold."""
     failed = max(dropout_percent - 10.0, 1.0)
     return {s.name: s for s in (
         Scenario(
@@ -207,7 +208,7 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
         ),
         Scenario(
             "attack", "an attacker on the bridge forges (wrong key), replays captures of this and an earlier "
-                      "flight and floods garbage",
+                      "flight, floods garbage and, holding the key, sends what the mission cannot contain",
             steps=(Step(AllJoined(), StartAttacker()), Step(AllVisited(), StopAttacker())),
             attack=AttackPlan(),
             expect=Expect(attacker=True),

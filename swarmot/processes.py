@@ -1,5 +1,5 @@
-"""Child processes of a run: free ports, starting children in their own process groups, and
-stopping them so that nothing outlives the runner.
+"""Child processes (the runner's and the drill's): starting children in their own process
+groups, and stopping them so that nothing outlives the parent (free ports: `swarmot.ports`).
 
 Every child is started with ``start_new_session=True``: it leads its own process group, so a
 Ctrl-C on the terminal reaches only the runner, which then stops the children in the right
@@ -8,7 +8,7 @@ flushes its truth and tlog files). On Linux each child also gets ``PR_SET_PDEATH
 SIGTERM, so even a runner killed with SIGKILL leaves no orphans behind.
 
 Signals go to the whole group (``os.killpg``), so grandchildren (e.g. a console-script
-wrapper around the real interpreter) are reached too.
+wrapper around the real interpreter, or the program `ip netns exec` runs) are reached too.
 """
 
 from __future__ import annotations
@@ -16,61 +16,20 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
-import random
 import signal
-import socket
 import subprocess
 import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import IO, Callable, Sequence
 
 _PR_SET_PDEATHSIG = 1
 
 
 class ProcessError(RuntimeError):
     """A child could not be started or failed; the message is one line for the user."""
-
-
-# --------------------------------------------------------------------------- ports
-
-
-def udp_port_free(port: int, host: str = "0.0.0.0") -> bool:
-    """True if nobody holds UDP `port` (checked on all interfaces, without SO_REUSEADDR)."""
-    if not 1 <= port <= 65535:
-        return False
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.bind((host, port))
-        return True
-    except OSError:
-        return False
-    finally:
-        sock.close()
-
-
-def pick_ports(offsets: Sequence[int], *, avoid: Iterable[int] = (), low: int = 20000, high: int = 60000,
-               rng: random.Random | None = None, attempts: int = 2000) -> int:
-    """A base port B such that every B + offset is a free UDP port not in `avoid`.
-
-    Ports are drawn at random in [low, high) so concurrent runs (and tests) rarely collide;
-    MAVLink's 14540-14560 and swarmot's 14900 are below the default range.
-    """
-    rng = rng or random.Random(os.getpid() ^ time.monotonic_ns())
-    avoid = set(avoid)
-    span = max(offsets, default=0)
-    for _ in range(attempts):
-        base = rng.randrange(low, high - span)
-        ports = [base + k for k in offsets]
-        if not avoid.intersection(ports) and all(udp_port_free(p) for p in ports):
-            return base
-    raise ProcessError(f"no block of free UDP ports found in {low}..{high}")
-
-
-def free_udp_port(*, avoid: Iterable[int] = ()) -> int:
-    return pick_ports([0], avoid=avoid)
 
 
 # --------------------------------------------------------------------------- children
@@ -92,12 +51,15 @@ def _child_setup(niceness: int = 0) -> None:  # pragma: no cover - runs in the c
 
 @dataclass
 class Child:
-    """One child process (its own process group) with stdout/stderr captured to files."""
+    """One child process (its own process group) with stdout/stderr appended to files.
+
+    A path of None sends that stream to /dev/null.
+    """
 
     name: str
     argv: list[str]
-    stdout_path: Path
-    stderr_path: Path
+    stdout_path: Path | None
+    stderr_path: Path | None
     env: dict[str, str] | None = None
     cwd: Path | None = None
     niceness: int = 0  # added to the child's nice value (lower priority than ours when > 0)
@@ -106,10 +68,12 @@ class Child:
     returncode: int | None = None
 
     def start(self) -> "Child":
-        self.stdout_path.parent.mkdir(parents=True, exist_ok=True)
-        self.stderr_path.parent.mkdir(parents=True, exist_ok=True)
-        out = open(self.stdout_path, "ab")
-        err = open(self.stderr_path, "ab")
+        out = _open_output(self.stdout_path)
+        try:
+            err = _open_output(self.stderr_path)
+        except BaseException:
+            _close(out)
+            raise
         try:
             self.proc = subprocess.Popen(
                 self.argv, stdin=subprocess.DEVNULL, stdout=out, stderr=err, env=self.env,
@@ -118,8 +82,8 @@ class Child:
         except OSError as exc:
             raise ProcessError(f"cannot start {self.name} ({self.argv[0]}): {exc.strerror or exc}") from None
         finally:
-            out.close()
-            err.close()
+            _close(out)
+            _close(err)
         self.started_at = time.time()
         return self
 
@@ -180,13 +144,27 @@ class Child:
         self.wait(5.0)
 
     def stderr_tail(self, lines: int = 8) -> str:
-        return tail_text(self.stderr_path, lines)
+        return "" if self.stderr_path is None else tail_text(self.stderr_path, lines)
 
     def stdout_text(self) -> str:
+        if self.stdout_path is None:
+            return ""
         try:
             return self.stdout_path.read_text(encoding="utf-8", errors="replace")
         except OSError:
             return ""
+
+
+def _open_output(path: Path | None) -> IO[bytes] | int:
+    if path is None:
+        return subprocess.DEVNULL
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return open(path, "ab")
+
+
+def _close(stream: IO[bytes] | int) -> None:
+    if not isinstance(stream, int):
+        stream.close()
 
 
 def tail_text(path: Path, lines: int = 8, max_bytes: int = 64_000) -> str:
