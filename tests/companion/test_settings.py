@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from companion_harness import fast_mission
+from .companion_harness import fast_mission
 from swarmot.companion.build import build_core
 from swarmot.companion.settings import CoreSettings, core_settings
 from swarmot.mission import Drone, Mission, load_mission

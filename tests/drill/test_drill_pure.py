@@ -8,7 +8,7 @@ from collections import Counter
 
 import pytest
 
-from drill_fakes import good_run
+from .drill_fakes import good_run
 from swarmot.drill.attack import (
     FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER_KINDS, NON_MEMBER, RateLimiter, forged_packet, garbage_packet,
     insider_packet, is_forged_content, sender_of,

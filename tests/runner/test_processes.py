@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from conftest import processes_mentioning
+from .runner_support import processes_mentioning
 from swarmot.processes import Child, ProcessError, stop_all, tail_text
 
 # A parent that starts a grandchild (same group) and reacts to SIGINT per its first argument.
@@ -51,6 +51,7 @@ def test_stop_ends_the_whole_group(tmp_path):
     assert "some error" in child.stderr_tail(50)
 
 
+@pytest.mark.realtime
 def test_stop_escalates_to_sigkill(tmp_path):
     child, marker = _child(tmp_path, "ignore")
     t0 = time.monotonic()
@@ -61,6 +62,7 @@ def test_stop_escalates_to_sigkill(tmp_path):
     assert processes_mentioning(marker) == []
 
 
+@pytest.mark.realtime
 def test_stop_all_in_parallel_with_hurry(tmp_path):
     a, ma = _child(tmp_path, "ignore", "a")
     b, mb = _child(tmp_path, "normal", "b")

@@ -8,8 +8,10 @@ import pytest
 
 from swarmot.ports import free_port as free_udp_port
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
-from swarmot.swarm.transport import SwarmEndpoint, SwarmTransport, TransportConfig
-from swarm_strategies import KEY, MISSION
+from swarmot.swarm.transport import SwarmTransport, TransportConfig
+
+from .swarm_endpoint import SwarmEndpoint
+from .swarm_strategies import KEY, MISSION
 
 FAST = NodeConfig(heartbeat_interval=0.1, orphan_push_interval=0.2, silence_timeout=None)
 
@@ -106,6 +108,7 @@ def test_transport_config_knows_multicast_from_broadcast():
     assert not TransportConfig().multicast
 
 
+@pytest.mark.realtime
 @pytest.mark.timeout(40)
 def test_sigkilled_companion_restarts_from_its_log_and_is_not_taken_for_a_replay(tmp_path):
     """A real process on loopback: kill -9 it mid-mission, restart it, peers accept it at once."""
