@@ -18,7 +18,9 @@ from swarmot.processes import Child, ProcessError, stop_all, tail_text
 FAMILY = textwrap.dedent("""
     import signal, subprocess, sys, time
     mode, marker = sys.argv[1], sys.argv[2]
-    subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)", marker])
+    # the grandchild's own stderr is not the point here: under load SIGINT can catch it still
+    # starting up, and its long KeyboardInterrupt traceback would push ours out of the tail
+    subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)", marker], stderr=subprocess.DEVNULL)
     if mode == "ignore":
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
