@@ -9,10 +9,11 @@ as a documented shell, with what it may import and why; anything else in a core 
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import pytest
+
+from .import_graph import imports
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -52,18 +53,6 @@ EXTRA_IMPORTS: dict[str, tuple[set[str], str]] = {
 PENDING_SHELLS: set[str] = set()  # shells named above before they exist (none now)
 
 
-def imports(path: Path) -> set[str]:
-    """Absolute dotted names of everything `path` imports (relative imports resolved)."""
-    package = list(path.relative_to(REPO).with_suffix("").parts[:-1])
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom):  # `from a.b import c` counts as a.b.c (c may be a module)
-            base = package[: len(package) - node.level + 1] if node.level else []
-            module = ".".join(base + ([node.module] if node.module else []))
-            names |= {f"{module}.{alias.name}" for alias in node.names}
-    return names
 
 
 def core_files(folder: str) -> list[Path]:

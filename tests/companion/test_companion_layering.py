@@ -3,13 +3,14 @@ simulator, directly or through what they import; only the shells do I/O."""
 
 from __future__ import annotations
 
-import ast
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import swarmot.companion
+
+from ..import_graph import imported_modules, imported_roots
 
 PACKAGE = Path(swarmot.companion.__file__).parent
 PURE = ("core", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots", "log_schema")
@@ -18,24 +19,8 @@ IO_MODULES = {"socket", "asyncio", "selectors", "time", "signal", "subprocess", 
 NEVER_LOADED = ("socket", "asyncio", "selectors", "mavsdk", "pymavlink", "sitl")
 
 
-def imported_roots(path: Path) -> set[str]:
-    roots = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            roots |= {alias.name.split(".")[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            roots.add(node.module.split(".")[0])
-    return roots
 
 
-def imported_modules(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module)
-    return names
 
 
 def test_every_module_is_either_pure_or_a_shell():

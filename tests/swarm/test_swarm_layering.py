@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import swarmot.swarm
+
+from ..import_graph import imported_roots
 
 PACKAGE = Path(swarmot.swarm.__file__).parent
 IO_MODULES = {"socket", "asyncio", "selectors", "time"}
 
 
-def imported_roots(path: Path) -> set[str]:
-    roots = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            roots |= {alias.name.split(".")[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            roots.add(node.module.split(".")[0])
-    return roots
 
 
 def test_only_transport_does_io():
