@@ -5,7 +5,7 @@ connected by a veth pair to a bridge in a private "hub" namespace; swarm traffic
 10.231.S.0/24, which exists only inside those namespaces. Scenarios: loss (30 %% nft packet loss
 plus delay, duplication, reordering), battery (failure mid-mission, swap, rejoin), crash
 (companion SIGKILLed and restarted in flight), link (autopilot link cut 5 s), attack (forged,
-replayed and garbage packets from an attacker namespace). Every scenario is checked from the
+replayed, earlier-flight, insider and garbage packets from an attacker namespace). Every scenario is checked from the
 companions' logs and the simulator's ground truth. Needs root, iproute2 and nftables
 (scripts/install-drill-deps.sh).
 """
