@@ -267,15 +267,25 @@ class SwarmNode:
         return events
 
     def _verify(self, data: bytes, now_ms: int) -> Packet | Reason:
+        """The packet if it is genuine, fresh and admissible, else why not. Its sequence is
+        recorded as used only then: a key holder's packet that is refused (a non-member, a
+        drone or waypoint the mission has not) must not use up a real sender's sequence
+        numbers, which are predictable, `(t_ms << 20) | 0`, and would then be refused as replays."""
         try:
-            packet = decode(data, self._key, mission=self.mission, replay=self._guard,
-                            now_ms=now_ms if self.config.max_clock_skew_s is not None else None)
+            packet = decode(data, self._key, mission=self.mission)
         except PacketError as exc:
             return exc.reason
         if self._members is not None and packet.sender not in self._members:
             return Reason.SENDER
         problem = self._admissible(packet.report, packet.sender)
-        return packet if problem is None else problem
+        if problem is not None:
+            return problem
+        verdict = self._guard.check(packet.sender, packet.seq,
+                                    now_ms if self.config.max_clock_skew_s is not None else None)
+        if verdict is not None:
+            return Reason(verdict)
+        self._guard.accept(packet.sender, packet.seq)
+        return packet
 
     def _admissible(self, report: Report, sender: int) -> Reason | None:
         """Why the mission cannot contain `report` (a drone or waypoint it does not have)."""

@@ -136,6 +136,21 @@ def test_ids_outside_the_mission_are_refused(report, sender, reason):
     assert receiver.state.fact_count() == 0 and receiver.rejections[reason.value] == 1
 
 
+def test_refused_packets_use_up_no_sequence_number_of_the_real_sender():
+    """A real sender's sequence numbers are predictable ((t_ms << 20) | 0): a key holder who
+    sends refused packets (a waypoint the mission has not) under them must not make the real
+    packets made at those milliseconds look like replays (they did: the guard recorded the
+    sequence before the node refused the packet)."""
+    receiver = node(2)
+    junk = [forged(Heading(1, 99, 1), sender=1, ms=NOW_MS + k) for k in range(50)]
+    assert {e.reason for e in receiver.receive_datagrams(junk, 0.0)} == {Reason.WAYPOINT}
+    real = [forged(Join(1, 1), sender=1, ms=NOW_MS + 10), forged(Heading(1, 3, 2), sender=1, ms=NOW_MS + 20)]
+    assert [e for e in receiver.receive_datagrams(real, 0.03) if hasattr(e, "reason")] == []
+    assert receiver.state.version_of(1) == 2
+    # an accepted packet is still one: its replay is refused
+    assert [e.reason for e in receiver.receive_datagram(real[1], 0.04)] == [Reason.REPLAY]
+
+
 def test_applying_junk_facts_costs_linear_time():
     """Every legal (drone, waypoint) arrival, many times over: the digest is kept incrementally."""
     receiver = node(2)
