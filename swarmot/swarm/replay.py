@@ -85,7 +85,10 @@ class _Window:
 
 @dataclass
 class ReplayGuard:
-    """Per-sender replay detection by send time. `check` is pure; `accept` records."""
+    """Per-sender replay detection by send time. `check` records only the receiver's clock (the
+    window ends at the earlier of it and the highest sequence); `accept` records the sequence.
+    With `skew_ms`, give `check` the clock every time: a window pruned without it (by the
+    highest sequence alone) and judged later with it (earlier) would let a pruned one through."""
 
     window_ms: int = WINDOW_MS
     skew_ms: int | None = None  # None: do not judge packets by the receiver's clock
