@@ -28,6 +28,8 @@ CORES: dict[str, set[str]] = {
     "swarmot/mission": GROUND | {"swarmot.swarm"},  # the protocol's defaults live once, in swarm/node.py
     "swarmot/audit": GROUND,
     "swarmot/companion": GROUND | {"swarmot.allocation", "swarmot.swarm", "swarmot.mission"},
+    "swarmot/virtual": GROUND | {"swarmot.allocation", "swarmot.swarm", "swarmot.mission", "swarmot.audit",
+                                 "swarmot.companion", "sitl"},  # the in-memory fleet: cores on the simulator
     "sitl": set(),  # the simulator stands alone: the runner depends on it, never the reverse
     "sitl/px4": set(),
     "sitl/ardupilot": set(),
@@ -49,6 +51,8 @@ SHELLS: dict[str, tuple[set[str], str]] = {
 # file -> packages it may import beyond its folder's floors, and why.
 EXTRA_IMPORTS: dict[str, tuple[set[str], str]] = {
     "swarmot/companion/virtual_vehicle.py": ({"sitl"}, "the twin flies the simulator's PX4 in-process"),
+    "swarmot/companion/sim_commands.py": ({"sitl"}, "the twins' mapping onto the simulator's PX4 body"),
+    "swarmot/virtual/fleet.py": ({"swarmot.runner"}, "runner/settings.py only (pure): it flies what `swarmot run` flies"),
 }
 PENDING_SHELLS: set[str] = set()  # shells named above before they exist (none now)
 

@@ -4,8 +4,8 @@ process, behind the `vehicle.Vehicle` protocol, so `process.Companion` flies it 
 No MAVLink and no MAVSDK: commands go straight to the simulator's own command rules (what
 `swarmot-sitl` answers over MAVLink), telemetry is read off the simulated body, and the body
 is stepped by a task on the event loop's clock, so a loop with a fast clock flies faster.
-`execute_on` and `telemetry_of` are the mapping alone (pure), which the in-memory fleet
-(`swarmot.virtual`) shares.
+The mapping itself (`sim_commands.py`, pure) is shared with the in-memory fleet
+(`swarmot.virtual`).
 """
 
 from __future__ import annotations
@@ -18,40 +18,11 @@ from typing import Any
 from sitl.px4.vehicle import Px4Vehicle
 from sitl.scenario import Scenario
 from swarmot.companion import autopilots as ap
-from swarmot.companion.events import (
-    Arm, CommandDone, Goto, Land, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry, VehicleCommand,
-)
+from swarmot.companion.events import CommandDone, Telemetry, VehicleCommand
+from swarmot.companion.sim_commands import execute_on, telemetry_of
 
 STEP_S = 0.05  # physics step, as the in-memory fleet steps
 COMMAND_DELAY_S = 0.05  # an autopilot's COMMAND_ACK round trip
-
-
-def execute_on(vehicle: Px4Vehicle, command: VehicleCommand) -> CommandDone:
-    """What the simulated PX4 answers, through the simulator's own command rules."""
-    if isinstance(command, Arm):
-        result = vehicle.arm()
-    elif isinstance(command, Takeoff):
-        vehicle.params.set("MIS_TAKEOFF_ALT", command.altitude_m)
-        result = vehicle.takeoff(None)
-    elif isinstance(command, Goto):
-        result = vehicle.goto(command.lat, command.lon, command.alt_amsl)
-    elif isinstance(command, ReturnToLaunch):
-        result = vehicle.return_to_launch()
-    elif isinstance(command, Land):
-        result = vehicle.land()
-    elif isinstance(command, SetReturnAltitude):
-        ok = vehicle.params.set("RTL_RETURN_ALT", command.altitude_m)
-        return CommandDone(command, bool(ok), "" if ok else "parameter refused")
-    else:  # pragma: no cover - the core only issues the commands above
-        return CommandDone(command, False, f"unsupported {command!r}")
-    return CommandDone(command, int(result) == 0, "" if int(result) == 0 else f"result {int(result)}")
-
-
-def telemetry_of(vehicle: Px4Vehicle) -> Telemetry:
-    """The simulated body as the link would merge it (always healthy: no GPS or EKF to wait for)."""
-    p = vehicle.position
-    return Telemetry(p.lat, p.lon, p.alt, vehicle.relative_alt, vehicle.in_air, vehicle.armed,
-                     vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed)
 
 
 class VirtualVehicle:

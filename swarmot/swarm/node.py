@@ -33,7 +33,8 @@ Time-stamped sequences
     made further than that in the past or future are refused (a capture from an earlier
     flight, an insider's sequence of 2**64 - 1), and each accepted packet tells how late it
     is: `receive_lag_s` is the newest batch's lateness beyond the fastest delivery seen from
-    each sender, so clock offsets between drones cancel out.
+    each sender in the last minute or two, so clock offsets between drones cancel out (and one
+    packet stamped in the future cannot make a sender look late for good).
 
 Staleness
     `stale(now)` says why this node's view is known to be behind, or None: facts a live peer
@@ -80,6 +81,32 @@ __all__ = ["CannotReport", "Event", "NodeConfig", "PacketRejected", "PeerSilent"
 DEFAULT_HEARTBEAT_S = 1.0  # a mission's [swarm] heartbeat_s unless it says otherwise
 DEFAULT_SILENCE_TIMEOUT_S = 5.0  # ... and its silence_timeout_s
 FIELD_CLOCK_SKEW_S = 120.0  # how far apart companions' clocks may be (GPS time or NTP)
+
+
+# How long the fastest delivery from a sender is remembered (60-120 s, two buckets). Bounded so
+# that one packet stamped in the future (a key holder's, from just inside the clock skew) cannot
+# make every later packet from that sender look late, and the view stale, for the rest of the
+# flight; long enough that a companion starved for tens of seconds still sees its lag.
+OFFSET_MEMORY_MS = 60_000
+
+
+class _RecentMinimum:
+    """The minimum of the values added in the last `memory_ms` to `2 * memory_ms` (two buckets)."""
+
+    def __init__(self, memory_ms: int) -> None:
+        self._memory_ms = memory_ms
+        self._bucket_start: int | None = None
+        self._current: int | None = None
+        self._previous: int | None = None
+
+    def add(self, value: int, now_ms: int) -> int:
+        if self._bucket_start is None or now_ms - self._bucket_start >= self._memory_ms:
+            self._previous = self._current if self._bucket_start is not None and \
+                now_ms - self._bucket_start < 2 * self._memory_ms else None
+            self._bucket_start, self._current = now_ms, value
+        else:
+            self._current = min(self._current, value)
+        return self._current if self._previous is None else min(self._current, self._previous)
 
 
 @dataclass(frozen=True)
@@ -163,7 +190,7 @@ class SwarmNode:
         self._orphans_heard = False
         self._last_orphan_push = -float("inf")
         self._digest_history: deque[tuple[float, int]] = deque()
-        self._min_offset_ms: dict[int, int] = {}
+        self._fastest: dict[int, _RecentMinimum] = {}  # per sender: its fastest recent delivery
         self.rejections: Counter[str] = Counter()
         self._lag_s = 0.0
         # a per-drone delay in [0, heartbeat) so that holders do not all answer at once
@@ -303,9 +330,10 @@ class SwarmNode:
         self._last_heard[sender] = now
         self._last_peer_heard = now
         offset = now_ms - sequence_time_ms(packet.seq)
-        best = self._min_offset_ms.get(sender)
-        if best is None or offset < best:
-            self._min_offset_ms[sender] = best = offset
+        fastest = self._fastest.get(sender)
+        if fastest is None:
+            fastest = self._fastest[sender] = _RecentMinimum(OFFSET_MEMORY_MS)
+        best = fastest.add(offset, now_ms)
         return max((offset - best) / 1000.0, 0.0)
 
     def _receive_fact(self, report: Report, sender: int, now: float) -> list[Event]:

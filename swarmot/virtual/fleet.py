@@ -37,7 +37,7 @@ from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.events import Broadcast, Command, Exit, Record, VehicleCommand
 from swarmot.companion.log_schema import arrivals_from_logs
-from swarmot.companion.virtual_vehicle import execute_on, telemetry_of
+from swarmot.companion.sim_commands import execute_on, telemetry_of
 from swarmot.mission import Mission
 from swarmot.runner.settings import FlightSettings, flight_settings
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode, plan_delivery

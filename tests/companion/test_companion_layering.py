@@ -14,7 +14,8 @@ from ..import_graph import imported_modules, imported_roots
 
 PACKAGE = Path(swarmot.companion.__file__).parent
 PURE = ("core", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots", "log_schema")
-SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog")
+SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog",
+          "sim_commands")  # the last: the twins' pure mapping onto the simulator (loads sitl)
 IO_MODULES = {"socket", "asyncio", "selectors", "time", "signal", "subprocess", "threading", "mavsdk", "pymavlink"}
 NEVER_LOADED = ("socket", "asyncio", "selectors", "mavsdk", "pymavlink", "sitl")
 

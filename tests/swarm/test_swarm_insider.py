@@ -106,6 +106,23 @@ def test_a_jump_just_inside_the_clock_skew_cannot_mute_a_drone_live_or_after_a_r
     assert [type(e).__name__ for e in events] != ["PacketRejected"], events
 
 
+def test_one_packet_stamped_in_the_future_makes_the_view_stale_for_two_minutes_at_most():
+    """Accepted from just inside the skew, it sets that sender's fastest delivery 59 s ahead:
+    every real packet then looks 59 s late. The memory of the fastest delivery is bounded."""
+    receiver = node(2)
+    receiver.receive_datagram(forged(Join(1, 7), ms=NOW_MS + 59_000), 0.0)
+    lags = []
+    for k in range(1, 181):  # the real drone 1 and 3, one heartbeat a second, delivered at once
+        for sender in (3, 1):  # drone 1's last: the lag is the newest batch's
+            receiver.receive_datagram(forged(Heartbeat(0, 0, 0), sender=sender, ms=NOW_MS + 1000 * k), float(k))
+        lags.append(receiver.receive_lag_s)
+    assert max(lags[:50]) > 50  # poisoned at first: it does look late
+    assert max(lags[121:]) == 0.0  # ... but not after two minutes
+    late = forged(Heartbeat(0, 0, 0), sender=1, ms=NOW_MS + 181_000)
+    receiver.receive_datagram(late, 186.0)  # a companion starved for 5 s still sees it
+    assert 4.9 < receiver.receive_lag_s < 5.1
+
+
 def test_a_future_floor_from_the_journal_cannot_mute_a_drone_after_a_restart():
     far = (NOW_MS + 3_600_000) << COUNTER_BITS  # journaled from a forged packet before the fix
     restarted = SwarmNode(2, mission=MISSION, key=KEY, sequence=SequenceSource(NOW_MS),

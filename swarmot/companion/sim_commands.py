@@ -1,0 +1,40 @@
+"""How the companion's commands and telemetry map onto the simulator's PX4 body (pure: no
+MAVLink, no event loop). The vehicle twin (`virtual_vehicle.py`) and the in-memory fleet
+(`swarmot.virtual`) both fly through it, so they answer exactly what `swarmot-sitl` answers
+over MAVLink.
+"""
+
+from __future__ import annotations
+
+from sitl.px4.vehicle import Px4Vehicle
+from swarmot.companion.events import (
+    Arm, CommandDone, Goto, Land, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry, VehicleCommand,
+)
+
+
+def execute_on(vehicle: Px4Vehicle, command: VehicleCommand) -> CommandDone:
+    """What the simulated PX4 answers, through the simulator's own command rules."""
+    if isinstance(command, Arm):
+        result = vehicle.arm()
+    elif isinstance(command, Takeoff):
+        vehicle.params.set("MIS_TAKEOFF_ALT", command.altitude_m)
+        result = vehicle.takeoff(None)
+    elif isinstance(command, Goto):
+        result = vehicle.goto(command.lat, command.lon, command.alt_amsl)
+    elif isinstance(command, ReturnToLaunch):
+        result = vehicle.return_to_launch()
+    elif isinstance(command, Land):
+        result = vehicle.land()
+    elif isinstance(command, SetReturnAltitude):
+        ok = vehicle.params.set("RTL_RETURN_ALT", command.altitude_m)
+        return CommandDone(command, bool(ok), "" if ok else "parameter refused")
+    else:  # pragma: no cover - the core only issues the commands above
+        return CommandDone(command, False, f"unsupported {command!r}")
+    return CommandDone(command, int(result) == 0, "" if int(result) == 0 else f"result {int(result)}")
+
+
+def telemetry_of(vehicle: Px4Vehicle) -> Telemetry:
+    """The simulated body as the link would merge it (always healthy: no GPS or EKF to wait for)."""
+    p = vehicle.position
+    return Telemetry(p.lat, p.lon, p.alt, vehicle.relative_alt, vehicle.in_air, vehicle.armed,
+                     vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed)
