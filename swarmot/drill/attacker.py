@@ -30,6 +30,7 @@ from pathlib import Path
 from swarmot.drill.attack import INSIDER_KINDS, RateLimiter, forged_packet, garbage_packet, insider_packet, sender_of
 from swarmot.swarm.packet import PACKET_SIZE
 from swarmot.drill.nft import attack_port
+from swarmot.hexkey import key_from_hex
 
 HARD_MAX_RATE = 2000.0
 TICK_S = 0.005
@@ -88,7 +89,7 @@ def read_key(path: Path | None) -> bytes | None:
     if path is None:
         return None
     try:
-        return bytes.fromhex(path.read_text().strip())
+        return key_from_hex(path.read_text())
     except ValueError:
         raise ValueError(f"{path}: not a hex key") from None
 
