@@ -84,6 +84,13 @@ PX4_UNUSED_STREAMS: tuple[int, ...] = (
 )
 
 
+# PX4 SITL's battery simulator drains linearly to SIM_BAT_MIN_PCT (default 50 %) and stays there
+# (PX4 src/modules/simulation/battery_simulator, battery_simulator_params.yaml); a real vehicle
+# has no such parameter. Projecting the take-off drain past that floor drops every drone out
+# at its first decision although the reading can never go lower.
+BATTERY_FLOOR_PARAMS = {PX4: "SIM_BAT_MIN_PCT"}
+
+
 def unused_streams(autopilot: str) -> tuple[int, ...]:
     """Messages to switch off on this link (only PX4 streams much unasked)."""
     return PX4_UNUSED_STREAMS if autopilot == PX4 else ()

@@ -727,7 +727,10 @@ class CompanionCore:
         home = math.hypot(there[0] - home_e, there[1] - home_n)  # RTL goes to the vehicle's home
         seconds = (hop + home) / self.settings.cruise_speed_m_s + self.settings.dwell_s \
             + self.settings.altitude_m / 1.0  # descent at about 1 m/s
-        return t.battery_percent - rate * seconds < floor
+        predicted = t.battery_percent - rate * seconds
+        if t.battery_floor_percent is not None:  # a simulated battery cannot go lower (PX4 SITL)
+            predicted = max(predicted, t.battery_floor_percent)
+        return predicted < floor
 
     def _may_fly(self, t: Telemetry) -> bool:
         return t.battery_percent is None or t.battery_percent > self._fly_threshold()

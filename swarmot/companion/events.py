@@ -35,6 +35,8 @@ class Telemetry:
     position_ok: bool = True
     home_ok: bool = True
     armable: bool = True
+    # A simulated battery that never falls below this (PX4 SITL's SIM_BAT_MIN_PCT); None: real.
+    battery_floor_percent: float | None = None
 
 
 @dataclass(frozen=True)

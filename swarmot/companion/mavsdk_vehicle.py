@@ -68,6 +68,7 @@ class MavsdkVehicle:
         self.command_timeout_s = command_timeout_s
         self.tlog_path = tlog_path
         self.autopilot = ap.GENERIC
+        self.battery_floor: float | None = None
         self.system_id = 1
         self._mavsdk = None
         self._system = None
@@ -118,7 +119,9 @@ class MavsdkVehicle:
         for pump in (self._pump_position, self._pump_in_air, self._pump_armed, self._pump_battery,
                      self._pump_health, self._pump_home, self._pump_velocity):
             self._tasks.append(loop.create_task(self._forever(pump)))
+        self.battery_floor = await self._battery_floor()
         self.setup = {"autopilot": self.autopilot, "system_id": self.system_id,
+                      "battery_floor_percent": self.battery_floor,
                       "rates": await self._request_rates(), "stopped_streams": await self._stop_unused_streams()}
         self._tasks.append(loop.create_task(self._check_streams()))
         return self.setup
@@ -131,6 +134,17 @@ class MavsdkVehicle:
             if name != ap.GENERIC or asyncio.get_running_loop().time() >= deadline:
                 return name
             await asyncio.sleep(0.1)
+
+    async def _battery_floor(self) -> float | None:
+        """A simulated battery's floor, if the autopilot has one (`ap.BATTERY_FLOOR_PARAMS`)."""
+        name = ap.BATTERY_FLOOR_PARAMS.get(self.autopilot)
+        if name is None:
+            return None
+        try:
+            value = await asyncio.wait_for(self._param.get_param_float(name), timeout=5.0)
+        except Exception:  # noqa: BLE001 - no such parameter: a real battery
+            return None
+        return float(value) if math.isfinite(value) and 0.0 <= value <= 100.0 else None
 
     async def _request_rates(self) -> dict[str, str]:
         """SET_MESSAGE_INTERVAL for what the core reads; each answer is kept for the log."""
@@ -188,7 +202,8 @@ class MavsdkVehicle:
             return None
         healthy = s.position_ok and s.home_ok and s.armable
         return Telemetry(s.lat, s.lon, s.alt_amsl, s.relative_alt, s.in_air, s.armed, s.battery,
-                         healthy, s.home, s.ground_speed, s.position_ok, s.home_ok, s.armable), s.updated
+                         healthy, s.home, s.ground_speed, s.position_ok, s.home_ok, s.armable,
+                         self.battery_floor), s.updated
 
     async def execute(self, command: VehicleCommand) -> CommandDone:
         try:

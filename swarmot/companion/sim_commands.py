@@ -36,5 +36,7 @@ def execute_on(vehicle: Px4Vehicle, command: VehicleCommand) -> CommandDone:
 def telemetry_of(vehicle: Px4Vehicle) -> Telemetry:
     """The simulated body as the link would merge it (always healthy: no GPS or EKF to wait for)."""
     p = vehicle.position
+    floor = vehicle.params.get("SIM_BAT_MIN_PCT")  # only with PX4's SITL battery (px4-sih)
     return Telemetry(p.lat, p.lon, p.alt, vehicle.relative_alt, vehicle.in_air, vehicle.armed,
-                     vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed)
+                     vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed,
+                     battery_floor_percent=None if floor is None else floor.value)

@@ -71,6 +71,7 @@ class FleetOptions:
     partitions: tuple[Window, ...] = ()
     max_time_s: float = 3600.0
     speed_up: float | None = None
+    battery_model: str = "physics"  # or "px4-sih": PX4 SITL's battery simulator
     report_repeats: int = 3
     seed: int = 0
 
@@ -125,14 +126,14 @@ class FleetResult:
         }
 
 
-def simulated_vehicle(mission: Mission, drone_id: int, fs: FlightSettings) -> Vehicle:
+def simulated_vehicle(mission: Mission, drone_id: int, fs: FlightSettings, battery_model: str = "physics") -> Vehicle:
     """`drone_id`'s simulated PX4 at the mission home, flying `fs`'s speeds (as `swarmot run`'s
     simulator does)."""
     return Vehicle(drone_id, mission.frame, VehicleConfig(
         cruise_speed=fs.cruise_m_s, climb_rate=fs.climb_m_s, descent_rate=fs.descent_m_s,
         land_speed=fs.land_m_s, accel=fs.accel_m_s2, rtl_return_alt=mission.altitude_m,
         disarm_after_land_s=1.0 if fs.factor > 1 else 2.0,
-        battery_start_pct=mission.drone(drone_id).start_percent))
+        battery_start_pct=mission.drone(drone_id).start_percent, battery_model=battery_model))
 
 
 def scenario_of(mission: Mission) -> Scenario:
@@ -173,7 +174,7 @@ class VirtualFleet:
             node = SwarmNode(drone_id, mission=mission.id, key=KEY, config=node_config,
                              sequence=SequenceSource(boot_ms=0))  # virtual clock: sequences carry virtual ms
             core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s)
-            self.drones[drone_id] = _Drone(core, simulated_vehicle(mission, drone_id, fs))
+            self.drones[drone_id] = _Drone(core, simulated_vehicle(mission, drone_id, fs, self.options.battery_model))
         self._queue: list[tuple[float, int, int, bytes]] = []  # (due, order, receiver, data)
         self._order = itertools.count()
 

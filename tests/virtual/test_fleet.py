@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from swarmot.mission.synthetic import survey_mission
-from swarmot.swarm import FaultConfig
+from swarmot.swarm import DropCause, FaultConfig
 from swarmot.virtual import FleetOptions, VirtualFleet, Window, fly
 
 
@@ -71,3 +71,20 @@ def test_late_news_makes_the_swarm_slower_not_wrong(name, options):
         assert result.latency["p99_s"] > 1.0  # the injected latency is really there
         kinds = {r["kind"] for t in result.tracks.values() for r in t.records}
         assert "view_stale" in kinds and "view_fresh" in kinds  # and the drones knew it
+
+
+@pytest.mark.parametrize("battery_model", ["physics", "px4-sih"])
+def test_the_default_mission_flies_on_px4s_sitl_battery_at_its_own_speed(battery_model):
+    """PX4 SITL's battery drains linearly to SIM_BAT_MIN_PCT (50 %) in the first minute and
+    stays there. Real PX4 SIH showed it: every companion projected that drain past the floor,
+    dropped out at its first decision and, after the swap, again (exit 9). The companion reads
+    the floor (the parameter exists only in SITL) and never projects below it."""
+    from swarmot.mission import load_mission
+    from swarmot.runner.bundled import resolve_mission
+
+    mission = load_mission(resolve_mission("default"))
+    result = VirtualFleet(mission, options=FleetOptions(seed=2, battery_model=battery_model)).run()
+    assert_visited_once(result)
+    low_battery = [r for t in result.tracks.values() for r in t.records
+                   if r["kind"] == "report_sent" and r.get("report") == "Dropout" and r.get("cause") == DropCause.LOW_BATTERY]
+    assert low_battery == []
