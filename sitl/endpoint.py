@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import struct
+import sys
 import time
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -175,6 +176,8 @@ class VehicleEndpoint:
         while v.statustexts:
             severity, text = v.statustexts.popleft()
             packets.append(self._pack(telemetry.statustext(self.context, severity, text)))
+        while v.console_lines:
+            print(f"swarmot-sitl: vehicle {v.system_id}: {v.console_lines.popleft()}", file=sys.stderr, flush=True)
         if packets:
             for link in self.links:
                 self.sent_count += link.broadcast_batch(packets)

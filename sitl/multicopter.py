@@ -92,6 +92,7 @@ class Multicopter:
         self._yaw_target: float | None = None
         self._falling = False
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=64)
+        self.console_lines: deque[str] = deque(maxlen=64)  # what the autopilot's console prints
         self.pending_broadcasts: set[int] = set()  # message ids the adapter sends to every link now
 
     # ----- derived state -------------------------------------------------------------------
@@ -124,6 +125,11 @@ class Multicopter:
     def say(self, severity: int, text: str) -> None:
         """Queue a STATUSTEXT (the adapter sends it to every link)."""
         self.statustexts.append((int(severity), text))
+
+    def console(self, level: str, module: str, text: str) -> None:
+        """Queue a console line, PX4's `PX4_ERR` style ("ERROR [mavlink] ..."): printed by the
+        simulator process on stderr, never sent over MAVLink."""
+        self.console_lines.append(f"{level} [{module}] {text}")
 
     # ----- faults and maintenance (control API) --------------------------------------------
 

@@ -45,9 +45,10 @@ def handle_command(vehicle: Px4Vehicle, schedule: streams.StreamSchedule, cmd: C
 def _dispatch(v: Px4Vehicle, schedule: streams.StreamSchedule, c: CommandRequest, now: float) -> CommandOutcome:
     cmd = c.command
     if c.is_int and c.frame != MAV_FRAME_GLOBAL_INT and v.config.px4_command_int_frames == "global-int":
-        # PR #26408: a blanket check in handle_message_command_int, before any command runs.
-        # The text is what the PX4 build of issue #12 reported (the PR's source is not in our index).
-        v.say(Severity.CRITICAL, f"frame invalid for command {cmd}")
+        # PR #26408: a blanket check in handle_message_command_int, before any command runs
+        # (mavlink_receiver.cpp: `PX4_ERR("frame invalid for command %" PRIu16, ...)`, checked
+        # in a PX4 build of 2026-03: a console line, no STATUSTEXT, so the GCS hears nothing).
+        v.console("ERROR", "mavlink", f"frame invalid for command {cmd}")
         return CommandOutcome(Result.COMMAND_UNSUPPORTED_MAV_FRAME)
     if cmd == MAV_CMD_COMPONENT_ARM_DISARM:
         if c.p1 == 1.0:

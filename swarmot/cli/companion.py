@@ -47,10 +47,10 @@ FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id (its MAVLink system id)")
+    p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id in the mission (its autopilot's MAVLink system id may differ)")
     p.add_argument("--connect", required=True,
-                   help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14541 (PX4 SITL "
-                        "vehicle 1), tcpout://127.0.0.1:5760 (ArduPilot SITL), serial:///dev/ttyAMA0:921600")
+                   help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14540 (PX4 SITL "
+                        "instance 0, system id 1), tcpout://127.0.0.1:5760 (ArduPilot SITL), serial:///dev/ttyAMA0:921600")
     p.add_argument("--mission", type=Path, required=True, help="mission file (.toml, .plan, .waypoints)")
     p.add_argument("--flight", metavar="HEX", help=FLIGHT_HELP + " (required)")
     p.add_argument("--swarm", metavar="ADDR:PORT",

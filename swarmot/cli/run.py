@@ -8,7 +8,7 @@ simulator's control port and from listening (never sending) on the swarm channel
 
 With --vehicles the mission is flown by vehicles you already run (PX4 multi-vehicle SITL,
 ArduPilot SITL, real drones), one MAVSDK URL per drone in drone-id order, e.g. PX4 SITL:
-  swarmot run --vehicles udpin://0.0.0.0:14541,udpin://0.0.0.0:14542,udpin://0.0.0.0:14543
+  swarmot run --vehicles udpin://0.0.0.0:14540,udpin://0.0.0.0:14541,udpin://0.0.0.0:14542
 ArduPilot SITL (sim_vehicle.py -n 3 --auto-sysid):
   swarmot run --vehicles tcpout://127.0.0.1:5760,tcpout://127.0.0.1:5770,tcpout://127.0.0.1:5780
 Their homes must be the mission's home (within 1 km). Table I and the maps then come from

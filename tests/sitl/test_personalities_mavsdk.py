@@ -223,7 +223,7 @@ def test_px4_refuses_mavsdk_goto_location_like_px4_main_unless_frames_are_ignore
     out = json.loads(done.stdout.strip().splitlines()[-1])
     if frames == "global-int":
         assert out["error"] is not None and out["error"].startswith("UNKNOWN")  # MAVSDK 4.1 does not know MAV_RESULT 9
-        assert "MAVLink: critical: frame invalid for command 192" in out["logs"]  # MAVSDK prints the STATUSTEXT
+        assert "frame invalid" not in out["logs"]  # PX4 says it on its console only: no STATUSTEXT
         assert "Received unknown ack." in out["logs"]
         assert out["moved_m"] < 0.5
     else:

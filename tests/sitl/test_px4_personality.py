@@ -9,7 +9,7 @@ import pytest
 from sitl.commands import CommandRequest
 from sitl.config import VehicleConfig
 from sitl.geo import GeoPoint, LocalFrame
-from sitl.multicopter import Result, Severity
+from sitl.multicopter import Result
 from sitl.px4 import commands as px4_commands
 from sitl.px4.personality import PX4
 from sitl.px4.vehicle import Px4Vehicle
@@ -36,7 +36,8 @@ def reposition(v: Px4Vehicle, frame: int, alt: float, is_int: bool = True) -> Re
 def test_command_int_outside_global_int_is_refused_with_unsupported_mav_frame(frame):
     v = airborne()
     assert reposition(v, frame, 420.0) is Result.COMMAND_UNSUPPORTED_MAV_FRAME
-    assert list(v.statustexts) == [(Severity.CRITICAL, "frame invalid for command 192")]
+    assert list(v.statustexts) == []  # PX4_ERR: a console line, no STATUSTEXT (mavlink_receiver.cpp)
+    assert list(v.console_lines) == ["ERROR [mavlink] frame invalid for command 192"]
     assert v.target[1] == pytest.approx(0.0)  # nothing happened
 
 
