@@ -20,7 +20,10 @@ cpp/src/mavsdk/plugins/action/action_impl.cpp and telemetry/telemetry_impl.cpp):
   and ArduCopter refuses to arm in BRAKE ("Arm: BRAKE mode not armable"): a drone back from
   RTL could never arm again. We put ArduCopter in GUIDED (DO_SET_MODE, custom mode 4) first.
 - `set_return_to_launch_altitude` writes PX4's RTL_RETURN_ALT and, on ArduPilot, RTL_ALT_M
-  (metres, ArduCopter 4.7); older ArduCopter has RTL_ALT in centimetres instead.
+  (metres, ArduCopter 4.7); older ArduCopter has RTL_ALT in centimetres instead. MAVSDK 4.1
+  retries RTL_ALT_M for ~3 s and then writes RTL_ALT itself (a real ArduCopter 4.7.0-dev built
+  before the SI rename: RTL_ALT read back 2000 for 20 m), so `legacy_return_altitude` is the
+  fallback for a MAVSDK that does not; a "4.7" version string does not promise the new names.
 - `set_rate_*` are SET_MESSAGE_INTERVAL: position -> GLOBAL_POSITION_INT (velocity comes in the
   same message), battery -> BATTERY_STATUS, in-air -> EXTENDED_SYS_STATE, health -> SYS_STATUS
   (and, for ArduPilot, EKF_STATUS_REPORT). ArduCopter streams nothing on a link until asked
