@@ -100,9 +100,9 @@ class _RecentMinimum:
         self._previous: int | None = None
 
     def add(self, value: int, now_ms: int) -> int:
-        if self._bucket_start is None or now_ms - self._bucket_start >= self._memory_ms:
-            self._previous = self._current if self._bucket_start is not None and \
-                now_ms - self._bucket_start < 2 * self._memory_ms else None
+        age = None if self._bucket_start is None else now_ms - self._bucket_start
+        if age is None or age >= self._memory_ms:  # a new bucket; the last one counts if recent
+            self._previous = self._current if age is not None and age < 2 * self._memory_ms else None
             self._bucket_start, self._current = now_ms, value
         else:
             self._current = min(self._current, value)
