@@ -12,8 +12,13 @@ link per exchange can price the chain in fewer rounds. The ADMM's multipliers ge
 diffusion, far more slowly than a link per round; a check's few passes cannot cover it.
 
 So this relaxation runs alongside the ADMM, one pass per round, and keeps its prices from
-round to round. It works on an incumbent: the better (by value) of its own assignment and the
-ADMM's latest rounding. In a pass one of three things happens:
+round to round. It works on an incumbent, crossed each round with two candidates before the
+pass (Klein's cycles again, on the symmetric difference): the ADMM's latest rounding (taken
+whole if it is better still) and, once that rounding is a whole assignment on the table,
+every drone's best waypoint at the ADMM's prices. Each candidate is a pointer per drone (its
+candidate waypoint), so the improving cycles and paths between it and the incumbent are
+found like the price pointers' below and applied: the candidate's better parts are kept,
+its worse ones left. In a pass one of three things happens:
 
 - no price falls: every holder is happy at prices >= 0, so the incumbent is proven optimal on
   the table (`PriceCertifier.bound_at` adds the dropped edges: on a narrow table one of them
@@ -25,6 +30,12 @@ ADMM's latest rounding. In a pass one of three things happens:
   free waypoint trades a taken waypoint for it). The pointers form a functional graph, so the
   cycles and the paths into different free waypoints are disjoint: all of them are applied
   at once, the best path into each free waypoint;
+- the falls are then carried down the pointer trees at once (`_relax_along_pointers`): a drone
+  whose pointer leads to a waypoint whose price fell lowers its own price by what its
+  constraint there needs, and so on up the tree, the pass's own rule restricted to the
+  pointer edges and run to its fixed point. Without it a fall moves a link per pass along
+  the chains of nearly indifferent drones (the creep of the proving rounds: at 100 x 1,000
+  on one field, 3-62 passes after the optimum was found);
 - prices fall below zero: their differences may be right while their level sank under the
   floor a free waypoint sets (it charges nothing, so a taken one cannot charge less). All are
   lifted by the same amount, which changes no drone's preference between taken waypoints and
@@ -39,10 +50,17 @@ The incumbent's value grows by more than `slack` per change, so it changes finit
 an incumbent kept for `RESTART_AFTER` x N passes unproven restarts from "cost anything", from
 which the passes settle within N if it is optimal.
 
-Messages: a pass is one exchange (a waypoint tells its drones its price, a drone tells its own
-waypoint the price it can bear), so it rides on the ADMM round's exchange; following pointers
-is a token passed along a path. Each drone computes from its own row and its neighbours'
-prices, so the per-node form (`step_per_node`) gives the vectorised form's bits (tested).
+The round model. A pass is one exchange (a waypoint tells its drones its price, a drone tells
+its own waypoint the price it can bear), so it rides on the ADMM round's exchange. The walks
+along pointers (the two crossings, the price pointers' cycles, the trees) read only what each
+drone can put in one constant-size record per round: its waypoint, that waypoint's price, its
+three pointers (price, rounding, dual candidate) and its utility difference along each. The
+swarm's network is a broadcast one (every drone hears every report), so after the exchange
+every drone holds every record and computes all walks itself, the same on every drone: one
+round. On a network of neighbours only, each walk is a token passed along a path and costs
+its length in hops; the rounds counted here do not include those hops.
+Each drone computes from its own row and its neighbours' prices, so the per-node form
+(`step_per_node`) gives the vectorised form's bits (tested).
 
 Scope: every drone takes exactly one waypoint, waypoints optional (`Problem.is_rectangular_assignment`).
 """
@@ -87,16 +105,35 @@ class CycleCancelling:
     # --- the incumbent ---------------------------------------------------------------
 
     def offer(self, candidate: np.ndarray | None, hint: FloatArray) -> None:
-        """Take the ADMM's latest prices as hints, and `candidate` if it is a better assignment."""
+        """Take the ADMM's latest prices as hints; cross the incumbent with `candidate` (the
+        ADMM's rounding), take `candidate` whole if it is still the better assignment, and
+        cross the incumbent with every drone's best waypoint at the hints."""
         self._hint = np.where(np.isfinite(hint), np.maximum(hint, 0.0), 0.0)
-        if candidate is None:
+        slot = None if candidate is None else self._slots(candidate)
+        if self.own is None:
+            if slot is not None:
+                self._adopt(candidate, slot)
             return
-        slot = self._slots(candidate)
-        if slot is None:
-            return
-        value = self._value_of(slot)
-        if self.own is None or value > self.value + self._slack:
-            self._adopt(candidate, slot)
+        if candidate is not None:
+            self._crossover(candidate)
+            if slot is not None and self._value_of(slot) > self.value + self._slack:
+                self._adopt(candidate, slot)
+            if slot is not None:
+                # Only once the rounding is a whole assignment on the table: before, the hints
+                # are far off, and crossing with their choices cost rounds (measured).
+                surplus = self.certifier.kept_or_never - self._hint[self.layout.cols]
+                self._crossover(self.layout.cols[self._rows, np.argmax(surplus, axis=1)])
+
+    def _crossover(self, candidate: np.ndarray) -> None:
+        """Apply every improving cycle and path of the incumbent's and `candidate`'s symmetric
+        difference (each drone points at its candidate waypoint): the parts where the
+        candidate is better, kept where it is worse. Drones whose candidate is off the table
+        or their own waypoint point nowhere."""
+        match = self.layout.drone_mask & (self.layout.cols == candidate[:, None])
+        pred = np.where(match.any(axis=1), candidate, -1)
+        slot = np.argmax(match, axis=1)
+        if self._move(self._improving_moves(pred, slot), pred, slot):
+            self._since_change = 0
 
     def _slots(self, assignment: np.ndarray) -> np.ndarray | None:
         """Each drone's slot of its waypoint, or None if one is idle or off the table."""
@@ -160,13 +197,33 @@ class CycleCancelling:
         self._pred = np.where(repoint, waypoint, self._pred)
         self._pred_slot = np.where(repoint, slot, self._pred_slot)
         self.prices[self.own] = np.where(falls, bearable, current)
-        if self._cancel():
+        if self._move(self._improving_moves(self._pred, self._pred_slot), self._pred, self._pred_slot):
             self._since_change = 0
+        self._relax_along_pointers()
         self._lift()
         if self._since_change > RESTART_AFTER * self.problem.shape[0]:
             self.prices = np.where(self._holder >= 0, np.inf, 0.0)
             self._since_change = 0
         return False
+
+    def _relax_along_pointers(self) -> None:
+        """Carry this pass's falls down the pointer trees at once: a drone whose pointer leads
+        to a waypoint whose price fell lowers its own by as much as its constraint there
+        needs, and so on to the drones pointing at it (the pass's rule restricted to the
+        pointer edges, run to its fixed point: a token down each tree, see `Messages`)."""
+        assert self.own is not None
+        pointing = np.flatnonzero((self._pred >= 0) & (self._pred != self.own))
+        if not pointing.size:
+            return
+        utility = self.certifier.kept_utility
+        step = (utility[pointing, self._slot[pointing]] - utility[pointing, self._pred_slot[pointing]])
+        own, target = self.own[pointing], self._pred[pointing]
+        for _ in range(self.problem.shape[0]):  # a tree's depth; an improving cycle ends it
+            bearable = step + self.prices[target]
+            lower = bearable < self.prices[own] - self._slack
+            if not lower.any():
+                break
+            self.prices[own[lower]] = bearable[lower]
 
     def _lift(self) -> None:
         held = self._holder >= 0
@@ -176,16 +233,16 @@ class CycleCancelling:
 
     # --- cancelling ------------------------------------------------------------------
 
-    def _cancel(self) -> bool:
-        """Apply every improving cycle and the best improving path into each free waypoint
-        on the pointer graph; True if the incumbent changed."""
-        moves = self._improving_moves()
+    def _move(self, moves: set[int], pred: np.ndarray, pred_slot: np.ndarray) -> bool:
+        """Move `moves` one step along `pred` (waypoint, and its slot in the drone's row);
+        True if the incumbent changed."""
+        assert self.own is not None
         if not moves:
             return False
         drones = np.array(sorted(moves), dtype=np.intp)
         self._holder[self.own[drones]] = -1
-        self.own[drones] = self._pred[drones]
-        self._slot[drones] = self._pred_slot[drones]
+        self.own[drones] = pred[drones]
+        self._slot[drones] = pred_slot[drones]
         self._holder[self.own[drones]] = drones
         self.value = self._value_of(self._slot)
         held = self._holder >= 0
@@ -195,18 +252,19 @@ class CycleCancelling:
         self.changes += 1
         return True
 
-    def _improving_moves(self) -> set[int]:
-        """Drones to move one step along their pointers (module docstring).
+    def _improving_moves(self, pred: np.ndarray, pred_slot: np.ndarray) -> set[int]:
+        """Drones to move one step along their pointers `pred` (module docstring): every
+        improving cycle and the best improving path into each free waypoint.
 
         Each drone's pointer leads to the holder of its alternative, to a free waypoint (a
         path's end) or nowhere; the walks are memoised, so every drone is visited once.
         """
         n = self.problem.shape[0]
         utility = self.certifier.kept_utility
-        pred = self._pred
-        has = pred >= 0
+        assert self.own is not None
+        has = (pred >= 0) & (pred != self.own)
         nxt = np.where(has, self._holder[np.maximum(pred, 0)], -2).tolist()  # -1: free, -2: none
-        gain_step = np.where(has, utility[self._rows, self._pred_slot] - utility[self._rows, self._slot],
+        gain_step = np.where(has, utility[self._rows, pred_slot] - utility[self._rows, self._slot],
                              0.0).tolist()
         state = [0] * n  # 0 unseen, 1 on the current walk, 2 done
         to_end = [float("nan")] * n  # utility gained from a drone to the end of its path

@@ -3,9 +3,9 @@
 Methods, named by algorithm:
 
 - "admm-bellman-ford" (default; "fast" is an alias): the pruned ADMM below, and alongside it,
-  one Bellman-Ford price pass per round on the better of its own incumbent and the ADMM's
-  rounding, cancelling the improving cycles the passes expose (`cycle_cancelling.py`): a
-  hybrid. The ADMM finds the neighbourhood of the optimum and the prices; the passes carry
+  one Bellman-Ford price pass per round on an incumbent crossed with the ADMM's rounding and
+  prices, cancelling the improving cycles the passes expose and carrying price falls down the
+  pointer trees (`cycle_cancelling.py`, which also states the round model): a hybrid. The ADMM finds the neighbourhood of the optimum and the prices; the passes carry
   prices along the long chains of nearly indifferent drones that a take-off field creates,
   a link per round, and prove the optimum. Where it does not apply (bounds other than
   every drone one waypoint, waypoints optional) it is the pruned ADMM.

@@ -152,7 +152,10 @@ class PrunedADMMStepper:
                 rounding = round_assignment(solver.problem, solver.layout, self.state.plan)
             self.cycles.offer(rounding, solver.prices(self.state))
             # No incumbent yet while every rounding needs an edge off a narrow table.
-            if self.cycles.own is not None and self.cycles.step():
+            if self.cycles.own is not None:
+                # The bound at the pass's prices is checked after every pass, settled or
+                # not: prices that still fall by hairs can leave the gap within tolerance.
+                self.cycles.step()
                 cert = self.cycles.certificate(self.tolerance)
                 if cert.certified:
                     # The ADMM iterate takes the proven optimum, so a warm start after the

@@ -214,3 +214,49 @@ def test_a_proven_optimum_becomes_the_admm_iterate_and_a_fixed_point_of_its_roun
     assert np.array_equal(stepper.solver.layout.dense(proven.plan) > 0.5, cert.matrix)
     after = stepper.solver.step(proven)
     assert np.allclose(after.plan, proven.plan, atol=1e-6) and np.allclose(after.alpha, proven.alpha, atol=1e-6)
+
+
+def test_crossing_with_a_candidate_takes_its_better_cycles_and_leaves_its_worse_ones():
+    """Drones 0 and 1 gain by trading waypoints, drones 2 and 3 lose: crossed with the
+    assignment that makes both trades, the incumbent makes only the first; offered it as the
+    ADMM's rounding, it is not taken whole (its value is lower)."""
+    gamma = np.zeros((4, 8))
+    gamma[0, :4] = 5.0, 7.0, 0.0, 0.0
+    gamma[1, :4] = 6.0, 5.0, 0.0, 0.0
+    gamma[2, :4] = 0.0, 0.0, 9.0, 5.0
+    gamma[3, :4] = 0.0, 0.0, 4.0, 9.0
+    problem = make_problem(gamma)
+    relax, _ = _relaxation(problem)
+    hint = np.zeros(8)
+    relax.offer(np.array([0, 1, 2, 3]), hint)
+    assert relax.value == 28.0
+    relax._crossover(np.array([1, 0, 3, 2]))
+    assert relax.own.tolist() == [1, 0, 2, 3] and relax.value == 31.0
+    relax.offer(np.array([1, 0, 3, 2]), hint)
+    assert relax.own.tolist() == [1, 0, 2, 3] and relax.value == 31.0
+
+
+@settings(max_examples=examples(30), deadline=None)
+@given(seeds, st.integers(1, 2))
+def test_relaxing_along_pointers_meets_every_pointer_constraint_and_only_lowers(seed, fields):
+    """On an optimum (no improving cycle), after the pointer relaxation every drone that
+    points at another waypoint is within `slack` of happy there, and no price rose: the
+    pass's rule on the pointer edges run to its fixed point in one go."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 25))
+    gamma = take_off(rng, n, int(rng.integers(n + 1, 6 * n)), fields=fields)
+    problem = make_problem(gamma)
+    relax, _ = _relaxation(problem)
+    relax.offer(solve(gamma, method="assignment").assignment, market_prices(problem))
+    relax.step()
+    before = relax.prices.copy()
+    relax.prices = np.where(relax._holder >= 0, before + rng.uniform(0, 5, before.size), 0.0)
+    raised = relax.prices.copy()
+    relax._relax_along_pointers()
+    assert np.all(relax.prices <= raised)
+    utility = relax.certifier.kept_utility
+    rows = np.arange(n)
+    pointing = (relax._pred >= 0) & (relax._pred != relax.own)
+    step = utility[rows, relax._slot] - utility[rows, relax._pred_slot]
+    bearable = step + relax.prices[np.maximum(relax._pred, 0)]
+    assert np.all(relax.prices[relax.own][pointing] <= bearable[pointing] + relax._slack + 1e-12)
