@@ -32,7 +32,7 @@ its worse ones left. In a pass one of three things happens:
   at once, the best path into each free waypoint;
 - the falls are then carried down the pointer trees at once (`_relax_along_pointers`): a drone
   whose pointer leads to a waypoint whose price fell lowers its own price by what its
-  constraint there needs, and so on up the tree, the pass's own rule restricted to the
+  constraint there needs, and so on down the tree, the pass's own rule restricted to the
   pointer edges and run to its fixed point. Without it a fall moves a link per pass along
   the chains of nearly indifferent drones (the creep of the proving rounds: at 100 x 1,000
   on one field, 3-62 passes after the optimum was found);
@@ -116,9 +116,9 @@ class CycleCancelling:
             return
         if candidate is not None:
             self._crossover(candidate)
-            if slot is not None and self._value_of(slot) > self.value + self._slack:
-                self._adopt(candidate, slot)
             if slot is not None:
+                if self._value_of(slot) > self.value + self._slack:
+                    self._adopt(candidate, slot)
                 # Only once the rounding is a whole assignment on the table: before, the hints
                 # are far off, and crossing with their choices cost rounds (measured).
                 surplus = self.certifier.kept_or_never - self._hint[self.layout.cols]
@@ -210,7 +210,7 @@ class CycleCancelling:
         """Carry this pass's falls down the pointer trees at once: a drone whose pointer leads
         to a waypoint whose price fell lowers its own by as much as its constraint there
         needs, and so on to the drones pointing at it (the pass's rule restricted to the
-        pointer edges, run to its fixed point: a token down each tree, see `Messages`)."""
+        pointer edges, run to its fixed point: a walk down each tree, see "The round model")."""
         assert self.own is not None
         pointing = np.flatnonzero((self._pred >= 0) & (self._pred != self.own))
         if not pointing.size:
@@ -312,6 +312,6 @@ class CycleCancelling:
         return moves
 
     def certificate(self, tolerance: float) -> Certificate:
-        """The incumbent's certificate at the current prices (after a pass that settled)."""
+        """The incumbent's certificate at the current prices (checked after every pass)."""
         assert self.own is not None
         return self.certifier.bound_at(self.own, self.prices, tolerance)

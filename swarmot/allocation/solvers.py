@@ -5,9 +5,10 @@ Methods, named by algorithm:
 - "admm-bellman-ford" (default; "fast" is an alias): the pruned ADMM below, and alongside it,
   one Bellman-Ford price pass per round on an incumbent crossed with the ADMM's rounding and
   prices, cancelling the improving cycles the passes expose and carrying price falls down the
-  pointer trees (`cycle_cancelling.py`, which also states the round model): a hybrid. The ADMM finds the neighbourhood of the optimum and the prices; the passes carry
-  prices along the long chains of nearly indifferent drones that a take-off field creates,
-  a link per round, and prove the optimum. Where it does not apply (bounds other than
+  pointer trees (`cycle_cancelling.py`, which also states the round model): a hybrid. The
+  ADMM finds the neighbourhood of the optimum and the prices; the passes and the walks along
+  their pointers carry prices along the long chains of nearly indifferent drones that a
+  take-off field creates, and prove the optimum. Where it does not apply (bounds other than
   every drone one waypoint, waypoints optional) it is the pruned ADMM.
 - "pruned-admm": the paper's ADMM on pruned edges, market-priced, scale-free, over-relaxed,
   stopped by a price certificate (`pruned_admm.py`); `eta` is relative (0.1).
