@@ -7,12 +7,19 @@ the spread of the utilities, through the consensus at about one penalty per roun
 fights the same price war. If every drone had drone i's utilities, the clearing price of
 waypoint j would be u_ij - t_i, with t_i the utility of drone i's (N+1)-th best waypoint (the
 best one left over when N drones take N waypoints), or 0 if j is not among i's N best. The
-estimate averages that over the drones:
+estimate averages that over the drones that compete for j (those with u_ij > t_i, K_j of them):
 
-    w_j = (1 / N) sum_i max(u_ij - t_i, 0).
+    w_j = (1 / K_j) sum_i max(u_ij - t_i, 0)   (0 if no drone competes).
+
+Over the competitors, not over all N drones: on two take-off fields each waypoint is wanted by
+one field's drones only, and dividing by N halved every price: two fields at 100 x 1,000
+took a median of 51 rounds to a certificate that way (each field solved alone: 23-32, the
+pair 55-60) and take 41 this way (40 instances); one field, where every drone competes, is
+unchanged.
 
 A drone needs its own row for t_i and its contribution; a waypoint sums what its drones send
-(one exchange, in drone order: the same bits per node or vectorised). Only a drone's N best
+and counts who sent anything (one exchange, in drone order: the same bits per node or
+vectorised). Only a drone's N best
 waypoints get anything, so the sums are over the exactly pruned edges (`pruning.py`). Drones that do not
 compete for j contribute nothing, so on uniform instances, where few drones share a
 favourite, the prices stay small; clustered, they land within the spread of the drones' own
@@ -57,8 +64,8 @@ def contributions(utility: FloatArray) -> FloatArray:
 
 
 def market_prices(problem: Problem, utility: FloatArray | None = None) -> FloatArray:
-    """w_j of the module docstring (from `usable_utility`, if given); zeros where the
-    estimate does not apply."""
+    """w_j of the module docstring (from `usable_utility`, if given): each waypoint's sum over
+    its competing drones, divided by their number; zeros where the estimate does not apply."""
     n, m = problem.shape
     if not problem.is_rectangular_assignment:
         return np.zeros(m)
@@ -67,7 +74,8 @@ def market_prices(problem: Problem, utility: FloatArray | None = None) -> FloatA
     # Each waypoint adds what its drones send, in drone order (a drone-major scan meets a
     # waypoint's drones in that order): the sequential sum a waypoint computes on its own.
     ii, jj = np.nonzero(shares)
-    return np.bincount(jj, weights=shares[ii, jj], minlength=m) / n
+    total = np.bincount(jj, weights=shares[ii, jj], minlength=m)
+    return total / np.maximum(np.bincount(jj, minlength=m), 1)
 
 
 def price_bound(utility: FloatArray, prices: FloatArray) -> float:

@@ -54,7 +54,6 @@ DEFAULT_ETA = 0.1
 RELAXATION = 1.6
 DEFAULT_KEEP = 16  # first guess of kept edges per drone (exact: the number of drones)
 WIDEN_FACTOR = 4
-SEATING_MARGIN = 1.5  # waypoints on a narrow table per drone that must take one, at least
 WIDEN_AFTER = 60  # rounds without a certificate before a narrow table is widened anyway
 ALWAYS_CHECKED = 3  # rounds after a start or change that each end with a certificate check
 CHECK_EVERY = 2  # after those, every other round
@@ -81,14 +80,10 @@ class PrunedState:
 
 
 def _seats_everyone(problem: Problem, kept: np.ndarray) -> bool:
-    """Whether the table has `SEATING_MARGIN` times as many waypoints as drones that must take
-    one (a count every waypoint contributes one bit to). As many is necessary for an
-    assignment on it; the margin because a table that only just seats everyone is one that
-    drones sharing their favourites crowd (two take-off fields at 100 x 1,000: 1.4 waypoints a
-    drone, the optimum needed edges off it, and it sat until `WIDEN_AFTER`; uniform and
-    distance-based tables hold 3-10 a drone)."""
+    """Whether the table has at least as many waypoints as drones that must take one (a
+    count every waypoint contributes one bit to; necessary for an assignment on it)."""
     required = int(np.count_nonzero(problem.row_bounds[:, 0] >= 1))
-    return int(np.count_nonzero(kept.any(axis=0))) >= SEATING_MARGIN * required
+    return int(np.count_nonzero(kept.any(axis=0))) >= required
 
 
 def relaxed_edge_update(

@@ -132,7 +132,9 @@ def test_market_prices_are_each_waypoints_own_sum_and_never_a_worse_start(seed, 
     gamma = take_off(rng, n, m) if clustered else rng.uniform(1, 10, (n, m))
     problem = make_problem(gamma)
     shares = contributions(usable_utility(problem))
-    per_waypoint = np.array([np.cumsum(shares[:, j])[-1] / n for j in range(m)])  # what j adds up
+    # What j adds up, over the drones that send it anything, divided by their number.
+    per_waypoint = np.array([np.cumsum(shares[:, j])[-1] / max(np.count_nonzero(shares[:, j]), 1)
+                             for j in range(m)])
     assert np.array_equal(market_prices(problem), per_waypoint)
     utility = usable_utility(problem)
     assert price_bound(utility, starting_prices(problem)) <= price_bound(utility, np.zeros(m))

@@ -9,8 +9,7 @@ from swarmot.allocation import make_problem, solve
 from swarmot.allocation.exact import optimal_value, solve_highs
 from swarmot.allocation.certificate import default_tolerance
 from swarmot.allocation.price_certificate import PriceCertifier
-from swarmot.allocation import pruned_admm
-from swarmot.allocation.pruned_admm import DEFAULT_ETA, SEATING_MARGIN, WIDEN_AFTER, PrunedADMM
+from swarmot.allocation.pruned_admm import DEFAULT_ETA, WIDEN_AFTER, PrunedADMM
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
@@ -223,11 +222,9 @@ def test_a_table_that_cannot_seat_every_drone_is_widened_before_the_first_round(
 
 
 @pytest.mark.parametrize("cycles", [False, True])
-def test_narrow_table_widens_when_the_optimum_needs_a_dropped_edge(cycles, monkeypatch):
+def test_narrow_table_widens_when_the_optimum_needs_a_dropped_edge(cycles):
     """Two drones keep the same two waypoints, a third keeps one of them and its own: the
-    table seats all three (below `SEATING_MARGIN`, which is set aside here to keep the
-    table narrow), but the optimum sends drone 0 to its third choice (off the table)."""
-    monkeypatch.setattr(pruned_admm, "SEATING_MARGIN", 1.0)
+    table seats all three, but the optimum sends drone 0 to its third choice (off the table)."""
     gamma = np.full((3, 6), -50.0)
     gamma[0, [0, 1, 3]] = 10.0, 9.9, 9.8
     gamma[1, [0, 1, 4]] = 10.0, 9.9, 1.0
@@ -238,24 +235,6 @@ def test_narrow_table_widens_when_the_optimum_needs_a_dropped_edge(cycles, monke
     cert = run(stepper, 20_000)
     assert cert.certified and stepper.widened_at and stepper.widened_at[0] < WIDEN_AFTER
     assert cert.value == pytest.approx(29.8) == optimal_value(problem)
-
-
-def test_a_table_that_seats_every_drone_only_just_starts_exact():
-    """Two take-off fields of 12 drones, each drone keeping 16 waypoints: the table holds
-    about 1.3 waypoints per drone, which seats everyone but leaves the optimum needing
-    edges off it (on two fields at 100 x 1,000 the narrow table then sat until
-    `WIDEN_AFTER`). Below `SEATING_MARGIN` the solver starts exact; above it, narrow."""
-    rng = np.random.default_rng(3)
-    waypoints = rng.uniform(0, 1000, (200, 2))
-    fields = np.vstack([rng.uniform(0, 10, (12, 2)), 990 + rng.uniform(0, 10, (12, 2))])
-    gamma = 100 - np.linalg.norm(fields[:, None, :] - waypoints[None, :, :], axis=2) / 10
-    problem = make_problem(gamma)
-    held = int(kept_edges(problem, 16).any(axis=0).sum())
-    assert 24 <= held < SEATING_MARGIN * 24
-    assert PrunedADMM(problem, keep=16).keep is None
-    spread = make_problem(rng.uniform(0, 1, (20, 200)))
-    assert int(kept_edges(spread, 16).any(axis=0).sum()) >= SEATING_MARGIN * 20
-    assert PrunedADMM(spread, keep=16).keep == 16
 
 
 @settings(max_examples=examples(60), deadline=None)
