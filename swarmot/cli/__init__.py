@@ -8,12 +8,15 @@ runner) in `run`, so `--help` answers at once. User errors are raised as one of 
 errors (`swarmot.errors.SwarmotError`: `CliError` for options, `MissionError` for files, ...) or
 as an `OSError`, and printed as one clear line with exit code 2. Anything else is a bug and keeps
 its traceback: catching every `ValueError` here would hide real bugs behind a user message.
+Output into a pipe whose reader went away (`swarmot mission check f | head -1`) stops quietly
+with 141, as a tool killed by SIGPIPE does, not with an error line.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Any
 
@@ -60,12 +63,25 @@ def main(argv: list[str] | None = None) -> int:
     except SwarmotError as exc:
         print(f"swarmot: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:
+        return _reader_gone()
     except OSError as exc:
         print(f"swarmot: error: {_os_error(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("swarmot: interrupted", file=sys.stderr)
         return 130
+
+
+SIGPIPE_EXIT = 128 + 13  # what a shell reports for a process killed by SIGPIPE
+
+
+def _reader_gone() -> int:
+    """Point stdout at /dev/null, so the interpreter's last flush at exit cannot fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return SIGPIPE_EXIT
 
 
 def _os_error(exc: OSError) -> str:

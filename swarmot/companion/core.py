@@ -65,7 +65,8 @@ from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmo
     Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
     VehicleCommand,
 )
-from swarmot.companion.phases import TRANSITIONS, Phase, Trigger
+from swarmot.companion.log_schema import READING, REPORT_RECEIVED, REPORT_SENT, STATE
+from swarmot.companion.phases import AIRBORNE, TRANSITIONS, Phase, Trigger
 from swarmot.companion.planner import Planner
 from swarmot.companion.settings import CoreSettings
 from swarmot.geo import GeoPoint, LocalFrame
@@ -221,7 +222,7 @@ class CompanionCore:
             self._link_lost = True
             out.append(Record("vehicle_link", {"state": "lost",
                                                "silent_s": round(now - self._telemetry_at, 2)}))
-        if self._link_lost and not self._link_dropped and self.phase in _AIRBORNE \
+        if self._link_lost and not self._link_dropped and self.phase in AIRBORNE \
                 and now - self._telemetry_at > self.settings.link_dropout_s:
             self._link_dropped = True  # peers must not wait for our reserved waypoint
             silent = now - self._telemetry_at
@@ -634,7 +635,7 @@ class CompanionCore:
             return []  # a late HEADING or ARRIVED for this waypoint would abort the dwell
         reading = self._dwell_reading
         waypoint, self.target = self.target, None
-        out: list[Action] = [Record("reading", {"waypoint": waypoint, "value": reading,
+        out: list[Action] = [Record(READING, {"waypoint": waypoint, "value": reading,
                                                 "no_reading": reading is None})]
         events = self.node.arrived(waypoint, reading, now)
         raw = self.node.state.arrivals().get(waypoint, {}).get(self.drone)
@@ -776,7 +777,7 @@ class CompanionCore:
                 if ev.sender == self.drone:
                     continue  # our own report, already logged as sent
                 self._note_peer_status(ev.report, now)
-                out.append(Record("report_received", {"sender": ev.sender, **_report(ev.report)}))
+                out.append(Record(REPORT_RECEIVED, {"sender": ev.sender, **_report(ev.report)}))
             elif isinstance(ev, ReservationLost):
                 out.append(Record("reservation_lost", {"waypoint": ev.waypoint, "winner": ev.winner}))
                 if self.phase in (Phase.FLYING, Phase.DWELLING) and self.target == ev.waypoint:
@@ -804,7 +805,7 @@ class CompanionCore:
             status = self.node.state.status(self.drone)
             fields = _report(status.to_report(self.drone)) if status is not None else {}
         sequence = self.node.last_sequence
-        out: list[Action] = [Record("report_sent", {**fields, "sequence": sequence})]
+        out: list[Action] = [Record(REPORT_SENT, {**fields, "sequence": sequence})]
         return out + self._swarm_events(events, now)
 
     def _flush(self, now: float) -> list[Action]:
@@ -834,7 +835,7 @@ class CompanionCore:
         self.phase = move.target
         if not move.logged:
             return []
-        return [Record("state", {"phase": self.phase.value, "target": self.target,
+        return [Record(STATE, {"phase": self.phase.value, "target": self.target,
                                  "battery_percent": self.telemetry.battery_percent if self.telemetry else None})]
 
     _STEPS = {
@@ -845,7 +846,6 @@ class CompanionCore:
 
 _WAIT = object()
 _BEFORE_FLIGHT = (Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF)
-_AIRBORNE = (Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",
                   "Land": "landing", "SetReturnAltitude": "the return altitude"}
 

@@ -53,7 +53,10 @@ class Transition:
     logged: bool = True  # a "state" record; END is said by its Exit
 
 
-_AIRBORNE = frozenset({Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING})
+AIRBORNE = frozenset({Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING})
+# The phases, as the state file names them, in which the vehicle is off the ground (the
+# runner's "in the air" for the progress line and for waiting on returning drones).
+IN_FLIGHT_PHASES = frozenset(p.value for p in AIRBORNE | {Phase.RETURNING})
 
 
 def _t(sources, target: Phase, logged: bool = True) -> Transition:
@@ -70,7 +73,7 @@ TRANSITIONS: dict[Trigger, Transition] = {
     Trigger.REPORTED: _t({Phase.DWELLING}, Phase.DECIDING),
     Trigger.TARGET_LOST: _t({Phase.FLYING, Phase.DWELLING}, Phase.DECIDING),
     # an operator stop also while arming; already returning: no change
-    Trigger.LEAVE: _t(_AIRBORNE | {Phase.ARMING, Phase.RETURNING}, Phase.RETURNING),
+    Trigger.LEAVE: _t(AIRBORNE | {Phase.ARMING, Phase.RETURNING}, Phase.RETURNING),
     Trigger.ON_GROUND: _t({Phase.RETURNING}, Phase.LANDED),
     Trigger.REJOIN: _t({Phase.LANDED}, Phase.PREFLIGHT),
     Trigger.RESUMED_RETURNING: _t({Phase.PREFLIGHT}, Phase.RETURNING),

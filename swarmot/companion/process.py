@@ -24,6 +24,7 @@ from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.events import Action, Broadcast, Command, Exit, Record
 from swarmot.companion.journal import FlightIdentity, Journal, recover
+from swarmot.companion.log_schema import BOOT, EXIT, FINAL_STATE, PEER_SEQUENCES, READING, REPORT_SENT
 from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.mission import Mission
@@ -51,7 +52,7 @@ MAX_CLOCK_SKEW_S = FIELD_CLOCK_SKEW_S
 # THINK_SLICE_S + THINK_PAUSE_S: 50 companions on two cores cannot each spin a core.
 THINK_SLICE_S = 0.01
 # Log records about this drone's own doing: fsynced before the next datagram or command leaves.
-OWN_RECORDS = frozenset({"report_sent", "reading", "command", "dropout", "finished", "rejoin", "cannot_report",
+OWN_RECORDS = frozenset({REPORT_SENT, READING, "command", "dropout", "finished", "rejoin", "cannot_report",
                          "preflight_failed", "command_given_up", "grounded"})
 JOURNAL_SYNC_PERIOD_S = 1.0
 THINK_PAUSE_S = 0.03
@@ -109,7 +110,7 @@ class Companion:
             print(f"swarmot companion {opts.drone}: {opts.log_path} is the log of another flight ({whose}); "
                   f"moved it to {recovered.moved_to} and started a new log", file=sys.stderr)
         self.journal = Journal(opts.log_path)
-        self.journal.write("boot", {
+        self.journal.write(BOOT, {
             "drone": opts.drone, "strategy": opts.strategy, "mission": mission.name, **identity.fields(),
             "recovered_records": recovered.records, "recovered_reports": len(recovered.reports),
             "torn_lines": recovered.torn_lines, "bad_lines": recovered.bad_lines,
@@ -242,7 +243,7 @@ class Companion:
             self._dispatch(self.core.on_tick(loop.time()))
             await asyncio.sleep(TICK_PERIOD_S)
         state = self.core.node.state
-        self.journal.write("final_state", {
+        self.journal.write(FINAL_STATE, {
             "visited": sorted(state.visited()),
             "arrivals": {str(w): {str(d): raw for d, raw in by.items()} for w, by in state.arrivals().items()},
             "members": {str(d): repr(s) for d, s in state.members().items()},
@@ -252,7 +253,7 @@ class Companion:
             "transport": dict(self.transport.stats) if self.transport is not None else {},
             "node_stats": dict(self.core.node.stats),
         })
-        self.journal.write("exit", {"code": self._exit.code, "reason": self._exit.reason})
+        self.journal.write(EXIT, {"code": self._exit.code, "reason": self._exit.reason})
 
     def _journal_peer_sequences(self, now: float) -> None:
         if now < self._next_seq_record:
@@ -261,7 +262,7 @@ class Companion:
         seqs = self.core.node.peer_sequences()
         if seqs != self._journaled_seqs:
             self._journaled_seqs = seqs
-            self.journal.write("peer_sequences", {"seqs": {str(s): q for s, q in seqs.items()}})
+            self.journal.write(PEER_SEQUENCES, {"seqs": {str(s): q for s, q in seqs.items()}})
 
     # --- actions -------------------------------------------------------------------------------
 

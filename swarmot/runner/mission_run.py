@@ -40,6 +40,7 @@ from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
+from swarmot.companion.phases import IN_FLIGHT_PHASES
 from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.runner import results
 from swarmot.runner.results import TABLE_ORDER
@@ -64,7 +65,6 @@ STATUS_EVERY_S = 1.0
 COMPANION_NICENESS = 10
 LATENCY_WINDOW_S = 30.0  # the progress display's report latency covers reports sent this recently
 VEHICLES_PREFLIGHT_S = 120.0  # extra limit with user vehicles: their EKF and GPS (ArduCopter SITL ~40 s)
-IN_FLIGHT_PHASES = ("takeoff", "deciding", "flying", "dwelling", "returning")
 
 
 class RunError(SwarmotError, RuntimeError):

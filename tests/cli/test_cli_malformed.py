@@ -125,6 +125,22 @@ def test_real_entry_point_prints_one_line(tmp_path):
         assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("error:") == 1, r.stderr
 
 
+def test_output_into_a_pipe_nobody_reads_stops_quietly():
+    """`swarmot mission check f | head -1` once ended in "swarmot: error: Broken pipe": a
+    reader that went away is no error. A pipe whose read end is closed before the command
+    starts makes every write fail, so this does not depend on timing."""
+    import os
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        r = subprocess.run([sys.executable, "-m", "swarmot", "mission", "check", "missions/swarm50.toml"],
+                           cwd=REPO, stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write_end)
+    assert r.returncode == 141 and r.stderr == ""
+
+
 def test_a_bug_is_not_disguised_as_a_user_error(monkeypatch, capsys):
     """Only swarmot's own errors and OSError become `swarmot: error:` lines (issue #13, item 10):
     a ValueError from a bug keeps its traceback instead of looking like bad input."""
