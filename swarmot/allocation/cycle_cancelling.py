@@ -109,40 +109,35 @@ class CycleCancelling:
         ADMM's rounding), take `candidate` whole if it is still the better assignment, and
         cross the incumbent with every drone's best waypoint at the hints."""
         self._hint = np.where(np.isfinite(hint), np.maximum(hint, 0.0), 0.0)
-        slot = None if candidate is None else self._slots(candidate)
+        if candidate is None:
+            return
+        pred, slot = self._pointers(candidate)
+        whole = bool(np.all(pred >= 0))  # every drone has its candidate waypoint on the table
         if self.own is None:
-            if slot is not None:
+            if whole:
                 self._adopt(candidate, slot)
             return
-        if candidate is not None:
-            self._crossover(candidate)
-            if slot is not None:
-                if self._value_of(slot) > self.value + self._slack:
-                    self._adopt(candidate, slot)
-                # Only once the rounding is a whole assignment on the table: before, the hints
-                # are far off, and crossing with their choices cost rounds (measured).
-                surplus = self.certifier.kept_or_never - self._hint[self.layout.cols]
-                self._crossover(self.layout.cols[self._rows, np.argmax(surplus, axis=1)])
+        self._crossover(pred, slot)
+        if whole:
+            if self._value_of(slot) > self.value + self._slack:
+                self._adopt(candidate, slot)
+            # Only once the rounding is a whole assignment on the table: before, the hints
+            # are far off, and crossing with their choices cost rounds (measured).
+            surplus = self.certifier.kept_or_never - self._hint[self.layout.cols]
+            self._crossover(*self._pointers(self.layout.cols[self._rows, np.argmax(surplus, axis=1)]))
 
-    def _crossover(self, candidate: np.ndarray) -> None:
-        """Apply every improving cycle and path of the incumbent's and `candidate`'s symmetric
-        difference (each drone points at its candidate waypoint): the parts where the
-        candidate is better, kept where it is worse. Drones whose candidate is off the table
-        or their own waypoint point nowhere."""
+    def _pointers(self, candidate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each drone's candidate waypoint (-1 if idle or off the drone's table) and its slot."""
         match = self.layout.drone_mask & (self.layout.cols == candidate[:, None])
-        pred = np.where(match.any(axis=1), candidate, -1)
-        slot = np.argmax(match, axis=1)
+        return np.where(match.any(axis=1), candidate, -1), np.argmax(match, axis=1)
+
+    def _crossover(self, pred: np.ndarray, slot: np.ndarray) -> None:
+        """Apply every improving cycle and path of the incumbent's and the candidate's
+        symmetric difference (`pred`: each drone's candidate waypoint, from `_pointers`): the
+        parts where the candidate is better, kept where it is worse. Drones whose candidate is
+        off the table or their own waypoint point nowhere."""
         if self._move(self._improving_moves(pred, slot), pred, slot):
             self._since_change = 0
-
-    def _slots(self, assignment: np.ndarray) -> np.ndarray | None:
-        """Each drone's slot of its waypoint, or None if one is idle or off the table."""
-        if np.any(assignment < 0):
-            return None
-        match = self.layout.drone_mask & (self.layout.cols == assignment[:, None])
-        if not match.any(axis=1).all():
-            return None
-        return np.argmax(match, axis=1)
 
     def _value_of(self, slot: np.ndarray) -> float:
         return float(self.certifier.kept_utility[self._rows, slot].sum())

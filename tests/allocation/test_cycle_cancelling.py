@@ -232,7 +232,7 @@ def test_crossing_with_a_candidate_takes_its_better_cycles_and_leaves_its_worse_
     hint = np.zeros(8)
     relax.offer(np.array([0, 1, 2, 3]), hint)
     assert relax.value == 28.0
-    relax._crossover(np.array([1, 0, 3, 2]))
+    relax._crossover(*relax._pointers(np.array([1, 0, 3, 2])))
     assert relax.own.tolist() == [1, 0, 2, 3] and relax.value == 31.0
     relax.offer(np.array([1, 0, 3, 2]), hint)
     assert relax.own.tolist() == [1, 0, 2, 3] and relax.value == 31.0
