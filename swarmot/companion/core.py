@@ -292,11 +292,15 @@ class CompanionCore:
         drone = getattr(report, "drone", None)
         if drone is None or drone == self.drone or isinstance(report, Arrived):
             return
+        self._peer_moved_on(drone, report.waypoint if isinstance(report, Heading) else None, now)
+
+    def _peer_moved_on(self, drone: int, target: int | None, now: float) -> None:
+        """`drone` now claims `target` (None: nothing: it dropped out, or this node declared it
+        silent); the waypoint it claimed before, unless known visited, is held back."""
         before = self._peer_targets.pop(drone, None)
-        if isinstance(report, Heading):
-            self._peer_targets[drone] = report.waypoint
-        if before is not None and before != getattr(report, "waypoint", None) \
-                and not self.node.state.is_visited(before):
+        if target is not None:
+            self._peer_targets[drone] = target
+        if before is not None and before != target and not self.node.state.is_visited(before):
             self._held[before] = now + self.settings.release_grace_s
 
     # --- the state machine ------------------------------------------------------------------
@@ -784,6 +788,9 @@ class CompanionCore:
                     self.target = None  # someone else holds or visited it: never report it twice
                     out += self._enter(Trigger.TARGET_LOST, now)
             elif isinstance(ev, PeerSilent):
+                # The verdict this node reached itself releases the claim like a dropout the
+                # peer sent: its vehicle may still be flying there (swarm/README.md, case 4).
+                self._peer_moved_on(ev.drone, None, now)
                 out.append(Record("peer_silent", {"drone": ev.drone}))
             elif isinstance(ev, SilenceRefuted):
                 out.append(Record("silence_refuted", {"version": ev.version}))

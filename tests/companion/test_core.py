@@ -332,6 +332,26 @@ def test_waypoint_a_peer_moved_on_from_is_held_back_not_taken():
     assert core._held_now(now + 0.2 + core.settings.release_grace_s + 0.01) == frozenset()
 
 
+def test_a_peer_this_drone_declares_silent_has_its_claim_held_back_not_freed():
+    """Peer 2 claimed WP4 and fell silent (a crashed companion whose vehicle flew on to WP4 and
+    hovered there; seen in the crash drill). The silence verdict this node reaches itself
+    releases the claim, but WP4 is held back for `release_grace_s`, as when a peer's own
+    dropout arrives, so the restarted peer can refute the verdict before anyone goes there."""
+    core = make_core()
+    now = fly_to_first_hop(core)
+    core.on_datagram(peer_packet(2, Join(2, 1), (1 << 21) + 1), now)
+    core.on_datagram(peer_packet(2, Heading(2, 4, 2), (1 << 21) + 2), now + 0.1)
+    records = []
+    t = now + 0.1
+    while t < now + 8.0 and not any(r.kind == "peer_silent" for r in records):
+        t += 0.1
+        records += [a for a in core.on_telemetry(at(0, 10), t) + core.on_tick(t) if isinstance(a, Record)]
+    assert any(r.kind == "peer_silent" and r.fields == {"drone": 2} for r in records)
+    assert core.node.state.reservations().get(4) is None  # the claim itself is released ...
+    assert core._held_now(t) == {4}  # ... but not yet free to take
+    assert core._held_now(t + core.settings.release_grace_s + 0.01) == frozenset()
+
+
 def test_learning_the_target_was_visited_while_dwelling_replans_without_reporting_it():
     core = make_core()
     now = fly_to_first_hop(core)
