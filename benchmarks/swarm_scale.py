@@ -3,6 +3,7 @@
     python3 benchmarks/swarm_scale.py                       # the whole table (~25 min on 2 cores)
     python3 benchmarks/swarm_scale.py --virtual 10,20 --real ''      # in memory only
     python3 benchmarks/swarm_scale.py --virtual '' --real 10 --json out.json
+    python3 benchmarks/swarm_scale.py --separation on,off    # every row with and without separation
 
 Rows:
 
@@ -18,7 +19,12 @@ Rows:
 Report latency is measured from the companions' logs (`swarmot.audit.latency`): a HEADING or
 ARRIVED from its sender's `report_sent` to each peer's `report_received`. "Visited twice"
 counts waypoints with more than one ARRIVED (reports) and more than one ground-truth hover
-(truth).
+(truth). "Closest" is the closest approach of any two airborne drones and "highest" the highest
+any drone flew, both from ground truth (`swarmot.audit.separation`: exact between the
+interpolated tracks, in 3-D); a row is complete only if the mission's separation and ceiling held.
+"Separation off" flies the same rows without altitude layers, launch-slot discipline and shared
+positions (`--no-separation`): what separation costs in distance and mission time, and what
+it buys. "Flown" is the horizontal distance of all drones together, from ground truth.
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize  # noqa: E402
+from swarmot.audit import (deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict,  # noqa: E402
+                           summarize)
 from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
 from swarmot.mission import load_mission  # noqa: E402
@@ -44,17 +51,20 @@ from swarmot.mission.synthetic import survey_document, survey_mission  # noqa: E
 from swarmot.mission.writer import toml_document  # noqa: E402
 from swarmot.swarm import FaultConfig  # noqa: E402
 from swarmot.virtual.fleet import FleetOptions, VirtualFleet  # noqa: E402
+from sitl.truth import flown_distance  # noqa: E402
 
 WAYPOINTS_PER_DRONE = 4
 
 
-def virtual_row(drones: int, loss: float, seed: int) -> dict[str, Any]:
+def virtual_row(drones: int, loss: float, seed: int, separation: bool = True) -> dict[str, Any]:
     mission = survey_mission(drones, WAYPOINTS_PER_DRONE * drones, seed=seed)
     radio = FaultConfig(drop=loss, seed=seed) if loss else FaultConfig()
     start = time.perf_counter()
-    result = VirtualFleet(mission, options=FleetOptions(radio=radio, seed=seed, max_time_s=1800)).run()
+    result = VirtualFleet(mission, options=FleetOptions(radio=radio, seed=seed, max_time_s=1800,
+                                                        keep_separation=separation)).run()
     row = result.summary()
-    row.update(mode="in memory", loss=loss, wall_s=round(time.perf_counter() - start, 1))
+    row.update(mode="in memory", loss=loss, wall_s=round(time.perf_counter() - start, 1), separation_on=separation,
+               flown_km=round(sum(flown_distance(t.truth) for t in result.tracks.values()) / 1000, 2))
     return row
 
 
@@ -69,19 +79,20 @@ def _real_mission(drones: int, seed: int, folder: Path) -> Path:
     return path
 
 
-def real_row(drones: int, seed: int, keep: Path | None, code: Path = ROOT) -> dict[str, Any]:
+def real_row(drones: int, seed: int, keep: Path | None, code: Path = ROOT, separation: bool = True) -> dict[str, Any]:
     folder = Path(tempfile.mkdtemp(prefix=f"swarm_scale_{drones}_", dir=keep))
     mission_path = _real_mission(drones, seed, folder)
     out = folder / "run"
     env = dict(os.environ, PYTHONPATH=str(code) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "swarmot", "run", str(mission_path), "--strategy", "ot",
-                           "--no-maps", "--out", str(out)], env=env, cwd=folder,
+                           "--no-maps", "--out", str(out), *([] if separation else ["--no-separation"])],
+                          env=env, cwd=folder,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     wall = time.perf_counter() - start
     (folder / "run.stdout").write_text(proc.stdout, encoding="utf-8")
     return {**real_metrics(out / "ot", load_mission(mission_path)), "mode": "processes", "loss": 0.0,
-            "exit_code": proc.returncode, "wall_s": round(wall, 1), "folder": str(folder)}
+            "exit_code": proc.returncode, "wall_s": round(wall, 1), "folder": str(folder), "separation_on": separation}
 
 
 def real_metrics(flight: Path, mission) -> dict[str, Any]:
@@ -90,11 +101,13 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
     logs = {d: read_jsonl(flight / "logs" / f"companion_{d}.jsonl") for d in ids}
     positions = {w.id: (w.east, w.north) for w in mission.waypoints}
     hovers = []
+    truths = {}
     for d in ids:
-        truth = read_jsonl(flight / "truth" / f"vehicle_{d}.jsonl")
+        truth = truths[d] = read_jsonl(flight / "truth" / f"vehicle_{d}.jsonl")
         hovers += [(d, w) for w, _, _ in hover_visits(truth, positions, radius_m=mission.acceptance_radius_m,
                                                           min_s=min_visit_s(mission.dwell_s))]
     arrivals = arrivals_from_logs(logs)
+    separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
     cpu, sent, lifetime = [], [], []
     for d, records in logs.items():
         final = next((r for r in reversed(records) if r.get("kind") == "final_state"), {})
@@ -123,6 +136,10 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
         "latency": summarize(deliveries(logs)).as_dict(),
         "visited_twice_reports": {str(w): ds for w, ds in repeated_waypoints((d, w) for d, w, _ in arrivals).items()},
         "visited_twice_truth": {str(w): ds for w, ds in repeated_waypoints(hovers).items()},
+        "closest_approach_m": None if (c := separation.closest) is None else round(c.distance_m, 2),
+        "highest_m": None if (h := separation.highest) is None else round(h.up, 2),
+        "separation": separation.as_dict(),
+        "flown_km": round(sum(flown_distance(t) for t in truths.values()) / 1000, 2),
     }
 
 
@@ -131,18 +148,22 @@ def _fmt(value: Any, spec: str = "") -> str:
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
-    print("| run | drones x waypoints | loss | datagrams / drone / s | bytes / drone / s | CPU per companion "
-          "| latency p50 / p99 | visited twice (reports / truth) | visited | mission time | complete |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("| run | drones x waypoints | loss | separation | datagrams / drone / s | bytes / drone / s "
+          "| CPU per companion | latency p50 / p99 | visited twice (reports / truth) | closest | highest | visited "
+          "| flown | mission time | complete |")
+    print("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for r in rows:
         lat = r["latency"]
         cpu = r.get("cpu_per_companion")
         print(f"| {r['mode']} | {r['drones']} x {r['waypoints']} | {r['loss']:.0%} "
+              f"| {'on' if r.get('separation_on', True) else 'off'} "
               f"| {_fmt(r.get('datagrams_per_drone_s'), '.1f')} | {_fmt(r.get('bytes_per_drone_s'), '.0f')} "
               f"| {_fmt(None if cpu is None else 100 * cpu, '.1f')} % "
               f"| {_fmt(lat.get('p50_s'), '.3f')} / {_fmt(lat.get('p99_s'), '.3f')} s "
               f"| {len(r['visited_twice_reports'])} / {len(r['visited_twice_truth'])} "
-              f"| {r['visited']}/{r['waypoints']} | {_fmt(r.get('mission_time_s'), '.0f')} s "
+              f"| {_fmt(r.get('closest_approach_m'), '.1f')} m | {_fmt(r.get('highest_m'), '.1f')} m "
+              f"| {r['visited']}/{r['waypoints']} | {_fmt(r.get('flown_km'), '.1f')} km "
+              f"| {_fmt(r.get('mission_time_s'), '.0f')} s "
               f"| {'yes' if r['complete'] else 'NO'} |")
 
 
@@ -156,20 +177,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--losses", default="0,0.3", help="radio loss rates for the in-memory rows")
     parser.add_argument("--real", default="10,20,50", help="swarm sizes flown as real processes ('' for none)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--separation", default="on", help="'on', 'off' or 'on,off' (every row both ways)")
     parser.add_argument("--keep", type=Path, help="folder for the real runs' files (default: a temp dir)")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     parser.add_argument("--code", type=Path, default=ROOT,
                         help="fly the real rows with the swarmot in this folder (e.g. a worktree of an older commit)")
     args = parser.parse_args(argv)
+    modes = [part.strip() for part in args.separation.split(",") if part.strip()]
+    if not modes or set(modes) - {"on", "off"}:
+        parser.error("--separation takes on, off or on,off")
     rows: list[dict[str, Any]] = []
     for n in _sizes(args.virtual):
         for loss in [float(x) for x in args.losses.split(",") if x.strip()]:
-            rows.append(virtual_row(n, loss, args.seed))
-            print(f"# in memory {n} drones, loss {loss:.0%}: {rows[-1]['wall_s']} s", file=sys.stderr, flush=True)
+            for mode in modes:
+                rows.append(virtual_row(n, loss, args.seed, mode == "on"))
+                print(f"# in memory {n} drones, loss {loss:.0%}, separation {mode}: {rows[-1]['wall_s']} s",
+                      file=sys.stderr, flush=True)
     for n in _sizes(args.real):
-        rows.append(real_row(n, args.seed, args.keep, args.code.resolve()))
-        print(f"# processes {n} drones: {rows[-1]['wall_s']} s, exit {rows[-1]['exit_code']}, "
-              f"files in {rows[-1]['folder']}", file=sys.stderr, flush=True)
+        for mode in modes:
+            rows.append(real_row(n, args.seed, args.keep, args.code.resolve(), mode == "on"))
+            print(f"# processes {n} drones, separation {mode}: {rows[-1]['wall_s']} s, exit {rows[-1]['exit_code']}, "
+                  f"files in {rows[-1]['folder']}", file=sys.stderr, flush=True)
     print_table(rows)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")

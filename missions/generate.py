@@ -37,9 +37,11 @@ def case_study() -> str:
                           "importance": float(rng.randint(1, 10))})
     doc = {
         "mission": {"name": "case-study", "id": 2, "altitude_m": 20.0, "cruise_speed_m_s": 5.0,
-                    "acceptance_radius_m": 1.5, "dwell_s": 3.0, "strategy": "ot"},
+                    "acceptance_radius_m": 1.5, "dwell_s": 3.0, "strategy": "ot",
+                    "min_separation_m": 5.0, "max_altitude_m": 120.0},
         "home": {"lat": HOME.lat, "lon": HOME.lon, "alt": HOME.alt},
         "drones": {"count": 3, "start_percent": 100.0, "dropout_percent": 25.0},
+        "launch": {"layout": "line", "spacing_m": 10.0},  # the other layout, as lat/lon is the other syntax
         "waypoints": waypoints,
         "world": {"sensor": {"name": "CHEM", "rate_hz": 2.0, "model": "binary"},
                   "sources": [{"east": -10.0, "north": 70.0, "radius_m": 15.0,

@@ -95,7 +95,8 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--first-id", type=_bounded(int, 1, 254, "--first-id"), default=1, help="system id of the first vehicle")
     p.add_argument("--home", type=_home, default=DEFAULT_HOME, help="LAT,LON,ALT of the fleet home (AMSL metres)")
     p.add_argument("--spacing", type=_bounded(float, 0, 10_000, "--spacing"), default=0.0,
-                   help="metres east between vehicles' start points (default 0: all at home)")
+                   help="metres east between the start points of vehicles the scenario's [[vehicles]] does not "
+                        "place (default 0: all at home)")
     p.add_argument("--base-port", type=_bounded(int, 1, 65000, "--base-port"), default=DEFAULT_BASE_PORT,
                    help="vehicle i sends to 127.0.0.1:(base+i), PX4's convention")
     p.add_argument("--target-host", default="127.0.0.1", help="where vehicles send telemetry")
@@ -132,7 +133,8 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="set a parameter of the chosen autopilot at start, e.g. COM_LOW_BAT_ACT=0 or MAV1_POSITION=10 "
                         "(repeatable; wins over --speed etc.)")
-    p.add_argument("--scenario", type=Path, default=None, help="sensor scenario TOML (see sitl/scenario.py)")
+    p.add_argument("--scenario", type=Path, default=None,
+                   help="scenario TOML: sensor, sources, vehicle start points (see sitl/scenario.py)")
     p.add_argument("--truth-dir", type=Path, default=None, help="write vehicle_<id>.jsonl ground truth here")
     p.add_argument("--truth-rate", type=_bounded(float, 0.1, 100, "--truth-rate"), default=5.0, help="truth records per second")
     p.add_argument("--tlog-dir", type=Path, default=None, help="write vehicle_<id>.tlog MAVLink logs here")
@@ -193,6 +195,7 @@ def config_from_args(args: argparse.Namespace):
     vehicle.extra_params = dict(args.param)
     cfg = FleetConfig(
         vehicles=args.vehicles, first_id=args.first_id, home=args.home, spacing=args.spacing,
+        starts=scenario.starts,
         base_port=args.base_port, tcp_base_port=args.tcp_base_port, transport=args.transport,
         target_host=args.target_host, bind_host=args.bind_host,
         gcs_port=args.gcs_port, control_port=args.control_port, tick_hz=args.tick_hz,

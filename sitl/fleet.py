@@ -7,8 +7,11 @@ From Python (tests, benchmarks, the mission runner)::
     async with Fleet(cfg) as fleet:      # vehicle i sends to 127.0.0.1:base_port + i
         await fleet.run_until(stop_event)  # or just keep the loop busy with your own work
 
-Vehicle ``first_id + k`` has system id ``first_id + k`` and starts ``k * spacing`` metres east
-of ``home`` (default spacing 0: all on the same spot, fine since nothing collides). Over UDP
+Vehicle ``first_id + k`` has system id ``first_id + k`` and starts (and has its home) at
+``starts[first_id + k]`` (east, north metres from ``home``: the scenario's ``[[vehicles]]``), or
+else ``k * spacing`` metres east of ``home``. The simulator does not model collisions, so
+vehicles on one spot fly through each other as real ones cannot: the default spacing 0 (all at
+home) suits one vehicle, or tests of the MAVLink side only. Over UDP
 (PX4's default) it binds an ephemeral port on ``bind_host``, sends to base_port + id and
 replies to whoever talks to it; over TCP (ArduPilot's default) system id s listens on
 ``tcp_base_port + 10 (s - 1)``, SITL's ``-I`` instance numbering.
@@ -17,6 +20,7 @@ replies to whoever talks to it; over TCP (ArduPilot's default) system id s liste
 from __future__ import annotations
 
 import asyncio
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -41,6 +45,8 @@ class FleetConfig:
     first_id: int = 1
     home: GeoPoint = DEFAULT_HOME
     spacing: float = 0.0
+    # system id -> (east, north) start; wins over `spacing`, ids the fleet does not host are ignored
+    starts: dict[int, tuple[float, float]] = field(default_factory=dict)
     base_port: int = DEFAULT_BASE_PORT
     tcp_base_port: int = DEFAULT_TCP_BASE_PORT
     transport: str | None = None  # None: the personality's own (PX4 udp, ArduPilot tcp)
@@ -77,6 +83,10 @@ class FleetConfig:
                 raise ValueError("TCP base port + 10 x (system id - 1) must be a valid TCP port")
             if self.gcs_port:
                 raise ValueError("--gcs-port streams over UDP; it needs --transport udp")
+        for sysid, start in self.starts.items():
+            if not (isinstance(start, tuple) and len(start) == 2
+                    and all(isinstance(x, (int, float)) and math.isfinite(x) for x in start)):
+                raise ValueError(f"start of vehicle {sysid} must be (east, north) finite metres, got {start!r}")
         if not 1.0 <= self.tick_hz <= 1000.0:
             raise ValueError("tick rate must be within 1..1000 Hz")
         if not 0.1 <= self.truth_rate_hz <= 100.0:
@@ -133,7 +143,8 @@ class Fleet:
         autopilot = personality(cfg.vehicle.autopilot)
         for k in range(cfg.vehicles):
             sysid = cfg.first_id + k
-            vehicle = autopilot.new_vehicle(sysid, self.frame, cfg.vehicle, k * cfg.spacing)
+            east, north = cfg.starts.get(sysid, (k * cfg.spacing, 0.0))
+            vehicle = autopilot.new_vehicle(sysid, self.frame, cfg.vehicle, east, north)
             tlog = None
             if cfg.tlog_dir is not None:
                 tlog = TlogWriter(Path(cfg.tlog_dir) / f"vehicle_{sysid}.tlog")

@@ -31,7 +31,9 @@ class Personality(Protocol):
     builders: dict[int, Builder]
 
     def new_vehicle(self, system_id: int, frame: LocalFrame, config: VehicleConfig,
-                    start_east: float) -> Multicopter: ...
+                    start_east: float, start_north: float = 0.0) -> Multicopter:
+        """A vehicle at boot, standing (and homed) ``start_east``, ``start_north`` metres from the
+        fleet home."""
 
     def new_params(self, config: VehicleConfig) -> ParamTable: ...
 

@@ -1,4 +1,4 @@
-"""Payload-sensor scenarios: point chemical sources and the two sensor models (pure).
+"""Scenarios: point chemical sources, the two sensor models, where vehicles start (pure).
 
 File format (TOML, agreed with the mission-file side)::
 
@@ -11,6 +11,13 @@ File format (TOML, agreed with the mission-file side)::
     north = 20.0
     radius_m = 15.0
     strength = 1.0
+    [[vehicles]]         # optional: vehicle (system id) 2 starts, and has its home, here
+    id = 2
+    east = 10.0          # metres from the fleet home
+    north = -10.0
+
+Vehicles not listed start as ``--spacing`` places them; listed ids the fleet does not host are
+ignored (one scenario serves many single-vehicle simulators, as in the drills).
 
 Models, both evaluated at the vehicle's true position, horizontally (the paper's simulation is
 two-dimensional):
@@ -31,6 +38,7 @@ from sitl.geo import GeoPoint, LocalFrame
 
 MODELS = ("binary", "concentration")
 MAX_NAME_LEN = 10  # NAMED_VALUE_FLOAT.name is char[10]
+MAX_START_DISTANCE_M = 10_000.0  # the flat local frame's reach (as --spacing's bound)
 
 
 class ScenarioError(ValueError):
@@ -53,9 +61,24 @@ class SensorSpec:
 
 
 @dataclass(frozen=True)
+class VehicleStart:
+    """Where vehicle (system id) ``id`` stands at boot: its home, metres from the fleet home."""
+
+    id: int
+    east: float
+    north: float
+
+
+@dataclass(frozen=True)
 class Scenario:
     sensor: SensorSpec = field(default_factory=SensorSpec)
     sources: tuple[Source, ...] = ()
+    vehicles: tuple[VehicleStart, ...] = ()
+
+    @property
+    def starts(self) -> dict[int, tuple[float, float]]:
+        """``FleetConfig.starts``: system id -> (east, north) for every listed vehicle."""
+        return {v.id: (v.east, v.north) for v in self.vehicles}
 
     def sample(self, east: float, north: float) -> float:
         """The sensor reading at a true position (metres from the fleet home)."""
@@ -103,7 +126,7 @@ def parse_scenario(data: dict, frame: LocalFrame | None = None, where: str = "sc
     """Validate a parsed TOML document. ``frame`` is needed only for lat/lon sources."""
     if not isinstance(data, dict):
         raise ScenarioError(f"{where}: top level must be a table")
-    _check_keys(data, {"sensor", "sources"}, where)
+    _check_keys(data, {"sensor", "sources", "vehicles"}, where)
     sensor_table = data.get("sensor", {})
     if not isinstance(sensor_table, dict):
         raise ScenarioError(f"{where}: [sensor] must be a table")
@@ -146,7 +169,32 @@ def parse_scenario(data: dict, frame: LocalFrame | None = None, where: str = "sc
         if strength < 0:
             raise ScenarioError(f"{w}: strength must be >= 0, got {strength}")
         sources.append(Source(east, north, radius, strength))
-    return Scenario(SensorSpec(name, rate, model), tuple(sources))
+    return Scenario(SensorSpec(name, rate, model), tuple(sources), _parse_vehicles(data.get("vehicles", []), where))
+
+
+def _parse_vehicles(raw: object, where: str) -> tuple[VehicleStart, ...]:
+    """``[[vehicles]]``: unique system ids 1..255, each with east and north within 10 km."""
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{where}: 'vehicles' must be an array of tables ([[vehicles]])")
+    starts: dict[int, VehicleStart] = {}
+    for k, entry in enumerate(raw):
+        w = f"{where}: vehicles[{k}]"
+        if not isinstance(entry, dict):
+            raise ScenarioError(f"{w}: must be a table")
+        _check_keys(entry, {"id", "east", "north"}, w)
+        if "id" not in entry:
+            raise ScenarioError(f"{w}: missing 'id'")
+        vid = entry["id"]
+        if isinstance(vid, bool) or not isinstance(vid, int) or not 1 <= vid <= 255:
+            raise ScenarioError(f"{w}: 'id' must be a system id 1..255, got {_shown(vid)}")
+        if vid in starts:
+            raise ScenarioError(f"{w}: vehicle {vid} is listed twice")
+        east, north = _number(entry, "east", w), _number(entry, "north", w)
+        if math.hypot(east, north) > MAX_START_DISTANCE_M:
+            raise ScenarioError(f"{w}: start is {math.hypot(east, north) / 1000:.1f} km from the fleet home; "
+                                f"it must be within {MAX_START_DISTANCE_M / 1000:g} km")
+        starts[vid] = VehicleStart(vid, east, north)
+    return tuple(starts.values())
 
 
 def load_scenario(path: str | Path, frame: LocalFrame | None = None) -> Scenario:

@@ -28,8 +28,9 @@ class _ArduPilot:
     set_echo_index_is_none = True  # GCS::send_parameter_value: param_index -1
     builders = telemetry.BUILDERS
 
-    def new_vehicle(self, system_id, frame, config: VehicleConfig, start_east: float) -> ArduCopter:
-        return ArduCopter(system_id, frame, config, start_east=start_east)
+    def new_vehicle(self, system_id, frame, config: VehicleConfig, start_east: float,
+                    start_north: float = 0.0) -> ArduCopter:
+        return ArduCopter(system_id, frame, config, start_east=start_east, start_north=start_north)
 
     def new_params(self, config: VehicleConfig):
         return params.new_table(config)

@@ -21,8 +21,9 @@ class _Px4:
     set_echo_index_is_none = False
     builders = telemetry.BUILDERS
 
-    def new_vehicle(self, system_id, frame, config: VehicleConfig, start_east: float) -> Px4Vehicle:
-        return Px4Vehicle(system_id, frame, config, start_east=start_east)
+    def new_vehicle(self, system_id, frame, config: VehicleConfig, start_east: float,
+                    start_north: float = 0.0) -> Px4Vehicle:
+        return Px4Vehicle(system_id, frame, config, start_east=start_east, start_north=start_north)
 
     def new_params(self, config: VehicleConfig):
         return params.new_table(config)

@@ -2,13 +2,17 @@
 
 Ground truth (the simulator's true tracks: `truth` for take-off, touch-down and path lengths,
 `hovers` for stops), the companions' durable logs (`latency`: how long reports took to reach
-each peer) and the two together (`visits`: which waypoint was visited more than once). The runner's results, the drill's
+each peer) and the two together (`visits`: which waypoint was visited more than once); `separation`: how close two
+airborne drones came and how high any flew, from ground truth alone. The runner's results, the drill's
 checks, the in-memory fleet and the benchmarks all judge a flight with these same functions.
 """
 
 from swarmot.audit.hovers import HOVER_SLACK_M, HOVER_SPEED_M_S, hover_visits, min_visit_s
 from swarmot.audit.latency import Delivery, LatencySummary, LatencyTracker, deliveries, summarize
+from swarmot.audit.separation import (Approach, Peak, SeparationVerdict, closest_approach, highest_altitude,
+                                      pairs_within, separation_verdict)
 from swarmot.audit.visits import repeated_waypoints
 
-__all__ = ["Delivery", "HOVER_SLACK_M", "HOVER_SPEED_M_S", "LatencySummary", "LatencyTracker", "deliveries", "hover_visits", "min_visit_s",
-           "repeated_waypoints", "summarize"]
+__all__ = ["Approach", "Delivery", "HOVER_SLACK_M", "HOVER_SPEED_M_S", "LatencySummary", "LatencyTracker", "Peak",
+           "SeparationVerdict", "closest_approach", "deliveries", "highest_altitude", "hover_visits", "min_visit_s",
+           "pairs_within", "repeated_waypoints", "separation_verdict", "summarize"]

@@ -6,6 +6,7 @@ import math
 from typing import Any, Iterable, Mapping
 
 HOVER_SPEED_M_S = 1.0
+HOVER_CLIMB_M_S = 0.3  # a vehicle climbing or descending in place (take-off, landing) is not dwelling
 HOVER_SLACK_M = 0.5
 DWELL_FRACTION = 0.8  # a stop this much of the mission's dwell or longer is a visit
 
@@ -22,11 +23,15 @@ def hover_visits(truth: Iterable[Mapping[str, Any]], waypoints: Mapping[int, tup
     A visit is a maximal run of samples in the air within `radius_m` (+ slack) of one waypoint
     horizontally, lasting at least `min_s`, during which the vehicle came (nearly) to a stop
     (speed between two samples at most `HOVER_SPEED_M_S`). Flying over a waypoint at cruise
-    speed is not a visit.
+    speed is not a visit, and neither is climbing or descending over it (a launch slot under a
+    waypoint): samples moving vertically faster than `HOVER_CLIMB_M_S` break a run. Nor is
+    hovering over the vehicle's own take-off point (its first sample): that is a drone holding
+    in its launch column, waiting to climb on or to land, not surveying what lies there.
     """
     out: list[tuple[int, float, float]] = []
     run: list[Any] | None = None  # [waypoint, t_start, t_end, min_speed]
     prev = None
+    start: tuple[float, float] | None = None
 
     def close() -> None:
         if run is not None and run[2] - run[1] >= min_s and run[3] <= HOVER_SPEED_M_S:
@@ -37,12 +42,18 @@ def hover_visits(truth: Iterable[Mapping[str, Any]], waypoints: Mapping[int, tup
             t, e, n = float(rec["t"]), float(rec["east"]), float(rec["north"])
         except (KeyError, TypeError, ValueError):
             continue
-        speed = math.inf
+        u = _up(rec)
+        speed, climb = math.inf, 0.0
         if prev is not None and t > prev[0]:
             speed = math.hypot(e - prev[1], n - prev[2]) / (t - prev[0])
-        prev = (t, e, n)
+            if u is not None and prev[3] is not None:
+                climb = abs(u - prev[3]) / (t - prev[0])
+        prev = (t, e, n, u)
+        if start is None:
+            start = (e, n)
         at = None
-        if rec.get("in_air"):
+        over_start = math.hypot(e - start[0], n - start[1]) <= radius_m + HOVER_SLACK_M
+        if rec.get("in_air") and climb <= HOVER_CLIMB_M_S and not over_start:
             at = next((w for w, (we, wn) in waypoints.items()
                        if math.hypot(e - we, n - wn) <= radius_m + HOVER_SLACK_M), None)
         if run is not None and at == run[0]:
@@ -52,3 +63,10 @@ def hover_visits(truth: Iterable[Mapping[str, Any]], waypoints: Mapping[int, tup
         run = [at, t, t, speed] if at is not None else None
     close()
     return out
+
+
+def _up(rec: Mapping[str, Any]) -> float | None:
+    try:
+        return float(rec["up"])
+    except (KeyError, TypeError, ValueError):
+        return None

@@ -69,6 +69,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="give up (RTL) after this many seconds")
     p.add_argument("--preflight-timeout", type=bounded_float(0.0, MAX_CONNECT_TIMEOUT_S), default=180.0,
                    metavar="S", help="seconds to wait for the vehicle to be ready to arm (default 180; exit 7)")
+    p.add_argument("--no-separation", action="store_true",
+                   help="fly without altitude layers, launch slots and shared positions (only to measure what "
+                        "separation costs: drones may then collide)")
     p.add_argument("--tlog", type=Path, metavar="FILE",
                    help="record the vehicle's telemetry (position, state, battery, messages) as a .tlog")
     p.set_defaults(func=run)
@@ -130,6 +133,6 @@ def run(args: argparse.Namespace) -> int:
         strategy=args.strategy or mission.strategy, speed_m_s=args.speed, faults=faults,
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
-        tlog_path=args.tlog,
+        tlog_path=args.tlog, separation=not args.no_separation,
     )
     return asyncio.run(Companion(opts).run())

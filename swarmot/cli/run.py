@@ -73,6 +73,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="command that starts one companion (default: this Python with -m swarmot companion); "
                         "the contract arguments --id ... --speed --flight are appended")
     p.add_argument("--no-maps", action="store_true", help="skip drawing maps.png")
+    p.add_argument("--no-separation", action="store_true",
+                   help="companions fly without altitude layers and shared positions (to measure what separation "
+                        "costs; the results then report every pair that came too close)")
     p.add_argument("--swarm-faults", metavar="SPEC",
                    help="radio faults for every companion, e.g. drop=0.3,dup=0.1,delay=0.05:0.2")
     p.add_argument("--vehicles", metavar="URL[,URL...]",
@@ -114,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         speed=args.speed, speed_up=args.speed_up, dwell=args.dwell,
         out_dir=args.out if args.out is not None else default_out_dir(),
         timeout_s=args.timeout, key_file=args.key, companion_command=command,
-        swarm_address=args.swarm_address, maps=not args.no_maps,
+        swarm_address=args.swarm_address, maps=not args.no_maps, separation=not args.no_separation,
         swarm_faults=_swarm_faults(args.swarm_faults), faults=_faults(args.fault, mission_path),
         vehicles=vehicles,
     )

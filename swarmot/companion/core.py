@@ -68,11 +68,12 @@ from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmo
 from swarmot.companion.log_schema import READING, REPORT_RECEIVED, REPORT_SENT, STATE
 from swarmot.companion.phases import AIRBORNE, TRANSITIONS, Phase, Trigger
 from swarmot.companion.planner import Planner
+from swarmot.companion.separation import Manoeuvre, OwnState, Traffic, choose, column_clear
 from swarmot.companion.settings import CoreSettings
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
-    Arrived, CannotReport, DropCause, Heading, PeerSilent, Report, ReportApplied, ReservationLost, SilenceRefuted,
-    SwarmNode,
+    Arrived, CannotReport, DropCause, Heading, Motion, PeerSilent, Position, PositionHeard, Report, ReportApplied,
+    ReservationLost, SilenceRefuted, SwarmNode,
 )
 from swarmot.swarm.state import StatusKind
 
@@ -139,6 +140,15 @@ class CompanionCore:
         self._decision_record: Record | None = None
         self._fatal: Exit | None = None  # leave once on the ground (swarm or vehicle cannot go on)
         self._synced_key: tuple | None = None
+        # separation (`separation.py`): the neighbours' tracks, what we fly now, how we go home
+        self.traffic = Traffic(settings.separation) if settings.separation is not None else None
+        self._manoeuvre: Manoeuvre | None = None
+        self._manoeuvre_at = -math.inf
+        self._cleared_at = -math.inf
+        self._position_at = -math.inf
+        self._homing = False  # returning by our own gotos to the slot, then landing in the column
+        self._landing = False
+        self._column_wait: int | None = None  # the drone we wait for before climbing or descending
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -165,6 +175,9 @@ class CompanionCore:
                 out += self._goto(self.target, now)  # the command may have been lost
         if t.battery_percent is not None:
             self._battery.note(now, t.battery_percent, t.in_air and self.phase not in _BEFORE_FLIGHT)
+        if self.traffic is not None and t.in_air and now - self._position_at >= self.settings.position_period_s:
+            self._position_at = now
+            self.node.share_position(self._position_report(t), now)
         return out + self._advance(now)
 
     def on_autopilot(self, name: str, now: float) -> list[Action]:
@@ -344,6 +357,9 @@ class CompanionCore:
                       "vehicle; refusing to fly")
             out += [Record("preflight_failed", {"reason": reason}), Exit(EXIT_HOMED_ELSEWHERE, reason)]
             self._enter(Trigger.END, now)
+        elif (off_slot := self._off_slot(t)) is not None:
+            out += [Record("preflight_failed", {"reason": off_slot}), Exit(EXIT_HOMED_ELSEWHERE, off_slot)]
+            self._enter(Trigger.END, now)
         elif not missing:
             if self._readiness_said is not None:
                 spoke = self._readiness_said[1] is not None
@@ -354,7 +370,10 @@ class CompanionCore:
             if not self._return_altitude_set:
                 self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
                 out += self._send(SetReturnAltitude(self.settings.altitude_m), now)
+            elif (blocker := self._column_blocker(t, now)) is not None:
+                out += self._column_record(blocker, "take-off")
             else:
+                out += self._column_record(None, "take-off")
                 out += self._enter(Trigger.READY, now)
                 out += self._send(Arm(), now)
         else:
@@ -373,7 +392,7 @@ class CompanionCore:
         return []
 
     def _takeoff(self, t: Telemetry, now: float) -> list[Action]:
-        if t.in_air and t.relative_alt >= 0.9 * self.settings.altitude_m:
+        if t.in_air and t.relative_alt >= self._takeoff_done_m():
             return self._enter(Trigger.AT_ALTITUDE, now) + self._decide(now)
         if not t.armed:  # auto-disarmed before the takeoff took: start again
             return self._enter(Trigger.DISARMED, now)
@@ -384,6 +403,8 @@ class CompanionCore:
 
     def _flying(self, t: Telemetry, now: float) -> list[Action]:
         out = self._check_battery(now)
+        if self.phase is Phase.FLYING and self.target is not None and not out:
+            out += self._keep_clear(self.target, now)
         if self.phase is Phase.FLYING and self._settled_at_target(t, now):
             self._dwell_start, self._dwell_reading, self._inside_since = now, None, None
             out += self._enter(Trigger.SETTLED, now)
@@ -395,8 +416,18 @@ class CompanionCore:
     def _returning(self, t: Telemetry, now: float) -> list[Action]:
         if not t.in_air and not t.armed:
             self._swap_noted = False
+            self._homing = self._landing = False
+            self._manoeuvre = None
             return self._enter(Trigger.ON_GROUND, now)
-        return []
+        if not self._homing or self._landing or not t.in_air:
+            return []
+        if not self._over_slot(t):
+            return self._keep_clear(HOME_TARGET, now)
+        blocker = self._column_blocker(t, now)
+        if blocker is not None:
+            return self._keep_clear(HOME_TARGET, now) + self._column_record(blocker, "landing")
+        self._landing = True
+        return self._column_record(None, "landing") + self._send(Land(), now)
 
 
     # --- readiness and refusals -------------------------------------------------------------
@@ -506,6 +537,10 @@ class CompanionCore:
             self.target = None
             out += self._publish(self.node.drop_out(now, DropCause.FAULT), "dropout", now)
             out += self._enter(Trigger.LEAVE, now) + self._send(Land(), now)
+        elif self.phase is Phase.RETURNING:  # a goto home: the autopilot's own return instead
+            decision = "returning with the autopilot's own return to launch"
+            self._homing = False
+            out += self._send(ReturnToLaunch(), now)
         else:  # a goto
             decision = "leaving the swarm and returning"
             out += self._drop_out(now, DropCause.FAULT)
@@ -517,6 +552,8 @@ class CompanionCore:
     def _still_wanted(self, cmd: VehicleCommand, t: Telemetry) -> bool:
         """Is a failed command still what the current phase needs (then send it again)?"""
         if isinstance(cmd, Goto):
+            if cmd.waypoint == HOME_TARGET:
+                return self.phase is Phase.RETURNING and self._homing and not self._landing
             return self.phase is Phase.FLYING and self.target == cmd.waypoint
         if isinstance(cmd, Takeoff):
             return self.phase is Phase.TAKEOFF
@@ -679,7 +716,7 @@ class CompanionCore:
         out: list[Action] = [Record("finished", {"free": list(self.node.state.free_waypoints(
             self.planner.waypoint_ids))})]
         out += self._publish(self.node.drop_out(now, DropCause.MISSION_COMPLETE), "dropout", now)
-        return out + self._enter(Trigger.LEAVE, now) + self._send(ReturnToLaunch(), now)
+        return out + self._enter(Trigger.LEAVE, now) + self._go_home(now, DropCause.MISSION_COMPLETE)
 
     def _drop_out(self, now: float, cause: DropCause) -> list[Action]:
         battery = self.telemetry.battery_percent if self.telemetry else None
@@ -690,7 +727,7 @@ class CompanionCore:
             out += self._note_battery_dropout(now, battery, rate)
         self.target = None
         out += self._publish(self.node.drop_out(now, cause), "dropout", now)
-        return out + self._enter(Trigger.LEAVE, now) + self._send(ReturnToLaunch(), now)
+        return out + self._enter(Trigger.LEAVE, now) + self._go_home(now, cause)
 
     def _note_battery_dropout(self, now: float, battery: float | None, rate: float | None) -> list[Action]:
         """Repeated low-battery dropouts in a short time: this battery (or its reading) cannot
@@ -787,6 +824,12 @@ class CompanionCore:
                 if self.phase in (Phase.FLYING, Phase.DWELLING) and self.target == ev.waypoint:
                     self.target = None  # someone else holds or visited it: never report it twice
                     out += self._enter(Trigger.TARGET_LOST, now)
+            elif isinstance(ev, PositionHeard):
+                if self.traffic is not None and ev.sender != self.drone:
+                    heading = self._peer_targets.get(ev.sender)
+                    goal = self.planner.position(heading) if heading is not None else None
+                    cruise = self.settings.peer_cruise_m.get(ev.sender, self.settings.altitude_m)
+                    self.traffic.note(ev.sender, ev.position, now, cruise, goal)
             elif isinstance(ev, PeerSilent):
                 # The verdict this node reached itself releases the claim like a dropout the
                 # peer sent: its vehicle may still be flying there (swarm/README.md, case 4).
@@ -819,13 +862,146 @@ class CompanionCore:
         return [Broadcast(d) for d in self.node.datagrams_to_send(now)]
 
     def _goto(self, waypoint: int, now: float) -> list[Action]:
-        """AMSL altitude above the vehicle's own home (the mission home's altitude may be a
-        guess; MAV_FRAME_GLOBAL_INT, which every autopilot takes, is AMSL)."""
-        east, north = self.planner.position(waypoint)
-        geo = self.frame.to_geo(east, north, self.settings.altitude_m)
-        home = self.telemetry.home if self.telemetry is not None else None
-        alt = home.alt + self.settings.altitude_m if home is not None else geo.alt
+        """Fly toward `waypoint` (HOME_TARGET: our own launch slot) as separation allows."""
+        if self.traffic is None:
+            return self._command_manoeuvre(waypoint, Manoeuvre(True, self.settings.altitude_m), now)
+        self._manoeuvre = None
+        return self._keep_clear(waypoint, now)
+
+    def _command_manoeuvre(self, waypoint: int, manoeuvre: Manoeuvre, now: float) -> list[Action]:
+        """A reposition to the goal (or, holding, to where we would stop), at the manoeuvre's
+        altitude above the vehicle's own home (the mission home's altitude may be a guess;
+        MAV_FRAME_GLOBAL_INT, which every autopilot takes, is AMSL)."""
+        t = self.telemetry
+        east, north = self._goal(waypoint)
+        if not manoeuvre.go and t is not None:
+            east, north = self._stopping_point(t)
+        geo = self.frame.to_geo(east, north, manoeuvre.altitude_m)
+        home = t.home if t is not None else None
+        alt = home.alt + manoeuvre.altitude_m if home is not None else geo.alt
+        self._manoeuvre, self._manoeuvre_at = manoeuvre, now
         return self._send(Goto(waypoint, geo.lat, geo.lon, alt, self.settings.cruise_speed_m_s), now)
+
+    # --- separation -------------------------------------------------------------------------
+
+    def _goal(self, waypoint: int) -> tuple[float, float]:
+        if waypoint != HOME_TARGET:
+            return self.planner.position(waypoint)
+        t = self.telemetry
+        if t is not None and t.home is not None:  # the vehicle lands where it took off
+            east, north, _ = self.frame.to_enu(t.home)
+            return (east, north)
+        return self.settings.launch_slot or (0.0, 0.0)
+
+    def _here(self, t: Telemetry) -> tuple[float, float, float]:
+        east, north, _ = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
+        return (east, north, t.relative_alt)
+
+    def _own_state(self, t: Telemetry) -> OwnState:
+        return OwnState(self.drone, self._here(t), t.velocity_enu or (0.0, 0.0, 0.0), self.settings.cruise_speed_m_s)
+
+    def _stopping_point(self, t: Telemetry) -> tuple[float, float]:
+        east, north, _ = self._here(t)
+        ve, vn, _ = t.velocity_enu or (0.0, 0.0, 0.0)
+        rules = self.settings.separation
+        brake = math.hypot(ve, vn) / (2.0 * rules.accel_m_s2) if rules is not None else 0.0
+        return (east + ve * brake, north + vn * brake)
+
+    def _keep_clear(self, waypoint: int, now: float) -> list[Action]:
+        """Choose this moment's manoeuvre toward `waypoint` (module docstring of separation.py)
+        and command it if it changed; `_manoeuvre` is what the vehicle was last told. Checked
+        every `CLEARANCE_PERIOD_S` (every input would be many times a telemetry period)."""
+        t, rules = self.telemetry, self.settings.separation
+        if t is None or self.traffic is None or rules is None:
+            return []
+        if self._manoeuvre is not None and now - self._cleared_at < CLEARANCE_PERIOD_S:
+            return []
+        self._cleared_at = now
+        layer = self.settings.altitude_m
+        band = self.settings.passing_altitude_m or layer + rules.separation_m + 1.0
+        current = self._manoeuvre
+        options = [Manoeuvre(True, layer), Manoeuvre(True, band), Manoeuvre(False, current.altitude_m if current
+                                                                            else self._here(t)[2])]
+        settle = current.altitude_m if current is not None and current.altitude_m > layer + 1e-6 else None
+        chosen = choose(self._own_state(t), self._goal(waypoint), options, self.traffic.tracks(now), now, rules,
+                        settle_from=settle)
+        if current is not None and (chosen.go, chosen.altitude_m) == (current.go, current.altitude_m):
+            return []
+        if current is not None and not current.go and chosen.go and now - self._manoeuvre_at < 1.0:
+            return []  # a hold lasts a second at least: no flapping between hold and go
+        out: list[Action] = []
+        if current is not None or not chosen.go or chosen.altitude_m != layer:
+            out.append(Record("separation", {"go": chosen.go, "altitude_m": chosen.altitude_m,
+                                             "giving_way_to": chosen.reason, "target": waypoint}))
+        return out + self._command_manoeuvre(waypoint, chosen, now)
+
+    def _position_report(self, t: Telemetry) -> Position:
+        if self.phase is Phase.TAKEOFF:
+            motion = Motion.CLIMB
+        elif self._landing:
+            motion = Motion.DESCEND
+        elif self.phase is Phase.DWELLING or (self._manoeuvre is not None and not self._manoeuvre.go):
+            motion = Motion.HOVER
+        else:
+            motion = Motion.CRUISE
+        east, north, up = self._here(t)
+        return Position.of(east, north, up, t.velocity_enu or (0.0, 0.0, 0.0), motion)
+
+    def _takeoff_done_m(self) -> float:
+        """The take-off is over only at the layer: below it the drone would cross the layer
+        under its own (the old 90 % left 10 m of a high layer to climb while cruising)."""
+        if self.traffic is None:
+            return 0.9 * self.settings.altitude_m
+        return self.settings.altitude_m - 0.5
+
+    def _over_slot(self, t: Telemetry) -> bool:
+        east, north, _ = self._here(t)
+        goal = self._goal(HOME_TARGET)
+        slow = t.ground_speed_m_s is None or t.ground_speed_m_s <= self.settings.settle_speed_m_s
+        return math.hypot(goal[0] - east, goal[1] - north) <= self.settings.acceptance_radius_m and slow
+
+    def _column_blocker(self, t: Telemetry, now: float) -> int | None:
+        """Who is too close to our launch column to climb or descend in it now (None: nobody)."""
+        if self.traffic is None or self.settings.separation is None:
+            return None
+        top = max(self.settings.passing_altitude_m or self.settings.altitude_m, self._here(t)[2])
+        return column_clear(self._own_state(t), top, self.traffic.tracks(now), now, self.settings.separation)
+
+    def _column_record(self, blocker: int | None, what: str) -> list[Action]:
+        """Log a wait for the column once, and its end."""
+        if blocker == self._column_wait:
+            return []
+        before, self._column_wait = self._column_wait, blocker
+        if blocker is None:
+            return [Record("column_clear", {"for": what, "waited_for": before})]
+        return [Record("column_wait", {"for": what, "drone": blocker})]
+
+    def _off_slot(self, t: Telemetry) -> str | None:
+        """Why the vehicle is not on this drone's launch slot (None: it is, or no slot is set)."""
+        slot, limit = self.settings.launch_slot, self.settings.max_slot_offset_m
+        if t.home is None or slot is None or limit is None:
+            return None
+        east, north, _ = self.frame.to_enu(t.home)
+        off = math.hypot(east - slot[0], north - slot[1])
+        if off <= limit:
+            return None
+        return (f"vehicle home is {off:,.1f} m from drone {self.drone}'s launch slot ({slot[0]:g} m E, "
+                f"{slot[1]:g} m N of the mission home; limit {limit:g} m): place it on its slot or fix the "
+                "mission's [launch]; refusing to fly")
+
+    def _go_home(self, now: float, cause: DropCause) -> list[Action]:
+        """Home by our own gotos at our layer, then land in our column once it is clear; the
+        autopilot's own return where we cannot steer (the vehicle link is gone)."""
+        self._landing = False
+        t = self.telemetry
+        if self.traffic is None or cause == DropCause.FAULT or t is None or not t.in_air:
+            self._homing = False
+            return self._send(ReturnToLaunch(), now)
+        self._homing = True
+        self._manoeuvre = None
+        if self._over_slot(t):
+            return self._returning(t, now)
+        return self._keep_clear(HOME_TARGET, now)
 
     def _send(self, command: VehicleCommand, now: float) -> list[Action]:
         self._pending = command
@@ -852,6 +1028,8 @@ class CompanionCore:
 
 
 _WAIT = object()
+HOME_TARGET = 0  # the Goto "waypoint" of the way home (waypoint ids start at 1)
+CLEARANCE_PERIOD_S = 0.2  # how often the manoeuvre is chosen again (a drone moves ~2 m meanwhile)
 _BEFORE_FLIGHT = (Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",
                   "Land": "landing", "SetReturnAltitude": "the return altitude"}

@@ -37,6 +37,8 @@ class Telemetry:
     armable: bool = True
     # A simulated battery that never falls below this (PX4 SITL's SIM_BAT_MIN_PCT); None: real.
     battery_floor_percent: float | None = None
+    # (east, north, up) m/s, for the POSITION the neighbours keep their distance by; None: unknown
+    velocity_enu: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,7 @@ class _Latest:
     armable: bool = False
     home: GeoPoint | None = None
     ground_speed: float | None = None
+    velocity_enu: tuple[float, float, float] | None = None
     updated: float = -math.inf
     seen: set[str] = field(default_factory=set)  # telemetry kinds that arrived at least once
 
@@ -203,7 +204,7 @@ class MavsdkVehicle:
         healthy = s.position_ok and s.home_ok and s.armable
         return Telemetry(s.lat, s.lon, s.alt_amsl, s.relative_alt, s.in_air, s.armed, s.battery,
                          healthy, s.home, s.ground_speed, s.position_ok, s.home_ok, s.armable,
-                         self.battery_floor), s.updated
+                         self.battery_floor, s.velocity_enu), s.updated
 
     async def execute(self, command: VehicleCommand) -> CommandDone:
         try:
@@ -319,7 +320,9 @@ class MavsdkVehicle:
     async def _pump_velocity(self) -> None:
         async for v in self._telemetry.subscribe_velocity_ned():
             speed = math.hypot(v.north_m_s, v.east_m_s)
+            finite = math.isfinite(speed) and math.isfinite(v.down_m_s)
             self._latest.ground_speed = speed if math.isfinite(speed) else None
+            self._latest.velocity_enu = (v.east_m_s, v.north_m_s, -v.down_m_s) if finite else None
 
     async def _pump_in_air(self) -> None:
         async for v in self._telemetry.subscribe_in_air():

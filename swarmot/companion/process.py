@@ -77,6 +77,7 @@ class CompanionOptions:
     interface: str | None = None
     preflight_timeout_s: float | None = None  # None: the core's default
     tlog_path: Path | None = None  # record the vehicle's telemetry here (.tlog)
+    separation: bool = True  # False: no layers, slots or shared positions (to measure their cost)
 
 
 def _resolve(waiter: asyncio.Future) -> None:
@@ -128,7 +129,8 @@ class Companion:
             wall_offset_s=time.time() - time.monotonic(),  # the event loop's clock is monotonic
         )
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
-                                              speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s)
+                                              speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,
+                                              separation=opts.separation)
         self.vehicle: Vehicle = vehicle if vehicle is not None else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
         self._open_radio: RadioOpener = radio if radio is not None else SwarmTransport.open
         self._signals = signals

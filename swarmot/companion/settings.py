@@ -10,10 +10,12 @@ and tests all get their settings here, through `build.build_core`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from swarmot.allocation.greedy import greedy_routes
+from swarmot.companion.separation import SeparationRules
 from swarmot.mission import Mission
+from swarmot.mission.airspace import VERTICAL_MARGIN_M, altitude_plan
 from swarmot.mission.model import (
     DEFAULT_ACCEPTANCE_RADIUS_M, DEFAULT_ALTITUDE_M, DEFAULT_CRUISE_SPEED_M_S, DEFAULT_DROPOUT_PERCENT, DEFAULT_DWELL_S,
     DEFAULT_STRATEGY,
@@ -31,6 +33,14 @@ class CoreSettings:
     reserve_percent: float | None = None  # the floor predictions must stay above; None: dropout_percent
     strategy: str = DEFAULT_STRATEGY  # or "greedy": a fixed route, no allocator
     greedy_route: tuple[int, ...] = ()
+    # separation (`separation.py`, `mission/airspace.py`); None: the core flies as before it
+    # (one altitude, no positions shared, the autopilot's own return)
+    separation: SeparationRules | None = None
+    passing_altitude_m: float | None = None  # this drone's passing band above its layer
+    peer_cruise_m: dict[int, float] = field(default_factory=dict)  # every drone's layer
+    launch_slot: tuple[float, float] | None = None  # east, north of this drone's slot
+    max_slot_offset_m: float | None = None  # a vehicle homed farther from its slot won't fly
+    position_period_s: float = 0.5
     # the companion's own
     settle_speed_m_s: float = 0.5
     settle_timeout_s: float = 3.0
@@ -61,10 +71,13 @@ class CoreSettings:
 
 
 def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_STRATEGY,
-                  speed_m_s: float | None = None, preflight_timeout_s: float | None = None) -> CoreSettings:
-    """`drone_id`'s settings: altitude by rank, the greedy route when flying the baseline
-    (drones in id order take the closest waypoints in turn, §V-A), battery rules from the
-    mission; `speed_m_s` and `preflight_timeout_s` override (`--speed`, `--preflight-timeout`)."""
+                  speed_m_s: float | None = None, preflight_timeout_s: float | None = None,
+                  separation: bool = True) -> CoreSettings:
+    """`drone_id`'s settings: its altitude layer and passing band, its launch slot, the greedy
+    route when flying the baseline (drones in id order take the closest waypoints in turn,
+    §V-A), battery rules from the mission; `speed_m_s` and `preflight_timeout_s` override
+    (`--speed`, `--preflight-timeout`). `separation=False` flies the drones as before layers
+    and slots existed (for measuring what separation costs)."""
     drone = mission.drone(drone_id)
     drone_ids = sorted(d.id for d in mission.drones)
     rank = drone_ids.index(drone_id)
@@ -74,9 +87,18 @@ def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_ST
         positions = {w.id: (w.east, w.north) for w in mission.waypoints}
         routes = greedy_routes([(0.0, 0.0)] * len(drone_ids), [positions[w] for w in waypoint_ids])
         route = tuple(waypoint_ids[j] for j in routes[rank])
-    extra = {} if preflight_timeout_s is None else {"preflight_timeout_s": preflight_timeout_s}
+    extra: dict = {} if preflight_timeout_s is None else {"preflight_timeout_s": preflight_timeout_s}
+    altitude = mission.altitude_m + rank * mission.altitude_step_m
+    if separation:
+        plan = altitude_plan(mission)
+        altitude = plan.cruise_m(drone_id)
+        sep = mission.min_separation_m
+        extra.update(
+            separation=SeparationRules(separation_m=sep), passing_altitude_m=plan.passing_m(drone_id),
+            peer_cruise_m={d.id: plan.cruise_m(d.id) for d in mission.drones}, launch_slot=mission.slot(drone_id),
+            max_slot_offset_m=sep / 2 + 2 * VERTICAL_MARGIN_M)
     return CoreSettings(
-        altitude_m=mission.altitude_m + rank * mission.altitude_step_m,
+        altitude_m=altitude,
         cruise_speed_m_s=speed_m_s or mission.cruise_speed_m_s,
         acceptance_radius_m=mission.acceptance_radius_m,
         dwell_s=mission.dwell_s,

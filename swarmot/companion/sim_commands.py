@@ -39,4 +39,5 @@ def telemetry_of(vehicle: Px4Vehicle) -> Telemetry:
     floor = vehicle.params.get("SIM_BAT_MIN_PCT")  # only with PX4's SITL battery (px4-sih)
     return Telemetry(p.lat, p.lon, p.alt, vehicle.relative_alt, vehicle.in_air, vehicle.armed,
                      vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed,
-                     battery_floor_percent=None if floor is None else floor.value)
+                     battery_floor_percent=None if floor is None else floor.value,
+                     velocity_enu=(vehicle.v_east, vehicle.v_north, vehicle.v_up))

@@ -11,14 +11,18 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
 
     [mission]  name (required, str) · id [1] int 0..65535 (mission id in swarm packets)
                altitude_m [20.0] above home, 0 < x <= 500 · altitude_step_m [0.0] 0..50
-               (the k-th drone by id flies k steps higher) · cruise_speed_m_s [5.0] 0 < x <= 30
+               (the least spacing of cruise layers) · cruise_speed_m_s [5.0] 0 < x <= 30
                acceptance_radius_m [2.0] 0 < x <= 50 · dwell_s [2.0] 0..600
-               strategy ["ot"] "ot" | "greedy"
+               strategy ["ot"] "ot" | "greedy" · min_separation_m [5.0] 1..100 (3-D, airborne)
+               max_altitude_m [120.0] 0 < x <= 500, above altitude_m (the ceiling above home)
     [home]     lat (within ±89), lon (required, degrees) · alt [0.0] metres AMSL
     [drones]   count = N (ids 1..N) or ids = [..] (unique, 1..255; exactly one of the two)
                start_percent [100.0] · dropout_percent [25.0] · reserve_percent [unset]
                [[drones.overrides]] id (required) + any of the three battery keys
     [[waypoints]]  lat+lon or east+north (metres from home), name ["WP<id>"], importance [1.0] 0..1000
+    [launch]   layout ["grid"] | "line" · spacing_m [2 x min_separation_m] >= min_separation_m
+               · heading_deg [0.0] (the layout turned clockwise about home), or instead
+               [[launch.slots]] drone (required) + lat+lon or east+north: one per drone
     [world]    [world.sensor] name ["CHEM"] <= 10 ASCII chars · rate_hz [2.0] 0 < x <= 50
                · model ["binary"] | "concentration"
                [[world.sources]] lat+lon or east+north · radius_m (required) > 0 · strength [1.0] > 0
@@ -29,6 +33,10 @@ Decisions: a mission needs at least one waypoint and no more drones than waypoin
 every drone's first hop is fixed (drone k flies to waypoint k, paper §V-A). Waypoints and
 sources must lie within 10 km of home: beyond that the flat local frame is no longer accurate.
 Two waypoints closer than acceptance_radius_m are rejected (they are one place to a drone).
+Every drone gets its own launch slot (its vehicle's home), at least min_separation_m from every
+other, so no two drones ever stand or take off on one spot; generated layouts are centred on
+home. A mission whose drones cannot be kept apart under its ceiling
+(`swarmot.mission.airspace.airspace_problems`) is refused as a whole.
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ from typing import Any, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
+from swarmot.mission.airspace import airspace_problems
 from swarmot.mission.files import read_text_and_digest, shown
 from swarmot.mission.importers import IMPORT_SUFFIXES, parse_plan_text
 from swarmot.mission.model import (
@@ -51,18 +60,24 @@ from swarmot.mission.model import (
     DEFAULT_CRUISE_SPEED_M_S,
     DEFAULT_DROPOUT_PERCENT,
     DEFAULT_DWELL_S,
+    DEFAULT_MAX_ALTITUDE_M,
+    DEFAULT_MIN_SEPARATION_M,
     DEFAULT_START_PERCENT,
     DEFAULT_STRATEGY,
+    LAUNCH_LAYOUTS,
     SENSOR_MODELS,
     STRATEGIES,
     ChemicalSource,
     Drone,
+    LaunchLayout,
+    LaunchSlot,
     Mission,
     MissionError,
     Sensor,
     SwarmSettings,
     Waypoint,
     World,
+    layout_positions,
 )
 from swarmot.mission.writer import plan_document
 from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
@@ -74,6 +89,10 @@ MAX_DRONE_ID = 255
 MAX_IMPORTANCE = 1000.0
 # Within 1 degree of a pole the flat local frame (east = longitude * r cos lat) degenerates.
 MAX_HOME_LATITUDE = 89.0
+# Generated launch slots further apart than this are a typo (the grid must also fit in 10 km).
+MAX_LAUNCH_SPACING_M = 1000.0
+# Slots are compared after rounding (generated slots are rounded to a micrometre).
+_SLOT_TOLERANCE_M = 1e-6
 _REQUIRED = object()
 
 
@@ -217,21 +236,30 @@ def _position(t: _Table, frame: LocalFrame, up: float) -> tuple[GeoPoint, tuple[
         lat = t.number("lat", lo=-90.0, hi=90.0)
         lon = t.number("lon", lo=-180.0, hi=180.0)
         east, north, _ = frame.to_enu(GeoPoint(lat, lon, frame.home.alt))
-        which = "lat"
-    else:
-        east = t.number("east")
-        north = t.number("north")
-        point = frame.to_geo(east, north)
-        lat, lon = point.lat, point.lon
-        which = "east"
+        _check_near_home(t, "lat", east, north)
+        return GeoPoint(lat, lon, frame.home.alt + up), (east, north, up)
+    east = t.number("east")
+    north = t.number("north")
+    _check_near_home(t, "east", east, north)
+    return _local_point(frame, east, north, up)
+
+
+def _local_point(frame: LocalFrame, east: float, north: float,
+                 up: float) -> tuple[GeoPoint, tuple[float, float, float]]:
+    """A point given in metres from home, in both forms (one computation for all such points,
+    so a slot written as east/north loads back bit for bit)."""
+    point = frame.to_geo(east, north)
+    return GeoPoint(point.lat, point.lon, frame.home.alt + up), (east, north, up)
+
+
+def _check_near_home(t: _Table, which: str, east: float, north: float, what: str = "point") -> None:
     distance = math.hypot(east, north)
     if distance > MAX_DISTANCE_FROM_HOME_M:
         t.fail(
             which,
-            f"point is {distance / 1000:.1f} km from home; it must be within "
+            f"{what} is {distance / 1000:.1f} km from home; it must be within "
             f"{MAX_DISTANCE_FROM_HOME_M / 1000:g} km (the local frame is flat)",
         )
-    return GeoPoint(lat, lon, frame.home.alt + up), (east, north, up)
 
 
 def _parse_drones(t: _Table) -> tuple[Drone, ...]:
@@ -313,6 +341,62 @@ def _reject_overlapping(top: _Table, waypoints: list[Waypoint], radius: float) -
                          f"is {math.hypot(a.east - b.east, a.north - b.north):.2f} m from "
                          f"waypoints[{first.id}] ({first.name!r}), within acceptance_radius_m "
                          f"({radius:g}); merge them or move one")
+
+
+def _parse_launch(t: _Table, frame: LocalFrame, drones: tuple[Drone, ...],
+                  min_separation_m: float) -> tuple[tuple[LaunchSlot, ...], LaunchLayout]:
+    """Every drone's launch slot, in drone order: given one by one, or a layout around home."""
+    ids = [d.id for d in drones]
+    if t.has("slots"):
+        for key in ("layout", "spacing_m", "heading_deg"):
+            if t.has(key):
+                t.fail(key, "give either [[launch.slots]] or a generated layout (layout, spacing_m, "
+                            "heading_deg), not both")
+        given: dict[int, tuple[str, LaunchSlot]] = {}
+        for s in t.tables("slots"):
+            drone_id = s.integer("drone", lo=1, hi=MAX_DRONE_ID)
+            if drone_id not in ids:
+                s.fail("drone", f"no drone with id {drone_id} in this mission (drones are {ids})")
+            if drone_id in given:
+                s.fail("drone", f"drone {drone_id} already has a slot ({given[drone_id][0]})")
+            geo, enu = _position(s, frame, 0.0)
+            s.finish()
+            given[drone_id] = (s.path, LaunchSlot(drone=drone_id, geo=geo, enu=enu))
+        t.finish()
+        missing = [i for i in ids if i not in given]
+        if missing:
+            t.fail("slots", f"no slot for drone(s) {', '.join(map(str, missing))}: give every drone "
+                            "exactly one [[launch.slots]] entry")
+        _reject_close_slots(t, [(where, slot) for where, slot in given.values()], min_separation_m)
+        return tuple(given[i][1] for i in ids), LaunchLayout(kind="slots")
+    kind = t.string("layout", "grid", choices=LAUNCH_LAYOUTS)
+    default_spacing = 2.0 * min_separation_m
+    spacing = t.number("spacing_m", default_spacing, lo=0.0, hi=MAX_LAUNCH_SPACING_M, lo_open=True)
+    if spacing < min_separation_m:
+        t.fail("spacing_m", f"{spacing:g} m is less than min_separation_m ({min_separation_m:g} m): "
+                            "neighbouring drones would stand too close")
+    heading = t.number("heading_deg", 0.0, lo=-360.0, hi=360.0)
+    t.finish()
+    slots = []
+    for drone_id, (east, north) in layout_positions(ids, kind, spacing, heading).items():
+        _check_near_home(t, "spacing_m", east, north, what=f"drone {drone_id}'s slot")
+        geo, enu = _local_point(frame, east, north, 0.0)
+        slots.append(LaunchSlot(drone=drone_id, geo=geo, enu=enu))
+    by_drone = {slot.drone: slot for slot in slots}
+    return tuple(by_drone[i] for i in ids), LaunchLayout(kind=kind, spacing_m=spacing, heading_deg=heading)
+
+
+def _reject_close_slots(t: _Table, slots: list[tuple[str, LaunchSlot]], min_separation_m: float) -> None:
+    """Two drones standing closer than min_separation_m would start (and end) the flight
+    inside each other's separation; the later slot in the file is named, with the earlier."""
+    for i, (where_a, a) in enumerate(slots):
+        for where_b, b in slots[i + 1:]:
+            distance = math.hypot(a.east - b.east, a.north - b.north)
+            if distance < min_separation_m - _SLOT_TOLERANCE_M:
+                shown_m = math.floor(distance * 100) / 100  # down: 4.999 m must not read "5.00"
+                t.fail(where_b.removeprefix(t.path + "."),
+                       f"drone {b.drone}'s slot is {shown_m:.2f} m from drone {a.drone}'s ({where_a}), "
+                       f"closer than min_separation_m ({min_separation_m:g}); move one")
 
 
 def _parse_world(t: _Table, frame: LocalFrame) -> World:
@@ -401,6 +485,12 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     acceptance = m.number("acceptance_radius_m", DEFAULT_ACCEPTANCE_RADIUS_M, lo=0.0, hi=50.0, lo_open=True)
     dwell = m.number("dwell_s", DEFAULT_DWELL_S, lo=0.0, hi=600.0)
     strategy = m.string("strategy", DEFAULT_STRATEGY, choices=STRATEGIES)
+    min_separation = m.number("min_separation_m", DEFAULT_MIN_SEPARATION_M, lo=1.0, hi=100.0)
+    max_altitude = m.number("max_altitude_m", DEFAULT_MAX_ALTITUDE_M, lo=0.0, hi=500.0, lo_open=True)
+    if max_altitude <= altitude_m:
+        key = "max_altitude_m" if m.has("max_altitude_m") else "altitude_m"
+        m.fail(key, f"max_altitude_m ({max_altitude:g}) must be above altitude_m ({altitude_m:g}): "
+                    "the ceiling is where no drone may fly")
     m.finish()
 
     h = top.table("home", required=True)
@@ -417,14 +507,20 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     if len(drones) > len(waypoints):
         top.fail("drones", f"{len(drones)} drones but only {len(waypoints)} waypoints; every drone "
                            "needs its own first waypoint (drone k flies to waypoint k)")
+    launch, launch_layout = _parse_launch(top.table("launch"), frame, drones, min_separation)
     world = _parse_world(top.table("world"), frame)
     swarm = _parse_swarm(top.table("swarm"), base_dir)
     top.finish()
-    return Mission(
+    mission = Mission(
         name=name, id=mission_id, home=home, drones=drones, waypoints=waypoints,
         altitude_m=altitude_m, altitude_step_m=altitude_step, cruise_speed_m_s=cruise, acceptance_radius_m=acceptance,
-        dwell_s=dwell, strategy=strategy, world=world, swarm=swarm, source=source,
+        dwell_s=dwell, strategy=strategy, min_separation_m=min_separation, max_altitude_m=max_altitude,
+        launch=launch, launch_layout=launch_layout, world=world, swarm=swarm, source=source,
     )
+    problems = airspace_problems(mission)
+    if problems:
+        raise MissionError(f"{source}: {'; '.join(problems)}")
+    return mission
 
 
 def parse_mission_toml(text: str, source: str, base_dir: Path) -> Mission:

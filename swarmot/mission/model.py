@@ -6,6 +6,8 @@ from input it has validated, so code that receives a `Mission` can trust every f
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,7 +27,11 @@ DEFAULT_DWELL_S = 2.0
 DEFAULT_STRATEGY = "ot"
 DEFAULT_START_PERCENT = 100.0
 DEFAULT_DROPOUT_PERCENT = 25.0
+DEFAULT_MIN_SEPARATION_M = 5.0  # no two airborne drones closer than this (3-D)
+DEFAULT_MAX_ALTITUDE_M = 120.0  # the ceiling above home (400 ft, the usual legal limit)
 SENSOR_MODELS = ("binary", "concentration")
+# The generated launch layouts (`LaunchLayout.kind` is one of these, or "slots": given one by one).
+LAUNCH_LAYOUTS = ("grid", "line")
 
 
 class _Placed:
@@ -55,6 +61,56 @@ class Waypoint(_Placed):
     geo: GeoPoint
     enu: tuple[float, float, float]
     importance: float = 1.0
+
+
+@dataclass(frozen=True)
+class LaunchSlot(_Placed):
+    """Where drone `drone` stands before take-off (and returns to): its vehicle's home.
+
+    `geo.alt` is the home altitude (AMSL); `enu` is (east, north, 0.0) from home.
+    """
+
+    drone: int
+    geo: GeoPoint
+    enu: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LaunchLayout:
+    """How the launch slots were made, for summaries: `kind` is "grid", "line" or "slots"
+    (given one by one). `spacing_m` None: given slots, or (built directly) 2 x min_separation_m."""
+
+    kind: str = "grid"
+    spacing_m: float | None = None
+    heading_deg: float = 0.0
+
+
+def layout_positions(drone_ids: Iterable[int], kind: str, spacing_m: float,
+                     heading_deg: float = 0.0) -> dict[int, tuple[float, float]]:
+    """(east, north) of every drone's slot in a generated layout, centred on home.
+
+    The one definition of the layouts (the loader fills `Mission.launch` with it, and
+    `Mission.slot` falls back to it), so a drone's slot never depends on who computed it.
+    "grid": ceil(sqrt(n)) columns west to east, drones in id order row by row from the
+    northernmost row, neighbours `spacing_m` apart; "line": one row along east. The whole grid
+    (the box of all its cells) is centred on home, then turned `heading_deg` clockwise about it.
+    """
+    ids = sorted(drone_ids)
+    if not ids:
+        return {}
+    columns = len(ids) if kind == "line" else math.isqrt(len(ids) - 1) + 1  # ceil(sqrt(n))
+    rows = -(-len(ids) // columns)
+    turn = math.radians(heading_deg)
+    cos, sin = math.cos(turn), math.sin(turn)
+    positions = {}
+    for k, drone_id in enumerate(ids):
+        row, column = divmod(k, columns)
+        east = (column - (columns - 1) / 2.0) * spacing_m
+        north = ((rows - 1) / 2.0 - row) * spacing_m
+        if heading_deg:  # clockwise seen from above: the layout's north points to heading_deg
+            east, north = east * cos + north * sin, north * cos - east * sin
+        positions[drone_id] = (round(east, 6) + 0.0, round(north, 6) + 0.0)  # + 0.0: no -0.0
+    return positions
 
 
 @dataclass(frozen=True)
@@ -116,11 +172,18 @@ class Mission:
     drones: tuple[Drone, ...]
     waypoints: tuple[Waypoint, ...]
     altitude_m: float = DEFAULT_ALTITUDE_M
-    altitude_step_m: float = 0.0  # drone of rank k (by id) cruises k steps higher
+    altitude_step_m: float = 0.0  # the least spacing of cruise layers (`swarmot.mission.airspace`)
     cruise_speed_m_s: float = DEFAULT_CRUISE_SPEED_M_S
     acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M
     dwell_s: float = DEFAULT_DWELL_S
     strategy: str = DEFAULT_STRATEGY
+    min_separation_m: float = DEFAULT_MIN_SEPARATION_M
+    max_altitude_m: float = DEFAULT_MAX_ALTITUDE_M
+    # One slot per drone, in drone order (the loader always fills it in; empty: see `slot`).
+    launch: tuple[LaunchSlot, ...] = ()
+    # How `launch` was made: a description for summaries, so not part of equality (a written
+    # mission spells a generated grid out slot by slot and still loads back equal).
+    launch_layout: LaunchLayout = field(default_factory=LaunchLayout, compare=False)
     world: World = field(default_factory=World)
     swarm: SwarmSettings = field(default_factory=SwarmSettings)
     source: str = "<mission>"
@@ -139,3 +202,18 @@ class Mission:
             if drone.id == drone_id:
                 return drone
         raise KeyError(drone_id)
+
+    def slot(self, drone_id: int) -> tuple[float, float]:
+        """(east, north) where drone `drone_id` takes off, metres from home (KeyError if none).
+
+        A mission built directly (tests) without `launch` gets the layout `launch_layout`
+        describes (by default the grid at twice `min_separation_m`), as the loader would."""
+        for slot in self.launch:
+            if slot.drone == drone_id:
+                return slot.east, slot.north
+        if self.launch:
+            raise KeyError(drone_id)
+        layout = self.launch_layout
+        kind = layout.kind if layout.kind in LAUNCH_LAYOUTS else "grid"
+        spacing = layout.spacing_m if layout.spacing_m is not None else 2.0 * self.min_separation_m
+        return layout_positions((d.id for d in self.drones), kind, spacing, layout.heading_deg)[drone_id]

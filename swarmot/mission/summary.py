@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from swarmot.mission.airspace import altitude_plan
 from swarmot.mission.model import Mission, Waypoint
 
 
@@ -19,8 +20,28 @@ def _ids(values: list[int]) -> str:
     return ", ".join(str(v) for v in values)
 
 
+def launch_line(mission: Mission) -> str:
+    """The launch layout: how it was made, the closest two slots and the extent around home."""
+    slots = [mission.slot(d.id) for d in mission.drones]
+    layout = mission.launch_layout
+    if layout.kind == "slots":
+        kind = "given slots"
+    else:
+        spacing = layout.spacing_m if layout.spacing_m is not None else 2.0 * mission.min_separation_m
+        kind = f"{layout.kind} (spacing {spacing:g} m" + (f", turned {layout.heading_deg:g} deg)"
+                                                          if layout.heading_deg else ")")
+    easts = [e for e, _ in slots]
+    norths = [n for _, n in slots]
+    closest = min((math.dist(a, b) for i, a in enumerate(slots) for b in slots[i + 1:]), default=None)
+    apart = f", closest pair {closest:.1f} m apart" if closest is not None else ""
+    return (f"launch     {kind}, {len(slots)} slot(s){apart}, extent {max(easts) - min(easts):.0f} m E-W x "
+            f"{max(norths) - min(norths):.0f} m N-S (east {min(easts):.0f}..{max(easts):.0f}, "
+            f"north {min(norths):.0f}..{max(norths):.0f})")
+
+
 def summarize(mission: Mission) -> list[str]:
-    """Lines describing drones, waypoints and their extent, the world and the swarm link."""
+    """Lines describing drones, waypoints and their extent, the launch slots, the airspace,
+    the world and the swarm link."""
     easts = [w.east for w in mission.waypoints]
     norths = [w.north for w in mission.waypoints]
     farthest = max(math.hypot(e, n) for e, n in zip(easts, norths))
@@ -44,9 +65,19 @@ def summarize(mission: Mission) -> list[str]:
         f"waypoints  {len(mission.waypoints)}, extent {max(easts) - min(easts):.0f} m E-W x "
         f"{max(norths) - min(norths):.0f} m N-S (east {min(easts):.0f}..{max(easts):.0f}, "
         f"north {min(norths):.0f}..{max(norths):.0f}), farthest {farthest:.0f} m from home",
+        launch_line(mission),
+        f"airspace   min separation {mission.min_separation_m:g} m (3-D, airborne), "
+        f"ceiling {mission.max_altitude_m:g} m above home; {_layers(mission)}",
         f"world      sensor {world.sensor.name} ({world.sensor.model}, {world.sensor.rate_hz:g} Hz), "
         f"{len(world.sources)} chemical source(s); waypoints inside a source: "
         f"{_ids([w.id for w in hits]) or 'none'}",
         f"swarm      {swarm.address}:{swarm.port}, heartbeat {swarm.heartbeat_s:g} s, "
         f"silence timeout {swarm.silence_timeout_s:g} s, {key}",
     ]
+
+
+def _layers(mission: Mission) -> str:
+    plan = altitude_plan(mission)
+    most = max(sum(1 for d in plan.ranks if plan.layer_of(d) == k) for k in range(len(plan.layers)))
+    return (f"{len(plan.layers)} cruise layer(s) at {', '.join(f'{a:g}' for a in plan.layers)} m, "
+            f"passing bands {plan.band_offset_m:g} m above each, up to {most} drone(s) a layer")

@@ -14,7 +14,7 @@ from typing import Any
 
 from swarmot.geo import GeoPoint
 from swarmot.mission.loader import parse_mission
-from swarmot.mission.model import Mission
+from swarmot.mission.model import DEFAULT_MAX_ALTITUDE_M, DEFAULT_MIN_SEPARATION_M, Mission
 from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 HOME = GeoPoint(41.3905, -73.957, 55.0)  # the field of the bundled default mission
@@ -35,7 +35,8 @@ def survey_document(*, name: str, mission_id: int, drones: int, waypoints: int, 
                     width_m: float, depth_m: float, sources: int = 5, port: int = 14902,
                     cruise_m_s: float = 8.0, min_spacing_m: float = 15.0,
                     key_file: str | None = "default.key") -> dict[str, Any]:
-    """`drones` x `waypoints` over a width x depth field north of home, concentration sensor."""
+    """`drones` x `waypoints` over a width x depth field north of home, concentration sensor;
+    the drones take off from the default launch grid around home."""
     rng = random.Random(seed)
     points = spread_points(rng, waypoints, width_m, depth_m, min_spacing_m)
     plumes = [{"east": round(rng.uniform(-width_m * 0.45, width_m * 0.45), 1),
@@ -47,10 +48,12 @@ def survey_document(*, name: str, mission_id: int, drones: int, waypoints: int, 
     swarm.update(heartbeat_s=DEFAULT_HEARTBEAT_S, silence_timeout_s=DEFAULT_SILENCE_TIMEOUT_S)
     return {
         "mission": {"name": name, "id": mission_id, "altitude_m": 25.0, "cruise_speed_m_s": cruise_m_s,
-                    "acceptance_radius_m": 2.0, "dwell_s": 2.0, "strategy": "ot"},
+                    "acceptance_radius_m": 2.0, "dwell_s": 2.0, "strategy": "ot",
+                    "min_separation_m": DEFAULT_MIN_SEPARATION_M, "max_altitude_m": DEFAULT_MAX_ALTITUDE_M},
         "home": {"lat": HOME.lat, "lon": HOME.lon, "alt": HOME.alt},
         "drones": {"count": drones, "start_percent": 100.0, "dropout_percent": 25.0,
                    "reserve_percent": 10.0},
+        "launch": {"layout": "grid", "spacing_m": 2.0 * DEFAULT_MIN_SEPARATION_M},
         "waypoints": [{"name": f"WP{n}", "east": e, "north": nn} for n, (e, nn) in enumerate(points, 1)],
         "world": {"sensor": {"name": "CHEM", "rate_hz": 2.0, "model": "concentration"},
                   "sources": plumes},

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmot.mission.importers import ImportedPlan
-from swarmot.mission.model import Mission
+from swarmot.mission.model import DEFAULT_MAX_ALTITUDE_M, DEFAULT_MIN_SEPARATION_M, Mission
 from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 DEFAULT_ALTITUDE_M = 20.0
@@ -35,7 +35,8 @@ def plan_document(plan: ImportedPlan, *, name: str, drone_count: int = 3,
     altitude = statistics.median(altitudes) if altitudes else DEFAULT_ALTITUDE_M
     doc: dict[str, Any] = {
         "mission": {"name": name, "id": 1, "altitude_m": float(altitude), "cruise_speed_m_s": 5.0,
-                    "acceptance_radius_m": 2.0, "dwell_s": 2.0, "strategy": "ot"},
+                    "acceptance_radius_m": 2.0, "dwell_s": 2.0, "strategy": "ot",
+                    "min_separation_m": DEFAULT_MIN_SEPARATION_M, "max_altitude_m": DEFAULT_MAX_ALTITUDE_M},
         "home": {"lat": plan.home.lat, "lon": plan.home.lon, "alt": plan.home.alt},
         "drones": {"count": drone_count, "start_percent": 100.0, "dropout_percent": 25.0},
         "waypoints": [
@@ -77,16 +78,21 @@ def mission_document(mission: Mission, base_dir: Path | None = None) -> dict[str
             key_file = Path(os.path.relpath(key_file, base_dir.resolve()))
         swarm["key_file"] = key_file.as_posix()
     world = mission.world
+    # Slots as east/north: a generated layout is defined in metres, so it loads back bit for bit.
+    slots = [{"drone": d.id, "east": east, "north": north}
+             for d in mission.drones for east, north in [mission.slot(d.id)]]
     return {
         "mission": {"name": mission.name, "id": mission.id, "altitude_m": mission.altitude_m,
                     "altitude_step_m": mission.altitude_step_m,
                     "cruise_speed_m_s": mission.cruise_speed_m_s,
                     "acceptance_radius_m": mission.acceptance_radius_m,
-                    "dwell_s": mission.dwell_s, "strategy": mission.strategy},
+                    "dwell_s": mission.dwell_s, "strategy": mission.strategy,
+                    "min_separation_m": mission.min_separation_m, "max_altitude_m": mission.max_altitude_m},
         "home": {"lat": mission.home.lat, "lon": mission.home.lon, "alt": mission.home.alt},
         "drones": drones,
         "waypoints": [{"name": w.name, "lat": w.geo.lat, "lon": w.geo.lon,
                        "importance": w.importance} for w in mission.waypoints],
+        "launch": {"slots": slots},
         "world": {
             "sensor": {"name": world.sensor.name, "rate_hz": world.sensor.rate_hz,
                        "model": world.sensor.model},
@@ -175,7 +181,8 @@ def _drop_empty(doc: dict[str, Any]) -> dict[str, Any]:
 
 
 def world_scenario_toml(mission: Mission) -> str:
-    """The simulator's scenario file: `[sensor]` and `[[sources]]` in metres from home.
+    """The simulator's scenario file: `[sensor]`, `[[sources]]` and `[[vehicles]]` (where each
+    vehicle starts and has its home: its drone's launch slot) in metres from home.
 
     This exact layout is the contract with `sitl/`; the simulator reads nothing else.
     """
@@ -193,5 +200,13 @@ def world_scenario_toml(mission: Mission) -> str:
             f"north = {_value(round(source.north, 3) + 0.0)}",
             f"radius_m = {_value(float(source.radius_m))}",
             f"strength = {_value(float(source.strength))}",
+        ]
+    for drone in mission.drones:
+        east, north = mission.slot(drone.id)
+        lines += [
+            "[[vehicles]]",
+            f"id = {drone.id}",
+            f"east = {_value(round(east, 3) + 0.0)}",
+            f"north = {_value(round(north, 3) + 0.0)}",
         ]
     return "\n".join(lines) + "\n"

@@ -3,6 +3,10 @@
 Panel (a): the waypoints, blue where there is no chemical and orange where there is (from the
 mission's simulated world, and from positive readings reported in flight); panels (b), (c), ...:
 one per strategy, each drone's ground-truth path in its own colour, numbered visit order.
+Given each strategy's separation verdict (`swarmot.audit.separation`, as in results.json), a
+strategy's panel also marks where the closest approach happened and between which pair, and in
+red every pair that came closer than the separation and every drone above the ceiling, so a
+broken rule is seen where it happened.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ def drone_style(k: int, n: int) -> tuple[Any, str]:
     palette = [plt.get_cmap("tab20")(i) for i in range(4, 20)]  # tab20 without blues and oranges
     return palette[k % len(palette)], LINESTYLES[(k // len(palette)) % len(LINESTYLES)]
 TITLES = {"ot": "Optimal transport (dynamic ADMM)", "greedy": "Greedy allocation"}
+BROKEN = "red"
+MAX_LABELLED = 8  # violations labelled with their pair; the rest are marked only
 
 
 def _waypoints(ax, waypoints: Sequence[Mapping[str, Any]], chemical: set[int], labels: bool = True) -> None:
@@ -47,11 +53,44 @@ def _waypoints(ax, waypoints: Sequence[Mapping[str, Any]], chemical: set[int], l
     ax.grid(True, alpha=0.3)
 
 
+def _separation(ax, sep: Mapping[str, Any]) -> None:
+    """The closest approach (black, or red if it broke the separation), every other violating
+    pair and every ceiling breach (red), on a strategy's panel."""
+    violations = list(sep.get("violations") or [])
+    for k, v in enumerate(violations):
+        ax.scatter([v["east"]], [v["north"]], marker="x", s=60, color=BROKEN, linewidths=1.8, zorder=6)
+        if 0 < k < MAX_LABELLED:
+            ax.annotate(f"{v['drones'][0]}-{v['drones'][1]} {v['distance_m']:.1f} m", (v["east"], v["north"]),
+                        textcoords="offset points", xytext=(5, -10), fontsize=7, color=BROKEN, zorder=6)
+    closest = sep.get("closest_approach")
+    if closest:
+        broken = bool(violations)
+        colour = BROKEN if broken else "black"
+        ax.scatter([closest["east"]], [closest["north"]], marker="D", s=55, facecolors="none", edgecolors=colour,
+                   linewidths=1.6, zorder=7,
+                   label=f"closest {closest['distance_m']:.1f} m: UAV {closest['drones'][0]} & {closest['drones'][1]}"
+                         + (f" (< {sep.get('min_separation_m', 0):g} m)" if broken else ""))
+        ax.annotate(f"{closest['drones'][0]}-{closest['drones'][1]} {closest['distance_m']:.1f} m",
+                    (closest["east"], closest["north"]), textcoords="offset points", xytext=(6, 6), fontsize=8,
+                    color=colour, fontweight="bold", zorder=7)
+    for b in sep.get("altitude_breaches") or []:
+        ax.scatter([b["east"]], [b["north"]], marker="^", s=70, color=BROKEN, edgecolors="black", linewidths=0.6,
+                   zorder=7)
+        ax.annotate(f"UAV {b['drone']} {b['up']:.0f} m", (b["east"], b["north"]), textcoords="offset points",
+                    xytext=(6, -12), fontsize=7, color=BROKEN, zorder=7)
+    if violations or sep.get("altitude_breaches"):
+        ax.scatter([], [], marker="x", color=BROKEN,
+                   label=f"broken: {len(violations)} pairs < {sep.get('min_separation_m', 0):g} m, "
+                         f"{len(sep.get('altitude_breaches') or [])} above {sep.get('max_altitude_m', 0):g} m")
+
+
 def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
               panels: Mapping[str, Mapping[int, Sequence[tuple[float, float]]]],
               chemical: Sequence[int] = (), sources: Sequence[Mapping[str, float]] = (),
-              distances: Mapping[str, Mapping[int, float]] | None = None, title: str = "") -> Path:
-    """Write a PNG: waypoint map, then one panel per strategy of drone paths (east, north)."""
+              distances: Mapping[str, Mapping[int, float]] | None = None, title: str = "",
+              separation: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
+    """Write a PNG: waypoint map, then one panel per strategy of drone paths (east, north);
+    `separation`: each strategy's verdict (`SeparationVerdict.as_dict()`) to mark on its panel."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     chem = set(chemical)
@@ -81,6 +120,8 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
                 ax.plot(xs, ys, color=colour, linestyle=style, linewidth=1.6, label=label, zorder=2)
             else:
                 ax.plot([], [], color=colour, label=label + " (no track)")
+        if separation and separation.get(strategy):
+            _separation(ax, separation[strategy])
         if len(paths) <= 4:
             ax.legend(loc="lower right", fontsize=8)
         else:  # below the panel, so it hides no path

@@ -88,6 +88,7 @@ class RunOptions:
     faults: tuple[Fault, ...] = ()  # battery / swap / link / kill, see vehicle_faults.py
     land_wait_s: float = 90.0
     vehicles: tuple[str, ...] = ()  # MAVSDK URLs, one per drone in id order: fly these, no simulator
+    separation: bool = True  # False: every companion's --no-separation (to measure the cost)
     sim_ready_timeout_s: float = 15.0
     stream: TextIO = field(default_factory=lambda: sys.stdout)
     err: TextIO = field(default_factory=lambda: sys.stderr)
@@ -277,6 +278,8 @@ class StrategyFlight:
                     "--flight", format_flight_id(self.flight_id)]
             if self.options.swarm_faults:
                 argv += ["--faults", self.options.swarm_faults]
+            if not self.options.separation:
+                argv += ["--no-separation"]
             if self.vehicles:  # no simulator tlog: the companion records what its vehicle sends
                 argv += ["--tlog", str((self.dir / "tlog" / f"vehicle_{drone}.tlog").resolve())]
             self.companions[drone] = Child(f"companion {drone}", argv, logs / f"companion_{drone}.stdout",
@@ -604,7 +607,8 @@ def write_outputs(mission: Mission, runs: list[results.StrategyRun], out: Path, 
         try:
             draw_maps(out / "maps.png", doc["mission"]["waypoints"], panels, sorted(chemical), sources, distances,
                       title=f"{mission.name}: flown paths ("
-                            + ("vehicle telemetry" if vehicles else "simulator ground truth") + ")")
+                            + ("vehicle telemetry" if vehicles else "simulator ground truth") + ")",
+                      separation={s: v["separation"] for s, v in doc["strategies"].items() if "separation" in v})
             doc["files"] = {"maps": "maps.png"}
         except Exception as exc:  # a drawing problem must not lose the results
             doc["files"] = {"maps_error": str(exc)}

@@ -13,6 +13,11 @@ the companions' own telemetry):
 The track geometry (take-off, touch-down, arrivals along a path) is `swarmot.audit.truth`; this
 module assembles the results and prints them.
 
+Separation and ceiling (`swarmot.audit.separation`, from the same tracks): the closest any two
+airborne drones came and the highest any drone flew. A strategy whose drones came closer than
+the mission's `min_separation_m` or flew above its `max_altitude_m` is not complete, whatever
+else it achieved; `incomplete_because` lists every reason a strategy is not complete.
+
 Times: the simulator's truth clock starts when it printed "ready" (`sim_start`, unix seconds,
 measured by the runner); mission start is the first take-off of any drone, mission end the last
 touch-down. Visit and chemical-find times are seconds since mission start.
@@ -25,7 +30,8 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
 from sitl.truth import flown_distance
-from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
+from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize
+from swarmot.audit.separation import SeparationVerdict
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.companion.log_schema import first_arrivals
 from swarmot.mission.model import STRATEGIES, Mission
@@ -133,6 +139,17 @@ def find_threshold(mission: Mission) -> float:
     return 0.0
 
 
+def separation_limits(mission: Mission) -> tuple[float, float]:
+    """The mission's minimum separation and ceiling, metres."""
+    return float(mission.min_separation_m), float(mission.max_altitude_m)
+
+
+def separation_of(mission: Mission, run: StrategyRun) -> SeparationVerdict:
+    """The strategy's separation and ceiling verdict, from its tracks alone."""
+    min_separation, ceiling = separation_limits(mission)
+    return separation_verdict({d.drone: d.truth for d in run.drones.values()}, min_separation, ceiling)
+
+
 def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     """The results.json section of one strategy."""
     threshold = find_threshold(mission)
@@ -196,12 +213,21 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         survey_time = round(max(v.t for v in visits) - start_unix, 2)
     crashed = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.crashed]
     repeated = repeated_visits(mission, run, visits)
-    complete = (not unvisited and not run.timed_out and not run.interrupted and not crashed and not repeated
-                and not run.errors and all(d.exit_code == 0 for d in run.drones.values()))
+    separation = separation_of(mission, run)
+    unclean = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone)
+               if d.exit_code != 0 and not d.crashed]
+    because = ([f"waypoints not visited: {', '.join(map(str, unvisited))}"] if unvisited else []) \
+        + (["timed out"] if run.timed_out else []) + (["interrupted"] if run.interrupted else []) \
+        + ([f"companions crashed: {', '.join(map(str, crashed))}"] if crashed else []) \
+        + ([f"companions did not exit cleanly: {', '.join(map(str, unclean))}"] if unclean else []) \
+        + ([f"waypoints visited more than once: {', '.join(str(r['waypoint']) for r in repeated)}"] if repeated else []) \
+        + [f"error: {e}" for e in run.errors] + separation.reasons()
+    complete = not because
     latency = summarize(deliveries({d.drone: d.log_events for d in run.drones.values()}))
     return {
         "strategy": run.strategy,
         "complete": complete,
+        "incomplete_because": because,
         "timed_out": run.timed_out,
         "interrupted": run.interrupted,
         "errors": list(run.errors),
@@ -217,6 +243,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
                         for v in visits],
         "unvisited": unvisited,
         "visited_more_than_once": repeated,
+        "separation": separation.as_dict(),
         "report_latency": latency.as_dict(),
         "chemical_finds": finds,
         "find_threshold": round(threshold, 4),
@@ -263,6 +290,7 @@ def results_document(mission: Mission, runs: Sequence[StrategyRun], extra: Mappi
             "drones": [d.id for d in mission.drones],
             "waypoints": mission_waypoints(mission),
             "acceptance_radius_m": mission.acceptance_radius_m,
+            **dict(zip(("min_separation_m", "max_altitude_m"), separation_limits(mission))),
         },
         **(dict(extra) if extra else {}),
         "strategies": strategies,
@@ -322,6 +350,12 @@ def table_one(results: Mapping[str, Any]) -> str:
     lines.append("Mission time (first take-off to last touch-down): " + ", ".join(
         f"{title.get(s, s)} {_s(strategies[s]['mission_time_s'])}"
         + ("" if strategies[s]["complete"] else " (INCOMPLETE)") for s in order))
+    lines.append(f"Separation and ceiling ({results.get('tracks', 'simulator ground truth')}, 3-D while both airborne; "
+                 "seconds on the tracks' clock):")
+    for s in order:
+        sep = strategies[s].get("separation")
+        if sep:
+            lines.append(f"  {title.get(s, s):<7}{sep['summary']}")
     lines.append("Chemical found (seconds after first take-off):")
     chem = results.get("mission", {}).get("waypoints", [])
     names = {w["id"]: w["name"] for w in chem}
@@ -349,6 +383,15 @@ def table_one(results: Mapping[str, Any]) -> str:
                     f"ground truth: stops by UAV {', '.join(map(str, rep['by_truth']))}" if rep["by_truth"] else ""]
             lines.append(f"{title.get(s, s)}: VISITED MORE THAN ONCE: {rep['name']} ("
                          + "; ".join(x for x in seen if x) + ")")
+        sep = st.get("separation") or {}
+        for pair in sep.get("violations", [])[:10]:
+            lines.append(f"{title.get(s, s)}: SEPARATION BROKEN: UAV {pair['drones'][0]} and UAV {pair['drones'][1]} "
+                         f"{pair['distance_m']:.1f} m apart at {pair['t']:.1f} s")
+        if len(sep.get("violations", [])) > 10:
+            lines.append(f"{title.get(s, s)}: SEPARATION BROKEN: {len(sep['violations']) - 10} more pairs (results.json)")
+        for peak in sep.get("altitude_breaches", []):
+            lines.append(f"{title.get(s, s)}: CEILING BROKEN: UAV {peak['drone']} at {peak['up']:.1f} m "
+                         f"(at {peak['t']:.1f} s, ceiling {sep['max_altitude_m']:g} m)")
         for err in st["errors"]:
             lines.append(f"{title.get(s, s)}: {err}")
     return "\n".join(lines)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Union
 
 from .packet import Reason
-from .reports import Report
+from .reports import Position, Report
 
 
 @dataclass(frozen=True)
@@ -52,4 +52,13 @@ class CannotReport:
     reason: str
 
 
-Event = Union[ReportApplied, ReservationLost, PeerSilent, SilenceRefuted, PacketRejected, CannotReport]
+@dataclass(frozen=True)
+class PositionHeard:
+    """`sender`'s vehicle reported where it is (not a fact: it changes nothing in the state)."""
+
+    sender: int
+    position: Position
+
+
+Event = Union[ReportApplied, ReservationLost, PeerSilent, SilenceRefuted, PacketRejected, CannotReport,
+              PositionHeard]

@@ -64,12 +64,13 @@ from dataclasses import dataclass
 from typing import Collection, Iterable, Mapping
 
 from .events import (
-    CannotReport, Event, PacketRejected, PeerSilent, ReportApplied, ReservationLost, SilenceRefuted,
+    CannotReport, Event, PacketRejected, PeerSilent, PositionHeard, ReportApplied, ReservationLost, SilenceRefuted,
 )
 from .packet import Packet, PacketError, Reason, claimed_sender, decode, encode
 from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
 from .reports import (
-    VERSION_MAX, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Report, StatusReport, Want, reading_to_raw,
+    VERSION_MAX, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Position, Report, StatusReport, Want,
+    reading_to_raw,
 )
 from .state import MissionState, StatusKind
 
@@ -214,6 +215,11 @@ class SwarmNode:
             self._repeats.append((report, self.config.report_repeats))
         return events
 
+    def share_position(self, position: Position, now: float) -> None:
+        """Queue where our vehicle is (sent once: the next one supersedes it)."""
+        self.stats["positions_sent"] += 1
+        self._outbox.append(self._encode(position, now))
+
     def _next_version(self) -> int | None:
         version = self.state.version_of(self.drone) + 1
         return version if version <= VERSION_MAX else None
@@ -284,6 +290,9 @@ class SwarmNode:
             elif isinstance(report, Want):
                 self.stats["wants_heard"] += 1
                 wants.append((packet.sender, report))
+            elif isinstance(report, Position):
+                self.stats["positions_heard"] += 1
+                events.append(PositionHeard(packet.sender, report))
             else:
                 events += self._receive_fact(report, packet.sender, now)
         self._lag_s = newest_lag

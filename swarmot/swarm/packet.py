@@ -6,7 +6,7 @@ Byte layout (network byte order, 38 bytes in total)::
     ------ ---- -------- ------ ------------------------------------------------------
      0      2   magic    bytes  b"SW"
      2      1   version  u8     wire format version, currently 1
-     3      1   kind     u8     `Kind` (ARRIVED=1 HEADING=2 DROPOUT=3 JOIN=4 HEARTBEAT=5)
+     3      1   kind     u8     `Kind` (ARRIVED=1 .. POSITION=7)
      4      4   mission  u32    mission id; packets for another mission are rejected
      8      2   sender   u16    drone id of the companion that sent (or relayed) it
     10      8   seq      u64    sender's sequence number, see `replay.py`
@@ -21,6 +21,7 @@ What the three integers mean per kind is defined in `reports.py`::
     JOIN      (drone, version, 0)
     HEARTBEAT (version, arrivals, digest)    the sender's own fact counts and its view's hash
     WANT      (origin, version, arrivals)    "send me origin's facts beyond these counts"
+    POSITION  (east|v_east, north|v_north, up|v_up|motion)   bit fields, see `reports.Position`
 
 `decode` checks, in this order, and raises `PacketError` with `reason` set to the first
 failure: short, long, magic, version, kind, tag, mission, payload, replay / stale / future.

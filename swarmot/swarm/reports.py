@@ -10,8 +10,9 @@ must lie within ±2,147,483.647. ``NO_READING`` (INT32_MIN) is an explicit senti
 drone arrived but has no sensor value"; it can never be produced by `reading_to_raw` from a
 number, so "no reading" is never a made-up value.
 
-Two kinds are about the exchange, not the mission: HEARTBEAT (a drone's summary of its view)
-and WANT (a request for a drone's facts); neither is ever stored as a fact.
+Three kinds are about the exchange, not the mission: HEARTBEAT (a drone's summary of its view),
+WANT (a request for a drone's facts) and POSITION (where the sender's vehicle is, how it moves,
+for separation); none is ever stored as a fact.
 
 Status reports (JOIN, HEADING, DROPOUT) carry a per-drone ``version``: the drone's own counter,
 bumped on every status it issues. Replicas keep, for each drone, only the status with the
@@ -45,6 +46,7 @@ class Kind(enum.IntEnum):
     JOIN = 4
     HEARTBEAT = 5
     WANT = 6
+    POSITION = 7
 
 
 class DropCause(enum.IntEnum):
@@ -219,7 +221,96 @@ class Want:
         return (self.origin, self.version, self.arrivals)
 
 
-Report = Union[Arrived, Heading, Dropout, Join, Heartbeat, Want]
+class Motion(enum.IntEnum):
+    """What a drone's vehicle is doing, as POSITION says it (2 bits on the wire); it sets who
+    gives way to whom (`companion/separation.py`)."""
+
+    CRUISE = 0
+    HOVER = 1
+    CLIMB = 2  # taking off in its own column
+    DESCEND = 3  # landing in its own column
+
+
+# POSITION bit fields: a = east (18 bits, dm) | v_east (14 bits, cm/s), b = the same for north,
+# c = up (16 bits, dm) | v_up (14 bits, cm/s) | motion (2 bits); all signed but motion.
+_POS_BITS, _VEL_BITS, _UP_BITS = 18, 14, 16
+POSITION_RANGE_M = (2 ** (_POS_BITS - 1) - 1) / 10  # 13.1 km: the mission's 10 km and a margin
+UP_RANGE_M = (2 ** (_UP_BITS - 1) - 1) / 10
+SPEED_RANGE_M_S = (2 ** (_VEL_BITS - 1) - 1) / 100
+
+
+def _signed(value: int, bits: int) -> int:
+    return value - (1 << bits) if value >= 1 << (bits - 1) else value
+
+
+def _field(name: str, value: int, bits: int) -> int:
+    if not -(1 << (bits - 1)) < value < 1 << (bits - 1):
+        raise ValueError(f"{name} {value} does not fit {bits} signed bits")
+    return value & ((1 << bits) - 1)
+
+
+def _int32(unsigned: int) -> int:
+    return _signed(unsigned, 32)
+
+
+@dataclass(frozen=True, order=True)
+class Position:
+    """The sender's vehicle is at (east, north, up) from the mission home (decimetres), moving
+    at (v_east, v_north, v_up) (cm/s), doing `motion`. The sender is the header's sender; it is
+    what lets neighbours keep their distance (nothing is stored: the next one supersedes it)."""
+
+    east_dm: int
+    north_dm: int
+    up_dm: int
+    v_east_cm_s: int = 0
+    v_north_cm_s: int = 0
+    v_up_cm_s: int = 0
+    motion: int = Motion.CRUISE
+
+    kind = Kind.POSITION
+
+    def __post_init__(self) -> None:
+        self.payload()  # every field must fit its bits
+        if self.motion not in _MOTIONS:
+            raise ValueError(f"motion {self.motion} is not one of {sorted(_MOTIONS)}")
+
+    @classmethod
+    def of(cls, east: float, north: float, up: float, velocity: tuple[float, float, float],
+           motion: Motion) -> "Position":
+        """From metres and m/s, clamped to what the wire carries (a vehicle beyond it is lost anyway)."""
+        def clamp(value: float, limit: float, scale: float) -> int:
+            return round(max(-limit, min(limit, value)) * scale)
+        return cls(clamp(east, POSITION_RANGE_M, 10), clamp(north, POSITION_RANGE_M, 10), clamp(up, UP_RANGE_M, 10),
+                   clamp(velocity[0], SPEED_RANGE_M_S, 100), clamp(velocity[1], SPEED_RANGE_M_S, 100),
+                   clamp(velocity[2], SPEED_RANGE_M_S, 100), int(motion))
+
+    @property
+    def enu(self) -> tuple[float, float, float]:
+        return (self.east_dm / 10, self.north_dm / 10, self.up_dm / 10)
+
+    @property
+    def velocity(self) -> tuple[float, float, float]:
+        return (self.v_east_cm_s / 100, self.v_north_cm_s / 100, self.v_up_cm_s / 100)
+
+    def payload(self) -> tuple[int, int, int]:
+        a = _field("east", self.east_dm, _POS_BITS) << _VEL_BITS | _field("v_east", self.v_east_cm_s, _VEL_BITS)
+        b = _field("north", self.north_dm, _POS_BITS) << _VEL_BITS | _field("v_north", self.v_north_cm_s, _VEL_BITS)
+        c = (_field("up", self.up_dm, _UP_BITS) << (_VEL_BITS + 2)
+             | _field("v_up", self.v_up_cm_s, _VEL_BITS) << 2 | (self.motion & 3))
+        return (_int32(a), _int32(b), _int32(c))
+
+    @classmethod
+    def from_payload(cls, a: int, b: int, c: int) -> "Position":
+        a, b, c = a & 0xFFFFFFFF, b & 0xFFFFFFFF, c & 0xFFFFFFFF
+        vel = (1 << _VEL_BITS) - 1
+        return cls(_signed(a >> _VEL_BITS, _POS_BITS), _signed(b >> _VEL_BITS, _POS_BITS),
+                   _signed(c >> (_VEL_BITS + 2), _UP_BITS), _signed(a & vel, _VEL_BITS), _signed(b & vel, _VEL_BITS),
+                   _signed((c >> 2) & vel, _VEL_BITS), c & 3)
+
+
+_MOTIONS = frozenset(int(m) for m in Motion)
+
+Report = Union[Arrived, Heading, Dropout, Join, Heartbeat, Want, Position]
 StatusReport = Union[Heading, Dropout, Join]
 
 
@@ -239,6 +330,8 @@ def report_from_payload(kind: Kind, a: int, b: int, c: int) -> Report:
         return Heartbeat(a, b, c)
     if kind is Kind.WANT:
         return Want(a, b, c)
+    if kind is Kind.POSITION:
+        return Position.from_payload(a, b, c)
     raise ValueError(f"unknown kind {kind!r}")
 
 

@@ -32,7 +32,8 @@ from typing import Any
 from sitl.scenario import Scenario, SensorSpec, Source
 from sitl.config import VehicleConfig
 from sitl.px4.vehicle import Px4Vehicle as Vehicle  # sitl/vehicle.py moved with the personalities
-from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, summarize
+from swarmot.audit import (SeparationVerdict, deliveries, hover_visits, min_visit_s, repeated_waypoints,
+                           separation_verdict, summarize)
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.events import Broadcast, Command, Exit, Record, VehicleCommand
@@ -40,7 +41,7 @@ from swarmot.companion.log_schema import arrivals_from_logs
 from swarmot.companion.sim_commands import execute_on, telemetry_of
 from swarmot.mission import Mission
 from swarmot.runner.settings import FlightSettings, flight_settings
-from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode, plan_delivery
+from swarmot.swarm import FaultConfig, Kind, NodeConfig, SequenceSource, SwarmNode, plan_delivery
 
 KEY = bytes(range(32))
 
@@ -73,6 +74,8 @@ class FleetOptions:
     speed_up: float | None = None
     battery_model: str = "physics"  # or "px4-sih": PX4 SITL's battery simulator
     report_repeats: int = 3
+    keep_separation: bool = True  # False: one altitude, no positions shared (what separation costs)
+    truth_period_s: float = 0.2  # ground truth sampling (step_s: every physics step)
     seed: int = 0
 
 
@@ -84,6 +87,7 @@ class DroneTrack:
     truth: list[dict[str, Any]] = field(default_factory=list)
     sent_datagrams: int = 0
     sent_bytes: int = 0
+    sent_positions: int = 0  # of the datagrams, POSITION reports (separation, ~2 Hz in the air)
     cpu_s: float = 0.0
     exit: Exit | None = None
     exit_t: float | None = None
@@ -101,12 +105,16 @@ class FleetResult:
     repeated_by_truth: dict[int, list[int]]
     latency: dict[str, Any]
     timed_out: bool
+    separation: SeparationVerdict  # from the ground truth: closest approach, highest drone, both rules
 
     @property
     def complete(self) -> bool:
+        """Every waypoint visited once, every core exited cleanly, and no two drones closer
+        than the mission's separation or higher than its ceiling."""
         return (not self.timed_out and len(self.visited) == self.waypoints and not self.repeated_by_reports
                 and not self.repeated_by_truth and all(t.exit is not None and t.exit.code == 0
-                                                       for t in self.tracks.values()))
+                                                       for t in self.tracks.values())
+                and self.separation.ok)
 
     def per_drone_rate(self, attr: str) -> float:
         total = sum(getattr(t, attr) for t in self.tracks.values())
@@ -118,22 +126,28 @@ class FleetResult:
             "complete": self.complete, "timed_out": self.timed_out,
             "mission_time_s": round(self.duration_s, 1),
             "datagrams_per_drone_s": round(self.per_drone_rate("sent_datagrams"), 2),
+            "positions_per_drone_s": round(self.per_drone_rate("sent_positions"), 2),
             "bytes_per_drone_s": round(self.per_drone_rate("sent_bytes"), 1),
             "cpu_per_companion": round(self.per_drone_rate("cpu_s"), 4),
             "latency": self.latency,
             "visited_twice_reports": {str(w): ds for w, ds in self.repeated_by_reports.items()},
             "visited_twice_truth": {str(w): ds for w, ds in self.repeated_by_truth.items()},
+            "closest_approach_m": None if (c := self.separation.closest) is None else round(c.distance_m, 2),
+            "highest_m": None if (h := self.separation.highest) is None else round(h.up, 2),
+            "separation": self.separation.as_dict(),
         }
 
 
 def simulated_vehicle(mission: Mission, drone_id: int, fs: FlightSettings, battery_model: str = "physics") -> Vehicle:
-    """`drone_id`'s simulated PX4 at the mission home, flying `fs`'s speeds (as `swarmot run`'s
+    """`drone_id`'s simulated PX4 on its launch slot, flying `fs`'s speeds (as `swarmot run`'s
     simulator does)."""
+    east, north = mission.slot(drone_id)
     return Vehicle(drone_id, mission.frame, VehicleConfig(
         cruise_speed=fs.cruise_m_s, climb_rate=fs.climb_m_s, descent_rate=fs.descent_m_s,
         land_speed=fs.land_m_s, accel=fs.accel_m_s2, rtl_return_alt=mission.altitude_m,
         disarm_after_land_s=1.0 if fs.factor > 1 else 2.0,
-        battery_start_pct=mission.drone(drone_id).start_percent, battery_model=battery_model))
+        battery_start_pct=mission.drone(drone_id).start_percent, battery_model=battery_model),
+        start_east=east, start_north=north)
 
 
 def scenario_of(mission: Mission) -> Scenario:
@@ -173,7 +187,8 @@ class VirtualFleet:
         for drone_id in self.ids:
             node = SwarmNode(drone_id, mission=mission.id, key=KEY, config=node_config,
                              sequence=SequenceSource(boot_ms=0))  # virtual clock: sequences carry virtual ms
-            core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s)
+            core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s,
+                              separation=options.keep_separation)
             self.drones[drone_id] = _Drone(core, simulated_vehicle(mission, drone_id, fs, self.options.battery_model))
         self._queue: list[tuple[float, int, int, bytes]] = []  # (due, order, receiver, data)
         self._order = itertools.count()
@@ -190,6 +205,8 @@ class VirtualFleet:
         track = self.drones[sender].track
         track.sent_datagrams += 1
         track.sent_bytes += len(data)
+        if len(data) > 3 and data[3] == Kind.POSITION:
+            track.sent_positions += 1
         if self._cut(sender, now):
             return
         for receiver in self.ids:
@@ -237,8 +254,8 @@ class VirtualFleet:
             now = round(now + opts.step_s, 6)
             for d in self.drones.values():
                 d.vehicle.step(opts.step_s)
-            if now >= next_truth:
-                next_truth = now + 0.2
+            if now >= next_truth - 1e-9:
+                next_truth = now + opts.truth_period_s
                 for drone_id, d in self.drones.items():
                     v = d.vehicle
                     d.track.truth.append({"t": now, "east": v.east, "north": v.north, "up": v.up,
@@ -303,6 +320,8 @@ class VirtualFleet:
         takeoff = min((r["t"] for d in self.drones.values() for r in d.track.truth if r["in_air"]), default=0.0)
         landed = max((r["t"] for d in self.drones.values() for r in d.track.truth if r["in_air"]), default=now)
         latency = summarize(deliveries(logs)).as_dict()
+        separation = separation_verdict({i: d.track.truth for i, d in self.drones.items()},
+                                        m.min_separation_m, m.max_altitude_m)
         return FleetResult(
             mission=m.name, drones=len(self.ids), waypoints=len(m.waypoints),
             duration_s=max(landed - takeoff, 0.0) if not timed_out else now,
@@ -310,7 +329,7 @@ class VirtualFleet:
             visited={w for _, w, _ in arrivals},
             repeated_by_reports=repeated_waypoints((d, w) for d, w, _ in arrivals),
             repeated_by_truth=repeated_waypoints(hovers),
-            latency=latency, timed_out=timed_out)
+            latency=latency, timed_out=timed_out, separation=separation)
 
 
 def fly(mission: Mission, **options: Any) -> FleetResult:

@@ -302,14 +302,19 @@ def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
     from swarmot.companion.build import build_core
     from swarmot.mission import MissionError, load_mission
 
-    mission = load_mission(fast_mission(tmp_path, altitude_step_m="3.0"))
-    alts = []
+    import dataclasses
+
+    mission = dataclasses.replace(load_mission(fast_mission(tmp_path)), altitude_step_m=15.0)
+    alts, unseparated = [], []
     for drone in (1, 2, 3):
         node = SwarmNode(drone, mission=1, key=KEY, sequence=SequenceSource(boot_ms=1))
         alts.append(build_core(mission, drone, node).settings.altitude_m)
-    assert alts == [8.0, 11.0, 14.0]
+        unseparated.append(build_core(mission, drone, node, separation=False).settings.altitude_m)
+    # layers by rank, spaced by the step (more than two separations), two drones to a layer at least
+    assert alts == [8.0, 23.0, 8.0]
+    assert unseparated == [8.0, 23.0, 38.0]  # as before layers: one step a rank
     with pytest.raises(MissionError, match="altitude_step_m"):
-        load_mission(fast_mission(tmp_path, altitude_step_m="-1"))
+        load_mission(fast_mission(tmp_path, altitude_m="8.0\naltitude_step_m = -1"))
 
 
 def test_waypoint_a_peer_moved_on_from_is_held_back_not_taken():

@@ -26,11 +26,12 @@ def test_core_defaults_are_the_mission_schemas():
 
 
 def test_settings_from_a_mission(tmp_path):
-    path = fast_mission(tmp_path, altitude_step_m="3.0")
+    path = fast_mission(tmp_path, altitude_m="8.0\naltitude_step_m = 13.0")
     path.write_text(path.read_text().replace("dropout_percent = 25.0", "dropout_percent = 30.0\nreserve_percent = 0"))
     mission = load_mission(path)
     s = core_settings(mission, 2, speed_m_s=7.0, preflight_timeout_s=6.0)
-    assert (s.altitude_m, s.cruise_speed_m_s, s.dwell_s, s.preflight_timeout_s) == (11.0, 7.0, 0.5, 6.0)
+    assert (s.altitude_m, s.cruise_speed_m_s, s.dwell_s, s.preflight_timeout_s) == (21.0, 7.0, 0.5, 6.0)
+    assert s.passing_altitude_m == 27.5 and s.launch_slot == mission.slot(2) and s.separation is not None
     assert (s.dropout_percent, s.reserve_percent, s.reserve_floor) == (30.0, 0.0, 0.0)
     assert core_settings(mission, 1).preflight_timeout_s == CoreSettings().preflight_timeout_s
     greedy = core_settings(mission, 1, strategy="greedy")

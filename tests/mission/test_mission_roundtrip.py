@@ -59,14 +59,18 @@ def test_world_scenario_format() -> None:
     assert text.startswith('[sensor]\nname = "CHEM"\nrate_hz = 2.0\nmodel = "binary"\n[[sources]]\neast = -19.0\n'
                            "north = 72.0\nradius_m = 12.0\nstrength = 1.0\n")
     data = tomllib.loads(text)
-    assert set(data) == {"sensor", "sources"}
+    assert set(data) == {"sensor", "sources", "vehicles"}
     assert data["sources"][2] == {"east": 62.0, "north": 72.0, "radius_m": 12.0, "strength": 1.0}
+    assert data["vehicles"] == [{"id": 1, "east": -5.0, "north": 5.0}, {"id": 2, "east": 5.0, "north": 5.0},
+                                {"id": 3, "east": -5.0, "north": -5.0}]  # the launch grid
 
 
 def test_world_scenario_without_sources_is_still_valid() -> None:
     mission = load_mission(MISSIONS / "samples" / "survey.plan")
     assert tomllib.loads(world_scenario_toml(mission)) == {
-        "sensor": {"name": "CHEM", "rate_hz": 2.0, "model": "binary"}}
+        "sensor": {"name": "CHEM", "rate_hz": 2.0, "model": "binary"},
+        "vehicles": [{"id": 1, "east": -5.0, "north": 5.0}, {"id": 2, "east": 5.0, "north": 5.0},
+                     {"id": 3, "east": -5.0, "north": -5.0}]}
 
 
 # Waypoints within a few km of a home anywhere but the poles; names with awkward characters.

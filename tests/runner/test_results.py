@@ -111,7 +111,10 @@ def _run(strategy, mission, routes, sim_start=1000.0, errors=(), exit_codes=None
     pos = {w.id: (w.east, w.north) for w in mission.waypoints}
     drones, visits = {}, []
     for d, route in routes.items():
-        truth = flight([(0.0, 0.0), *[pos[w] for w in route], (0.0, 0.0)])
+        # each drone in its own altitude layer, taking off after the one before it is up
+        truth = flight([(0.0, 0.0), *[pos[w] for w in route], (0.0, 0.0)], t0=1.0 + 4.0 * (d - 1))
+        for r in truth:
+            r["up"] = 12.0 * d if r["in_air"] else 0.0
         drones[d] = DroneRun(d, truth=truth, exit_code=(exit_codes or {}).get(d, 0))
         for w, k in zip(route, arrival_indices(truth, [pos[w] for w in route], 0.5)):
             chem = 1.0 if w == 3 else 0.0

@@ -47,7 +47,9 @@ def test_twenty_drones_visit_every_waypoint_once_with_bounded_latency():
     result = fly(survey_mission(20, 80, seed=1), seed=1)
     assert_visited_once(result)
     assert result.latency["p99_s"] <= 0.5
-    assert result.per_drone_rate("sent_datagrams") < 2.0  # heartbeat + own reports, no pushes
+    protocol = result.per_drone_rate("sent_datagrams") - result.per_drone_rate("sent_positions")
+    assert protocol < 2.0  # heartbeat + own reports, no pushes
+    assert result.per_drone_rate("sent_positions") <= 2.0  # at most one position a half second
 
 
 @pytest.mark.slow
