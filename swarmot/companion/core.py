@@ -920,8 +920,8 @@ class CompanionCore:
         layer = self.settings.altitude_m
         band = self.settings.passing_altitude_m or layer + rules.separation_m + 1.0
         current = self._manoeuvre
-        options = [Manoeuvre(True, layer), Manoeuvre(True, band), Manoeuvre(False, current.altitude_m if current
-                                                                            else self._here(t)[2])]
+        hold = current.altitude_m if current is not None else self._here(t)[2]
+        options = [Manoeuvre(True, layer), Manoeuvre(True, band), Manoeuvre(False, hold), Manoeuvre(False, band)]
         settle = current.altitude_m if current is not None and current.altitude_m > layer + 1e-6 else None
         chosen = choose(self._own_state(t), self._goal(waypoint), options, self.traffic.tracks(now), now, rules,
                         settle_from=settle)
@@ -940,19 +940,22 @@ class CompanionCore:
             motion = Motion.CLIMB
         elif self._landing:
             motion = Motion.DESCEND
-        elif self.phase is Phase.DWELLING or (self._manoeuvre is not None and not self._manoeuvre.go):
+        elif self.phase is Phase.DWELLING:
             motion = Motion.HOVER
+        elif self._manoeuvre is not None and not self._manoeuvre.go:
+            motion = Motion.HOLD
         else:
             motion = Motion.CRUISE
         east, north, up = self._here(t)
         return Position.of(east, north, up, t.velocity_enu or (0.0, 0.0, 0.0), motion)
 
     def _takeoff_done_m(self) -> float:
-        """The take-off is over only at the layer: below it the drone would cross the layer
-        under its own (the old 90 % left 10 m of a high layer to climb while cruising)."""
+        """The take-off is over only near the layer (`TAKEOFF_SLACK_M` under it, what an autopilot
+        may settle short of its take-off altitude): far below it, a drone setting off would cross
+        the layer under its own (the old 90 % left 10 m of a high layer to climb while cruising)."""
         if self.traffic is None:
             return 0.9 * self.settings.altitude_m
-        return self.settings.altitude_m - 0.5
+        return max(0.9 * self.settings.altitude_m, self.settings.altitude_m - TAKEOFF_SLACK_M)
 
     def _over_slot(self, t: Telemetry) -> bool:
         east, north, _ = self._here(t)
@@ -1029,6 +1032,7 @@ class CompanionCore:
 
 _WAIT = object()
 HOME_TARGET = 0  # the Goto "waypoint" of the way home (waypoint ids start at 1)
+TAKEOFF_SLACK_M = 1.5  # well inside a layer's half spacing (separation + 1 m)
 CLEARANCE_PERIOD_S = 0.2  # how often the manoeuvre is chosen again (a drone moves ~2 m meanwhile)
 _BEFORE_FLIGHT = (Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",

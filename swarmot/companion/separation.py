@@ -13,10 +13,18 @@ give way to:
 3. hold where it is (brake to a stop; it is then a hovering obstacle the others avoid).
 
 Right of way, highest first: a drone climbing or descending in its own launch column; a
-hovering drone (dwelling, or holding for someone); a cruising drone, the lower id first. A
-drone gives way only to those above it, so the rule is a strict order and cannot make two
-drones wait for each other. Back down from the passing band only once the layer is clear of
-everyone, so two drones do not swap bands back and forth.
+drone dwelling at its waypoint; a cruising or holding drone, the lower id first. A drone gives
+way only to those above it, so the rule is a strict order and cannot make two drones wait for
+each other (a drone holding to give way keeps its id's place for that reason). Two more rules
+cover what the order alone does not: a drone setting off (from a dwell, a hold or its take-off)
+keeps clear of *everyone* for the first `REACTION_S`, since the others planned around it
+standing still; and a drone already too close to a neighbour may always take a manoeuvre that
+only moves it away. Back down from the passing band only once the layer is clear of everyone,
+so two drones do not swap bands back and forth.
+
+A neighbour cruising to a waypoint it announced (HEADING) is predicted flying there as we fly,
+accelerating from a standstill too; a hovering or holding one stays; one climbing or
+descending stays in its column; anything else keeps its velocity.
 
 Two drones are in conflict when a predicted pair of positions is closer than
 `separation + horizontal buffer` horizontally *and* `separation + vertical buffer` vertically
@@ -67,26 +75,32 @@ class Track:
     cruise_m: float
     goal: tuple[float, float] | None = None
 
-    def at(self, dt: float) -> Vec:
-        """Where it will probably be `dt` seconds after it was heard."""
+    def path(self, age: float, rules: SeparationRules, speed_m_s: float) -> list[Vec]:
+        """Where it will probably be at each of `rules.times`, `age` seconds after it was heard.
+
+        Cruising toward a known waypoint it flies there as we would (accelerating from a
+        standstill too: a drone setting off from its dwell is seen coming); hovering or holding
+        it stays; climbing or descending it stays in its column, up to its layer or down to the
+        ground; cruising to an unknown goal it keeps its velocity."""
         e, n, u = self.position
         ve, vn, vu = self.velocity
-        if self.motion is Motion.HOVER:
-            ve = vn = 0.0
-        de, dn = ve * dt, vn * dt
-        if self.goal is not None:  # it stops at its waypoint
-            gx, gy = self.goal[0] - e, self.goal[1] - n
-            remaining = math.hypot(gx, gy)
-            travelled = math.hypot(de, dn)
-            if travelled > remaining and travelled > 0:
-                de, dn = de * remaining / travelled, dn * remaining / travelled
-        if self.motion is Motion.CLIMB:
-            up = min(u + max(vu, 0.0) * dt, max(self.cruise_m, u))
-        elif self.motion is Motion.DESCEND:
-            up = max(u + min(vu, 0.0) * dt, 0.0)
-        else:
-            up = u + vu * min(dt, 2.0)
-        return (e + de, n + dn, up)
+        if self.motion is Motion.CRUISE and self.goal is not None:
+            steps = int(round(age / rules.step_s))
+            full = predict_own(OwnState(self.drone, self.position, self.velocity, speed_m_s),
+                               Manoeuvre(True, u), self.goal, rules, steps + len(rules.times) - 1)
+            return full[steps:]
+        out = []
+        for t in rules.times:
+            dt = age + t
+            if self.motion is Motion.CLIMB:
+                out.append((e, n, min(u + max(vu, 0.0) * dt, max(self.cruise_m, u))))
+            elif self.motion is Motion.DESCEND:
+                out.append((e, n, max(u + min(vu, 0.0) * dt, 0.0)))
+            elif self.motion in (Motion.HOVER, Motion.HOLD):
+                out.append((e, n, u + vu * min(dt, 2.0)))
+            else:
+                out.append((e + ve * dt, n + vn * dt, u + vu * min(dt, 2.0)))
+        return out
 
 
 class Traffic:
@@ -122,7 +136,7 @@ class Manoeuvre:
 
     @property
     def motion(self) -> Motion:
-        return Motion.CRUISE if self.go else Motion.HOVER
+        return Motion.CRUISE if self.go else Motion.HOLD
 
 
 @dataclass(frozen=True)
@@ -139,18 +153,23 @@ def outranks(track: Track, motion: Motion, drone: int) -> bool:
 
 
 def _rank(motion: Motion, drone: int) -> tuple[int, int]:
+    """Climbing or descending in its column, then dwelling, then cruising or holding by id: a
+    drone holding to give way keeps its id's place (were holding a right of way, two drones
+    holding for each other would wait for ever)."""
     level = 3 if motion in (Motion.CLIMB, Motion.DESCEND) else 2 if motion is Motion.HOVER else 1
     return (level, -drone)
 
 
-def predict_own(own: OwnState, manoeuvre: Manoeuvre, goal: tuple[float, float], rules: SeparationRules) -> list[Vec]:
+def predict_own(own: OwnState, manoeuvre: Manoeuvre, goal: tuple[float, float], rules: SeparationRules,
+                steps: int | None = None) -> list[Vec]:
     """Our own path under `manoeuvre`: accelerate toward the goal (or brake), climb or descend to
-    its altitude; a point mass, as the autopilot flies a reposition."""
+    its altitude; a point mass, as the autopilot flies a reposition. One point per
+    `rules.step_s`, `steps` of them after now (default: the horizon)."""
     e, n, u = own.position
     ve, vn, _ = own.velocity
     out: list[Vec] = [(e, n, u)]
     dt, a = rules.step_s, rules.accel_m_s2
-    for _ in rules.times[1:]:
+    for _ in range(len(rules.times) - 1 if steps is None else steps):
         if manoeuvre.go:
             dx, dy = goal[0] - e, goal[1] - n
             dist = math.hypot(dx, dy)
@@ -171,16 +190,21 @@ def predict_own(own: OwnState, manoeuvre: Manoeuvre, goal: tuple[float, float], 
     return out
 
 
-def clearance(path: list[Vec], track: Track, now: float, rules: SeparationRules) -> float:
-    """How far outside the conflict cylinder the two paths stay (>= 1: clear, < 1: conflict)."""
-    age = max(0.0, now - track.heard_at)
+def clearances(path: list[Vec], other: list[Vec], age: float, rules: SeparationRules) -> list[float]:
+    """At each predicted moment, how far outside the conflict cylinder the two are (>= 1: clear)."""
     radius_h = rules.separation_m + rules.horizontal_buffer_m + rules.age_buffer_m_per_s * min(age, 5.0)
     radius_v = rules.separation_m + rules.vertical_buffer_m
-    worst = math.inf
-    for t, (e, n, u) in zip(rules.times, path):
-        pe, pn, pu = track.at(age + t)
-        worst = min(worst, max(math.hypot(e - pe, n - pn) / radius_h, abs(u - pu) / radius_v))
-    return worst
+    return [max(math.hypot(e - pe, n - pn) / radius_h, abs(u - pu) / radius_v)
+            for (e, n, u), (pe, pn, pu) in zip(path, other)]
+
+
+def acceptable(c: list[float], upto: int | None = None) -> bool:
+    """Clear all along (the first `upto` moments), or already too close and only moving apart:
+    never closer than now, and clearer at the end (an escape is always allowed)."""
+    c = c if upto is None else c[:upto]
+    if min(c) >= 1.0:
+        return True
+    return c[0] < 1.0 and min(c) >= c[0] - 1e-3 and c[-1] > c[0] + 1e-3
 
 
 def nearby(own: OwnState, tracks: list[Track], rules: SeparationRules, climb_m: float = 0.0) -> list[Track]:
@@ -194,25 +218,36 @@ def nearby(own: OwnState, tracks: list[Track], rules: SeparationRules, climb_m: 
         if tr.motion not in (Motion.CLIMB, Motion.DESCEND) \
                 and abs(tr.position[2] - own.position[2]) > reach_v + 2.0 * abs(tr.velocity[2]) + 1.0:
             continue
-        closing = own.speed_m_s + math.hypot(tr.velocity[0], tr.velocity[1])
+        closing = 2 * own.speed_m_s + math.hypot(tr.velocity[0], tr.velocity[1])
         d = math.hypot(own.position[0] - tr.position[0], own.position[1] - tr.position[1])
         if d <= reach + closing * (rules.horizon_s + 1.0):
             out.append(tr)
     return out
 
 
+STARTING_SPEED_M_S = 1.0  # slower than this a drone is setting off, not flying on
+REACTION_S = 4.0  # what a neighbour needs to see a drone set off and get out of its way
+
+
 def choose(own: OwnState, goal: tuple[float, float], options: list[Manoeuvre], tracks: list[Track], now: float,
            rules: SeparationRules, *, settle_from: float | None = None) -> Manoeuvre:
     """The first of `options` that keeps clear of every track with the right of way over it.
 
-    `settle_from`: the altitude we fly at now when it is a passing band; going back down to
-    `options[0]` (the layer) then needs the layer clear of every track, not only of those
-    with the right of way (no band swapping).
+    Setting off (slower than `STARTING_SPEED_M_S`) also keeps clear of everyone over the first
+    `REACTION_S`: the others planned around a drone standing still. `settle_from`: the altitude
+    we fly at now when it is a passing band; going back down to `options[0]` (the layer) then
+    needs the layer clear of every track, not only of those with the right of way.
     """
     climb = max(abs(o.altitude_m - own.position[2]) for o in options)
     near = nearby(own, tracks, rules, climb)
     if not near:
         return options[0]
+    starting = math.hypot(own.velocity[0], own.velocity[1]) < STARTING_SPEED_M_S
+    react = int(round(REACTION_S / rules.step_s)) + 1
+    predicted = {}
+    for tr in near:
+        age = max(0.0, now - tr.heard_at)
+        predicted[tr.drone] = (age, tr.path(age, rules, own.speed_m_s))
     best, best_clear = options[-1], -math.inf
     first_blocker: int | None = None
     for option in options:
@@ -220,14 +255,19 @@ def choose(own: OwnState, goal: tuple[float, float], options: list[Manoeuvre], t
         descending = settle_from is not None and option.altitude_m < settle_from - 1e-6
         worst, blocker = math.inf, None
         for tr in near:
-            if not (descending or outranks(tr, option.motion, own.drone)):
+            if descending or outranks(tr, option.motion, own.drone):
+                upto = None
+            elif option.go and starting:
+                upto = react
+            else:
                 continue
-            c = clearance(path, tr, now, rules)
-            if c < worst:
-                worst, blocker = c, tr.drone
+            age, other = predicted[tr.drone]
+            c = clearances(path, other, age, rules)
+            if not acceptable(c, upto) and min(c) < worst:
+                worst, blocker = min(c), tr.drone
         if first_blocker is None:
             first_blocker = blocker
-        if worst >= 1.0:
+        if blocker is None:
             return Manoeuvre(option.go, option.altitude_m, f"drone {first_blocker}" if first_blocker else "")
         if worst > best_clear:
             best, best_clear = Manoeuvre(option.go, option.altitude_m, f"drone {blocker} (no clear option)"), worst
@@ -244,13 +284,11 @@ def column_clear(own: OwnState, top_m: float, tracks: list[Track], now: float, r
         if tr.position[2] > top_m + rules.separation_m + rules.vertical_buffer_m and tr.motion is not Motion.DESCEND:
             continue  # above the whole column
         # the whole column counts: any altitude we pass through is occupied at some point
-        age = max(0.0, now - tr.heard_at)
-        for t in rules.times:
-            pe, pn, pu = tr.at(age + t)
+        for pe, pn, pu in tr.path(max(0.0, now - tr.heard_at), rules, own.speed_m_s):
             if math.hypot(pe - e, pn - n) < radius_h and pu < top_m + rules.separation_m:
                 return tr.drone
     return None
 
 
-__all__ = ["Manoeuvre", "OwnState", "SeparationRules", "Track", "Traffic", "choose", "clearance", "column_clear",
-           "outranks", "predict_own"]
+__all__ = ["Manoeuvre", "OwnState", "SeparationRules", "Track", "Traffic", "acceptable", "choose", "clearances",
+           "column_clear", "outranks", "predict_own"]

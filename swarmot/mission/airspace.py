@@ -1,7 +1,8 @@
 """Where each drone may fly vertically: cruise layers and passing bands under the ceiling (pure).
 
-Drones are spread over altitude *layers* by rank (rank mod the number of layers), so most
-pairs never share an altitude at all. Between two layers lies each lower layer's *passing
+Drones are spread over altitude *layers*, the same number to each (give or take one), and
+within that each drone goes to the layer whose drones' launch slots are farthest from its own:
+drones that take off side by side, and so set off together, cruise on different layers. Between two layers lies each lower layer's *passing
 band*: a drone that must give way to a neighbour of its own layer climbs into it and flies on
 over (or under) the neighbour, `min_separation_m + VERTICAL_MARGIN_M` from both layers. So the
 layer spacing is twice that, and the top layer's passing band must stay under the ceiling.
@@ -29,7 +30,7 @@ class AltitudePlan:
 
     layers: tuple[float, ...]
     spacing_m: float
-    ranks: dict[int, int]  # drone id -> rank by id
+    assignment: dict[int, int]  # drone id -> index of its layer
 
     @property
     def band_offset_m(self) -> float:
@@ -37,7 +38,7 @@ class AltitudePlan:
         return self.spacing_m / 2.0
 
     def layer_of(self, drone_id: int) -> int:
-        return self.ranks[drone_id] % len(self.layers)
+        return self.assignment[drone_id]
 
     def cruise_m(self, drone_id: int) -> float:
         return self.layers[self.layer_of(drone_id)]
@@ -60,8 +61,26 @@ def altitude_plan(mission: Mission) -> AltitudePlan:
     # No more layers than half the drones: a high layer costs every drone in it the climb and
     # the descent, and two drones to a layer leave few pairs to give way to each other.
     count = min(count, max(1, math.ceil(len(mission.drones) / DRONES_PER_LAYER)))
-    ranks = {d: k for k, d in enumerate(sorted(d.id for d in mission.drones))}
-    return AltitudePlan(tuple(round(mission.altitude_m + k * spacing, 3) for k in range(count)), spacing, ranks)
+    layers = tuple(round(mission.altitude_m + k * spacing, 3) for k in range(count))
+    return AltitudePlan(layers, spacing, _assign(mission, count))
+
+
+def _assign(mission: Mission, count: int) -> dict[int, int]:
+    """Drones in id order, each to the least-filled layer whose drones' slots are farthest from
+    its own (the lowest such layer on a tie): deterministic from the mission alone."""
+    members: list[list[tuple[float, float]]] = [[] for _ in range(count)]
+    out: dict[int, int] = {}
+    for drone in sorted(d.id for d in mission.drones):
+        slot = mission.slot(drone)
+        fewest = min(len(m) for m in members)
+
+        def spread(k: int) -> float:
+            return min((math.dist(slot, other) for other in members[k]), default=math.inf)
+
+        layer = max((k for k in range(count) if len(members[k]) == fewest), key=lambda k: (spread(k), -k))
+        members[layer].append(slot)
+        out[drone] = layer
+    return out
 
 
 def airspace_problems(mission: Mission) -> list[str]:

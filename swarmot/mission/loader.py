@@ -47,7 +47,7 @@ import ipaddress
 import math
 import tomllib
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, Callable, Mapping, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
@@ -283,15 +283,23 @@ def _parse_drones(t: _Table) -> tuple[Drone, ...]:
     defaults = _battery(t, {})
     overrides: dict[int, dict[str, float | None]] = {}
     for o in t.tables("overrides"):
-        drone_id = o.integer("id", lo=1, hi=MAX_DRONE_ID)
-        if drone_id not in ids:
-            o.fail("id", f"no drone with id {drone_id} in this mission (drones are {ids})")
-        if drone_id in overrides:
-            o.fail("id", f"drone {drone_id} already has an override")
+        drone_id = _one_per_drone(o, "id", ids, overrides, lambda _: "an override")
         overrides[drone_id] = _battery(o, defaults)
         o.finish()
     t.finish()
     return tuple(Drone(id=i, **overrides.get(i, defaults)) for i in ids)  # type: ignore[arg-type]
+
+
+def _one_per_drone(t: "_Table", key: str, ids: list[int], taken: Mapping[int, Any],
+                   what: Callable[[int], str]) -> int:
+    """The drone id in `t[key]`: one of the mission's, and not one that already has
+    `what(drone_id)` (an override, a slot) in `taken`."""
+    drone_id = t.integer(key, lo=1, hi=MAX_DRONE_ID)
+    if drone_id not in ids:
+        t.fail(key, f"no drone with id {drone_id} in this mission (drones are {ids})")
+    if drone_id in taken:
+        t.fail(key, f"drone {drone_id} already has {what(drone_id)}")
+    return drone_id
 
 
 def _battery(t: _Table, base: dict[str, float | None]) -> dict[str, float | None]:
@@ -354,11 +362,7 @@ def _parse_launch(t: _Table, frame: LocalFrame, drones: tuple[Drone, ...],
                             "heading_deg), not both")
         given: dict[int, tuple[str, LaunchSlot]] = {}
         for s in t.tables("slots"):
-            drone_id = s.integer("drone", lo=1, hi=MAX_DRONE_ID)
-            if drone_id not in ids:
-                s.fail("drone", f"no drone with id {drone_id} in this mission (drones are {ids})")
-            if drone_id in given:
-                s.fail("drone", f"drone {drone_id} already has a slot ({given[drone_id][0]})")
+            drone_id = _one_per_drone(s, "drone", ids, given, lambda d: f"a slot ({given[d][0]})")
             geo, enu = _position(s, frame, 0.0)
             s.finish()
             given[drone_id] = (s.path, LaunchSlot(drone=drone_id, geo=geo, enu=enu))

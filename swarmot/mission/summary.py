@@ -78,6 +78,6 @@ def summarize(mission: Mission) -> list[str]:
 
 def _layers(mission: Mission) -> str:
     plan = altitude_plan(mission)
-    most = max(sum(1 for d in plan.ranks if plan.layer_of(d) == k) for k in range(len(plan.layers)))
+    most = max(sum(1 for d in plan.assignment if plan.layer_of(d) == k) for k in range(len(plan.layers)))
     return (f"{len(plan.layers)} cruise layer(s) at {', '.join(f'{a:g}' for a in plan.layers)} m, "
             f"passing bands {plan.band_offset_m:g} m above each, up to {most} drone(s) a layer")

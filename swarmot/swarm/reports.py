@@ -222,21 +222,23 @@ class Want:
 
 
 class Motion(enum.IntEnum):
-    """What a drone's vehicle is doing, as POSITION says it (2 bits on the wire); it sets who
+    """What a drone's vehicle is doing, as POSITION says it (3 bits on the wire); it sets who
     gives way to whom (`companion/separation.py`)."""
 
-    CRUISE = 0
-    HOVER = 1
+    CRUISE = 0  # flying to its waypoint (or home)
+    HOVER = 1  # dwelling at its waypoint: it stays until its reading is taken
     CLIMB = 2  # taking off in its own column
     DESCEND = 3  # landing in its own column
+    HOLD = 4  # stopped to give way: it goes on as soon as it is clear
 
 
 # POSITION bit fields: a = east (18 bits, dm) | v_east (14 bits, cm/s), b = the same for north,
-# c = up (16 bits, dm) | v_up (14 bits, cm/s) | motion (2 bits); all signed but motion.
-_POS_BITS, _VEL_BITS, _UP_BITS = 18, 14, 16
+# c = up (16 bits, dm) | v_up (13 bits, cm/s) | motion (3 bits); all signed but motion.
+_POS_BITS, _VEL_BITS, _UP_BITS, _VUP_BITS, _MOTION_BITS = 18, 14, 16, 13, 3
 POSITION_RANGE_M = (2 ** (_POS_BITS - 1) - 1) / 10  # 13.1 km: the mission's 10 km and a margin
 UP_RANGE_M = (2 ** (_UP_BITS - 1) - 1) / 10
 SPEED_RANGE_M_S = (2 ** (_VEL_BITS - 1) - 1) / 100
+CLIMB_RANGE_M_S = (2 ** (_VUP_BITS - 1) - 1) / 100
 
 
 def _signed(value: int, bits: int) -> int:
@@ -282,7 +284,7 @@ class Position:
             return round(max(-limit, min(limit, value)) * scale)
         return cls(clamp(east, POSITION_RANGE_M, 10), clamp(north, POSITION_RANGE_M, 10), clamp(up, UP_RANGE_M, 10),
                    clamp(velocity[0], SPEED_RANGE_M_S, 100), clamp(velocity[1], SPEED_RANGE_M_S, 100),
-                   clamp(velocity[2], SPEED_RANGE_M_S, 100), int(motion))
+                   clamp(velocity[2], CLIMB_RANGE_M_S, 100), int(motion))
 
     @property
     def enu(self) -> tuple[float, float, float]:
@@ -295,17 +297,18 @@ class Position:
     def payload(self) -> tuple[int, int, int]:
         a = _field("east", self.east_dm, _POS_BITS) << _VEL_BITS | _field("v_east", self.v_east_cm_s, _VEL_BITS)
         b = _field("north", self.north_dm, _POS_BITS) << _VEL_BITS | _field("v_north", self.v_north_cm_s, _VEL_BITS)
-        c = (_field("up", self.up_dm, _UP_BITS) << (_VEL_BITS + 2)
-             | _field("v_up", self.v_up_cm_s, _VEL_BITS) << 2 | (self.motion & 3))
+        c = (_field("up", self.up_dm, _UP_BITS) << (_VUP_BITS + _MOTION_BITS)
+             | _field("v_up", self.v_up_cm_s, _VUP_BITS) << _MOTION_BITS | (self.motion & ((1 << _MOTION_BITS) - 1)))
         return (_int32(a), _int32(b), _int32(c))
 
     @classmethod
     def from_payload(cls, a: int, b: int, c: int) -> "Position":
         a, b, c = a & 0xFFFFFFFF, b & 0xFFFFFFFF, c & 0xFFFFFFFF
-        vel = (1 << _VEL_BITS) - 1
+        vel, vup = (1 << _VEL_BITS) - 1, (1 << _VUP_BITS) - 1
         return cls(_signed(a >> _VEL_BITS, _POS_BITS), _signed(b >> _VEL_BITS, _POS_BITS),
-                   _signed(c >> (_VEL_BITS + 2), _UP_BITS), _signed(a & vel, _VEL_BITS), _signed(b & vel, _VEL_BITS),
-                   _signed((c >> 2) & vel, _VEL_BITS), c & 3)
+                   _signed(c >> (_VUP_BITS + _MOTION_BITS), _UP_BITS), _signed(a & vel, _VEL_BITS),
+                   _signed(b & vel, _VEL_BITS), _signed((c >> _MOTION_BITS) & vup, _VUP_BITS),
+                   c & ((1 << _MOTION_BITS) - 1))
 
 
 _MOTIONS = frozenset(int(m) for m in Motion)

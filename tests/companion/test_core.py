@@ -310,8 +310,9 @@ def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
         node = SwarmNode(drone, mission=1, key=KEY, sequence=SequenceSource(boot_ms=1))
         alts.append(build_core(mission, drone, node).settings.altitude_m)
         unseparated.append(build_core(mission, drone, node, separation=False).settings.altitude_m)
-    # layers by rank, spaced by the step (more than two separations), two drones to a layer at least
-    assert alts == [8.0, 23.0, 8.0]
+    # layers spaced by the step (more than two separations), two drones to a layer at least; the
+    # third shares a layer with the drone whose slot is farther (drone 2, diagonal to it)
+    assert alts == [8.0, 23.0, 23.0]
     assert unseparated == [8.0, 23.0, 38.0]  # as before layers: one step a rank
     with pytest.raises(MissionError, match="altitude_step_m"):
         load_mission(fast_mission(tmp_path, altitude_m="8.0\naltitude_step_m = -1"))

@@ -71,8 +71,8 @@ def test_home_by_its_own_way_then_land_in_a_clear_column():
     assert core.phase is Phase.RETURNING
     ok(core, a, now + 1.1)
     # over its slot, but a neighbour cruises low toward its column: wait
-    a = core.on_datagram(position(2, -25.0, 0.0, 10.0, (5.0, 0.0, 0.0)), now + 2.0)
-    a += core.on_telemetry(at(0, 0, speed=0.0), now + 2.1)
+    ok(core, core.on_datagram(position(2, -25.0, 0.0, 10.0, (5.0, 0.0, 0.0)), now + 2.0), now + 2.05)
+    a = core.on_telemetry(at(0, 0, speed=0.0), now + 2.1)
     assert records(a, "column_wait") and not any(isinstance(c, Land) for c in commands(a))
     ok(core, a, now + 2.2)
     # it has passed: land

@@ -7,14 +7,14 @@ import math
 from hypothesis import given, strategies as st
 
 from swarmot.companion.separation import (
-    Manoeuvre, OwnState, SeparationRules, Track, Traffic, choose, column_clear, outranks, predict_own,
+    Manoeuvre, OwnState, SeparationRules, Track, Traffic, choose, clearances, column_clear, outranks, predict_own,
 )
 from swarmot.swarm import Motion, Position, PositionHeard, SequenceSource, SwarmNode
 from swarmot.swarm.reports import Kind, report_from_payload
 
 RULES = SeparationRules(separation_m=5.0)
 LAYER, BAND = 25.0, 31.0
-OPTIONS = [Manoeuvre(True, LAYER), Manoeuvre(True, BAND), Manoeuvre(False, LAYER)]
+OPTIONS = [Manoeuvre(True, LAYER), Manoeuvre(True, BAND), Manoeuvre(False, LAYER), Manoeuvre(False, BAND)]
 
 
 def track(drone, pos, vel=(0.0, 0.0, 0.0), motion=Motion.CRUISE, cruise=LAYER, heard=0.0):
@@ -72,9 +72,9 @@ def test_an_old_track_gets_more_room():
     own = OwnState(3, (0.0, 0.0, LAYER), (0.0, 0.0, 0.0), 8.0)
     beside = track(1, (9.5, 0.0, LAYER), heard=0.0, motion=Motion.HOVER)
     path = predict_own(own, Manoeuvre(False, LAYER), (0.0, 0.0), RULES)
-    from swarmot.companion.separation import clearance
-    assert clearance(path, beside, 0.0, RULES) >= 1.0
-    assert clearance(path, beside, 2.0, RULES) < 1.0  # heard 2 s ago: it may have moved
+    fresh = clearances(path, beside.path(0.0, RULES, 8.0), 0.0, RULES)
+    old = clearances(path, beside.path(2.0, RULES, 8.0), 2.0, RULES)
+    assert min(fresh) >= 1.0 and min(old) < 1.0  # heard 2 s ago: it may have moved
 
 
 def test_column_clear_before_landing():
@@ -104,13 +104,31 @@ def test_traffic_keeps_the_newest_and_forgets_the_silent():
     assert traffic.tracks(1.0 + RULES.forget_s + 0.1) == []
 
 
-def test_a_track_stops_at_its_waypoint():
-    tr = Track(2, (0.0, 0.0, LAYER), (0.0, 8.0, 0.0), Motion.CRUISE, 0.0, LAYER, goal=(0.0, 20.0))
-    assert tr.at(10.0)[1] == 20.0
+def test_a_track_flies_to_its_waypoint_and_stops_there():
+    tr = Track(2, (0.0, 0.0, LAYER), (0.0, 0.0, 0.0), Motion.CRUISE, 0.0, LAYER, goal=(0.0, 20.0))
+    path = tr.path(0.0, RULES, 8.0)
+    assert path[4][1] > 0.5  # a drone at rest that announced its waypoint is seen setting off
+    assert abs(path[-1][1] - 20.0) < 0.5
+
+
+def test_setting_off_waits_for_a_neighbour_passing_close_whatever_the_ids():
+    dwelt = OwnState(2, (0.0, 0.0, LAYER), (0.0, 0.0, 0.0), 8.0)  # just done dwelling, lower id
+    coming = track(9, (0.0, 35.0, LAYER), (0.0, -8.0, 0.0))  # head-on, 35 m away
+    chosen = choose(dwelt, (0.0, 100.0), OPTIONS, [coming], 0.0, RULES)
+    assert chosen != Manoeuvre(True, LAYER) and chosen.reason == "drone 9"  # not into its face
+    flying = OwnState(2, (0.0, 0.0, LAYER), (0.0, 8.0, 0.0), 8.0)
+    assert choose(flying, (0.0, 100.0), OPTIONS, [coming], 0.0, RULES) == Manoeuvre(True, LAYER)  # 9 gives way
+
+
+def test_two_drones_too_close_may_always_move_apart():
+    own = OwnState(4, (0.0, 0.0, LAYER), (0.0, 0.0, 0.0), 8.0)
+    holding = track(2, (3.0, 0.0, LAYER), motion=Motion.HOLD)  # already too close, lower id
+    chosen = choose(own, (-100.0, 0.0), OPTIONS, [holding], 0.0, RULES)
+    assert chosen.go and chosen.altitude_m == LAYER  # away from it: allowed, not a deadlock
 
 
 @given(st.floats(-13_000, 13_000), st.floats(-13_000, 13_000), st.floats(-3_000, 3_000),
-       st.floats(-80, 80), st.floats(-80, 80), st.floats(-80, 80), st.sampled_from(list(Motion)))
+       st.floats(-80, 80), st.floats(-80, 80), st.floats(-40, 40), st.sampled_from(list(Motion)))
 def test_position_fits_three_integers_and_round_trips(e, n, u, ve, vn, vu, motion):
     p = Position.of(e, n, u, (ve, vn, vu), motion)
     a, b, c = p.payload()
