@@ -940,6 +940,8 @@ class CompanionCore:
             motion = Motion.CLIMB
         elif self._landing:
             motion = Motion.DESCEND
+        elif self.phase is Phase.RETURNING and not self._homing:
+            motion = Motion.AUTOPILOT  # its own return to launch: we cannot make it give way
         elif self.phase is Phase.DWELLING:
             motion = Motion.HOVER
         elif self._manoeuvre is not None and not self._manoeuvre.go:

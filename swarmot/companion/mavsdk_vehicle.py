@@ -11,8 +11,8 @@ HEARTBEAT (MAVSDK's `autopilot_type`); what differs per autopilot, and why, is i
 also flies an autopilot that streams nothing until asked (ArduCopter).
 
 Commands are executed one at a time (MAVSDK wants that per vehicle) and bounded in time:
-MAVSDK gives up after its own retries (about 2 s); `asyncio.wait_for` is the backstop so a
-vehicle that never answers yields a failed `CommandDone`, never a hang. A `CommandDone` says
+MAVSDK gives up after its own retries (about 4 x `MAVLINK_TIMEOUT_S`); `asyncio.wait_for` is the
+backstop so a vehicle that never answers yields a failed `CommandDone`, never a hang. A `CommandDone` says
 whether the autopilot refused (answered no) or did not answer; the core decides what next.
 """
 
@@ -61,12 +61,40 @@ class _Latest:
     seen: set[str] = field(default_factory=set)  # telemetry kinds that arrived at least once
 
 
+# How long MAVSDK waits for a command's ACK before it sends the command again (it gives up after
+# its retries, about four times this). MAVSDK's default is 0.5 s, "generally"; its core API says
+# that "over links with high latency it might need to be increased to prevent timeouts"
+# (MAVSDK-Proto core.proto, SetMavlinkTimeout). A companion on a busy computer is such a link: 50
+# companions and the simulator on one 2-core host saw 13 % of the gotos go unanswered within
+# 0.5 s x 4, and with a compiler beside them drones left the swarm for a vehicle that was
+# answering, only late. A real telemetry radio's round trip is well inside 1 s.
+MAVLINK_TIMEOUT_S = 1.0
+
+
+def _set_mavlink_timeout(mavsdk, timeout_s: float) -> float | None:
+    """MAVSDK's transfer timeout (`mavsdk_set_timeout_s` of its C API, which the Python wrapper
+    does not expose yet); None where this MAVSDK has no such call (its own default holds)."""
+    import ctypes
+
+    inner = getattr(mavsdk, "_mavsdk", None)
+    lib, handle = getattr(inner, "_lib", None), getattr(inner, "_handle", None)
+    setter = getattr(lib, "mavsdk_set_timeout_s", None)
+    if setter is None or handle is None:
+        return None
+    setter.argtypes = [ctypes.c_void_p, ctypes.c_double]
+    setter.restype = None
+    setter(handle, ctypes.c_double(timeout_s))
+    return timeout_s
+
+
 class MavsdkVehicle:
     """One autopilot over one MAVSDK instance (one per companion process, as on a real drone)."""
 
-    def __init__(self, url: str, *, command_timeout_s: float = 6.0, tlog_path: Path | None = None) -> None:
+    def __init__(self, url: str, *, command_timeout_s: float = 8.0, tlog_path: Path | None = None,
+                 mavlink_timeout_s: float = MAVLINK_TIMEOUT_S) -> None:
         self.url = url
         self.command_timeout_s = command_timeout_s
+        self.mavlink_timeout_s = mavlink_timeout_s
         self.tlog_path = tlog_path
         self.autopilot = ap.GENERIC
         self.battery_floor: float | None = None
@@ -96,6 +124,7 @@ class MavsdkVehicle:
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         self._mavsdk = Mavsdk(cfg)
         await self._mavsdk.__aenter__()
+        mavlink_timeout = _set_mavlink_timeout(self._mavsdk, self.mavlink_timeout_s)
         try:
             await self._mavsdk.add_any_connection(self.url)
         except Exception as exc:  # noqa: BLE001 - MAVSDK raises its own types for bad URLs
@@ -122,7 +151,7 @@ class MavsdkVehicle:
             self._tasks.append(loop.create_task(self._forever(pump)))
         self.battery_floor = await self._battery_floor()
         self.setup = {"autopilot": self.autopilot, "system_id": self.system_id,
-                      "battery_floor_percent": self.battery_floor,
+                      "battery_floor_percent": self.battery_floor, "mavlink_timeout_s": mavlink_timeout,
                       "rates": await self._request_rates(), "stopped_streams": await self._stop_unused_streams()}
         self._tasks.append(loop.create_task(self._check_streams()))
         return self.setup

@@ -81,7 +81,7 @@ class Track:
         Cruising toward a known waypoint it flies there as we would (accelerating from a
         standstill too: a drone setting off from its dwell is seen coming); hovering or holding
         it stays; climbing or descending it stays in its column, up to its layer or down to the
-        ground; cruising to an unknown goal it keeps its velocity."""
+        ground; flown by its autopilot, or cruising to an unknown goal, it keeps its velocity."""
         e, n, u = self.position
         ve, vn, vu = self.velocity
         if self.motion is Motion.CRUISE and self.goal is not None:
@@ -152,11 +152,15 @@ def outranks(track: Track, motion: Motion, drone: int) -> bool:
     return _rank(track.motion, track.drone) > _rank(motion, drone)
 
 
+# Drones that do not give way: in their own column, or flown by their autopilot's own return.
+UNSTEERED = (Motion.CLIMB, Motion.DESCEND, Motion.AUTOPILOT)
+
+
 def _rank(motion: Motion, drone: int) -> tuple[int, int]:
-    """Climbing or descending in its column, then dwelling, then cruising or holding by id: a
-    drone holding to give way keeps its id's place (were holding a right of way, two drones
-    holding for each other would wait for ever)."""
-    level = 3 if motion in (Motion.CLIMB, Motion.DESCEND) else 2 if motion is Motion.HOVER else 1
+    """Climbing or descending in its column or flown by its autopilot, then dwelling, then
+    cruising or holding by id: a drone holding to give way keeps its id's place (were holding a
+    right of way, two drones holding for each other would wait for ever)."""
+    level = 3 if motion in UNSTEERED else 2 if motion is Motion.HOVER else 1
     return (level, -drone)
 
 
@@ -215,7 +219,7 @@ def nearby(own: OwnState, tracks: list[Track], rules: SeparationRules, climb_m: 
     reach_v = rules.separation_m + rules.vertical_buffer_m + climb_m
     out = []
     for tr in tracks:
-        if tr.motion not in (Motion.CLIMB, Motion.DESCEND) \
+        if tr.motion not in UNSTEERED \
                 and abs(tr.position[2] - own.position[2]) > reach_v + 2.0 * abs(tr.velocity[2]) + 1.0:
             continue
         closing = 2 * own.speed_m_s + math.hypot(tr.velocity[0], tr.velocity[1])
@@ -281,7 +285,7 @@ def column_clear(own: OwnState, top_m: float, tracks: list[Track], now: float, r
     e, n, _ = own.position
     radius_h = rules.separation_m + rules.horizontal_buffer_m
     for tr in nearby(own, tracks, rules, climb_m=max(top_m, own.position[2])):
-        if tr.position[2] > top_m + rules.separation_m + rules.vertical_buffer_m and tr.motion is not Motion.DESCEND:
+        if tr.position[2] > top_m + rules.separation_m + rules.vertical_buffer_m and tr.motion not in (Motion.DESCEND, Motion.AUTOPILOT):
             continue  # above the whole column
         # the whole column counts: any altitude we pass through is occupied at some point
         for pe, pn, pu in tr.path(max(0.0, now - tr.heard_at), rules, own.speed_m_s):
@@ -291,4 +295,4 @@ def column_clear(own: OwnState, top_m: float, tracks: list[Track], now: float, r
 
 
 __all__ = ["Manoeuvre", "OwnState", "SeparationRules", "Track", "Traffic", "acceptable", "choose", "clearances",
-           "column_clear", "outranks", "predict_own"]
+           "column_clear", "outranks", "predict_own", "UNSTEERED"]

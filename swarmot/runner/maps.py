@@ -70,9 +70,10 @@ def _separation(ax, sep: Mapping[str, Any]) -> None:
                    linewidths=1.6, zorder=7,
                    label=f"closest {closest['distance_m']:.1f} m: UAV {closest['drones'][0]} & {closest['drones'][1]}"
                          + (f" (< {sep.get('min_separation_m', 0):g} m)" if broken else ""))
-        ax.annotate(f"{closest['drones'][0]}-{closest['drones'][1]} {closest['distance_m']:.1f} m",
-                    (closest["east"], closest["north"]), textcoords="offset points", xytext=(6, 6), fontsize=8,
-                    color=colour, fontweight="bold", zorder=7)
+        if broken:  # held: the legend names it; a label beside the marker would cover the launch area
+            ax.annotate(f"{closest['drones'][0]}-{closest['drones'][1]} {closest['distance_m']:.1f} m",
+                        (closest["east"], closest["north"]), textcoords="offset points", xytext=(6, 6),
+                        fontsize=8, color=colour, fontweight="bold", zorder=7)
     for b in sep.get("altitude_breaches") or []:
         ax.scatter([b["east"]], [b["north"]], marker="^", s=70, color=BROKEN, edgecolors="black", linewidths=0.6,
                    zorder=7)

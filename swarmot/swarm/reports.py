@@ -230,6 +230,7 @@ class Motion(enum.IntEnum):
     CLIMB = 2  # taking off in its own column
     DESCEND = 3  # landing in its own column
     HOLD = 4  # stopped to give way: it goes on as soon as it is clear
+    AUTOPILOT = 5  # flown by its autopilot's own return (its companion cannot steer): gives way to no one
 
 
 # POSITION bit fields: a = east (18 bits, dm) | v_east (14 bits, cm/s), b = the same for north,

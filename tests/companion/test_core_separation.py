@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from swarmot.companion.core import HOME_TARGET, Exit, Goto, Land, Phase, Record, ReturnToLaunch
 from swarmot.companion.separation import SeparationRules
-from swarmot.swarm import Kind, Motion, Position
+from swarmot.swarm import Kind, Motion, Position, decode
 
-from .test_core import HOME, at, commands, make_core, ok, peer_packet, preflight
+from .test_core import HOME, KEY, at, commands, make_core, ok, peer_packet, preflight
 from .test_core import fly_to_first_hop as _fly_to_first_hop
 
 
@@ -87,6 +87,12 @@ def test_without_the_vehicle_link_the_autopilot_returns_on_its_own():
     core.on_telemetry(at(0, 10), now + 0.1)
     a = core.on_tick(now + 5.0)
     assert ReturnToLaunch() in commands(a)
+    # the link is back while the autopilot flies its own return: the drone says so, so that
+    # everyone gives way to it (it would not turn for anyone)
+    a = core.on_telemetry(at(0, 10, speed=5.0), now + 6.0)
+    (shared,) = [decode(x.datagram, KEY).report for x in a
+                 if hasattr(x, "datagram") and x.datagram[3] == Kind.POSITION]
+    assert shared.motion == Motion.AUTOPILOT
 
 
 def test_rejoining_waits_for_its_column():

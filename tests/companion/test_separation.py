@@ -47,6 +47,17 @@ def test_a_climbing_drone_is_waited_for():
     assert outranks(climber, Motion.HOVER, 5)  # climbing beats hovering
 
 
+def test_a_drone_its_autopilot_flies_home_is_given_way_by_everyone():
+    # its companion fell back to the autopilot's own return: it will not turn for anyone, so even
+    # drone 1, which every cruising drone gives way to, and a dwelling drone give way to it
+    returning = track(9, (0.0, 40.0, LAYER), (0.0, -8.0, 0.0), Motion.AUTOPILOT)
+    for motion in (Motion.CRUISE, Motion.HOLD, Motion.HOVER):
+        assert outranks(returning, motion, 1)
+    own = OwnState(1, (0.0, 0.0, LAYER), (0.0, 8.0, 0.0), 8.0)
+    chosen = choose(own, (0.0, 200.0), OPTIONS, [returning], 0.0, RULES)
+    assert (chosen.go, chosen.altitude_m) != (True, LAYER) and chosen.reason == "drone 9"
+
+
 def test_back_to_the_layer_only_when_it_is_clear_of_everyone():
     own = OwnState(1, (0.0, 0.0, BAND), (0.0, 8.0, 0.0), 8.0)
     lower_priority_below = track(7, (0.0, 30.0, LAYER), (0.0, -8.0, 0.0))
@@ -115,7 +126,7 @@ def test_setting_off_waits_for_a_neighbour_passing_close_whatever_the_ids():
     dwelt = OwnState(2, (0.0, 0.0, LAYER), (0.0, 0.0, 0.0), 8.0)  # just done dwelling, lower id
     coming = track(9, (0.0, 35.0, LAYER), (0.0, -8.0, 0.0))  # head-on, 35 m away
     chosen = choose(dwelt, (0.0, 100.0), OPTIONS, [coming], 0.0, RULES)
-    assert chosen != Manoeuvre(True, LAYER) and chosen.reason == "drone 9"  # not into its face
+    assert (chosen.go, chosen.altitude_m) != (True, LAYER) and chosen.reason == "drone 9"  # not into its face
     flying = OwnState(2, (0.0, 0.0, LAYER), (0.0, 8.0, 0.0), 8.0)
     assert choose(flying, (0.0, 100.0), OPTIONS, [coming], 0.0, RULES) == Manoeuvre(True, LAYER)  # 9 gives way
 
