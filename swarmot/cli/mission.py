@@ -24,7 +24,7 @@ from swarmot.mission import (
     plan_document,
     world_scenario_toml,
 )
-from swarmot.mission.summary import summarize
+from swarmot.mission.summary import slot_lines, summarize
 from swarmot.mission.writer import toml_document
 from swarmot.swarm.keys import generate_key_file, key_warnings
 
@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     check = actions.add_parser("check", help="validate a mission file and print a summary")
     check.add_argument("file", type=Path, help="mission .toml (or a .plan / .waypoints file)")
     check.add_argument("--drones", type=bounded_int(1, 255), help="drones for a .plan/.waypoints file (default 3)")
+    check.add_argument("--slots", action="store_true",
+                       help="also list every drone's launch slot, in metres from home and as lat, lon")
     check.set_defaults(func=run, action=_check)
 
     imp = actions.add_parser("import", help="convert a QGroundControl .plan or QGC WPL 110 "
@@ -72,7 +74,7 @@ def _parse_home(text: str) -> GeoPoint:
 def _check(args: argparse.Namespace) -> int:
     mission = load_mission(args.file, drone_count=args.drones)
     print(f"{args.file}: OK")
-    for line in summarize(mission):
+    for line in summarize(mission) + (slot_lines(mission) if args.slots else []):
         print(f"  {line}")
     if mission.swarm.key is not None:
         for line in key_warnings(mission.swarm.key, mission.swarm.key_file, bundled_mission=is_bundled(args.file)):

@@ -149,6 +149,11 @@ class CompanionCore:
         self._homing = False  # returning by our own gotos to the slot, then landing in the column
         self._landing = False
         self._column_wait: int | None = None  # the drone we wait for before climbing or descending
+        # The AMSL altitude our layers are measured from: the vehicle's home as it was on the
+        # ground. PX4 re-estimates its home altitude for two minutes after take-off (baro vs
+        # GPS, HomePosition.cpp) and reports relative altitude against the moving home: a real
+        # SIH flight saw 53.7-57.3 m, layers 2.5 m off and hovers split by 1-2 m jumps.
+        self._ground_amsl: float | None = None
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -166,6 +171,8 @@ class CompanionCore:
     def on_telemetry(self, t: Telemetry, now: float) -> list[Action]:
         self.telemetry = t
         self._telemetry_at = now
+        if t.home is not None and (not t.in_air or self._ground_amsl is None):
+            self._ground_amsl = t.home.alt  # fixed for the flight: PX4 moves its home in the air
         out: list[Action] = []
         if self._link_lost:
             self._link_lost = False
@@ -355,11 +362,9 @@ class CompanionCore:
             reason = (f"vehicle home is {offset:,.0f} m from the mission home "
                       f"(limit {self.settings.max_home_offset_m:g} m): wrong mission or "
                       "vehicle; refusing to fly")
-            out += [Record("preflight_failed", {"reason": reason}), Exit(EXIT_HOMED_ELSEWHERE, reason)]
-            self._enter(Trigger.END, now)
+            out += self._refuse_to_fly(reason, now)
         elif (off_slot := self._off_slot(t)) is not None:
-            out += [Record("preflight_failed", {"reason": off_slot}), Exit(EXIT_HOMED_ELSEWHERE, off_slot)]
-            self._enter(Trigger.END, now)
+            out += self._refuse_to_fly(off_slot, now)
         elif not missing:
             if self._readiness_said is not None:
                 spoke = self._readiness_said[1] is not None
@@ -468,10 +473,7 @@ class CompanionCore:
             self._enter(Trigger.END, now)
             out: list[Action] = [Record("preflight_failed", {"reason": reason, "missing": missing,
                                                              "autopilot_texts": words})]
-            status = self.node.state.status(self.drone)
-            if status is not None and status.active:  # peers must not plan with us
-                out += self._publish(self.node.drop_out(now, DropCause.FAULT), "dropout", now)
-            return out + [Exit(EXIT_NOT_READY, reason)]
+            return out + self._leave_before_flight(now) + [Exit(EXIT_NOT_READY, reason)]
         key = tuple(missing)
         logged, spoken = self._readiness_said or ((), None)
         speak = waited >= READINESS_QUIET_S and (
@@ -789,7 +791,8 @@ class CompanionCore:
         if self._inside_since is None:
             self._inside_since = now
         slow = t.ground_speed_m_s is None or t.ground_speed_m_s <= self.settings.settle_speed_m_s
-        return slow or now - self._inside_since >= self.settings.settle_timeout_s
+        level = t.velocity_enu is None or abs(t.velocity_enu[2]) <= SETTLE_CLIMB_M_S
+        return (slow and level) or now - self._inside_since >= self.settings.settle_timeout_s
 
     def _at_target(self, t: Telemetry) -> bool:
         if self.target is None:
@@ -797,6 +800,19 @@ class CompanionCore:
         here = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
         there = self.planner.position(self.target)
         return math.hypot(there[0] - here[0], there[1] - here[1]) <= self.settings.acceptance_radius_m
+
+    def _refuse_to_fly(self, reason: str, now: float) -> list[Action]:
+        self._enter(Trigger.END, now)
+        return [Record("preflight_failed", {"reason": reason}), *self._leave_before_flight(now),
+                Exit(EXIT_HOMED_ELSEWHERE, reason)]
+
+    def _leave_before_flight(self, now: float) -> list[Action]:
+        """A drone that will not fly says so at once: its peers must not plan with it (they
+        would wait for its silence timeout; a real ArduCopter refusal took them 5 s)."""
+        status = self.node.state.status(self.drone)
+        if status is None or not status.active:
+            return []
+        return self._publish(self.node.drop_out(now, DropCause.FAULT), "dropout", now)
 
     def _home_offset(self, t: Telemetry) -> float | None:
         if t.home is None:
@@ -877,8 +893,7 @@ class CompanionCore:
         if not manoeuvre.go and t is not None:
             east, north = self._stopping_point(t)
         geo = self.frame.to_geo(east, north, manoeuvre.altitude_m)
-        home = t.home if t is not None else None
-        alt = home.alt + manoeuvre.altitude_m if home is not None else geo.alt
+        alt = self._ground_amsl + manoeuvre.altitude_m if self._ground_amsl is not None else geo.alt
         self._manoeuvre, self._manoeuvre_at = manoeuvre, now
         return self._send(Goto(waypoint, geo.lat, geo.lon, alt, self.settings.cruise_speed_m_s), now)
 
@@ -895,7 +910,8 @@ class CompanionCore:
 
     def _here(self, t: Telemetry) -> tuple[float, float, float]:
         east, north, _ = self.frame.to_enu(GeoPoint(t.lat, t.lon, t.alt_amsl))
-        return (east, north, t.relative_alt)
+        up = t.alt_amsl - self._ground_amsl if self._ground_amsl is not None else t.relative_alt
+        return (east, north, up)
 
     def _own_state(self, t: Telemetry) -> OwnState:
         return OwnState(self.drone, self._here(t), t.velocity_enu or (0.0, 0.0, 0.0), self.settings.cruise_speed_m_s)
@@ -1035,6 +1051,10 @@ class CompanionCore:
 _WAIT = object()
 HOME_TARGET = 0  # the Goto "waypoint" of the way home (waypoint ids start at 1)
 TAKEOFF_SLACK_M = 1.5  # well inside a layer's half spacing (separation + 1 m)
+# A dwell (the reading) starts only once the vehicle stops climbing or descending too: a drone
+# that reached its waypoint in its passing band takes the reading back in its layer, hovering
+# (the audit, from ground truth, counts a hover only below 0.3 m/s vertically).
+SETTLE_CLIMB_M_S = 0.2
 CLEARANCE_PERIOD_S = 0.2  # how often the manoeuvre is chosen again (a drone moves ~2 m meanwhile)
 _BEFORE_FLIGHT = (Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",

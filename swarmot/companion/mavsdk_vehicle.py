@@ -124,7 +124,6 @@ class MavsdkVehicle:
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         self._mavsdk = Mavsdk(cfg)
         await self._mavsdk.__aenter__()
-        mavlink_timeout = _set_mavlink_timeout(self._mavsdk, self.mavlink_timeout_s)
         try:
             await self._mavsdk.add_any_connection(self.url)
         except Exception as exc:  # noqa: BLE001 - MAVSDK raises its own types for bad URLs
@@ -150,9 +149,13 @@ class MavsdkVehicle:
                      self._pump_health, self._pump_home, self._pump_velocity):
             self._tasks.append(loop.create_task(self._forever(pump)))
         self.battery_floor = await self._battery_floor()
+        rates, stopped = await self._request_rates(), await self._stop_unused_streams()
+        # set up with MAVSDK's own timeout (what is asked above is optional, and a companion
+        # restarted in flight must be back before its peers call it silent), then the longer one
+        mavlink_timeout = _set_mavlink_timeout(self._mavsdk, self.mavlink_timeout_s)
         self.setup = {"autopilot": self.autopilot, "system_id": self.system_id,
                       "battery_floor_percent": self.battery_floor, "mavlink_timeout_s": mavlink_timeout,
-                      "rates": await self._request_rates(), "stopped_streams": await self._stop_unused_streams()}
+                      "rates": rates, "stopped_streams": stopped}
         self._tasks.append(loop.create_task(self._check_streams()))
         return self.setup
 

@@ -20,6 +20,18 @@ def _ids(values: list[int]) -> str:
     return ", ".join(str(v) for v in values)
 
 
+def slot_lines(mission: Mission) -> list[str]:
+    """Where to put each vehicle: its slot in the mission frame and as latitude, longitude, so
+    that a field team (or a SITL's home parameters) can place it; its companion refuses a home
+    farther from it than the mission allows."""
+    out = []
+    for d in mission.drones:
+        east, north = mission.slot(d.id)
+        p = mission.frame.to_geo(east, north)
+        out.append(f"slot       drone {d.id}: {east:g} m E, {north:g} m N of home = {p.lat:.7f}, {p.lon:.7f}")
+    return out
+
+
 def launch_line(mission: Mission) -> str:
     """The launch layout: how it was made, the closest two slots and the extent around home."""
     slots = [mission.slot(d.id) for d in mission.drones]

@@ -40,6 +40,7 @@ from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
+from swarmot.companion.events import DECIDED_EXITS
 from swarmot.companion.phases import IN_FLIGHT_PHASES
 from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.runner import results
@@ -368,7 +369,8 @@ class StrategyFlight:
             last = tail.splitlines()[-1] if tail else "(no stderr)"
             self.result.errors.append(f"companion {drone} exited with code {code}: {last}")
             self.log(f"UAV {drone}: companion exited with code {code}: {last}")
-            self._rescue(drone)
+            if code not in DECIDED_EXITS:  # a decided exit is on the ground, its vehicle landed
+                self._rescue(drone)
 
     def _apply_faults(self, control: int) -> None:
         """Inject the faults that are due (`--fault`), and record each with its outcome."""

@@ -33,6 +33,7 @@ from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize
 from swarmot.audit.separation import SeparationVerdict
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
+from swarmot.companion.events import DECIDED_EXITS
 from swarmot.companion.log_schema import first_arrivals
 from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
@@ -66,7 +67,7 @@ class DroneRun:
 
     @property
     def crashed(self) -> bool:
-        return self.exit_code not in (0, None) and not self.stopped
+        return self.exit_code not in (0, None, *DECIDED_EXITS) and not self.stopped
 
 
 @dataclass
@@ -214,8 +215,8 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     crashed = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.crashed]
     repeated = repeated_visits(mission, run, visits)
     separation = separation_of(mission, run)
-    unclean = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone)
-               if d.exit_code != 0 and not d.crashed]
+    unclean = [f"{d.drone}" + (f" (exit {d.exit_code})" if d.exit_code is not None else "")
+               for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.exit_code != 0 and not d.crashed]
     because = ([f"waypoints not visited: {', '.join(map(str, unvisited))}"] if unvisited else []) \
         + (["timed out"] if run.timed_out else []) + (["interrupted"] if run.interrupted else []) \
         + ([f"companions crashed: {', '.join(map(str, crashed))}"] if crashed else []) \

@@ -7,7 +7,11 @@ The records have the simulator truth's shape (`sitl.truth`), so `report` and `ma
 either: {"t", "east", "north", "up", "lat", "lon", "alt", "mode", "armed", "in_air",
 "battery_pct"}, t in seconds since `t0_unix`, east/north/up metres in the mission's frame.
 
-Read with pymavlink: GLOBAL_POSITION_INT (position; relative altitude), HEARTBEAT (armed;
+"up" is above the vehicle's home as it was on the ground, from the AMSL altitude: PX4
+re-estimates its home altitude for two minutes after take-off and reports relative altitude
+against the moving home, so on a real SIH flight a hover jumped 1-2 m in one sample.
+
+Read with pymavlink: GLOBAL_POSITION_INT (position; altitudes), HEARTBEAT (armed;
 custom mode), EXTENDED_SYS_STATE (landed state; without it, armed and above 0.5 m counts as in
 the air), BATTERY_STATUS or SYS_STATUS (remaining %). A position of exactly 0, 0 is
 ArduPilot's "no fix yet" and is skipped. Unreadable or missing files give an empty track.
@@ -68,10 +72,13 @@ def _apply(state: dict[str, Any], msg, out: list[dict[str, Any]], frame: LocalFr
         if msg.lat == 0 and msg.lon == 0:
             return
         lat, lon, alt = msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0
-        up = msg.relative_alt / 1000.0
+        relative = msg.relative_alt / 1000.0
         east, north, _ = frame.to_enu(GeoPoint(lat, lon, alt))
         landed_state = state["landed_state"]
-        in_air = landed_state in IN_AIR_STATES if landed_state else (state["armed"] and up > 0.5)
+        in_air = landed_state in IN_AIR_STATES if landed_state else (state["armed"] and relative > 0.5)
+        if not in_air or state.get("ground_amsl") is None:
+            state["ground_amsl"] = alt - relative  # the home as it was on the ground (see below)
+        up = alt - state["ground_amsl"]
         out.append({"t": round(msg._timestamp - t0, 3), "east": round(east, 3), "north": round(north, 3),
                     "up": round(up, 3), "lat": lat, "lon": lon, "alt": alt, "mode": state["mode"],
                     "armed": state["armed"], "in_air": bool(in_air), "battery_pct": state["battery_pct"]})

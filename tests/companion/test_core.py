@@ -101,6 +101,19 @@ def test_dwell_starts_only_once_the_vehicle_has_slowed_at_the_waypoint():
     assert core.phase is Phase.DWELLING
 
 
+def test_dwell_waits_for_the_vehicle_to_stop_climbing():
+    # it reached the waypoint in its passing band and comes back down to its layer: the reading
+    # is taken hovering, not on the way down (ground truth would see no hover there)
+    import dataclasses
+    core = make_core(settle_speed_m_s=0.5, settle_timeout_s=3.0)
+    now = fly_to_first_hop(core)
+    descending = dataclasses.replace(at(0, 50, speed=0.1), velocity_enu=(0.0, 0.0, -1.5))
+    core.on_telemetry(descending, now + 1)
+    assert core.phase is Phase.FLYING
+    core.on_telemetry(dataclasses.replace(descending, velocity_enu=(0.0, 0.0, -0.1)), now + 1.2)
+    assert core.phase is Phase.DWELLING
+
+
 def test_a_vehicle_that_never_settles_still_dwells_after_the_settle_timeout():
     core = make_core(settle_speed_m_s=0.5, settle_timeout_s=3.0)
     now = fly_to_first_hop(core)

@@ -95,6 +95,27 @@ def test_without_the_vehicle_link_the_autopilot_returns_on_its_own():
     assert shared.motion == Motion.AUTOPILOT
 
 
+def test_layers_are_measured_from_the_ground_while_px4_moves_its_home():
+    # PX4 re-estimates its home altitude after take-off (a real SIH flight: 53.7-57.3 m); the
+    # layer stays where it was on the ground, in the gotos and in the positions shared
+    import dataclasses
+
+    from swarmot.geo import GeoPoint
+
+    core = make_core(**SEPARATED)
+    now = fly_to_first_hop(core)  # on the ground, home at HOME.alt
+    moved = GeoPoint(HOME.lat, HOME.lon, HOME.alt + 2.5)
+    t = dataclasses.replace(at(0, 20, speed=5.0), home=moved, relative_alt=10.0 - 2.5)
+    a = core.on_telemetry(t, now + 1.0)
+    (shared,) = [decode(x.datagram, KEY).report for x in a
+                 if hasattr(x, "datagram") and x.datagram[3] == Kind.POSITION]
+    assert abs(shared.enu[2] - 10.0) < 0.1  # from the AMSL altitude, not PX4's relative one
+    ok(core, a, now + 1.05)
+    a = core.stop(now + 2.0)  # home: a goto at its layer
+    (home,) = commands(a)
+    assert abs(home.alt_amsl - (HOME.alt + 10.0)) < 1e-6
+
+
 def test_rejoining_waits_for_its_column():
     core = make_core(**SEPARATED)
     a = preflight(core)

@@ -146,7 +146,7 @@ def test_position_fits_three_integers_and_round_trips(e, n, u, ve, vn, vu, motio
     assert all(-2**31 <= x < 2**31 for x in (a, b, c))
     q = report_from_payload(Kind.POSITION, a, b, c)
     assert q == p
-    assert math.isclose(q.enu[0], e, abs_tol=0.05) and math.isclose(q.velocity[2], vu, abs_tol=0.005)
+    assert math.isclose(q.enu[0], e, abs_tol=0.05 + 1e-9) and math.isclose(q.velocity[2], vu, abs_tol=0.005 + 1e-9)
 
 
 def test_a_position_is_heard_not_stored():

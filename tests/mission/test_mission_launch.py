@@ -248,6 +248,18 @@ def test_mission_check_prints_launch_separation_and_ceiling(capsys, only_mission
     assert "airspace   min separation 5 m (3-D, airborne), ceiling 120 m above home" in out
 
 
+def test_mission_check_slots_says_where_to_put_each_vehicle(capsys, only_mission_subcommand) -> None:
+    assert swarmot.cli.main(["mission", "check", str(MISSIONS / "default.toml"), "--slots"]) == 0
+    lines = [line.strip() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("slot ")]
+    mission = load_mission(MISSIONS / "default.toml")
+    assert len(lines) == len(mission.drones)
+    for line, drone in zip(lines, mission.drones):
+        assert line.startswith(f"slot       drone {drone.id}: ")
+        lat, lon = (float(v) for v in line.rsplit("= ", 1)[1].split(", "))
+        east, north, _ = mission.frame.to_enu(GeoPoint(lat, lon, mission.frame.home.alt))
+        assert math.dist((east, north), mission.slot(drone.id)) < 0.02  # 7 decimals: about a centimetre
+
+
 def test_summary_of_given_and_turned_layouts(write_mission) -> None:
     given = summarize(load_mission(write_mission(text_with_slots((1, 0, 0), (2, 30, 40)))))
     assert any(line.startswith("launch     given slots, 2 slot(s), closest pair 50.0 m apart, extent 30 m E-W x 40 m N-S")

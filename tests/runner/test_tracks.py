@@ -46,6 +46,26 @@ def test_a_tlog_becomes_a_track_in_the_mission_frame(tmp_path):
     assert round(flown_distance(track)) == 40
 
 
+def test_up_is_measured_from_the_ground_not_from_px4s_moving_home(tmp_path):
+    # a real PX4 SIH hover at WP5 (tlog): AMSL steady at 89.5 m while PX4 re-estimated its home
+    # (54.5-56.6 m) and its relative altitude jumped 33.8 -> 35.0 -> 33.0 -> 34.4 m
+    path = tmp_path / "vehicle_2.tlog"
+    w = TlogWriter(path)
+    g = FRAME.to_geo(0.0, 0.0, 0.0)
+    _write(w, "EXTENDED_SYS_STATE", 100.0, vtol_state=0, landed_state=1)
+    _write(w, "GLOBAL_POSITION_INT", 100.1, time_boot_ms=1, lat=round(g.lat * 1e7), lon=round(g.lon * 1e7),
+           alt=55_700, relative_alt=0, vx=0, vy=0, vz=0, hdg=0)  # on the ground: home 55.7 m AMSL
+    _write(w, "EXTENDED_SYS_STATE", 101.0, vtol_state=0, landed_state=2)
+    for k, (alt, relative) in enumerate([(89.510, 33.840), (89.498, 35.033), (89.472, 32.956), (89.519, 34.353)]):
+        _write(w, "GLOBAL_POSITION_INT", 102.0 + k, time_boot_ms=2 + k, lat=round(g.lat * 1e7),
+               lon=round(g.lon * 1e7), alt=round(alt * 1000), relative_alt=round(relative * 1000), vx=0, vy=0, vz=0,
+               hdg=0)
+    w.close()
+    ups = [r["up"] for r in track_from_tlog(path, FRAME, 100.0)]
+    assert ups[0] == 0.0
+    assert max(ups[1:]) - min(ups[1:]) < 0.05 and abs(ups[1] - 33.81) < 0.01
+
+
 def test_missing_or_torn_tlogs_give_empty_or_partial_tracks(tmp_path):
     assert track_from_tlog(tmp_path / "none.tlog", FRAME, 0.0) == []
     (tmp_path / "junk.tlog").write_bytes(b"\x00\x01garbage" * 50)
