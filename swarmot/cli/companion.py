@@ -72,6 +72,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-separation", action="store_true",
                    help="fly without altitude layers, launch slots and shared positions (only to measure what "
                         "separation costs: drones may then collide)")
+    p.add_argument("--sim-speed-up", type=bounded_float(1.0, 20.0), default=1.0, metavar="X",
+                   help="the simulator flies X times faster than life (what `swarmot run --speed-up` passes): "
+                        "separation predicts braking, climbs and descents X times faster (default 1)")
     p.add_argument("--tlog", type=Path, metavar="FILE",
                    help="record the vehicle's telemetry (position, state, battery, messages) as a .tlog")
     p.set_defaults(func=run)
@@ -133,6 +136,6 @@ def run(args: argparse.Namespace) -> int:
         strategy=args.strategy or mission.strategy, speed_m_s=args.speed, faults=faults,
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
-        tlog_path=args.tlog, separation=not args.no_separation,
+        tlog_path=args.tlog, separation=not args.no_separation, sim_speed_up=args.sim_speed_up,
     )
     return asyncio.run(Companion(opts).run())

@@ -16,11 +16,12 @@ from swarmot.swarm import SwarmNode
 
 def build_core(mission: Mission, drone_id: int, node: SwarmNode, *, strategy: str = "ot",
                speed_m_s: float | None = None, preflight_timeout_s: float | None = None,
-               separation: bool = True) -> CompanionCore:
+               separation: bool = True, sim_speed_up: float = 1.0) -> CompanionCore:
     """The core for `drone_id`: its settings, its planner over the mission's waypoints and its
     first hop (§V-A: the k-th drone to the k-th waypoint; flying greedy, its route's first)."""
     settings = core_settings(mission, drone_id, strategy=strategy, speed_m_s=speed_m_s,
-                             preflight_timeout_s=preflight_timeout_s, separation=separation)
+                             preflight_timeout_s=preflight_timeout_s, separation=separation,
+                             sim_speed_up=sim_speed_up)
     rank = sorted(d.id for d in mission.drones).index(drone_id)
     waypoint_ids = sorted(w.id for w in mission.waypoints)
     planner = Planner({w.id: (w.east, w.north) for w in mission.waypoints},

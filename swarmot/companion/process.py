@@ -78,6 +78,7 @@ class CompanionOptions:
     preflight_timeout_s: float | None = None  # None: the core's default
     tlog_path: Path | None = None  # record the vehicle's telemetry here (.tlog)
     separation: bool = True  # False: no layers, slots or shared positions (to measure their cost)
+    sim_speed_up: float = 1.0  # our simulator flies this many times faster than life (swarmot run --speed-up)
 
 
 def _resolve(waiter: asyncio.Future) -> None:
@@ -130,7 +131,7 @@ class Companion:
         )
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
                                               speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,
-                                              separation=opts.separation)
+                                              separation=opts.separation, sim_speed_up=opts.sim_speed_up)
         self.vehicle: Vehicle = vehicle if vehicle is not None else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
         self._open_radio: RadioOpener = radio if radio is not None else SwarmTransport.open
         self._signals = signals

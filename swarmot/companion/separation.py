@@ -35,6 +35,7 @@ grows with a track's age, so a peer heard late (radio loss) is given more room.
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass
 
 from swarmot.swarm.reports import Motion, Position
@@ -56,6 +57,18 @@ class SeparationRules:
     climb_m_s: float = 3.0
     descent_m_s: float = 1.5
     forget_s: float = 15.0  # a track not heard for this long is dropped (its drone landed or died)
+
+    def sped_up(self, factor: float) -> "SeparationRules":
+        """The rules for a simulator flying `factor` times faster than life (`swarmot run
+        --speed-up`: speeds and accelerations times `factor`): the same geometry in 1/`factor` of
+        the time. Unscaled, a drone at 24 m/s predicted braking at 3 m/s2 over 96 m (the simulator
+        stops in 15), found no option clear and flew on over a neighbour's landing column."""
+        if factor <= 1.0:
+            return self
+        return dataclasses.replace(
+            self, age_buffer_m_per_s=self.age_buffer_m_per_s * factor, horizon_s=self.horizon_s / factor,
+            step_s=self.step_s / factor, accel_m_s2=self.accel_m_s2 * factor, climb_m_s=self.climb_m_s * factor,
+            descent_m_s=self.descent_m_s * factor)
 
     @property
     def times(self) -> list[float]:

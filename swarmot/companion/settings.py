@@ -72,7 +72,7 @@ class CoreSettings:
 
 def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_STRATEGY,
                   speed_m_s: float | None = None, preflight_timeout_s: float | None = None,
-                  separation: bool = True) -> CoreSettings:
+                  separation: bool = True, sim_speed_up: float = 1.0) -> CoreSettings:
     """`drone_id`'s settings: its altitude layer and passing band, its launch slot, the greedy
     route when flying the baseline (drones in id order take the closest waypoints in turn,
     §V-A), battery rules from the mission; `speed_m_s` and `preflight_timeout_s` override
@@ -94,7 +94,7 @@ def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_ST
         altitude = plan.cruise_m(drone_id)
         sep = mission.min_separation_m
         extra.update(
-            separation=SeparationRules(separation_m=sep), passing_altitude_m=plan.passing_m(drone_id),
+            separation=SeparationRules(separation_m=sep).sped_up(sim_speed_up), passing_altitude_m=plan.passing_m(drone_id),
             peer_cruise_m={d.id: plan.cruise_m(d.id) for d in mission.drones}, launch_slot=mission.slot(drone_id),
             max_slot_offset_m=sep / 2 + 2 * VERTICAL_MARGIN_M)
     return CoreSettings(

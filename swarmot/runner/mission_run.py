@@ -281,6 +281,8 @@ class StrategyFlight:
                 argv += ["--faults", self.options.swarm_faults]
             if not self.options.separation:
                 argv += ["--no-separation"]
+            if self.fs.factor > 1 and not self.vehicles:  # our simulator's vehicles, sped up
+                argv += ["--sim-speed-up", f"{self.fs.factor:g}"]
             if self.vehicles:  # no simulator tlog: the companion records what its vehicle sends
                 argv += ["--tlog", str((self.dir / "tlog" / f"vehicle_{drone}.tlog").resolve())]
             self.companions[drone] = Child(f"companion {drone}", argv, logs / f"companion_{drone}.stdout",

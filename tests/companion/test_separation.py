@@ -58,6 +58,18 @@ def test_a_drone_its_autopilot_flies_home_is_given_way_by_everyone():
     assert (chosen.go, chosen.altitude_m) != (True, LAYER) and chosen.reason == "drone 9"
 
 
+def test_sped_up_rules_brake_as_the_sped_up_simulator_does():
+    # --speed-up 4: the simulator flies 24 m/s and brakes at 12 m/s2, stopping in 24 m; unscaled
+    # rules predicted 3 m/s2 (96 m), found no hold clear and flew on over a landing neighbour
+    fast = RULES.sped_up(4.0)
+    assert fast.accel_m_s2 == 12.0 and fast.horizon_s == 2.0 and len(fast.times) == len(RULES.times)
+    own = OwnState(1, (0.0, 0.0, LAYER), (0.0, 24.0, 0.0), 24.0)
+    stop = predict_own(own, Manoeuvre(False, LAYER), (0.0, 200.0), fast)[-1][1]
+    assert 20.0 < stop < 28.0
+    assert predict_own(own, Manoeuvre(False, LAYER), (0.0, 200.0), RULES)[-1][1] > 60.0  # still braking
+    assert RULES.sped_up(1.0) is RULES
+
+
 def test_back_to_the_layer_only_when_it_is_clear_of_everyone():
     own = OwnState(1, (0.0, 0.0, BAND), (0.0, 8.0, 0.0), 8.0)
     lower_priority_below = track(7, (0.0, 30.0, LAYER), (0.0, -8.0, 0.0))
