@@ -20,7 +20,8 @@ import sys
 import time
 
 p = argparse.ArgumentParser()
-for name in ("--id", "--connect", "--mission", "--swarm", "--key", "--log", "--strategy", "--speed", "--flight"):
+for name in ("--id", "--connect", "--mission", "--swarm", "--key", "--log", "--strategy", "--speed", "--flight",
+             "--sim-speed-up"):
     p.add_argument(name)
 args = p.parse_args()
 mode = os.environ.get(f"FAKE_COMPANION_MODE_{args.id}", os.environ.get("FAKE_COMPANION_MODE", "sleep"))
