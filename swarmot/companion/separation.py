@@ -34,8 +34,8 @@ grows with a track's age, so a peer heard late (radio loss) is given more room.
 
 from __future__ import annotations
 
-import math
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from swarmot.swarm.reports import Motion, Position
@@ -60,9 +60,11 @@ class SeparationRules:
 
     def sped_up(self, factor: float) -> "SeparationRules":
         """The rules for a simulator flying `factor` times faster than life (`swarmot run
-        --speed-up`: speeds and accelerations times `factor`): the same geometry in 1/`factor` of
-        the time. Unscaled, a drone at 24 m/s predicted braking at 3 m/s2 over 96 m (the simulator
-        stops in 15), found no option clear and flew on over a neighbour's landing column."""
+        --speed-up`: speeds and accelerations times `factor`): braking, climbs and descents as it
+        flies them, and the horizon (and its steps) shortened by `factor` so that it reaches as
+        far ahead as in life. Unscaled, a drone at 24 m/s predicted braking at 3 m/s2 over 96 m
+        (the simulator stops in 24), found no option clear and flew on over a neighbour's
+        landing column."""
         if factor <= 1.0:
             return self
         return dataclasses.replace(
@@ -298,8 +300,9 @@ def column_clear(own: OwnState, top_m: float, tracks: list[Track], now: float, r
     e, n, _ = own.position
     radius_h = rules.separation_m + rules.horizontal_buffer_m
     for tr in nearby(own, tracks, rules, climb_m=max(top_m, own.position[2])):
-        if tr.position[2] > top_m + rules.separation_m + rules.vertical_buffer_m and tr.motion not in (Motion.DESCEND, Motion.AUTOPILOT):
-            continue  # above the whole column
+        above = tr.position[2] > top_m + rules.separation_m + rules.vertical_buffer_m
+        if above and tr.motion not in (Motion.DESCEND, Motion.AUTOPILOT):
+            continue  # above the whole column, and not coming down
         # the whole column counts: any altitude we pass through is occupied at some point
         for pe, pn, pu in tr.path(max(0.0, now - tr.heard_at), rules, own.speed_m_s):
             if math.hypot(pe - e, pn - n) < radius_h and pu < top_m + rules.separation_m:
