@@ -24,6 +24,7 @@ sys.path[:0] = [str(REPO), str(REPO / "tests" / "companion")]
 
 from companion_harness import DEFAULT_MISSION, SwarmRun, fast_mission  # noqa: E402
 from swarmot.companion.log_schema import is_own_arrival  # noqa: E402
+from swarmot.log_kinds import LogKind  # noqa: E402
 
 TICKS = 100.0  # os.sysconf("SC_CLK_TCK") on Linux
 
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
             while not stop.is_set():
                 for d, proc in run.companions.items():
                     try:
-                        phase = next((r["phase"] for r in reversed(run.records(d)) if r["kind"] == "state"), "?")
+                        phase = next((r["phase"] for r in reversed(run.records(d)) if r["kind"] == LogKind.STATE), "?")
                         samples[d].append((time.monotonic(), cpu_seconds(proc.pid), phase))
                         rss = rss_mb(proc.pid)
                         if rss == rss:  # an exited (zombie) process reports no VmHWM
@@ -74,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             recs = run.records(d)
             for k, r in enumerate(recs):
                 if is_own_arrival(r):
-                    nxt = next((x for x in recs[k + 1:] if x["kind"] == "command"), None)
+                    nxt = next((x for x in recs[k + 1:] if x["kind"] == LogKind.COMMAND), None)
                     if nxt and nxt["command"]["name"] == "Goto":
                         latencies.append(1e3 * (nxt["t"] - r["t"]))
         print(f"mission {args.mission.name}: {len(run.ids)} drones, exit codes {codes}")

@@ -45,6 +45,7 @@ sys.path.insert(0, str(ROOT))
 from swarmot.audit import (deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict,  # noqa: E402
                            summarize)
 from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
+from swarmot.log_kinds import LogKind  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
 from swarmot.mission import load_mission  # noqa: E402
 from swarmot.mission.synthetic import survey_document, survey_mission  # noqa: E402
@@ -110,7 +111,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
     separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
     cpu, sent, lifetime = [], [], []
     for d, records in logs.items():
-        final = next((r for r in reversed(records) if r.get("kind") == "final_state"), {})
+        final = next((r for r in reversed(records) if r.get("kind") == LogKind.FINAL_STATE), {})
         times = [r["t"] for r in records if isinstance(r.get("t"), (int, float))]
         life = (max(times) - min(times)) if times else 0.0
         lifetime.append(life)

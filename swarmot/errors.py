@@ -14,15 +14,17 @@ Further subclasses live next to the code that raises them: `runner.mission_run.R
 
 from __future__ import annotations
 
+from swarmot.exit_codes import ExitCode
+
 
 class SwarmotError(Exception):
     """Base of every user-facing swarmot error; `str(exc)` is the one-line message.
 
-    `exit_code` is what the command line exits with (2, like argparse's usage errors, unless a
+    `exit_code` is what the command line exits with (BAD_INPUT, 2, like argparse's usage errors, unless a
     subclass documents another).
     """
 
-    exit_code: int = 2
+    exit_code: int = ExitCode.BAD_INPUT
 
 
 class UsageError(SwarmotError):

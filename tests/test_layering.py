@@ -21,7 +21,7 @@ IO_MODULES = frozenset({"socket", "selectors", "asyncio", "subprocess", "multipr
                         "mavsdk"})
 
 # folder -> the swarmot packages (besides itself) it may import: lower floors only.
-GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl"}
+GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl", "swarmot.log_kinds", "swarmot.exit_codes"}
 CORES: dict[str, set[str]] = {
     "swarmot/allocation": GROUND,
     "swarmot/swarm": GROUND,

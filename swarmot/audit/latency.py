@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
+from swarmot.log_kinds import REPORT_KINDS, LogKind
+
 MEASURED = ("Heading", "Arrived")
 
 
@@ -64,13 +66,13 @@ class LatencyTracker:
     def feed(self, drone: int, records: Iterable[Mapping[str, Any]]) -> None:
         for rec in records:
             kind = rec.get("kind")
-            if kind not in ("report_sent", "report_received"):
+            if kind not in REPORT_KINDS:
                 continue
             ident = _identity(rec)
             t = rec.get("t")
             if ident is None or isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
                 continue
-            if kind == "report_sent":
+            if kind == LogKind.REPORT_SENT:
                 if ident[1] == drone and ident not in self._sent:
                     self._sent[ident] = float(t)
                     for receiver, at in self._waiting.pop(ident, []):

@@ -21,6 +21,7 @@ import sys
 from typing import Any
 
 from swarmot.errors import SwarmotError, UsageError
+from swarmot.exit_codes import ExitCode
 
 SUBCOMMANDS = ["solve", "mission", "companion", "flight-id", "run", "drill"]  # in --help order
 SUMMARIES = {
@@ -67,13 +68,12 @@ def main(argv: list[str] | None = None) -> int:
         return _reader_gone()
     except OSError as exc:
         print(f"swarmot: error: {_os_error(exc)}", file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     except KeyboardInterrupt:
         print("swarmot: interrupted", file=sys.stderr)
-        return 130
+        return ExitCode.INTERRUPTED
 
 
-SIGPIPE_EXIT = 128 + 13  # what a shell reports for a process killed by SIGPIPE
 
 
 def _reader_gone() -> int:
@@ -81,7 +81,7 @@ def _reader_gone() -> int:
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())
     os.close(devnull)
-    return SIGPIPE_EXIT
+    return ExitCode.READER_GONE
 
 
 def _os_error(exc: OSError) -> str:

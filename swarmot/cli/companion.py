@@ -8,21 +8,7 @@ The same companion flies PX4 and ArduPilot (told apart by the vehicle's HEARTBEA
 it asks for the telemetry it uses, says on stderr what the vehicle still lacks before it can
 fly (with the autopilot's own pre-arm messages), and what the autopilot refuses.
 
-Every option is checked before the autopilot is contacted. Exit codes (the reason is the last
-line on stderr and the log's "exit" record):
-  0    mission complete
-  2    bad input (one line on stderr)
-  3    no autopilot answered on --connect
-  4    mission time limit reached (--max-mission-time)
-  5    preflight refused: the vehicle is homed too far from the mission's home
-  6    cannot take part in the swarm: the log (--log) is of this flight but another mission
-       file, or this drone's report versions are used up
-  7    vehicle not ready within --preflight-timeout: no position, no home, not armable,
-       battery, or arming refused, with the autopilot's own words
-  8    the autopilot kept refusing a command (take-off, goto, return, land); the drone was
-       landed or returned first where it still could be
-  9    repeated low-battery dropouts in a short time: the drone stays landed
-  130  stopped by SIGINT / SIGTERM
+Every option is checked before the autopilot is contacted.
 """
 
 from __future__ import annotations
@@ -33,6 +19,7 @@ from pathlib import Path
 from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
 from swarmot.errors import FlightIdError
+from swarmot.exit_codes import COMPANION, describe
 from swarmot.mission import load_mission
 from swarmot.mission.model import STRATEGIES
 from swarmot.swarm import FaultConfig, load_key
@@ -46,7 +33,9 @@ FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                    epilog="exit codes (the reason is the last line on stderr and the log's \"exit\" record):\n"
+                           + describe(COMPANION))
     p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id in the mission (its autopilot's MAVLink system id may differ)")
     p.add_argument("--connect", required=True,
                    help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14540 (PX4 SITL "

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float
+from swarmot.exit_codes import RUN, describe
 from swarmot.mission.model import STRATEGIES
 
 EPILOG = """output (in --out DIR, default runs/<timestamp>/):
@@ -38,9 +39,11 @@ EPILOG = """output (in --out DIR, default runs/<timestamp>/):
 
 MISSION may be a file or the name of a bundled mission (default, case_study, large); put it
 before a bare --speed-up (which would otherwise read it as X).
-Exit code: 0 complete, 1 incomplete (timeout, crashed companion), 2 error, 130 interrupted.
 Ctrl-C: companions are told to land, drones land, everything stops, partial results are
-written; a second Ctrl-C stops without waiting."""
+written; a second Ctrl-C stops without waiting.
+
+exit codes:
+""" + describe(RUN)
 
 
 MAX_SPEED_M_S = 30.0  # the mission schema's cruise limit

@@ -61,16 +61,16 @@ from typing import Any
 
 from swarmot.companion.battery import BatteryDrain
 from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
-    EXIT_BATTERY, EXIT_CANNOT_REPORT, EXIT_COMPLETE, EXIT_HOMED_ELSEWHERE, EXIT_NOT_READY, EXIT_REFUSED, Action, Arm,
-    Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
-    VehicleCommand,
+    Action, Arm, Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude,
+    Takeoff, Telemetry, VehicleCommand,
 )
-from swarmot.companion.log_schema import READING, REPORT_RECEIVED, REPORT_SENT, STATE
 from swarmot.companion.phases import AIRBORNE, TRANSITIONS, Phase, Trigger
 from swarmot.companion.planner import Planner
 from swarmot.companion.separation import Manoeuvre, OwnState, Traffic, choose, column_clear
 from swarmot.companion.settings import CoreSettings
+from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.log_kinds import LogKind
 from swarmot.swarm import (
     Arrived, CannotReport, DropCause, Heading, Motion, PeerSilent, Position, PositionHeard, Report, ReportApplied,
     ReservationLost, SilenceRefuted, SwarmNode,
@@ -159,10 +159,10 @@ class CompanionCore:
 
     def on_start(self, now: float) -> list[Action]:
         """Announce ourselves (JOIN) unless the replicated state already knows us as active."""
-        out: list[Action] = [Record("start", {"drone": self.drone, "phase": self.phase.value})]
+        out: list[Action] = [Record(LogKind.START, {"drone": self.drone, "phase": self.phase.value})]
         if self.node.state.fact_count():  # restarted from a log: catch up before deciding
             self._catch_up_since = now
-            out.append(Record("catching_up", {"facts": self.node.state.fact_count()}))
+            out.append(Record(LogKind.CATCHING_UP, {"facts": self.node.state.fact_count()}))
         status = self.node.state.status(self.drone)
         if status is None or not status.active:
             out += self._publish(self.node.join(now), "join", now)
@@ -176,7 +176,7 @@ class CompanionCore:
         out: list[Action] = []
         if self._link_lost:
             self._link_lost = False
-            out.append(Record("vehicle_link", {"state": "restored"}))
+            out.append(Record(LogKind.VEHICLE_LINK, {"state": "restored"}))
             if self.phase is Phase.FLYING and self.target is not None:
                 self._pending = None
                 out += self._goto(self.target, now)  # the command may have been lost
@@ -190,7 +190,7 @@ class CompanionCore:
     def on_autopilot(self, name: str, now: float) -> list[Action]:
         """What the vehicle's HEARTBEAT says it is ("PX4", "ArduPilot", ...), for the messages."""
         self.autopilot = name
-        return [Record("autopilot", {"name": name})]
+        return [Record(LogKind.AUTOPILOT, {"name": name})]
 
     def on_status_text(self, severity: int, text: str, now: float) -> list[Action]:
         """The autopilot's own words (STATUSTEXT; MAV_SEVERITY 0 emergency .. 7 debug): kept
@@ -205,10 +205,10 @@ class CompanionCore:
         if len(self._text_logged) > 256:
             self._text_logged = {k: v for k, v in self._text_logged.items() if now - v < 30.0}
         say = f"{self.autopilot} says: {text}" if severity <= WARNING_SEVERITY else ""
-        return [Record("autopilot_text", {"severity": severity, "text": text}, say=say)]
+        return [Record(LogKind.AUTOPILOT_TEXT, {"severity": severity, "text": text}, say=say)]
 
     def on_command_done(self, done: CommandDone, now: float) -> list[Action]:
-        out: list[Action] = [Record("command_result", {
+        out: list[Action] = [Record(LogKind.COMMAND_RESULT, {
             "command": _describe(done.command), "ok": done.ok, "detail": done.detail, "refused": done.refused})]
         if self._pending is not None and self._pending == done.command:
             self._pending = None
@@ -240,13 +240,13 @@ class CompanionCore:
                 and now - self._telemetry_at > self.settings.link_timeout_s \
                 and self._telemetry_at > -math.inf:
             self._link_lost = True
-            out.append(Record("vehicle_link", {"state": "lost",
+            out.append(Record(LogKind.VEHICLE_LINK, {"state": "lost",
                                                "silent_s": round(now - self._telemetry_at, 2)}))
         if self._link_lost and not self._link_dropped and self.phase in AIRBORNE \
                 and now - self._telemetry_at > self.settings.link_dropout_s:
             self._link_dropped = True  # peers must not wait for our reserved waypoint
             silent = now - self._telemetry_at
-            out.append(Record("vehicle_unreachable", {"silent_s": round(silent, 1)},
+            out.append(Record(LogKind.VEHICLE_UNREACHABLE, {"silent_s": round(silent, 1)},
                               say=f"no telemetry from the vehicle for {silent:.0f} s: left the swarm so "
                                   "the others take over; asking the vehicle to return until it answers"))
             self._pending = None
@@ -357,7 +357,7 @@ class CompanionCore:
         if self._preflight_since is None:
             self._preflight_since = now
         if self._mission_complete():
-            out += self._enter(Trigger.COMPLETE, now) + [Exit(EXIT_COMPLETE, "mission complete")]
+            out += self._enter(Trigger.COMPLETE, now) + [Exit(ExitCode.OK, "mission complete")]
         elif offset is not None and offset > self.settings.max_home_offset_m:
             reason = (f"vehicle home is {offset:,.0f} m from the mission home "
                       f"(limit {self.settings.max_home_offset_m:g} m): wrong mission or "
@@ -370,7 +370,7 @@ class CompanionCore:
                 spoke = self._readiness_said[1] is not None
                 self._readiness_said = None
                 waited = now - self._preflight_since
-                out.append(Record("preflight_ready", {"waited_s": round(waited, 1)},
+                out.append(Record(LogKind.PREFLIGHT_READY, {"waited_s": round(waited, 1)},
                                   say=f"vehicle ready after {waited:.0f} s" if spoke else ""))
             if not self._return_altitude_set:
                 self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
@@ -471,9 +471,9 @@ class CompanionCore:
         if waited > s.preflight_timeout_s:
             reason = f"vehicle not ready after {waited:.0f} s: {', '.join(missing)}{said}"
             self._enter(Trigger.END, now)
-            out: list[Action] = [Record("preflight_failed", {"reason": reason, "missing": missing,
+            out: list[Action] = [Record(LogKind.PREFLIGHT_FAILED, {"reason": reason, "missing": missing,
                                                              "autopilot_texts": words})]
-            return out + self._leave_before_flight(now) + [Exit(EXIT_NOT_READY, reason)]
+            return out + self._leave_before_flight(now) + [Exit(ExitCode.NOT_READY, reason)]
         key = tuple(missing)
         logged, spoken = self._readiness_said or ((), None)
         speak = waited >= READINESS_QUIET_S and (
@@ -485,7 +485,7 @@ class CompanionCore:
         self._readiness_said = (key, spoken)
         say = (f"waiting for the vehicle ({waited:.0f} of {s.preflight_timeout_s:g} s): {', '.join(missing)}{said}"
                if speak else "")
-        return [Record("preflight_waiting", {"missing": missing, "waited_s": round(waited, 1),
+        return [Record(LogKind.PREFLIGHT_WAITING, {"missing": missing, "waited_s": round(waited, 1),
                                              "autopilot_texts": words}, say=say)]
 
     def _command_failed(self, done: CommandDone, now: float) -> list[Action]:
@@ -516,13 +516,13 @@ class CompanionCore:
         note = {"command": name, "attempt": attempt, "refused": done.refused, "detail": done.detail,
                 "autopilot_texts": words}
         if isinstance(cmd, SetReturnAltitude):
-            return [Record("command_refused", note, say=f"{text}; flying on with its own return altitude")]
+            return [Record(LogKind.COMMAND_REFUSED, note, say=f"{text}; flying on with its own return altitude")]
         if isinstance(cmd, Arm):
             self._arm_refusal = f"arming refused ({answer})"  # the words come with the preflight bound
         if not wanted or attempt < limit:
             self._retry = cmd if wanted else None
-            return [Record("command_refused", note, say=f"{text} [attempt {attempt} of {limit}]")]
-        return [Record("command_refused", note)] + self._give_up(cmd, f"{text}; {attempt} attempts", now)
+            return [Record(LogKind.COMMAND_REFUSED, note, say=f"{text} [attempt {attempt} of {limit}]")]
+        return [Record(LogKind.COMMAND_REFUSED, note)] + self._give_up(cmd, f"{text}; {attempt} attempts", now)
 
     def _give_up(self, cmd: VehicleCommand, text: str, now: float) -> list[Action]:
         """The clear decision after a command keeps failing: never a silent hover."""
@@ -530,7 +530,7 @@ class CompanionCore:
         if isinstance(cmd, Land):
             decision = "nothing left to command: the vehicle is under its own control"
             self._enter(Trigger.END, now)
-            out.append(Exit(EXIT_REFUSED, f"{text}; {decision}"))
+            out.append(Exit(ExitCode.REFUSED, f"{text}; {decision}"))
         elif isinstance(cmd, ReturnToLaunch):
             decision = "landing where it is"
             out += self._send(Land(), now)
@@ -547,8 +547,8 @@ class CompanionCore:
             decision = "leaving the swarm and returning"
             out += self._drop_out(now, DropCause.FAULT)
         if self._fatal is None and not isinstance(cmd, Land):
-            self._fatal = Exit(EXIT_REFUSED, f"{text}; {decision}")
-        return [Record("command_given_up", {"command": type(cmd).__name__, "decision": decision, "reason": text},
+            self._fatal = Exit(ExitCode.REFUSED, f"{text}; {decision}")
+        return [Record(LogKind.COMMAND_GIVEN_UP, {"command": type(cmd).__name__, "decision": decision, "reason": text},
                        say=f"{text}: {decision}")] + out
 
     def _still_wanted(self, cmd: VehicleCommand, t: Telemetry) -> bool:
@@ -568,7 +568,7 @@ class CompanionCore:
         if not t.in_air:
             return []
         status = self.node.state.status(self.drone)
-        out: list[Action] = [Record("resume", {"in_air": True, "status": repr(status)})]
+        out: list[Action] = [Record(LogKind.RESUME, {"in_air": True, "status": repr(status)})]
         if status is None or not status.active:
             out += self._enter(Trigger.RESUMED_RETURNING, now) + self._send(ReturnToLaunch(), now)
         elif status.kind is StatusKind.HEADING and self.node.state.reservations().get(self.drone) == status.waypoint:
@@ -588,7 +588,7 @@ class CompanionCore:
         timed_out = now - since >= self.settings.catch_up_timeout_s
         if timed_out or self.node.caught_up(since, now):
             self._catch_up_since = None
-            self._caught_up_record = Record("caught_up", {"after_s": round(now - since, 2),
+            self._caught_up_record = Record(LogKind.CAUGHT_UP, {"after_s": round(now - since, 2),
                                                           "timed_out": timed_out})
             return True
         return False
@@ -601,16 +601,16 @@ class CompanionCore:
         reason = self.node.stale(now)
         if reason is None:
             if self._stale_since is not None:
-                self._stale_record = Record("view_fresh", {"after_s": round(now - self._stale_since, 2),
+                self._stale_record = Record(LogKind.VIEW_FRESH, {"after_s": round(now - self._stale_since, 2),
                                                            "before": before})
                 self._stale_since = None
             return True
         if self._stale_since is None:
             self._stale_since = now
-            self._stale_record = Record("view_stale", {"reason": reason, "before": before})
+            self._stale_record = Record(LogKind.VIEW_STALE, {"reason": reason, "before": before})
         if now - self._stale_since < self.settings.stale_wait_s:
             return False
-        self._stale_record = Record("view_stale", {"reason": reason, "before": before, "acting_anyway": True,
+        self._stale_record = Record(LogKind.VIEW_STALE, {"reason": reason, "before": before, "acting_anyway": True,
                                                    "after_s": round(now - self._stale_since, 2)})
         self._stale_since = None
         return True
@@ -660,7 +660,7 @@ class CompanionCore:
         if not self.planner.converged and waited < self.settings.decide_timeout_s:
             return _WAIT
         choice = self.planner.choice(self.drone)
-        self._decision_record = Record("decision", {
+        self._decision_record = Record(LogKind.DECISION, {
             "choice": choice, "certified": self.planner.converged, "rounds": self.planner.rounds_since_change,
             "network": list(self.planner.size), "waited_s": round(waited, 3)})
         return choice if choice in free else None
@@ -678,7 +678,7 @@ class CompanionCore:
             return []  # a late HEADING or ARRIVED for this waypoint would abort the dwell
         reading = self._dwell_reading
         waypoint, self.target = self.target, None
-        out: list[Action] = [Record(READING, {"waypoint": waypoint, "value": reading,
+        out: list[Action] = [Record(LogKind.READING, {"waypoint": waypoint, "value": reading,
                                                 "no_reading": reading is None})]
         events = self.node.arrived(waypoint, reading, now)
         raw = self.node.state.arrivals().get(waypoint, {}).get(self.drone)
@@ -690,10 +690,10 @@ class CompanionCore:
         if self._fatal is not None:
             return []  # leaving: the exit follows in `_advance`
         if self._mission_complete():
-            return self._enter(Trigger.COMPLETE, now) + [Exit(EXIT_COMPLETE, "mission complete")]
+            return self._enter(Trigger.COMPLETE, now) + [Exit(ExitCode.OK, "mission complete")]
         if self._grounded is not None and self._fatal is None:
-            self._fatal = Exit(EXIT_BATTERY, self._grounded)
-            return [Record("grounded", {"reason": self._grounded})]
+            self._fatal = Exit(ExitCode.BATTERY, self._grounded)
+            return [Record(LogKind.GROUNDED, {"reason": self._grounded})]
         state = self.node.state
         status = state.status(self.drone)
         free = state.free_waypoints(self.planner.waypoint_ids)
@@ -706,8 +706,8 @@ class CompanionCore:
             out: list[Action] = []
             if status is not None and status.cause == DropCause.LOW_BATTERY and not self._swap_noted:
                 self._swap_noted = True  # landed, disarmed and a fresh battery: one swap
-                out.append(Record("battery_swap", {"battery_percent": t.battery_percent}))
-            out.append(Record("rejoin", {"battery_percent": t.battery_percent, "free": list(free)}))
+                out.append(Record(LogKind.BATTERY_SWAP, {"battery_percent": t.battery_percent}))
+            out.append(Record(LogKind.REJOIN, {"battery_percent": t.battery_percent, "free": list(free)}))
             if status is None or not status.active:
                 out += self._publish(self.node.join(now), "join", now)
             return out + self._enter(Trigger.REJOIN, now)
@@ -715,7 +715,7 @@ class CompanionCore:
 
     def _finish(self, now: float) -> list[Action]:
         """Nothing left for this drone: home and land, announcing it so peers don't wait."""
-        out: list[Action] = [Record("finished", {"free": list(self.node.state.free_waypoints(
+        out: list[Action] = [Record(LogKind.FINISHED, {"free": list(self.node.state.free_waypoints(
             self.planner.waypoint_ids))})]
         out += self._publish(self.node.drop_out(now, DropCause.MISSION_COMPLETE), "dropout", now)
         return out + self._enter(Trigger.LEAVE, now) + self._go_home(now, DropCause.MISSION_COMPLETE)
@@ -723,7 +723,7 @@ class CompanionCore:
     def _drop_out(self, now: float, cause: DropCause) -> list[Action]:
         battery = self.telemetry.battery_percent if self.telemetry else None
         rate = self._battery.rate()
-        out: list[Action] = [Record("dropout", {
+        out: list[Action] = [Record(LogKind.DROPOUT, {
             "cause": cause.name, "battery_percent": battery, "rate_percent_per_s": rate, "target": self.target})]
         if cause == DropCause.LOW_BATTERY:
             out += self._note_battery_dropout(now, battery, rate)
@@ -744,7 +744,7 @@ class CompanionCore:
         self._grounded = (f"left the swarm for low battery {len(self._battery_dropouts)} times in {span:.0f} s "
                           f"(last{level}{drain}): the battery cannot fly this mission, or its reading resets on "
                           "the ground (PX4 SITL: SIM_BAT_DRAIN); staying landed")
-        return [Record("battery_flapping", {"dropouts": len(self._battery_dropouts), "span_s": round(span, 1)},
+        return [Record(LogKind.BATTERY_FLAPPING, {"dropouts": len(self._battery_dropouts), "span_s": round(span, 1)},
                        say=self._grounded)]
 
     def _check_battery(self, now: float) -> list[Action]:
@@ -803,8 +803,8 @@ class CompanionCore:
 
     def _refuse_to_fly(self, reason: str, now: float) -> list[Action]:
         self._enter(Trigger.END, now)
-        return [Record("preflight_failed", {"reason": reason}), *self._leave_before_flight(now),
-                Exit(EXIT_HOMED_ELSEWHERE, reason)]
+        return [Record(LogKind.PREFLIGHT_FAILED, {"reason": reason}), *self._leave_before_flight(now),
+                Exit(ExitCode.HOMED_ELSEWHERE, reason)]
 
     def _leave_before_flight(self, now: float) -> list[Action]:
         """A drone that will not fly says so at once: its peers must not plan with it (they
@@ -834,9 +834,9 @@ class CompanionCore:
                 if ev.sender == self.drone:
                     continue  # our own report, already logged as sent
                 self._note_peer_status(ev.report, now)
-                out.append(Record(REPORT_RECEIVED, {"sender": ev.sender, **_report(ev.report)}))
+                out.append(Record(LogKind.REPORT_RECEIVED, {"sender": ev.sender, **_report(ev.report)}))
             elif isinstance(ev, ReservationLost):
-                out.append(Record("reservation_lost", {"waypoint": ev.waypoint, "winner": ev.winner}))
+                out.append(Record(LogKind.RESERVATION_LOST, {"waypoint": ev.waypoint, "winner": ev.winner}))
                 if self.phase in (Phase.FLYING, Phase.DWELLING) and self.target == ev.waypoint:
                     self.target = None  # someone else holds or visited it: never report it twice
                     out += self._enter(Trigger.TARGET_LOST, now)
@@ -850,12 +850,12 @@ class CompanionCore:
                 # The verdict this node reached itself releases the claim like a dropout the
                 # peer sent: its vehicle may still be flying there (swarm/README.md, case 4).
                 self._peer_moved_on(ev.drone, None, now)
-                out.append(Record("peer_silent", {"drone": ev.drone}))
+                out.append(Record(LogKind.PEER_SILENT, {"drone": ev.drone}))
             elif isinstance(ev, SilenceRefuted):
-                out.append(Record("silence_refuted", {"version": ev.version}))
+                out.append(Record(LogKind.SILENCE_REFUTED, {"version": ev.version}))
             elif isinstance(ev, CannotReport) and self._fatal is None:
-                out.append(Record("cannot_report", {"reason": ev.reason}))
-                self._fatal = Exit(EXIT_CANNOT_REPORT, f"cannot take part in the swarm any more: {ev.reason}")
+                out.append(Record(LogKind.CANNOT_REPORT, {"reason": ev.reason}))
+                self._fatal = Exit(ExitCode.CANNOT_REPORT, f"cannot take part in the swarm any more: {ev.reason}")
                 self.target = None
                 if self.phase in (Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING):
                     out += self._enter(Trigger.LEAVE, now)
@@ -871,7 +871,7 @@ class CompanionCore:
             status = self.node.state.status(self.drone)
             fields = _report(status.to_report(self.drone)) if status is not None else {}
         sequence = self.node.last_sequence
-        out: list[Action] = [Record(REPORT_SENT, {**fields, "sequence": sequence})]
+        out: list[Action] = [Record(LogKind.REPORT_SENT, {**fields, "sequence": sequence})]
         return out + self._swarm_events(events, now)
 
     def _flush(self, now: float) -> list[Action]:
@@ -947,7 +947,7 @@ class CompanionCore:
             return []  # a hold lasts a second at least: no flapping between hold and go
         out: list[Action] = []
         if current is not None or not chosen.go or chosen.altitude_m != layer:
-            out.append(Record("separation", {"go": chosen.go, "altitude_m": chosen.altitude_m,
+            out.append(Record(LogKind.SEPARATION, {"go": chosen.go, "altitude_m": chosen.altitude_m,
                                              "giving_way_to": chosen.reason, "target": waypoint}))
         return out + self._command_manoeuvre(waypoint, chosen, now)
 
@@ -994,8 +994,8 @@ class CompanionCore:
             return []
         before, self._column_wait = self._column_wait, blocker
         if blocker is None:
-            return [Record("column_clear", {"for": what, "waited_for": before})]
-        return [Record("column_wait", {"for": what, "drone": blocker})]
+            return [Record(LogKind.COLUMN_CLEAR, {"for": what, "waited_for": before})]
+        return [Record(LogKind.COLUMN_WAIT, {"for": what, "drone": blocker})]
 
     def _off_slot(self, t: Telemetry) -> str | None:
         """Why the vehicle is not on this drone's launch slot (None: it is, or no slot is set)."""
@@ -1028,7 +1028,7 @@ class CompanionCore:
         self._pending = command
         self._retry = None  # a newer command supersedes a failed one
         self._last_sent_at = now
-        return [Record("command", {"command": _describe(command)}), Command(command)]
+        return [Record(LogKind.COMMAND, {"command": _describe(command)}), Command(command)]
 
     def _enter(self, trigger: Trigger, now: float) -> list[Action]:
         """Take `trigger`'s transition (`phases.TRANSITIONS`); a changed phase is logged
@@ -1039,7 +1039,7 @@ class CompanionCore:
         self.phase = move.target
         if not move.logged:
             return []
-        return [Record(STATE, {"phase": self.phase.value, "target": self.target,
+        return [Record(LogKind.STATE, {"phase": self.phase.value, "target": self.target,
                                  "battery_percent": self.telemetry.battery_percent if self.telemetry else None})]
 
     _STEPS = {

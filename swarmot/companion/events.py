@@ -121,18 +121,6 @@ class Exit:
 
 Action = Union[Command, Broadcast, Record, Exit]
 
-# Exit codes the core decides (the process adds 2, 3, 4 and 130; see `swarmot companion -h`).
-EXIT_COMPLETE = 0
-EXIT_HOMED_ELSEWHERE = 5
-EXIT_CANNOT_REPORT = 6
-EXIT_NOT_READY = 7
-EXIT_REFUSED = 8
-EXIT_BATTERY = 9
-# The exits a companion decides (on the ground, saying why); any other non-zero code is a crash.
-DECIDED_EXITS = (EXIT_HOMED_ELSEWHERE, EXIT_CANNOT_REPORT, EXIT_NOT_READY, EXIT_REFUSED, EXIT_BATTERY)
-
 __all__ = [
     "Telemetry", "CommandDone", "Arm", "Takeoff", "Goto", "ReturnToLaunch", "SetReturnAltitude", "Land",
-    "VehicleCommand", "Command", "Broadcast", "Record", "Exit", "Action", "EXIT_COMPLETE", "EXIT_HOMED_ELSEWHERE",
-    "EXIT_CANNOT_REPORT", "EXIT_NOT_READY", "EXIT_REFUSED", "EXIT_BATTERY",
-]
+    "VehicleCommand", "Command", "Broadcast", "Record", "Exit", "Action"]

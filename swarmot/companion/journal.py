@@ -41,7 +41,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from swarmot.companion.log_schema import ARRIVED, BOOT, PEER_SEQUENCES, READING, REPORT_KINDS, REPORT_SENT
+from swarmot.companion.log_schema import ARRIVED
+from swarmot.exit_codes import ExitCode
+from swarmot.log_kinds import REPORT_KINDS, LogKind
 from swarmot.errors import JournalError
 from swarmot.swarm import Arrived, Dropout, Heading, Join, Report
 
@@ -49,13 +51,12 @@ _REPORTS = {ARRIVED: Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Jo
 # A sequence is (epoch_ms << 20) | counter (`swarm/replay.py`): epochs of 2**43 ms and above
 # (the year 2248) are no clock's, and a floor up there would exhaust the sequence space.
 MAX_PLAUSIBLE_SEQUENCE = 2**63 - 1
-EXIT_OTHER_MISSION = 6  # companion exit code for `JournalMismatch`
 
 
 class JournalMismatch(JournalError):
     """The log belongs to this flight but was written for another mission file."""
 
-    exit_code = EXIT_OTHER_MISSION
+    exit_code = ExitCode.CANNOT_REPORT
 
 
 @dataclass(frozen=True)
@@ -221,19 +222,19 @@ def read_log(path: Path) -> Recovered:
 def _take(record: dict[str, Any], out: Recovered) -> bool:
     """Fold one record into `out`; False (and nothing taken) if its content is impossible."""
     kind = record.get("kind")
-    if kind == BOOT:
+    if kind == LogKind.BOOT:
         out.identities.append(FlightIdentity.from_record(record))
     elif kind in REPORT_KINDS:
         report = report_from_record(record)
         if report is None:
             return False
-        if kind == REPORT_SENT:
+        if kind == LogKind.REPORT_SENT:
             seq = record.get("sequence")
             if not _plausible_sequence(seq):
                 return False
             out.last_sequence = max(out.last_sequence, seq)
         out.reports.append(report)
-    elif kind == PEER_SEQUENCES:
+    elif kind == LogKind.PEER_SEQUENCES:
         seqs = record.get("seqs")
         if not isinstance(seqs, dict):
             return False
@@ -244,7 +245,7 @@ def _take(record: dict[str, Any], out: Recovered) -> bool:
             parsed[int(sender)] = seq
         for sender, seq in parsed.items():
             out.peer_sequences[sender] = max(seq, out.peer_sequences.get(sender, 0))
-    elif kind == READING:
+    elif kind == LogKind.READING:
         waypoint, value = record.get("waypoint"), record.get("value")
         if not _is_int(waypoint) or not (value is None or _is_finite(value)):
             return False

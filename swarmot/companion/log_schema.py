@@ -23,18 +23,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
+from swarmot.log_kinds import LogKind
 from swarmot.swarm.reports import NO_READING, READING_SCALE
-
-# Record kinds (the "kind" field).
-BOOT = "boot"
-REPORT_SENT = "report_sent"
-REPORT_RECEIVED = "report_received"
-REPORT_KINDS = (REPORT_SENT, REPORT_RECEIVED)
-READING = "reading"
-PEER_SEQUENCES = "peer_sequences"
-STATE = "state"
-FINAL_STATE = "final_state"
-EXIT = "exit"
 
 # The "report" field of an arrival record: the report's class name.
 ARRIVED = "Arrived"
@@ -60,7 +50,7 @@ class Arrival:
 
 def is_own_arrival(record: Mapping[str, Any]) -> bool:
     """True for the record of an ARRIVED report the companion itself sent."""
-    return record.get("kind") == REPORT_SENT and record.get("report") == ARRIVED
+    return record.get("kind") == LogKind.REPORT_SENT and record.get("report") == ARRIVED
 
 
 def arrivals(records: Iterable[Mapping[str, Any]], drone: int | None = None) -> list[Arrival]:

@@ -24,7 +24,8 @@ from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.events import Action, Broadcast, Command, Exit, Record
 from swarmot.companion.journal import FlightIdentity, Journal, recover
-from swarmot.companion.log_schema import BOOT, EXIT, FINAL_STATE, PEER_SEQUENCES, READING, REPORT_SENT
+from swarmot.exit_codes import LINGERING, ExitCode
+from swarmot.log_kinds import OWN_RECORDS, LogKind
 from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.mission import Mission
@@ -38,7 +39,6 @@ TELEMETRY_PERIOD_S = 0.1
 TICK_PERIOD_S = 0.1
 THINK_ROUNDS = 5
 LINGER_S = 3.0
-LINGER_CODES = (0, 7, 8, 9)  # exits after which peers must hear our last reports (repeats)
 PEER_SEQUENCE_PERIOD_S = 2.0
 # Each own report goes out 1 + 3 times, a heartbeat apart: at 30 % loss a peer misses all
 # copies with probability 0.3**4 < 1 %, and anti-entropy catches those.
@@ -51,9 +51,6 @@ MAX_CLOCK_SKEW_S = FIELD_CLOCK_SKEW_S
 # While the allocator is not certified it gets at most THINK_SLICE_S of every
 # THINK_SLICE_S + THINK_PAUSE_S: 50 companions on two cores cannot each spin a core.
 THINK_SLICE_S = 0.01
-# Log records about this drone's own doing: fsynced before the next datagram or command leaves.
-OWN_RECORDS = frozenset({REPORT_SENT, READING, "command", "dropout", "finished", "rejoin", "cannot_report",
-                         "preflight_failed", "command_given_up", "grounded"})
 JOURNAL_SYNC_PERIOD_S = 1.0
 THINK_PAUSE_S = 0.03
 
@@ -112,7 +109,7 @@ class Companion:
             print(f"swarmot companion {opts.drone}: {opts.log_path} is the log of another flight ({whose}); "
                   f"moved it to {recovered.moved_to} and started a new log", file=sys.stderr)
         self.journal = Journal(opts.log_path)
-        self.journal.write(BOOT, {
+        self.journal.write(LogKind.BOOT, {
             "drone": opts.drone, "strategy": opts.strategy, "mission": mission.name, **identity.fields(),
             "recovered_records": recovered.records, "recovered_reports": len(recovered.reports),
             "torn_lines": recovered.torn_lines, "bad_lines": recovered.bad_lines,
@@ -152,10 +149,10 @@ class Companion:
             try:
                 await self.vehicle.connect(self.opts.connect_timeout_s)
             except VehicleUnreachable as exc:
-                self.journal.write("fatal", {"error": str(exc)})
+                self.journal.write(LogKind.FATAL, {"error": str(exc)})
                 print(f"swarmot companion {self.opts.drone}: error: {exc}", file=sys.stderr)
-                return 3
-            self.journal.write("vehicle_connected", {"url": self.opts.connect, **self.vehicle.setup})
+                return ExitCode.NO_AUTOPILOT
+            self.journal.write(LogKind.VEHICLE_CONNECTED, {"url": self.opts.connect, **self.vehicle.setup})
             self._dispatch(self.core.on_autopilot(autopilot_title(self.vehicle.autopilot), loop.time()))
             cfg = TransportConfig(address=self.opts.swarm_address, port=self.opts.swarm_port,
                                   bind=self.opts.bind, interface=self.opts.interface, faults=self.opts.faults)
@@ -190,15 +187,15 @@ class Companion:
                         next_sync = now + JOURNAL_SYNC_PERIOD_S
                     max_s = self.opts.max_mission_s
                     if max_s is not None and now - started > max_s and not self._stopping:
-                        self.journal.write("timeout", {"after_s": max_s})
+                        self.journal.write(LogKind.TIMEOUT, {"after_s": max_s})
                         self._begin_stop("mission time limit")
-                        self._exit_later(4, "mission time limit reached", 10.0)
+                        self._exit_later(ExitCode.TIME_LIMIT, "mission time limit reached", 10.0)
                 if not self._think(loop):
                     await asyncio.sleep(THINK_PAUSE_S)  # the allocator's share is spent: let others run
                     continue
                 await self._sleep_until(loop, min(next_tick, next_tel))
             await self._linger()
-            if self._exit.code not in (0, 130):
+            if self._exit.code not in (ExitCode.OK, ExitCode.INTERRUPTED):
                 print(f"swarmot companion {self.opts.drone}: error: {self._exit.reason}", file=sys.stderr)
             return self._exit.code
         finally:
@@ -240,13 +237,13 @@ class Companion:
     async def _linger(self) -> None:
         """Keep gossiping briefly so peers receive our last reports before we go quiet."""
         loop = asyncio.get_running_loop()
-        told = self._exit is not None and self._exit.code in LINGER_CODES
+        told = self._exit is not None and self._exit.code in LINGERING
         end = loop.time() + (LINGER_S if told else 0.5)
         while loop.time() < end:
             self._dispatch(self.core.on_tick(loop.time()))
             await asyncio.sleep(TICK_PERIOD_S)
         state = self.core.node.state
-        self.journal.write(FINAL_STATE, {
+        self.journal.write(LogKind.FINAL_STATE, {
             "visited": sorted(state.visited()),
             "arrivals": {str(w): {str(d): raw for d, raw in by.items()} for w, by in state.arrivals().items()},
             "members": {str(d): repr(s) for d, s in state.members().items()},
@@ -256,7 +253,7 @@ class Companion:
             "transport": dict(self.transport.stats) if self.transport is not None else {},
             "node_stats": dict(self.core.node.stats),
         })
-        self.journal.write(EXIT, {"code": self._exit.code, "reason": self._exit.reason})
+        self.journal.write(LogKind.EXIT, {"code": self._exit.code, "reason": self._exit.reason})
 
     def _journal_peer_sequences(self, now: float) -> None:
         if now < self._next_seq_record:
@@ -265,7 +262,7 @@ class Companion:
         seqs = self.core.node.peer_sequences()
         if seqs != self._journaled_seqs:
             self._journaled_seqs = seqs
-            self.journal.write(PEER_SEQUENCES, {"seqs": {str(s): q for s, q in seqs.items()}})
+            self.journal.write(LogKind.PEER_SEQUENCES, {"seqs": {str(s): q for s, q in seqs.items()}})
 
     # --- actions -------------------------------------------------------------------------------
 
@@ -336,19 +333,19 @@ class Companion:
     # --- stopping ------------------------------------------------------------------------------
 
     def _on_signal(self, sig: signal.Signals) -> None:
-        self.journal.write("signal", {"signal": sig.name})
+        self.journal.write(LogKind.SIGNAL, {"signal": sig.name})
         if self._stopping:
-            self._exit = self._exit or Exit(130, f"second {sig.name}")
+            self._exit = self._exit or Exit(ExitCode.INTERRUPTED, f"second {sig.name}")
             self._wake_up()
             return
         self._begin_stop(sig.name)
-        self._exit_later(130, f"stopped by {sig.name}", 8.0)
+        self._exit_later(ExitCode.INTERRUPTED, f"stopped by {sig.name}", 8.0)
 
     def _begin_stop(self, why: str) -> None:
         """Tell the drone to come home and land; the swarm hears that we left."""
         self._stopping = True
         self._dispatch(self.core.stop(asyncio.get_running_loop().time()))
-        self.journal.write("stopping", {"why": why})
+        self.journal.write(LogKind.STOPPING, {"why": why})
 
     def _exit_later(self, code: int, reason: str, after_s: float) -> None:
         loop = asyncio.get_running_loop()

@@ -35,7 +35,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from swarmot.audit import hover_visits, min_visit_s
-from swarmot.companion.log_schema import BOOT, EXIT, FINAL_STATE, READING, REPORT_RECEIVED, REPORT_SENT, arrivals
+from swarmot.companion.log_schema import arrivals
+from swarmot.log_kinds import LogKind
 from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
 from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.drill.drill_scenarios import Scenario
@@ -102,14 +103,14 @@ def _kind(records: list[dict], kind: str) -> list[dict]:
 
 def final_state(records: list[dict]) -> dict | None:
     """The final_state of the companion's last boot (None if that boot wrote none)."""
-    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == BOOT), default=-1)
-    finals = [r for r in records[last_boot + 1:] if r.get("kind") == FINAL_STATE]
+    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == LogKind.BOOT), default=-1)
+    finals = [r for r in records[last_boot + 1:] if r.get("kind") == LogKind.FINAL_STATE]
     return finals[-1] if finals else None
 
 
 def exit_record(records: list[dict]) -> dict | None:
-    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == BOOT), default=-1)
-    exits = [r for r in records[last_boot + 1:] if r.get("kind") == EXIT]
+    last_boot = max((i for i, r in enumerate(records) if r.get("kind") == LogKind.BOOT), default=-1)
+    exits = [r for r in records[last_boot + 1:] if r.get("kind") == LogKind.EXIT]
     return exits[-1] if exits else None
 
 
@@ -180,7 +181,7 @@ def check(run: RunData) -> Verdict:
     for d in m.drones:
         for a in sent[d]:
             recorded[(d, a.waypoint)] = a.raw_reading
-        for r in _kind(run.logs.get(d, []), READING):
+        for r in _kind(run.logs.get(d, []), LogKind.READING):
             key = (d, r.get("waypoint"))
             if key not in recorded:
                 try:
@@ -215,7 +216,7 @@ def check(run: RunData) -> Verdict:
         checks.append(Check("ground truth", False, "no ground-truth records"))
 
     # Forged content never applied.
-    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), REPORT_RECEIVED) if is_forged_content(r)]
+    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), LogKind.REPORT_RECEIVED) if is_forged_content(r)]
     forged_final = [(d, w) for d, f in finals.items() for w, by in (f.get("arrivals") or {}).items()
                     if any(isinstance(v, int) and v >= FORGED_READING_MIN for v in by.values())]
     checks.append(Check("no forged report applied", not applied and not forged_final,
@@ -227,9 +228,9 @@ def check(run: RunData) -> Verdict:
     for d in m.drones:
         seen: set = set()
         for r in run.logs.get(d, []):
-            if r.get("kind") == BOOT:
+            if r.get("kind") == LogKind.BOOT:
                 seen = set()
-            elif r.get("kind") == REPORT_RECEIVED:
+            elif r.get("kind") == LogKind.REPORT_RECEIVED:
                 key = tuple(sorted((k, v) for k, v in r.items() if k not in ("t", "kind", "sender")))
                 if key in seen:
                     twice_applied.append((d, dict(key)))
@@ -264,7 +265,7 @@ def check(run: RunData) -> Verdict:
     if e.restarted is not None:
         checks.append(_check_restart(run.logs.get(e.restarted, []), e.restarted))
     if e.link_cut is not None:
-        states = [r.get("state") for r in _kind(run.logs.get(e.link_cut, []), "vehicle_link")]
+        states = [r.get("state") for r in _kind(run.logs.get(e.link_cut, []), LogKind.VEHICLE_LINK)]
         ok = "lost" in states and "restored" in states[states.index("lost"):]
         checks.append(Check("vehicle link lost and restored", ok, f"drone {e.link_cut}: {states}"))
     attack = {}
@@ -279,7 +280,7 @@ def check(run: RunData) -> Verdict:
                              f"({a['replay_in'] - a['rejected_replay']} of them replays); the kernel dropped "
                              f"{a['udp_errors']} datagrams in that namespace (receive buffer full)")
 
-    times = [r["t"] for d in m.drones for r in run.logs.get(d, []) if r.get("kind") in (BOOT, EXIT)]
+    times = [r["t"] for d in m.drones for r in run.logs.get(d, []) if r.get("kind") in (LogKind.BOOT, LogKind.EXIT)]
     metrics = {
         "waypoints": len(wps), "visited_once": len(once), "unvisited": never,
         "visited_more_than_once": {str(w): ds for w, ds in twice.items()},
@@ -304,11 +305,11 @@ def check(run: RunData) -> Verdict:
 
 def _check_rejoin(run: RunData, d: int, notes: list[str]) -> Check:
     recs = run.logs.get(d, [])
-    drops = [r for r in _kind(recs, "dropout") if r.get("cause") == "LOW_BATTERY"]
+    drops = [r for r in _kind(recs, LogKind.DROPOUT) if r.get("cause") == "LOW_BATTERY"]
     if not drops:
         return Check("battery dropout and rejoin", False, f"drone {d} never dropped out on battery")
     t0 = drops[0]["t"]
-    joins = [r for r in recs if r.get("kind") == REPORT_SENT and r.get("report") == "Join" and r["t"] > t0]
+    joins = [r for r in recs if r.get("kind") == LogKind.REPORT_SENT and r.get("report") == "Join" and r["t"] > t0]
     after = [a for a in arrivals(recs) if a.t > t0]
     if joins and after:
         return Check("battery dropout and rejoin", True,
@@ -328,11 +329,11 @@ def _check_rejoin(run: RunData, d: int, notes: list[str]) -> Check:
 
 
 def _check_restart(recs: list[dict], d: int) -> Check:
-    boots = _kind(recs, BOOT)
+    boots = _kind(recs, LogKind.BOOT)
     if len(boots) < 2:
         return Check("restart after SIGKILL", False, f"drone {d} booted {len(boots)} time(s)")
     second = boots[-1]
-    resumed = [r for r in recs if r.get("kind") == "resume" and r["t"] >= second["t"]]
+    resumed = [r for r in recs if r.get("kind") == LogKind.RESUME and r["t"] >= second["t"]]
     ok = second.get("recovered_reports", 0) > 0 and bool(resumed)
     return Check("restart after SIGKILL", ok,
                  f"drone {d}: {len(boots)} boots, recovered {second.get('recovered_reports')} reports, "

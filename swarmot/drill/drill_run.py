@@ -19,7 +19,8 @@ import threading
 import time
 from pathlib import Path
 
-from swarmot.companion.log_schema import REPORT_SENT, STATE, is_own_arrival
+from swarmot.companion.log_schema import is_own_arrival
+from swarmot.log_kinds import LogKind
 from swarmot.drill.attack import earlier_flight_capture
 from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
 from swarmot.drill.netns import Network, call_in_namespace
@@ -265,7 +266,7 @@ class ScenarioRun:
         if isinstance(w, After):
             return time.monotonic() - since >= w.seconds
         if isinstance(w, AllJoined):
-            return all(any(r.get("kind") == REPORT_SENT for r in read_jsonl(self.log_path(d)))
+            return all(any(r.get("kind") == LogKind.REPORT_SENT for r in read_jsonl(self.log_path(d)))
                        for d in self.drones)
         if isinstance(w, AllVisited):
             seen = {r.get("waypoint") for d in self.drones for r in read_jsonl(self.log_path(d)) if is_own_arrival(r)}
@@ -273,7 +274,7 @@ class ScenarioRun:
         if isinstance(w, Arrivals):
             return sum(1 for r in read_jsonl(self.log_path(w.drone)) if is_own_arrival(r)) >= w.count
         if isinstance(w, InPhase):
-            states = [r for r in read_jsonl(self.log_path(w.drone)) if r.get("kind") == STATE]
+            states = [r for r in read_jsonl(self.log_path(w.drone)) if r.get("kind") == LogKind.STATE]
             return bool(states) and states[-1].get("phase") == w.phase
         if isinstance(w, LandedDisarmed):
             last = last_jsonl(self.truth_path(w.drone))

@@ -33,6 +33,7 @@ import swarmot
 from sitl.control import send_command
 from sitl.truth import load as load_truth
 from swarmot.errors import SwarmotError
+from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.model import STRATEGIES
 from swarmot.mission.summary import waypoints_in_sources
@@ -40,9 +41,9 @@ from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
-from swarmot.companion.events import DECIDED_EXITS
 from swarmot.companion.phases import IN_FLIGHT_PHASES
 from swarmot.jsonl import JsonlTail, read_jsonl
+from swarmot.log_kinds import LogKind
 from swarmot.runner import results
 from swarmot.runner.results import TABLE_ORDER
 from swarmot.runner.maps import draw_maps
@@ -334,7 +335,7 @@ class StrategyFlight:
             records = tail.read_new()
             self.latency.feed(drone, records)
             for r in records:
-                if r.get("kind") == "state":
+                if r.get("kind") == LogKind.STATE:
                     self._companion_state[drone] = r
 
     def _header(self) -> Header:
@@ -371,7 +372,7 @@ class StrategyFlight:
             last = tail.splitlines()[-1] if tail else "(no stderr)"
             self.result.errors.append(f"companion {drone} exited with code {code}: {last}")
             self.log(f"UAV {drone}: companion exited with code {code}: {last}")
-            if code not in DECIDED_EXITS:  # a decided exit is on the ground, its vehicle landed
+            if code not in DECIDED:  # a decided exit is on the ground, its vehicle landed
                 self._rescue(drone)
 
     def _apply_faults(self, control: int) -> None:
@@ -675,8 +676,8 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     if fatal is not None:
         raise RunError(fatal)
     if interrupts.count:
-        return 130
-    return 0 if doc["complete"] else 1
+        return ExitCode.INTERRUPTED
+    return ExitCode.OK if doc["complete"] else ExitCode.INCOMPLETE
 
 
 VEHICLE_SCHEMES = ("udpin", "udpout", "tcpin", "tcpout", "serial", "udp", "tcp")

@@ -33,7 +33,7 @@ from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize
 from swarmot.audit.separation import SeparationVerdict
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
-from swarmot.companion.events import DECIDED_EXITS
+from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.companion.log_schema import first_arrivals
 from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
@@ -67,7 +67,7 @@ class DroneRun:
 
     @property
     def crashed(self) -> bool:
-        return self.exit_code not in (0, None, *DECIDED_EXITS) and not self.stopped
+        return self.exit_code not in (ExitCode.OK, None, *DECIDED) and not self.stopped
 
 
 @dataclass

@@ -4,9 +4,10 @@ that end in a decision, batteries that drain fast or reset on the ground (pure, 
 from __future__ import annotations
 
 from swarmot.companion.core import (
-    EXIT_BATTERY, EXIT_NOT_READY, EXIT_REFUSED, Arm, CommandDone, Exit, Goto, Land, Phase, Record,
+    Arm, CommandDone, Exit, Goto, Land, Phase, Record,
     ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
 )
+from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint
 from .test_core import FRAME, HOME, at, commands, fly_to_first_hop, make_core, ok
 
@@ -67,7 +68,7 @@ def test_preflight_names_what_is_missing_with_the_autopilots_words_then_gives_up
     assert records(a, "preflight_waiting")[0].fields["missing"] == ["no home"]
     a = core.on_telemetry(ground(home=None), 61.0)
     (x,) = exits(a)
-    assert x.code == EXIT_NOT_READY
+    assert x.code == ExitCode.NOT_READY
     assert x.reason == ("vehicle not ready after 61 s: no home; ArduPilot says: PreArm: Need Position Estimate")
     assert commands(a) == [] and core.phase is Phase.DONE
     assert not core.node.state.status(1).active  # peers hear that it left (DROPOUT) and plan without it
@@ -88,7 +89,7 @@ def test_low_battery_on_the_ground_is_a_missing_condition():
     core.on_start(0.0)
     core.on_telemetry(ground(battery=20.0), 0.1)
     (x,) = exits(core.on_telemetry(ground(battery=20.0), 6.0))
-    assert x.code == EXIT_NOT_READY and "battery 20 % (needs more than 25 %)" in x.reason
+    assert x.code == ExitCode.NOT_READY and "battery 20 % (needs more than 25 %)" in x.reason
 
 
 def test_arming_refused_until_the_preflight_bound_exits_with_the_reason():
@@ -112,7 +113,7 @@ def test_arming_refused_until_the_preflight_bound_exits_with_the_reason():
             break
     assert 5 <= sent <= 16  # asked again every 2 s, not at once
     (x,) = exits(a)
-    assert x.code == EXIT_NOT_READY and "arming refused (COMMAND_DENIED)" in x.reason
+    assert x.code == ExitCode.NOT_READY and "arming refused (COMMAND_DENIED)" in x.reason
     assert "Arm: BRAKE mode not armable" in x.reason
 
 
@@ -144,7 +145,7 @@ def test_refused_goto_is_retried_then_the_drone_leaves_the_swarm_returns_and_exi
                          "frame invalid for command 192; 3 attempts: leaving the swarm and returning")
     ok(core, a, now + 0.1)
     assert exits(core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), now + 20)) == [
-        Exit(EXIT_REFUSED, "PX4 refused the goto (reposition: MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME): "
+        Exit(ExitCode.REFUSED, "PX4 refused the goto (reposition: MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME): "
                            "frame invalid for command 192; 3 attempts; leaving the swarm and returning")]
 
 
@@ -162,7 +163,7 @@ def test_refused_takeoff_lands_leaves_the_swarm_and_exits_once_disarmed():
     assert not core.node.state.status(1).active
     ok(core, a, 2.2)
     (x,) = exits(core.on_telemetry(ground(armed=False), 3.0))
-    assert x.code == EXIT_REFUSED and "refused take-off" in x.reason and "landing (disarming)" in x.reason
+    assert x.code == ExitCode.REFUSED and "refused take-off" in x.reason and "landing (disarming)" in x.reason
 
 
 def test_refused_return_lands_in_place_and_a_refused_landing_ends_the_companion():
@@ -174,7 +175,7 @@ def test_refused_return_lands_in_place_and_a_refused_landing_ends_the_companion(
     assert commands(a) == [Land()]
     a = refuse(core, a, now + 1.2)
     (x,) = exits(a)
-    assert x.code == EXIT_REFUSED and "refused landing" in x.reason and "under its own control" in x.reason
+    assert x.code == ExitCode.REFUSED and "refused landing" in x.reason and "under its own control" in x.reason
 
 
 def test_commands_lost_with_the_link_are_not_counted_as_refusals():
@@ -275,7 +276,7 @@ def test_repeated_battery_dropouts_ground_the_drone_with_a_reason():
     core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False, battery=24.0), now + 60)
     a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False, battery=100.0), now + 61)
     (x,) = exits(a)
-    assert x.code == EXIT_BATTERY and "staying landed" in x.reason
+    assert x.code == ExitCode.BATTERY and "staying landed" in x.reason
     assert Arm() not in commands(a) and not records(a, "rejoin")
 
 

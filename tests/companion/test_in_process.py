@@ -20,6 +20,7 @@ import pytest
 
 from swarmot.audit import hover_visits, min_visit_s, repeated_waypoints
 from swarmot.companion import log_schema
+from swarmot.log_kinds import LogKind
 from swarmot.companion.phases import Phase, allowed
 from swarmot.companion.process import Companion, CompanionOptions
 from swarmot.companion.virtual_vehicle import VirtualVehicle
@@ -131,7 +132,7 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
         loop.close()
     wall = time.monotonic() - started
     logs = {i: records(tmp_path / f"drone-{i}.jsonl") for i in ids}
-    assert codes == [0] * len(ids), {i: [r for r in logs[i] if r["kind"] in ("exit", "fatal")] for i in ids}
+    assert codes == [0] * len(ids), {i: [r for r in logs[i] if r["kind"] in (LogKind.EXIT, LogKind.FATAL)] for i in ids}
 
     sent = {i: log_schema.arrivals(logs[i], i) for i in ids}
     assert sorted(a.waypoint for i in ids for a in sent[i]) == sorted(w.id for w in mission.waypoints)
@@ -144,8 +145,10 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
 
     for i in ids:
         kinds = {r["kind"] for r in logs[i]}
-        assert {"vehicle_connected", "final_state", "exit"} <= kinds and "command_refused" not in kinds
-        phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == log_schema.STATE]
+        assert kinds <= set(LogKind), kinds - set(LogKind)  # every kind written has its one definition
+        assert {LogKind.VEHICLE_CONNECTED, LogKind.FINAL_STATE, LogKind.EXIT} <= kinds
+        assert LogKind.COMMAND_REFUSED not in kinds
+        phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == LogKind.STATE]
         assert all(allowed(a, b) for a, b in zip(phases, phases[1:])), phases
         assert phases[-1] is Phase.DONE
     assert skipped > 60.0 > wall, (skipped, wall)  # minutes of mission time in seconds (~2 s idle here)

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from swarmot.exit_codes import ExitCode
 from swarmot.companion.journal import (
-    EXIT_OTHER_MISSION, FlightIdentity, Journal, JournalMismatch, read_log, recover,
+    FlightIdentity, Journal, JournalMismatch, read_log, recover,
 )
 from swarmot.errors import SwarmotError
 from swarmot.swarm import Arrived, Join, SequenceSource
@@ -82,7 +83,7 @@ def test_same_flight_other_mission_file_is_refused(tmp_path):
     edited = FlightIdentity(1, "c" * 64, THIS.flight)
     with pytest.raises(JournalMismatch, match="same flight .* another mission file") as info:
         recover(log, edited)
-    assert isinstance(info.value, SwarmotError) and info.value.exit_code == EXIT_OTHER_MISSION == 6
+    assert isinstance(info.value, SwarmotError) and info.value.exit_code == ExitCode.CANNOT_REPORT == 6
     assert "\n" not in str(info.value) and log.exists()  # untouched
 
 
