@@ -22,10 +22,11 @@ from pathlib import Path
 from swarmot.companion.autopilots import title as autopilot_title
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
-from swarmot.companion.events import Action, Broadcast, Command, Exit, Record
+from swarmot.companion.driver import Cadence, CoreDriver
+from swarmot.companion.events import Exit, Record, Telemetry, VehicleCommand
 from swarmot.companion.journal import FlightIdentity, Journal, recover
 from swarmot.exit_codes import LINGERING, ExitCode
-from swarmot.log_kinds import OWN_RECORDS, LogKind
+from swarmot.log_kinds import LogKind
 from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.mission import Mission
@@ -35,9 +36,6 @@ from swarmot.swarm.flight import flight_key, format_flight_id
 from swarmot.swarm.radio import Radio, RadioOpener
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
 
-TELEMETRY_PERIOD_S = 0.1
-TICK_PERIOD_S = 0.1
-THINK_ROUNDS = 5
 LINGER_S = 3.0
 PEER_SEQUENCE_PERIOD_S = 2.0
 # Each own report goes out 1 + 3 times, a heartbeat apart: at 30 % loss a peer misses all
@@ -129,6 +127,7 @@ class Companion:
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
                                               speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,
                                               separation=opts.separation, sim_speed_up=opts.sim_speed_up)
+        self.driver = CoreDriver(self.core, _ProcessEffects(self), Cadence())
         self.vehicle: Vehicle = vehicle if vehicle is not None else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
         self._open_radio: RadioOpener = radio if radio is not None else SwarmTransport.open
         self._signals = signals
@@ -140,6 +139,7 @@ class Companion:
         self._stopping = False
         self._next_seq_record = 0.0
         self._journaled_seqs: dict[int, int] = {}
+        self._telemetry_stamp: float | None = None
 
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
@@ -153,11 +153,11 @@ class Companion:
                 print(f"swarmot companion {self.opts.drone}: error: {exc}", file=sys.stderr)
                 return ExitCode.NO_AUTOPILOT
             self.journal.write(LogKind.VEHICLE_CONNECTED, {"url": self.opts.connect, **self.vehicle.setup})
-            self._dispatch(self.core.on_autopilot(autopilot_title(self.vehicle.autopilot), loop.time()))
+            self.driver.autopilot(autopilot_title(self.vehicle.autopilot), loop.time())
             cfg = TransportConfig(address=self.opts.swarm_address, port=self.opts.swarm_port,
                                   bind=self.opts.bind, interface=self.opts.interface, faults=self.opts.faults)
             self.transport = await self._open_radio(cfg, self._on_batch)
-            self._dispatch(self.core.on_start(loop.time()))
+            self.driver.start(loop.time())
             return await self._main_loop()
         finally:
             await self._shutdown()
@@ -166,21 +166,11 @@ class Companion:
         loop = asyncio.get_running_loop()
         sensor_task = loop.create_task(self._pump_sensor())
         texts_task = loop.create_task(self._pump_status_texts())
-        started = loop.time()
-        last_tel = -1.0
-        next_tick = next_tel = next_sync = loop.time()
+        started = next_sync = loop.time()
         try:
             while self._exit is None:
                 now = loop.time()
-                if now >= next_tel:
-                    snap = self.vehicle.snapshot()
-                    if snap is not None and snap[1] != last_tel:
-                        last_tel = snap[1]
-                        self._dispatch(self.core.on_telemetry(snap[0], now))
-                    next_tel = now + TELEMETRY_PERIOD_S
-                if now >= next_tick:
-                    self._dispatch(self.core.on_tick(now))
-                    next_tick = now + TICK_PERIOD_S
+                if self.driver.poll(now, self._new_telemetry):
                     self._journal_peer_sequences(now)
                     if now >= next_sync:
                         self.journal.sync()  # bounds what a power loss could take: one second
@@ -193,7 +183,7 @@ class Companion:
                 if not self._think(loop):
                     await asyncio.sleep(THINK_PAUSE_S)  # the allocator's share is spent: let others run
                     continue
-                await self._sleep_until(loop, min(next_tick, next_tel))
+                await self._sleep_until(loop, self.driver.next_due)
             await self._linger()
             if self._exit.code not in (ExitCode.OK, ExitCode.INTERRUPTED):
                 print(f"swarmot companion {self.opts.drone}: error: {self._exit.reason}", file=sys.stderr)
@@ -229,7 +219,7 @@ class Companion:
     def _think(self, loop: asyncio.AbstractEventLoop) -> bool:
         """Allocator rounds for at most THINK_SLICE_S; True once certified (or nothing to do)."""
         end = loop.time() + THINK_SLICE_S
-        while not self.core.think(THINK_ROUNDS, loop.time()):
+        while not self.driver.think(loop.time()):
             if loop.time() >= end:
                 return False
         return True
@@ -240,8 +230,8 @@ class Companion:
         told = self._exit is not None and self._exit.code in LINGERING
         end = loop.time() + (LINGER_S if told else 0.5)
         while loop.time() < end:
-            self._dispatch(self.core.on_tick(loop.time()))
-            await asyncio.sleep(TICK_PERIOD_S)
+            self.driver.tick(loop.time())
+            await asyncio.sleep(self.driver.cadence.tick_period_s)
         state = self.core.node.state
         self.journal.write(LogKind.FINAL_STATE, {
             "visited": sorted(state.visited()),
@@ -264,56 +254,26 @@ class Companion:
             self._journaled_seqs = seqs
             self.journal.write(LogKind.PEER_SEQUENCES, {"seqs": {str(s): q for s, q in seqs.items()}})
 
-    # --- actions -------------------------------------------------------------------------------
+    def _new_telemetry(self) -> Telemetry | None:
+        """The vehicle's latest telemetry if it is newer than what the core has (else None)."""
+        snap = self.vehicle.snapshot()
+        if snap is None or snap[1] == self._telemetry_stamp:
+            return None
+        self._telemetry_stamp = snap[1]
+        return snap[0]
 
-    def _dispatch(self, actions: list[Action]) -> None:
-        """Carry out the core's actions in order.
-
-        Log records are written as they come. What this drone itself said or did (its reports,
-        readings, commands: `OWN_RECORDS`) is fsynced before anything leaves the process (a
-        datagram, a command), so it is on disk before anyone can know of it; everything else
-        (reports heard from peers, which peers would re-send, and bookkeeping) is only handed
-        to the OS, which a SIGKILL cannot lose, and fsynced at most once a second. An fsync
-        costs milliseconds here, and one per received report stalled the whole event loop
-        of a 50-drone swarm's companions.
-        """
-        own = False
-        for action in actions:
-            if isinstance(action, Record):
-                self.journal.write(action.kind, action.fields, sync=False)
-                own = own or action.kind in OWN_RECORDS
-                if action.say:
-                    print(f"swarmot companion {self.opts.drone}: {action.say}", file=sys.stderr, flush=True)
-                continue
-            if own:
-                self.journal.sync()
-                own = False
-            if isinstance(action, Broadcast):
-                if self.transport is not None:
-                    self.transport.send(action.datagram)
-            elif isinstance(action, Command):
-                self._command_task = asyncio.get_running_loop().create_task(self._execute(action))
-            elif isinstance(action, Exit) and self._exit is None:
-                self._exit = action
-        if own:
-            self.journal.sync()
-        else:
-            self.journal.flush()
-        if self._exit is not None or self.core.wants_to_think(asyncio.get_running_loop().time()):
-            self._wake_up()  # otherwise the main loop's next tick is soon enough
-
-    async def _execute(self, action: Command) -> None:
-        done = await self.vehicle.execute(action.command)
-        self._dispatch(self.core.on_command_done(done, asyncio.get_running_loop().time()))
+    async def _execute(self, command: VehicleCommand) -> None:
+        done = await self.vehicle.execute(command)
+        self.driver.command_done(done, asyncio.get_running_loop().time())
 
     def _on_batch(self, batch: list[bytes]) -> None:
-        self._dispatch(self.core.on_datagrams(batch, asyncio.get_running_loop().time()))
+        self.driver.datagrams(batch, asyncio.get_running_loop().time())
 
     async def _pump_status_texts(self) -> None:
         while True:
             try:
                 async for severity, text in self.vehicle.status_texts():
-                    self._dispatch(self.core.on_status_text(severity, text, asyncio.get_running_loop().time()))
+                    self.driver.status_text(severity, text, asyncio.get_running_loop().time())
             except asyncio.CancelledError:
                 raise
             except Exception:  # noqa: BLE001 - resubscribe whatever MAVSDK throws
@@ -324,7 +284,7 @@ class Companion:
         while True:
             try:
                 async for value in self.vehicle.sensor(name):
-                    self._dispatch(self.core.on_reading(value, asyncio.get_running_loop().time()))
+                    self.driver.reading(value, asyncio.get_running_loop().time())
             except asyncio.CancelledError:
                 raise
             except Exception:  # noqa: BLE001 - resubscribe whatever MAVSDK throws
@@ -344,7 +304,7 @@ class Companion:
     def _begin_stop(self, why: str) -> None:
         """Tell the drone to come home and land; the swarm hears that we left."""
         self._stopping = True
-        self._dispatch(self.core.stop(asyncio.get_running_loop().time()))
+        self.driver.stop(asyncio.get_running_loop().time())
         self.journal.write(LogKind.STOPPING, {"why": why})
 
     def _exit_later(self, code: int, reason: str, after_s: float) -> None:
@@ -377,3 +337,46 @@ class Companion:
             pass
         self.journal.close()
 
+
+class _ProcessEffects:
+    """The process's I/O for the driver (`driver.Effects`): the journal, stderr, the radio,
+    MAVSDK commands as tasks, and waking the main loop.
+
+    Log records are written as they come. What this drone itself said or did is fsynced before
+    anything leaves the process (the driver asks for it); everything else (reports heard from
+    peers, which peers would re-send, and bookkeeping) is only handed to the OS, which a SIGKILL
+    cannot lose, and fsynced at most once a second by the main loop. An fsync costs
+    milliseconds here, and one per received report stalled the whole event loop of a 50-drone
+    swarm's companions.
+    """
+
+    def __init__(self, companion: Companion) -> None:
+        self.companion = companion
+
+    def record(self, record: Record) -> None:
+        c = self.companion
+        c.journal.write(record.kind, record.fields, sync=False)
+        if record.say:
+            print(f"swarmot companion {c.opts.drone}: {record.say}", file=sys.stderr, flush=True)
+
+    def make_durable(self) -> None:
+        self.companion.journal.sync()
+
+    def end_of_batch(self, durable: bool) -> None:
+        c = self.companion
+        if not durable:
+            c.journal.flush()
+        if c._exit is not None or c.core.wants_to_think(asyncio.get_running_loop().time()):
+            c._wake_up()  # otherwise the main loop's next tick is soon enough
+
+    def broadcast(self, datagram: bytes) -> None:
+        if self.companion.transport is not None:
+            self.companion.transport.send(datagram)
+
+    def command(self, command: VehicleCommand) -> None:
+        c = self.companion
+        c._command_task = asyncio.get_running_loop().create_task(c._execute(command))
+
+    def exit(self, decided: Exit) -> None:
+        if self.companion._exit is None:
+            self.companion._exit = decided

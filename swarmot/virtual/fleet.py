@@ -36,7 +36,8 @@ from swarmot.audit import (SeparationVerdict, deliveries, hover_visits, min_visi
                            separation_verdict, summarize)
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
-from swarmot.companion.events import Broadcast, Command, Exit, Record, VehicleCommand
+from swarmot.companion.driver import Cadence, CoreDriver
+from swarmot.companion.events import Exit, Record, VehicleCommand
 from swarmot.companion.log_schema import arrivals_from_logs
 from swarmot.companion.sim_commands import execute_on, telemetry_of
 from swarmot.mission import Mission
@@ -63,9 +64,7 @@ class FleetOptions:
     radio: FaultConfig = FaultConfig()
     jitter_s: float = 0.002  # every delivery is late by up to this much, so order varies
     step_s: float = 0.05  # physics and decision step
-    telemetry_period_s: float = 0.1
-    tick_period_s: float = 0.1
-    think_rounds: int = 5  # allocator rounds per think() call, as the process runs them
+    cadence: Cadence = Cadence()  # telemetry, ticks and allocator rounds, as the process runs them
     think_calls: int = 4  # think() calls per step while not certified
     command_delay_s: float = 0.05  # an autopilot's COMMAND_ACK round trip
     stalls: tuple[Window, ...] = ()
@@ -158,15 +157,43 @@ def scenario_of(mission: Mission) -> Scenario:
 
 
 class _Drone:
-    """One drone: its core, its vehicle, and the commands and datagrams in flight to it."""
+    """One drone: its core and the driver that feeds it, its vehicle, and the commands and
+    datagrams in flight to it. It is the driver's `Effects`: the fleet's I/O is lists and queues.
 
-    def __init__(self, core: CompanionCore, vehicle: Vehicle) -> None:
+    The fleet is single-threaded, so wall time spent in a core is that core's CPU time: the
+    driver charges each core's calls with `perf_counter` (~50 ns; `process_time` is a system
+    call here, ~40 µs), not the carrying out of their actions.
+    """
+
+    def __init__(self, fleet: VirtualFleet, core: CompanionCore, vehicle: Vehicle) -> None:
+        self.fleet = fleet
         self.core = core
+        self.driver = CoreDriver(core, self, fleet.options.cadence, cpu_clock=time.perf_counter)
         self.vehicle = vehicle
         self.track = DroneTrack()
         self.backlog: list[bytes] = []  # datagrams that arrived while the companion was stalled
-        self.command: tuple[float, VehicleCommand] | None = None
+        self.command_due: tuple[float, VehicleCommand] | None = None
         self.next_reading = 0.0
+
+    # -- `driver.Effects` --------------------------------------------------------------------
+
+    def record(self, record: Record) -> None:
+        self.track.records.append({"t": round(self.fleet.now, 4), "kind": record.kind, **record.fields})
+
+    def make_durable(self) -> None:
+        pass  # the records are in memory: nothing to lose
+
+    def end_of_batch(self, durable: bool) -> None:
+        pass
+
+    def broadcast(self, datagram: bytes) -> None:
+        self.fleet.broadcast(self.core.drone, datagram, self.fleet.now)
+
+    def command(self, command: VehicleCommand) -> None:
+        self.command_due = (self.fleet.now + self.fleet.options.command_delay_s, command)
+
+    def exit(self, decided: Exit) -> None:
+        self.track.exit, self.track.exit_t = decided, self.fleet.now
 
 
 class VirtualFleet:
@@ -189,7 +216,8 @@ class VirtualFleet:
                              sequence=SequenceSource(boot_ms=0))  # virtual clock: sequences carry virtual ms
             core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s,
                               separation=options.keep_separation)
-            self.drones[drone_id] = _Drone(core, simulated_vehicle(mission, drone_id, fs, self.options.battery_model))
+            self.drones[drone_id] = _Drone(self, core, simulated_vehicle(mission, drone_id, fs, self.options.battery_model))
+        self.now = 0.0  # the virtual clock
         self._queue: list[tuple[float, int, int, bytes]] = []  # (due, order, receiver, data)
         self._order = itertools.count()
 
@@ -201,7 +229,7 @@ class VirtualFleet:
     def _stalled(self, drone: int, t: float) -> bool:
         return any(w.covers(drone, t) for w in self.options.stalls)
 
-    def _broadcast(self, sender: int, data: bytes, now: float) -> None:
+    def broadcast(self, sender: int, data: bytes, now: float) -> None:
         track = self.drones[sender].track
         track.sent_datagrams += 1
         track.sent_bytes += len(data)
@@ -216,42 +244,17 @@ class VirtualFleet:
                 due = now + delay + self.rng.uniform(0.0, self.options.jitter_s)
                 heapq.heappush(self._queue, (due, next(self._order), receiver, data))
 
-    # -- one drone ---------------------------------------------------------------------------
-
-    def _call(self, drone: _Drone, now: float, method, *args) -> None:
-        """Run one core input and carry out its actions, charging the time to that drone.
-
-        The fleet is single-threaded, so wall time spent in a core is that core's CPU time
-        (`perf_counter` costs ~50 ns; `process_time` is a system call here, ~40 µs).
-        """
-        start = time.perf_counter()
-        actions = method(*args)
-        drone.track.cpu_s += time.perf_counter() - start
-        self._carry_out(drone, actions, now)
-
-    def _carry_out(self, drone: _Drone, actions: list, now: float) -> None:
-        for action in actions:
-            if isinstance(action, Broadcast):
-                self._broadcast(drone.core.drone, action.datagram, now)
-            elif isinstance(action, Record):
-                drone.track.records.append({"t": round(now, 4), "kind": action.kind, **action.fields})
-            elif isinstance(action, Command):
-                drone.command = (now + self.options.command_delay_s, action.command)
-            elif isinstance(action, Exit) and drone.track.exit is None:
-                drone.track.exit, drone.track.exit_t = action, now
-
     # -- the run -----------------------------------------------------------------------------
 
     def run(self) -> FleetResult:
         opts = self.options
-        now = 0.0
-        next_tel = next_tick = 0.0
+        now = self.now = 0.0
         next_truth = 0.0
         for d in self.drones.values():
-            self._call(d, now, d.core.on_start, now)
+            d.driver.start(now)
         timed_out = True
         while now < opts.max_time_s:
-            now = round(now + opts.step_s, 6)
+            now = self.now = round(now + opts.step_s, 6)
             for d in self.drones.values():
                 d.vehicle.step(opts.step_s)
             if now >= next_truth - 1e-9:
@@ -266,49 +269,38 @@ class VirtualFleet:
                 if self._cut(receiver, now):
                     continue
                 self.drones[receiver].backlog.append(data)
-            telemetry_due = now >= next_tel
-            tick_due = now >= next_tick
-            if telemetry_due:
-                next_tel = now + opts.telemetry_period_s
-            if tick_due:
-                next_tick = now + opts.tick_period_s
             for drone_id, d in self.drones.items():
                 if d.track.exit is not None or self._stalled(drone_id, now):
                     continue
-                self._advance(d, now, telemetry_due, tick_due)
+                self._advance(d, now)
             if all(d.track.exit is not None for d in self.drones.values()) \
                     and all(not d.vehicle.in_air for d in self.drones.values()):
                 timed_out = False
                 break
         return self._result(now, timed_out)
 
-    def _advance(self, d: _Drone, now: float, telemetry_due: bool, tick_due: bool) -> None:
-        core = d.core
+    def _advance(self, d: _Drone, now: float) -> None:
+        """One step of one companion: what arrived for it, then the driver's cadence."""
         backlog, d.backlog = d.backlog, []
         if backlog:
-            self._call(d, now, core.on_datagrams, backlog, now)
-        if d.command is not None and d.command[0] <= now:
-            _, command = d.command
-            d.command = None
-            self._call(d, now, core.on_command_done, execute_on(d.vehicle, command), now)
+            d.driver.datagrams(backlog, now)
+        if d.command_due is not None and d.command_due[0] <= now:
+            _, command = d.command_due
+            d.command_due = None
+            d.driver.command_done(execute_on(d.vehicle, command), now)
         rate = self.scenario.sensor.rate_hz
         if rate > 0 and now >= d.next_reading and d.vehicle.in_air:
             d.next_reading = now + 1.0 / rate
-            value = self.scenario.sample(d.vehicle.east, d.vehicle.north)
-            self._call(d, now, core.on_reading, value, now)
-        if telemetry_due:
-            self._call(d, now, core.on_telemetry, telemetry_of(d.vehicle), now)
-        if tick_due:
-            self._call(d, now, core.on_tick, now)
+            d.driver.reading(self.scenario.sample(d.vehicle.east, d.vehicle.north), now)
+        d.driver.poll(now, lambda: telemetry_of(d.vehicle))
         for _ in range(self.options.think_calls):
-            start = time.perf_counter()
-            done = core.think(self.options.think_rounds, now)
-            d.track.cpu_s += time.perf_counter() - start
-            if done:
+            if d.driver.think(now):
                 break
 
     def _result(self, now: float, timed_out: bool) -> FleetResult:
         m = self.mission
+        for d in self.drones.values():
+            d.track.cpu_s = d.driver.cpu_s
         logs = {i: d.track.records for i, d in self.drones.items()}
         arrivals = arrivals_from_logs(logs)
         positions = {w.id: (w.east, w.north) for w in m.waypoints}

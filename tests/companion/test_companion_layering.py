@@ -13,7 +13,7 @@ import swarmot.companion
 from ..import_graph import imported_modules, imported_roots
 
 PACKAGE = Path(swarmot.companion.__file__).parent
-PURE = ("core", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots", "log_schema",
+PURE = ("core", "driver", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots", "log_schema",
         "separation")
 SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog",
           "sim_commands")  # the last: the twins' pure mapping onto the simulator (loads sitl)
