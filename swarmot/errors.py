@@ -8,7 +8,7 @@ keeps its traceback, so a real bug is never disguised as a user error.
 
 Errors that were `ValueError`s before this hierarchy existed (`MissionError`, `KeyLoadError`,
 `swarm.packet.PacketError`) still are, so existing `except ValueError` callers keep working.
-Further subclasses live next to the code that raises them: `runner.mission_run.RunError`,
+Further subclasses live next to the code that raises them: `runner.options.RunError`,
 `runner.bundled.MissionNotFound`, `swarm.packet.PacketError`.
 """
 

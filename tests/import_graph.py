@@ -8,6 +8,13 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
+# What a pure core may not import: sockets, event loops, processes, threads, signals, MAVSDK.
+IO_MODULES = frozenset({"socket", "selectors", "asyncio", "subprocess", "multiprocessing", "threading", "signal",
+                        "mavsdk"})
+# The decision floors (the swarm protocol, the companion's decisions) also read no clock (the
+# time comes in as an argument) and speak no MAVLink (that is the vehicle shell's).
+DECISION_IO_MODULES = IO_MODULES | {"time", "pymavlink"}
+
 
 def imports(path: Path) -> set[str]:
     """Absolute dotted names of everything `path` imports (relative imports resolved)."""

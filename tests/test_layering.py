@@ -13,12 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from .import_graph import imports
+from .import_graph import IO_MODULES, imports
 
 REPO = Path(__file__).resolve().parents[1]
 
-IO_MODULES = frozenset({"socket", "selectors", "asyncio", "subprocess", "multiprocessing", "threading", "signal",
-                        "mavsdk"})
 
 # folder -> the swarmot packages (besides itself) it may import: lower floors only.
 GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl", "swarmot.log_kinds", "swarmot.exit_codes"}
@@ -54,7 +52,6 @@ EXTRA_IMPORTS: dict[str, tuple[set[str], str]] = {
     "swarmot/companion/sim_commands.py": ({"sitl"}, "the twins' mapping onto the simulator's PX4 body"),
     "swarmot/virtual/fleet.py": ({"swarmot.runner"}, "runner/settings.py only (pure): it flies what `swarmot run` flies"),
 }
-PENDING_SHELLS: set[str] = set()  # shells named above before they exist (none now)
 
 
 
@@ -94,7 +91,7 @@ def test_no_import_runs_back_up(folder):
 
 
 def test_every_documented_shell_exists():
-    missing = [rel for rel in SHELLS if rel not in PENDING_SHELLS and not (REPO / rel).is_file()]
+    missing = [rel for rel in SHELLS if not (REPO / rel).is_file()]
     assert not missing, f"SHELLS lists modules that are gone (update the list and the README): {missing}"
 
 

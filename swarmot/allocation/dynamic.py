@@ -31,10 +31,11 @@ from collections.abc import Hashable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmot.allocation.admm import PAPER_ETA, ADMMState
+from swarmot.allocation.admm import ADMMState
 from swarmot.allocation.certificate import Certificate, default_tolerance
 from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
-from swarmot.allocation.pruned_admm import DEFAULT_ETA, DEFAULT_KEEP
+from swarmot.allocation.methods import default_eta
+from swarmot.allocation.pruned_admm import DEFAULT_KEEP
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper
 
 NodeId = Hashable
@@ -75,7 +76,7 @@ class DynamicAllocator:
         if method not in DYNAMIC_METHODS:
             raise ValueError(f"unknown method {method!r}; choose one of {', '.join(DYNAMIC_METHODS)} (or 'fast')")
         self.method = method
-        self.eta = float(eta) if eta is not None else (PAPER_ETA if method == "admm" else DEFAULT_ETA)
+        self.eta = float(eta) if eta is not None else default_eta(method)
         if not (np.isfinite(self.eta) and self.eta > 0):
             raise ValueError(f"eta must be a positive number, got {eta!r}")
         self.tolerance = tolerance

@@ -44,13 +44,13 @@ import numpy as np
 from swarmot.allocation.admm import drone_proposal, waypoint_proposal
 from swarmot.allocation.certificate import Certificate, certify
 from swarmot.allocation.market import starting_prices
+from swarmot.allocation.methods import DEFAULT_ETA
 from swarmot.allocation.price_certificate import PriceCertifier, waypoint_prices
 from swarmot.allocation.problem import FloatArray, Problem
 from swarmot.allocation.projection import project_capped_simplex, row_sums, segment_sums, simplex_shifts
 from swarmot.allocation.pruning import EdgeLayout, exact_keep_count, kept_edges, utility_spread
 from swarmot.allocation.rounding import best_response, greedy_assignment, round_assignment
 
-DEFAULT_ETA = 0.1
 RELAXATION = 1.6
 DEFAULT_KEEP = 16  # first guess of kept edges per drone (exact: the number of drones)
 WIDEN_FACTOR = 4

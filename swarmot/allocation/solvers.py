@@ -26,9 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmot.allocation.certificate import default_tolerance
-from swarmot.allocation.methods import ALIASES, METHODS, PAPER_ETA
+from swarmot.allocation.methods import ALIASES, METHODS, default_eta
 from swarmot.allocation.problem import BoolArray, Problem, make_problem
-from swarmot.allocation.pruned_admm import DEFAULT_ETA
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper, run
 
 
@@ -82,7 +81,7 @@ def solve(
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)} (or 'fast')")
     if eta is None:
-        eta = PAPER_ETA if method == "admm" else DEFAULT_ETA
+        eta = default_eta(method)
     if not (isinstance(eta, (int, float)) and np.isfinite(eta) and eta > 0):
         raise ValueError(f"eta must be a positive number, got {eta!r}")
     problem = make_problem(gamma, delta, row_bounds=row_bounds, col_bounds=col_bounds, edges=edges)

@@ -94,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
     # Imported here, not at the top: every `swarmot` command builds all subcommand parsers
     # (companions too, once per drone), and the runner pulls in matplotlib.
     from swarmot.runner.bundled import resolve_mission
-    from swarmot.runner.mission_run import RunOptions, default_out_dir, parse_command, parse_vehicles, run_all
+    from swarmot.runner.mission_run import run_all
+    from swarmot.runner.options import RunOptions, default_out_dir, parse_command, parse_vehicles
 
     mission_path = resolve_mission(args.mission)
     command = None

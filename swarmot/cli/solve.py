@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from swarmot.allocation.methods import ALIASES, METHODS, PAPER_ETA
+from swarmot.allocation.methods import ALIASES, METHODS, PAPER_ETA, PENALTY_FREE, default_eta
 from swarmot.cli import CliError, add_command
 
 if TYPE_CHECKING:
@@ -71,7 +71,7 @@ def _case_study(args: argparse.Namespace) -> int:
         exact = solve(**inputs, method="assignment")
         out[title] = {**_as_json(result), "exact_value": exact.value}
         if not args.json:
-            eta = args.eta if args.eta is not None else (PAPER_ETA if args.method == "admm" else None)
+            eta = args.eta if args.eta is not None else (None if args.method in PENALTY_FREE else default_eta(args.method))
             how = args.method + (f", eta={eta:g}" if eta is not None else "")
             _print_result(f"Case study, {title} ({how})", result)
             print(f"  exact optimum (linear_sum_assignment): {exact.value:g}")

@@ -55,19 +55,27 @@ them; the phases and their transitions are the table in `phases.py`):
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
-from collections import deque
 from typing import Any
 
-from swarmot.companion.battery import BatteryDrain
+from swarmot.companion.battery import BatteryDrain, BatteryDropouts
+from swarmot.companion.commands import CommandRetries
 from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
     Action, Arm, Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude,
     Takeoff, Telemetry, VehicleCommand,
 )
-from swarmot.companion.phases import AIRBORNE, TRANSITIONS, Phase, Trigger
+from swarmot.companion.held import HeldWaypoints
+from swarmot.companion.link import LinkWatch
+from swarmot.companion.phases import (
+    AIRBORNE, BEFORE_CRUISE, CHOOSING, EXIT_ON_THE_GROUND, NOTHING_TO_STOP, ON_A_TARGET, TRANSITIONS, Phase, PhaseError,
+    Trigger,
+)
 from swarmot.companion.planner import Planner
+from swarmot.companion.readiness import WARNING_SEVERITY, AutopilotWords, PreflightWait
 from swarmot.companion.separation import Manoeuvre, OwnState, Traffic, choose, column_clear
 from swarmot.companion.settings import CoreSettings
+from swarmot.companion.view import ViewGate
 from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.log_kinds import LogKind
@@ -78,8 +86,6 @@ from swarmot.swarm import (
 from swarmot.swarm.state import StatusKind
 
 
-WARNING_SEVERITY = 4  # MAV_SEVERITY_WARNING: this and more severe texts explain refusals
-READINESS_QUIET_S = 3.0  # a vehicle ready within this needs no word on stderr
 UNANSWERED_FACTOR = 3  # a command left unanswered (telemetry flowing) gets this many times the attempts
 
 
@@ -104,40 +110,24 @@ class CompanionCore:
         self.phase = Phase.PREFLIGHT
         self.target: int | None = None
         self.telemetry: Telemetry | None = None
-        self._telemetry_at = -math.inf
-        self._pending: VehicleCommand | None = None  # one command at a time
-        self._retry_at = -math.inf
+        # the six concerns with a state of their own, each a small pure helper with its tests
+        self.commands = CommandRetries(settings.command_retry_s)  # one command at a time, retries
+        self.link = LinkWatch(settings.link_timeout_s, settings.link_dropout_s)
+        self.words = AutopilotWords()  # the autopilot's STATUSTEXT, to explain refusals
+        self.preflight = PreflightWait(settings.preflight_timeout_s, settings.readiness_report_s)
+        self.dropouts = BatteryDropouts(settings.battery_dropout_window_s, settings.battery_dropout_limit)
+        self.held = HeldWaypoints(settings.release_grace_s)
+        self.view = ViewGate(settings.catch_up_timeout_s, settings.stale_wait_s)
         self._dwell_start: float | None = None
         self._inside_since: float | None = None  # when the vehicle entered the target's radius
         self._dwell_reading: float | None = None
         self._deciding_since: float | None = None
         self._battery = BatteryDrain(settings.drain_window_s, settings.drain_min_span_s)
-        self._link_lost = False
         self.autopilot = "the autopilot"  # its name once the vehicle's HEARTBEAT told us
-        self._texts: deque = deque(maxlen=32)  # (time, severity, text) from STATUSTEXT
-        self._text_logged: dict[str, float] = {}
-        self._preflight_since: float | None = None
-        # what preflight last logged, and what it last said (and when); None: nothing yet
-        self._readiness_said: tuple[tuple[str, ...], tuple[tuple[str, ...], float] | None] | None = None
-        self._failures: dict[str, tuple[int, int]] = {}  # consecutive (refused, unanswered) per command
-        self._failing_since: dict[str, float] = {}  # when its first failed attempt was sent
-        self._retry: VehicleCommand | None = None  # failed, to be sent again once due
-        self._battery_dropouts: list[float] = []
-        self._grounded: str | None = None  # why this drone stays landed (battery)
-        self._swap_noted = False
-        self._link_dropped = False
-        self._arm_refusal: str | None = None
         self._flown_first_hop = False
         self._resumed = False
-        self._last_sent_at = -math.inf
         self._return_altitude_set = False
-        self._peer_targets: dict[int, int] = {}
-        self._held: dict[int, float] = {}  # waypoint -> until when it is held back
-        self._catch_up_since: float | None = None
-        self._caught_up_record: Record | None = None
-        self._stale_since: float | None = None
-        self._stale_record: Record | None = None
-        self._decision_record: Record | None = None
+        self._decision_note: Record | None = None  # the last choice's record, logged with the step
         self._fatal: Exit | None = None  # leave once on the ground (swarm or vehicle cannot go on)
         self._synced_key: tuple | None = None
         # separation (`separation.py`): the neighbours' tracks, what we fly now, how we go home
@@ -161,7 +151,7 @@ class CompanionCore:
         """Announce ourselves (JOIN) unless the replicated state already knows us as active."""
         out: list[Action] = [Record(LogKind.START, {"drone": self.drone, "phase": self.phase.value})]
         if self.node.state.fact_count():  # restarted from a log: catch up before deciding
-            self._catch_up_since = now
+            self.view.catch_up(now)
             out.append(Record(LogKind.CATCHING_UP, {"facts": self.node.state.fact_count()}))
         status = self.node.state.status(self.drone)
         if status is None or not status.active:
@@ -170,18 +160,17 @@ class CompanionCore:
 
     def on_telemetry(self, t: Telemetry, now: float) -> list[Action]:
         self.telemetry = t
-        self._telemetry_at = now
+        restored = self.link.heard(now)
         if t.home is not None and (not t.in_air or self._ground_amsl is None):
             self._ground_amsl = t.home.alt  # fixed for the flight: PX4 moves its home in the air
         out: list[Action] = []
-        if self._link_lost:
-            self._link_lost = False
+        if restored:
             out.append(Record(LogKind.VEHICLE_LINK, {"state": "restored"}))
             if self.phase is Phase.FLYING and self.target is not None:
-                self._pending = None
+                self.commands.pending = None
                 out += self._goto(self.target, now)  # the command may have been lost
         if t.battery_percent is not None:
-            self._battery.note(now, t.battery_percent, t.in_air and self.phase not in _BEFORE_FLIGHT)
+            self._battery.note(now, t.battery_percent, t.in_air and self.phase not in BEFORE_CRUISE)
         if self.traffic is not None and t.in_air and now - self._position_at >= self.settings.position_period_s:
             self._position_at = now
             self.node.share_position(self._position_report(t), now)
@@ -198,27 +187,16 @@ class CompanionCore:
         text = text.strip()
         if not text:
             return []
-        self._texts.append((now, severity, text))
-        if now - self._text_logged.get(text, -math.inf) < 30.0:
+        if not self.words.heard(severity, text, now):
             return []
-        self._text_logged[text] = now
-        if len(self._text_logged) > 256:
-            self._text_logged = {k: v for k, v in self._text_logged.items() if now - v < 30.0}
         say = f"{self.autopilot} says: {text}" if severity <= WARNING_SEVERITY else ""
         return [Record(LogKind.AUTOPILOT_TEXT, {"severity": severity, "text": text}, say=say)]
 
     def on_command_done(self, done: CommandDone, now: float) -> list[Action]:
         out: list[Action] = [Record(LogKind.COMMAND_RESULT, {
             "command": _describe(done.command), "ok": done.ok, "detail": done.detail, "refused": done.refused})]
-        if self._pending is not None and self._pending == done.command:
-            self._pending = None
-            name = type(done.command).__name__
-            if done.ok:
-                self._failures.pop(name, None)
-                self._retry_at = -math.inf  # what follows a success needs no back-off
-            else:
-                self._retry_at = now + self.settings.command_retry_s
-                out += self._command_failed(done, now)
+        if self.commands.answered(done, now) and not done.ok:
+            out += self._command_failed(done, now)
         return out + self._advance(now)
 
     def on_reading(self, value: float, now: float) -> list[Action]:
@@ -236,33 +214,27 @@ class CompanionCore:
 
     def on_tick(self, now: float) -> list[Action]:
         out = self._swarm_events(self.node.tick(now), now)
-        if not self._link_lost and self.phase is not Phase.DONE \
-                and now - self._telemetry_at > self.settings.link_timeout_s \
-                and self._telemetry_at > -math.inf:
-            self._link_lost = True
-            out.append(Record(LogKind.VEHICLE_LINK, {"state": "lost",
-                                               "silent_s": round(now - self._telemetry_at, 2)}))
-        if self._link_lost and not self._link_dropped and self.phase in AIRBORNE \
-                and now - self._telemetry_at > self.settings.link_dropout_s:
-            self._link_dropped = True  # peers must not wait for our reserved waypoint
-            silent = now - self._telemetry_at
+        if self.phase is not Phase.DONE and self.link.newly_lost(now):
+            out.append(Record(LogKind.VEHICLE_LINK, {"state": "lost", "silent_s": round(self.link.silent_s(now), 2)}))
+        if self.phase in AIRBORNE and self.link.newly_dropped(now):  # peers must not wait for our waypoint
+            silent = self.link.silent_s(now)
             out.append(Record(LogKind.VEHICLE_UNREACHABLE, {"silent_s": round(silent, 1)},
                               say=f"no telemetry from the vehicle for {silent:.0f} s: left the swarm so "
                                   "the others take over; asking the vehicle to return until it answers"))
-            self._pending = None
+            self.commands.pending = None
             out += self._drop_out(now, DropCause.FAULT)
         return out + self._advance(now) + self._flush(now)
 
     def stop(self, now: float) -> list[Action]:
         """Operator stop: leave the swarm, come home and land (nothing to do on the ground)."""
-        if self.phase in (Phase.DONE, Phase.LANDED, Phase.PREFLIGHT, Phase.RETURNING):
+        if self.phase in NOTHING_TO_STOP:
             return []
         return self._drop_out(now, DropCause.OPERATOR) + self._flush(now)
 
     @property
     def busy(self) -> bool:
         """A vehicle command is in flight."""
-        return self._pending is not None
+        return self.commands.pending is not None
 
     def think(self, rounds: int, now: float) -> bool:
         """Run allocator rounds on the current network; True once certified (then idle).
@@ -291,7 +263,7 @@ class CompanionCore:
         so it starts solving when it is `think_ahead_s` from its target (or dwelling, or
         deciding) and stays warm from there; cruising drones idle.
         """
-        if self.phase in (Phase.DECIDING, Phase.DWELLING):
+        if self.phase in CHOOSING:
             return True
         if self.phase is not Phase.FLYING or self.target is None or self.telemetry is None:
             return False
@@ -302,13 +274,10 @@ class CompanionCore:
         return remaining <= self.settings.cruise_speed_m_s * self.settings.think_ahead_s
 
     def _held_now(self, now: float) -> frozenset[int]:
-        state = self.node.state
-        for w in [w for w, until in self._held.items() if until <= now or state.is_visited(w)]:
-            del self._held[w]
-        return frozenset(self._held)
+        return self.held.at(now, self.node.state.is_visited)
 
     def _note_peer_status(self, report: Report, now: float) -> None:
-        """Hold back a waypoint a peer stopped claiming without a known arrival (docstring)."""
+        """Hold back a waypoint a peer stopped claiming without a known arrival (`held.py`)."""
         drone = getattr(report, "drone", None)
         if drone is None or drone == self.drone or isinstance(report, Arrived):
             return
@@ -316,34 +285,29 @@ class CompanionCore:
 
     def _peer_moved_on(self, drone: int, target: int | None, now: float) -> None:
         """`drone` now claims `target` (None: nothing: it dropped out, or this node declared it
-        silent); the waypoint it claimed before, unless known visited, is held back."""
-        before = self._peer_targets.pop(drone, None)
-        if target is not None:
-            self._peer_targets[drone] = target
-        if before is not None and before != target and not self.node.state.is_visited(before):
-            self._held[before] = now + self.settings.release_grace_s
+        silent)."""
+        self.held.moved_on(drone, target, now, self.node.state.is_visited)
 
     # --- the state machine ------------------------------------------------------------------
 
     def _advance(self, now: float) -> list[Action]:
         t = self.telemetry
-        if t is None or self._pending is not None or now < self._retry_at or self.phase is Phase.DONE:
+        if t is None or self.commands.blocked(now) or self.phase is Phase.DONE:
             return self._flush(now) if t is not None else []
         if not self._resumed:
             self._resumed = True
             out = self._resume(t, now)
             if out:
                 return out + self._flush(now)
-        retry, self._retry = self._retry, None
+        retry = self.commands.take_retry()
         if retry is not None and self._still_wanted(retry, t):
             return self._send(retry, now) + self._flush(now)
         out = self._STEPS[self.phase](self, t, now)
-        for name in ("_caught_up_record", "_stale_record", "_decision_record"):
-            record = getattr(self, name)
-            if record is not None:
-                out.append(record)
-                setattr(self, name, None)
-        if self._fatal is not None and self.phase in (Phase.LANDED, Phase.PREFLIGHT, Phase.ARMING):
+        out += self.view.take_notes()
+        if self._decision_note is not None:
+            out.append(self._decision_note)
+            self._decision_note = None
+        if self._fatal is not None and self.phase in EXIT_ON_THE_GROUND:
             out.append(self._fatal)
             self._enter(Trigger.END, now)
         return out + self._flush(now)
@@ -354,8 +318,7 @@ class CompanionCore:
         out: list[Action] = []
         offset = self._home_offset(t)
         missing = self._not_ready(t)
-        if self._preflight_since is None:
-            self._preflight_since = now
+        self.preflight.begin(now)
         if self._mission_complete():
             out += self._enter(Trigger.COMPLETE, now) + [Exit(ExitCode.OK, "mission complete")]
         elif offset is not None and offset > self.settings.max_home_offset_m:
@@ -366,12 +329,8 @@ class CompanionCore:
         elif (off_slot := self._off_slot(t)) is not None:
             out += self._refuse_to_fly(off_slot, now)
         elif not missing:
-            if self._readiness_said is not None:
-                spoke = self._readiness_said[1] is not None
-                self._readiness_said = None
-                waited = now - self._preflight_since
-                out.append(Record(LogKind.PREFLIGHT_READY, {"waited_s": round(waited, 1)},
-                                  say=f"vehicle ready after {waited:.0f} s" if spoke else ""))
+            if (ready := self.preflight.ready(now)) is not None:
+                out.append(ready)
             if not self._return_altitude_set:
                 self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
                 out += self._send(SetReturnAltitude(self.settings.altitude_m), now)
@@ -387,12 +346,12 @@ class CompanionCore:
 
     def _arming(self, t: Telemetry, now: float) -> list[Action]:
         if t.armed:
-            self._preflight_since = None
+            self.preflight.since = None
             return self._enter(Trigger.ARMED, now) + self._send(Takeoff(self.settings.altitude_m), now)
-        if self._preflight_since is not None and now - self._preflight_since > self.settings.preflight_timeout_s:
-            refusal = self._arm_refusal or "arming refused"
+        if self.preflight.timed_out(now):
+            refusal = self.preflight.arm_refusal or "arming refused"
             return self._waiting_for_vehicle(self._not_ready(t) or [refusal], now)
-        if now - self._last_sent_at >= 2 * self.settings.command_retry_s:
+        if now - self.commands.last_sent_at >= 2 * self.settings.command_retry_s:
             return self._send(Arm(), now)  # refused, or accepted but not armed yet: ask again, not at once
         return []
 
@@ -420,7 +379,7 @@ class CompanionCore:
 
     def _returning(self, t: Telemetry, now: float) -> list[Action]:
         if not t.in_air and not t.armed:
-            self._swap_noted = False
+            self.dropouts.swap_noted = False
             self._homing = self._landing = False
             self._manoeuvre = None
             return self._enter(Trigger.ON_GROUND, now)
@@ -452,41 +411,20 @@ class CompanionCore:
             missing.append(f"battery {t.battery_percent:.0f} % (needs more than {self._fly_threshold():g} %)")
         return missing
 
-    def _autopilot_words(self, since: float) -> list[str]:
-        """The autopilot's recent warnings and errors (e.g. "PreArm: Need Position Estimate")."""
-        words: list[str] = []
-        for t, severity, text in self._texts:
-            if t >= since and severity <= WARNING_SEVERITY and text not in words:
-                words.append(text)
-        return words[-3:]
-
     def _waiting_for_vehicle(self, missing: list[str], now: float) -> list[Action]:
-        """Say what is still missing (on change and every `readiness_report_s`); give up after
+        """Say what is still missing (`readiness.PreflightWait`); give up after
         `preflight_timeout_s` with a distinct exit and a one-line reason."""
-        assert self._preflight_since is not None
-        s = self.settings
-        waited = now - self._preflight_since
-        words = self._autopilot_words(now - 60.0)
-        said = f"; {self.autopilot} says: {' | '.join(words)}" if words else ""
-        if waited > s.preflight_timeout_s:
+        waited = self.preflight.waited_s(now)
+        words = self.words.recent(now - 60.0)
+        if self.preflight.timed_out(now):
+            said = f"; {self.autopilot} says: {' | '.join(words)}" if words else ""
             reason = f"vehicle not ready after {waited:.0f} s: {', '.join(missing)}{said}"
             self._enter(Trigger.END, now)
             out: list[Action] = [Record(LogKind.PREFLIGHT_FAILED, {"reason": reason, "missing": missing,
-                                                             "autopilot_texts": words})]
+                                                                   "autopilot_texts": words})]
             return out + self._leave_before_flight(now) + [Exit(ExitCode.NOT_READY, reason)]
-        key = tuple(missing)
-        logged, spoken = self._readiness_said or ((), None)
-        speak = waited >= READINESS_QUIET_S and (
-            spoken is None or spoken[0] != key or now - spoken[1] >= s.readiness_report_s)
-        if key == logged and not speak:
-            return []
-        if speak:
-            spoken = (key, now)
-        self._readiness_said = (key, spoken)
-        say = (f"waiting for the vehicle ({waited:.0f} of {s.preflight_timeout_s:g} s): {', '.join(missing)}{said}"
-               if speak else "")
-        return [Record(LogKind.PREFLIGHT_WAITING, {"missing": missing, "waited_s": round(waited, 1),
-                                             "autopilot_texts": words}, say=say)]
+        note = self.preflight.waiting(missing, words, self.autopilot, now)
+        return [note] if note is not None else []
 
     def _command_failed(self, done: CommandDone, now: float) -> list[Action]:
         """Count a refused (or unanswered) command; retry it, or decide once it failed
@@ -495,15 +433,11 @@ class CompanionCore:
         cmd = done.command
         name = type(cmd).__name__
         wanted = not isinstance(cmd, (Arm, SetReturnAltitude))  # arming: the preflight bound decides
-        if self._link_lost and not done.refused:
-            self._retry = cmd if wanted else None
+        if self.link.lost and not done.refused:
+            self.commands.retry = cmd if wanted else None
             return []
-        refused, unanswered = self._failures.get(name, (0, 0))
-        refused, unanswered = (refused + 1, unanswered) if done.refused else (refused, unanswered + 1)
-        self._failures[name] = (refused, unanswered)
-        if refused + unanswered == 1:
-            self._failing_since[name] = self._last_sent_at
-        words = self._autopilot_words(self._failing_since.get(name, self._last_sent_at) - 1.0)
+        refused, unanswered, failing_since = self.commands.count_failure(cmd, done.refused)
+        words = self.words.recent(failing_since - 1.0)
         what = _COMMAND_WORDS.get(name, name)
         answer = done.detail or ("refused" if done.refused else "no answer")
         text = (f"{self.autopilot} refused {what} ({answer})" if done.refused
@@ -518,9 +452,9 @@ class CompanionCore:
         if isinstance(cmd, SetReturnAltitude):
             return [Record(LogKind.COMMAND_REFUSED, note, say=f"{text}; flying on with its own return altitude")]
         if isinstance(cmd, Arm):
-            self._arm_refusal = f"arming refused ({answer})"  # the words come with the preflight bound
+            self.preflight.arm_refusal = f"arming refused ({answer})"  # the words come with the preflight bound
         if not wanted or attempt < limit:
-            self._retry = cmd if wanted else None
+            self.commands.retry = cmd if wanted else None
             return [Record(LogKind.COMMAND_REFUSED, note, say=f"{text} [attempt {attempt} of {limit}]")]
         return [Record(LogKind.COMMAND_REFUSED, note)] + self._give_up(cmd, f"{text}; {attempt} attempts", now)
 
@@ -582,38 +516,11 @@ class CompanionCore:
 
     def _caught_up(self, now: float) -> bool:
         """After a restart: have all active peers confirmed our view (or has the wait timed out)?"""
-        since = self._catch_up_since
-        if since is None:
-            return True
-        timed_out = now - since >= self.settings.catch_up_timeout_s
-        if timed_out or self.node.caught_up(since, now):
-            self._catch_up_since = None
-            self._caught_up_record = Record(LogKind.CAUGHT_UP, {"after_s": round(now - since, 2),
-                                                          "timed_out": timed_out})
-            return True
-        return False
+        return self.view.caught_up(now, self.node.caught_up)
 
     def _fresh(self, now: float, before: str) -> bool:
-        """Is our view fresh enough to act on? A stale one (the node knows it lacks a live peer's
-        facts, its radio queue runs late, or it hears nobody) waits up to `stale_wait_s`: the
-        fact it lacks may be a peer's claim on, or arrival at, the very waypoint in question.
-        """
-        reason = self.node.stale(now)
-        if reason is None:
-            if self._stale_since is not None:
-                self._stale_record = Record(LogKind.VIEW_FRESH, {"after_s": round(now - self._stale_since, 2),
-                                                           "before": before})
-                self._stale_since = None
-            return True
-        if self._stale_since is None:
-            self._stale_since = now
-            self._stale_record = Record(LogKind.VIEW_STALE, {"reason": reason, "before": before})
-        if now - self._stale_since < self.settings.stale_wait_s:
-            return False
-        self._stale_record = Record(LogKind.VIEW_STALE, {"reason": reason, "before": before, "acting_anyway": True,
-                                                   "after_s": round(now - self._stale_since, 2)})
-        self._stale_since = None
-        return True
+        """Is our view fresh enough to act on (`view.ViewGate.fresh`)?"""
+        return self.view.fresh(now, self.node.stale(now), before)
 
     def _decide(self, now: float) -> list[Action]:
         if not self._caught_up(now) or not self._fresh(now, "choosing"):
@@ -624,7 +531,7 @@ class CompanionCore:
         if self._low_battery_for(None):
             return self._drop_out(now, DropCause.LOW_BATTERY)
         choice = self._next_waypoint(now)
-        if choice is _WAIT:
+        if choice is WAIT:
             return []
         self._deciding_since = None
         if choice is None:
@@ -639,7 +546,9 @@ class CompanionCore:
             return out  # a lower id holds it: decide again on the next input
         return out + self._enter(Trigger.HEADING, now) + self._goto(choice, now)
 
-    def _next_waypoint(self, now: float) -> int | None | object:
+    def _next_waypoint(self, now: float) -> int | Wait | None:
+        """This drone's next waypoint; None: nothing left for it; WAIT: not yet (held back, or
+        the allocator not certified and `decide_timeout_s` not over)."""
         state = self.node.state
         held = self._held_now(now)
         free = tuple(w for w in state.free_waypoints(self.planner.waypoint_ids) if w not in held)
@@ -647,7 +556,7 @@ class CompanionCore:
             if held and not self._mission_complete():
                 waited = now - (self._deciding_since or now)
                 if waited < self.settings.release_grace_s + 1.0:
-                    return _WAIT  # what is left is held back: wait for its arrival or release
+                    return WAIT  # what is left is held back: wait for its arrival or release
             return None
         if not self._flown_first_hop:
             self._flown_first_hop = True
@@ -658,9 +567,9 @@ class CompanionCore:
         self.planner.sync(state, held)
         waited = now - (self._deciding_since or now)
         if not self.planner.converged and waited < self.settings.decide_timeout_s:
-            return _WAIT
+            return WAIT
         choice = self.planner.choice(self.drone)
-        self._decision_record = Record(LogKind.DECISION, {
+        self._decision_note = Record(LogKind.DECISION, {
             "choice": choice, "certified": self.planner.converged, "rounds": self.planner.rounds_since_change,
             "network": list(self.planner.size), "waited_s": round(waited, 3)})
         return choice if choice in free else None
@@ -691,9 +600,9 @@ class CompanionCore:
             return []  # leaving: the exit follows in `_advance`
         if self._mission_complete():
             return self._enter(Trigger.COMPLETE, now) + [Exit(ExitCode.OK, "mission complete")]
-        if self._grounded is not None and self._fatal is None:
-            self._fatal = Exit(ExitCode.BATTERY, self._grounded)
-            return [Record(LogKind.GROUNDED, {"reason": self._grounded})]
+        if self.dropouts.grounded is not None and self._fatal is None:
+            self._fatal = Exit(ExitCode.BATTERY, self.dropouts.grounded)
+            return [Record(LogKind.GROUNDED, {"reason": self.dropouts.grounded})]
         state = self.node.state
         status = state.status(self.drone)
         free = state.free_waypoints(self.planner.waypoint_ids)
@@ -704,8 +613,8 @@ class CompanionCore:
         needed = free and (not finished or not others_active)
         if needed and self._may_fly(t) and self.settings.strategy == "ot":
             out: list[Action] = []
-            if status is not None and status.cause == DropCause.LOW_BATTERY and not self._swap_noted:
-                self._swap_noted = True  # landed, disarmed and a fresh battery: one swap
+            if status is not None and status.cause == DropCause.LOW_BATTERY and not self.dropouts.swap_noted:
+                self.dropouts.swap_noted = True  # landed, disarmed and a fresh battery: one swap
                 out.append(Record(LogKind.BATTERY_SWAP, {"battery_percent": t.battery_percent}))
             out.append(Record(LogKind.REJOIN, {"battery_percent": t.battery_percent, "free": list(free)}))
             if status is None or not status.active:
@@ -734,18 +643,11 @@ class CompanionCore:
     def _note_battery_dropout(self, now: float, battery: float | None, rate: float | None) -> list[Action]:
         """Repeated low-battery dropouts in a short time: this battery (or its reading) cannot
         fly the mission, and flying again would only repeat it. Stay landed and say why."""
-        s = self.settings
-        self._battery_dropouts = [t for t in self._battery_dropouts if now - t <= s.battery_dropout_window_s] + [now]
-        if len(self._battery_dropouts) < s.battery_dropout_limit or self._grounded is not None:
+        grounded = self.dropouts.note(now, battery, rate)
+        if grounded is None:
             return []
-        span = now - self._battery_dropouts[0]
-        drain = f", draining {rate:.2f} %/s in flight" if rate else ""
-        level = f" at {battery:.0f} %" if battery is not None else ""
-        self._grounded = (f"left the swarm for low battery {len(self._battery_dropouts)} times in {span:.0f} s "
-                          f"(last{level}{drain}): the battery cannot fly this mission, or its reading resets on "
-                          "the ground (PX4 SITL: SIM_BAT_DRAIN); staying landed")
-        return [Record(LogKind.BATTERY_FLAPPING, {"dropouts": len(self._battery_dropouts), "span_s": round(span, 1)},
-                       say=self._grounded)]
+        return [Record(LogKind.BATTERY_FLAPPING, {"dropouts": len(self.dropouts.times),
+                                                  "span_s": round(self.dropouts.span_s, 1)}, say=grounded)]
 
     def _check_battery(self, now: float) -> list[Action]:
         t = self.telemetry
@@ -837,12 +739,12 @@ class CompanionCore:
                 out.append(Record(LogKind.REPORT_RECEIVED, {"sender": ev.sender, **_report(ev.report)}))
             elif isinstance(ev, ReservationLost):
                 out.append(Record(LogKind.RESERVATION_LOST, {"waypoint": ev.waypoint, "winner": ev.winner}))
-                if self.phase in (Phase.FLYING, Phase.DWELLING) and self.target == ev.waypoint:
+                if self.phase in ON_A_TARGET and self.target == ev.waypoint:
                     self.target = None  # someone else holds or visited it: never report it twice
                     out += self._enter(Trigger.TARGET_LOST, now)
             elif isinstance(ev, PositionHeard):
                 if self.traffic is not None and ev.sender != self.drone:
-                    heading = self._peer_targets.get(ev.sender)
+                    heading = self.held.claim_of(ev.sender)
                     goal = self.planner.position(heading) if heading is not None else None
                     cruise = self.settings.peer_cruise_m.get(ev.sender, self.settings.altitude_m)
                     self.traffic.note(ev.sender, ev.position, now, cruise, goal)
@@ -857,9 +759,9 @@ class CompanionCore:
                 out.append(Record(LogKind.CANNOT_REPORT, {"reason": ev.reason}))
                 self._fatal = Exit(ExitCode.CANNOT_REPORT, f"cannot take part in the swarm any more: {ev.reason}")
                 self.target = None
-                if self.phase in (Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING):
+                if self.phase in AIRBORNE:
                     out += self._enter(Trigger.LEAVE, now)
-                    self._pending = None
+                    self.commands.pending = None
                     out += self._send(ReturnToLaunch(), now)
         return out
 
@@ -1025,9 +927,7 @@ class CompanionCore:
         return self._keep_clear(HOME_TARGET, now)
 
     def _send(self, command: VehicleCommand, now: float) -> list[Action]:
-        self._pending = command
-        self._retry = None  # a newer command supersedes a failed one
-        self._last_sent_at = now
+        self.commands.sent(command, now)
         return [Record(LogKind.COMMAND, {"command": _describe(command)}), Command(command)]
 
     def _enter(self, trigger: Trigger, now: float) -> list[Action]:
@@ -1036,6 +936,10 @@ class CompanionCore:
         move = TRANSITIONS[trigger]
         if move.target is self.phase:
             return []
+        if self.phase not in move.sources:  # the table is binding: a bug, never a silent jump
+            raise PhaseError(f"{trigger.name} ({trigger.value}) fired in {self.phase.value}; "
+                             f"it leads to {move.target.value} only from "
+                             f"{', '.join(sorted(p.value for p in move.sources))}")
         self.phase = move.target
         if not move.logged:
             return []
@@ -1048,7 +952,13 @@ class CompanionCore:
     }  # DONE has none: `_advance` does nothing once an exit was decided
 
 
-_WAIT = object()
+class Wait(enum.Enum):
+    """`_next_waypoint`'s "not yet": a choice is coming, none is made now."""
+
+    WAIT = "wait"
+
+
+WAIT = Wait.WAIT
 HOME_TARGET = 0  # the Goto "waypoint" of the way home (waypoint ids start at 1)
 TAKEOFF_SLACK_M = 1.5  # well inside a layer's half spacing (separation + 1 m)
 # A dwell (the reading) starts only once the vehicle stops climbing or descending too: a drone
@@ -1056,7 +966,6 @@ TAKEOFF_SLACK_M = 1.5  # well inside a layer's half spacing (separation + 1 m)
 # (the audit, from ground truth, counts a hover only below 0.3 m/s vertically).
 SETTLE_CLIMB_M_S = 0.2
 CLEARANCE_PERIOD_S = 0.2  # how often the manoeuvre is chosen again (a drone moves ~2 m meanwhile)
-_BEFORE_FLIGHT = (Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",
                   "Land": "landing", "SetReturnAltitude": "the return altitude"}
 

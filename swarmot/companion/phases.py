@@ -53,7 +53,18 @@ class Transition:
     logged: bool = True  # a "state" record; END is said by its Exit
 
 
-AIRBORNE = frozenset({Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING})
+class PhaseError(RuntimeError):
+    """A trigger fired in a phase that is not among its sources: a bug in the core, raised
+    (as h11 raises LocalProtocolError) rather than followed into a phase the table forbids."""
+
+
+# Groups of phases the core decides by, named once.
+AIRBORNE = frozenset({Phase.TAKEOFF, Phase.DECIDING, Phase.FLYING, Phase.DWELLING})  # in the swarm, in the air
+BEFORE_CRUISE = frozenset({Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF})  # no drain estimate from these
+CHOOSING = frozenset({Phase.DECIDING, Phase.DWELLING})  # the allocator's answer is needed now or soon
+ON_A_TARGET = frozenset({Phase.FLYING, Phase.DWELLING})  # flying to or dwelling at a reserved waypoint
+EXIT_ON_THE_GROUND = frozenset({Phase.LANDED, Phase.PREFLIGHT, Phase.ARMING})  # a decided exit may end it here
+NOTHING_TO_STOP = frozenset({Phase.DONE, Phase.LANDED, Phase.PREFLIGHT, Phase.RETURNING})  # an operator stop: nothing to do
 # The phases, as the state file names them, in which the vehicle is off the ground (the
 # runner's "in the air" for the progress line and for waiting on returning drones).
 IN_FLIGHT_PHASES = frozenset(p.value for p in AIRBORNE | {Phase.RETURNING})
@@ -89,4 +100,5 @@ def allowed(before: Phase, after: Phase) -> bool:
     return before == after or any(before in t.sources and t.target is after for t in TRANSITIONS.values())
 
 
-__all__ = ["Phase", "TRANSITIONS", "Transition", "Trigger", "allowed"]
+__all__ = ["AIRBORNE", "BEFORE_CRUISE", "CHOOSING", "EXIT_ON_THE_GROUND", "NOTHING_TO_STOP", "ON_A_TARGET", "TRANSITIONS",
+           "Phase", "PhaseError", "Transition", "Trigger", "allowed"]

@@ -21,22 +21,19 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shlex
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, TextIO
+from typing import Any, Callable
 
 import swarmot
 from sitl.control import send_command
 from sitl.truth import load as load_truth
-from swarmot.errors import SwarmotError
 from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
-from swarmot.mission.model import STRATEGIES
 from swarmot.mission.summary import waypoints_in_sources
+from swarmot.runner.options import RunError, RunOptions, check_vehicles
 from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
@@ -49,9 +46,9 @@ from swarmot.runner.results import TABLE_ORDER
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.ports import NoFreePorts, pick_ports
-from swarmot.processes import Child, ProcessError, stop_all, tail_text
+from swarmot.processes import Child, ProcessError, stop_all
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
-from swarmot.runner.rescue import command_rtl, vehicle_ports
+from swarmot.runner.rescue import rescue_if_airborne
 from swarmot.runner.tracks import track_from_tlog
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 from swarmot.swarm.keys import load_key
@@ -67,44 +64,6 @@ STATUS_EVERY_S = 1.0
 COMPANION_NICENESS = 10
 LATENCY_WINDOW_S = 30.0  # the progress display's report latency covers reports sent this recently
 VEHICLES_PREFLIGHT_S = 120.0  # extra limit with user vehicles: their EKF and GPS (ArduCopter SITL ~40 s)
-
-
-class RunError(SwarmotError, RuntimeError):
-    """A run cannot go on (simulator failed, ports, files); one line for the user."""
-
-
-@dataclass
-class RunOptions:
-    mission_path: Path
-    strategies: tuple[str, ...] = STRATEGIES
-    speed: float | None = None  # cruise m/s override
-    speed_up: float | None = None  # factor for speeds and rates; dwell divided by it
-    dwell: float | None = None
-    out_dir: Path = Path("runs")
-    timeout_s: float | None = None
-    key_file: Path | None = None
-    companion_command: list[str] | None = None
-    swarm_address: str | None = None
-    maps: bool = True
-    swarm_faults: str | None = None  # every companion's --faults (radio loss, dup, delay)
-    faults: tuple[Fault, ...] = ()  # battery / swap / link / kill, see vehicle_faults.py
-    land_wait_s: float = 90.0
-    vehicles: tuple[str, ...] = ()  # MAVSDK URLs, one per drone in id order: fly these, no simulator
-    separation: bool = True  # False: every companion's --no-separation (to measure the cost)
-    sim_ready_timeout_s: float = 15.0
-    stream: TextIO = field(default_factory=lambda: sys.stdout)
-    err: TextIO = field(default_factory=lambda: sys.stderr)
-    tty: bool | None = None
-
-
-def default_out_dir(base: Path = Path("runs")) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    out = base / stamp
-    k = 2
-    while out.exists():
-        out = base / f"{stamp}-{k}"
-        k += 1
-    return out
 
 
 def _child_env() -> dict[str, str]:
@@ -389,13 +348,11 @@ class StrategyFlight:
 
     def _inject(self, fault: Fault, control: int, elapsed: float) -> None:
         ok, detail = True, ""
+        request = fault.control_request()
         try:
-            if fault.kind == "battery":
-                reply = send_command(control, fault.drone, "battery", percent=fault.value)
-            elif fault.kind == "link":
-                reply = send_command(control, fault.drone, "link_cut", seconds=fault.value)
-            elif fault.kind == "swap":
-                reply = send_command(control, fault.drone, "battery_swap")
+            if request is not None:
+                action, arguments = request
+                reply = send_command(control, fault.drone, action, **arguments)
             else:
                 reply = self._kill_and_restart(fault.drone)
             ok, detail = bool(reply.get("ok")), str(reply.get("error", ""))
@@ -425,14 +382,9 @@ class StrategyFlight:
             return
         if self.sim is None or self.control_port is None:
             return
-        try:
-            state = send_command(self.control_port, drone, "status", timeout=0.5).get("state", {})
-        except (TimeoutError, OSError, ValueError):
+        rescued, result = rescue_if_airborne(self.control_port, self.sim.stdout_text(), drone)
+        if not rescued:
             return
-        if not state.get("in_air"):
-            return
-        address = vehicle_ports(self.sim.stdout_text()).get(drone)
-        result = None if address is None else command_rtl(address, drone)
         self.rescued.add(drone)
         self.log(f"UAV {drone}: left in the air; runner commanded RTL "
                  + ("(accepted)" if result == 0 else f"(result {result})"))
@@ -680,43 +632,4 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     return ExitCode.OK if doc["complete"] else ExitCode.INCOMPLETE
 
 
-VEHICLE_SCHEMES = ("udpin", "udpout", "tcpin", "tcpout", "serial", "udp", "tcp")
-
-
-def parse_vehicles(text: str) -> tuple[str, ...]:
-    """`URL[,URL...]`: MAVSDK connection URLs, one per drone in drone-id order."""
-    urls = tuple(u.strip() for u in text.split(",") if u.strip())
-    if not urls:
-        raise ValueError("--vehicles needs at least one MAVSDK URL, e.g. udpin://0.0.0.0:14541")
-    for url in urls:
-        scheme, sep, rest = url.partition("://")
-        if not sep or scheme not in VEHICLE_SCHEMES or not rest:
-            raise ValueError(f"--vehicles: {url!r} is not a MAVSDK connection URL "
-                             f"({', '.join(s + '://' for s in VEHICLE_SCHEMES[:5])})")
-    if len(set(urls)) != len(urls):
-        raise ValueError("--vehicles: every drone needs its own vehicle; a URL is listed twice")
-    return urls
-
-
-def check_vehicles(mission: Mission, options: RunOptions) -> None:
-    """What cannot go with user vehicles, said before anything starts."""
-    ids = sorted(d.id for d in mission.drones)
-    if len(options.vehicles) != len(ids):
-        raise RunError(f"--vehicles lists {len(options.vehicles)} vehicle(s) but mission {mission.name!r} has "
-                       f"{len(ids)} drone(s) (ids {', '.join(map(str, ids))}); give one URL per drone, in id order")
-    if options.faults:
-        raise RunError("--fault needs our simulator (it injects faults through its control port); "
-                       "it cannot be used with --vehicles")
-    if options.speed_up:
-        raise RunError("--speed-up scales our simulator; with --vehicles use --speed (commanded to the vehicles)")
-
-
-def parse_command(text: str) -> list[str]:
-    argv = shlex.split(text)
-    if not argv:
-        raise ValueError("--companion-command must not be empty")
-    return argv
-
-
-__all__ = ["RunOptions", "RunError", "run_all", "flight_settings", "mission_timeout", "tail_text",
-           "default_out_dir", "parse_command", "parse_vehicles", "STRATEGIES"]
+__all__ = ["StrategyFlight", "run_all", "write_outputs"]

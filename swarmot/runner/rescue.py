@@ -12,6 +12,8 @@ import re
 import socket
 import time
 
+from sitl.control import send_command
+
 from pymavlink.dialects.v20 import common as mavlink
 
 RTL_COMMAND = 20  # MAV_CMD_NAV_RETURN_TO_LAUNCH
@@ -22,6 +24,19 @@ _VEHICLE_LINE = re.compile(r"swarmot-sitl: vehicle (\d+): .* from udp ([\d.]+):(
 def vehicle_ports(sim_stdout: str) -> dict[int, tuple[str, int]]:
     """Pure: vehicle id -> (host, port) of its socket, from the simulator's start-up lines."""
     return {int(m.group(1)): (m.group(2), int(m.group(3))) for m in _VEHICLE_LINE.finditer(sim_stdout)}
+
+
+def rescue_if_airborne(control_port: int, sim_stdout: str, drone: int) -> tuple[bool, int | None]:
+    """If simulated vehicle `drone` is in the air (asked on the simulator's control port), send
+    it RTL: (whether it was, the MAV_RESULT of the RTL's ACK or None if none came)."""
+    try:
+        state = send_command(control_port, drone, "status", timeout=0.5).get("state", {})
+    except (TimeoutError, OSError, ValueError):
+        return False, None
+    if not state.get("in_air"):
+        return False, None
+    address = vehicle_ports(sim_stdout).get(drone)
+    return True, None if address is None else command_rtl(address, drone)
 
 
 def command_rtl(address: tuple[str, int], sysid: int, timeout: float = 2.0) -> int | None:

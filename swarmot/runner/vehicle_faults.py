@@ -37,6 +37,17 @@ class Fault:
             return f"companion {self.drone} SIGKILLed and restarted"
         return f"UAV {self.drone} battery swapped"
 
+    def control_request(self) -> tuple[str, dict[str, float]] | None:
+        """The simulator control socket's action and arguments that inject this fault
+        (`sitl.control`); None for `kill`, which the runner does to the companion itself."""
+        if self.kind == "battery":
+            return "battery", {"percent": float(self.value or 0.0)}
+        if self.kind == "link":
+            return "link_cut", {"seconds": float(self.value or 0.0)}
+        if self.kind == "swap":
+            return "battery_swap", {}
+        return None
+
 
 def parse_fault(text: str, drones: set[int] | None = None) -> Fault:
     """One `--fault` spec; ValueError with what is wrong and an example of what is right."""

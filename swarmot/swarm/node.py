@@ -415,11 +415,6 @@ class SwarmNode:
                 out[peer] = (max(version - have_version, 0), max(arrivals - have_arrivals, 0))
         return out
 
-    def caught_up_with(self, peers: Iterable[int], since: float) -> bool:
-        """Each of `peers` sent a heartbeat after `since`, and we hold every own fact it claimed."""
-        missing = self.missing_from()
-        return all(p in self._claims and self._claims[p][3] >= since and p not in missing for p in peers)
-
     def caught_up(self, since: float, now: float) -> bool:
         """After a restart at `since`: has the swarm had time to fill us in, and did it?
 

@@ -11,7 +11,7 @@ from swarmot.allocation.cycle_cancelling import CycleCancelling
 from swarmot.allocation.exact import optimal_value
 from swarmot.allocation.market import contributions, market_prices, price_bound, starting_prices, usable_utility
 from swarmot.allocation.price_certificate import PriceCertifier
-from swarmot.allocation.pruned_admm import DEFAULT_ETA
+from swarmot.allocation.methods import DEFAULT_ETA
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import gamma_from_distance

@@ -143,3 +143,11 @@ def test_narrow_first_table_widens_inside_the_dynamic_allocator_and_stays_exact(
     alloc.remove_waypoint(alloc.assignment()[0])
     assert alloc.run(20_000)
     assert alloc._keep is None  # noqa: SLF001 - the width is internal; widening must stick
+
+
+def test_one_default_penalty_rule_for_solve_the_dynamic_allocator_and_the_cli():
+    from swarmot.allocation.methods import DEFAULT_ETA, PAPER_ETA, default_eta
+
+    assert default_eta("admm") == PAPER_ETA and default_eta("fast") == default_eta("pruned-admm") == DEFAULT_ETA
+    assert DynamicAllocator([1], [1], [[1.0]], method="admm").eta == PAPER_ETA
+    assert DynamicAllocator([1], [1], [[1.0]]).eta == DEFAULT_ETA

@@ -10,14 +10,15 @@ from pathlib import Path
 
 import swarmot.companion
 
+from ..import_graph import DECISION_IO_MODULES as IO_MODULES
 from ..import_graph import imported_modules, imported_roots
 
 PACKAGE = Path(swarmot.companion.__file__).parent
 PURE = ("core", "driver", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots", "log_schema",
+        "commands", "readiness", "link", "held", "view",
         "separation")
 SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog",
           "sim_commands")  # the last: the twins' pure mapping onto the simulator (loads sitl)
-IO_MODULES = {"socket", "asyncio", "selectors", "time", "signal", "subprocess", "threading", "mavsdk", "pymavlink"}
 NEVER_LOADED = ("socket", "asyncio", "selectors", "mavsdk", "pymavlink", "sitl")
 
 

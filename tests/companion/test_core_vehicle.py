@@ -124,7 +124,7 @@ def test_refused_goto_is_retried_then_the_drone_leaves_the_swarm_returns_and_exi
     core = make_core(command_attempts=3, command_retry_s=1.0)
     fly_to_first_hop(core)
     core.on_autopilot("PX4", 1.2)
-    core._pending = core._retry = None
+    core.commands.pending = core.commands.retry = None
     a = core._goto(1, 1.3)  # the goto again, this time refused (PX4 main: frame invalid)
     core.on_status_text(2, "frame invalid for command 192", 1.31)
     now = 1.4
@@ -181,7 +181,7 @@ def test_refused_return_lands_in_place_and_a_refused_landing_ends_the_companion(
 def test_commands_lost_with_the_link_are_not_counted_as_refusals():
     core = make_core(command_attempts=1, link_timeout_s=3.0)
     now = fly_to_first_hop(core)
-    core._pending = None
+    core.commands.pending = None
     a = core._goto(1, now)
     core.on_tick(now + 4.0)  # no telemetry for 4 s: link lost
     a = core.on_command_done(CommandDone(commands(a)[0], False, "no answer within 6 s"), now + 6.0)
@@ -291,7 +291,7 @@ def test_autopilot_texts_are_logged_once_per_half_minute():
 def test_silence_is_given_longer_than_a_refusal_before_deciding():
     core = make_core(command_attempts=2, command_retry_s=1.0)
     now = fly_to_first_hop(core)
-    core._pending = None
+    core.commands.pending = None
     a = core._goto(1, now)
     answers = 0
     while not records(a, "command_given_up") and answers < 20:

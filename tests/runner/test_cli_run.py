@@ -17,7 +17,7 @@ import pytest
 from .runner_support import REPO, fake_companion_command, processes_mentioning, run_env
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import MissionNotFound, missions_dir, resolve_mission
-from swarmot.runner.mission_run import flight_settings, mission_timeout
+from swarmot.runner.settings import flight_settings, mission_timeout
 
 
 def swarmot(*args, env=None, timeout=60):

@@ -6,7 +6,7 @@ import json
 
 from swarmot.companion.tlog import TlogWriter
 from swarmot.geo import GeoPoint, LocalFrame
-from swarmot.runner.mission_run import RunError, RunOptions, check_vehicles, parse_vehicles
+from swarmot.runner.options import RunError, RunOptions, check_vehicles, parse_vehicles
 from swarmot.runner.tracks import track_from_tlog
 from swarmot.mission import load_mission
 

@@ -35,3 +35,13 @@ def test_schedule_fires_once_in_time_order_and_swaps_after_landing():
     assert s.swap_due(2, landed_and_disarmed=True)
     assert not s.swap_due(2, landed_and_disarmed=True)
     assert [f.kind for f in s.due(100)] == ["kill"]
+
+
+def test_each_fault_maps_onto_the_simulator_control_socket_or_the_runner():
+    from sitl.control import ACTIONS
+
+    requests = {spec: parse_fault(spec).control_request()
+                for spec in ("battery:2:15@40", "link:1:5@30", "swap:2", "kill:3@25")}
+    assert requests == {"battery:2:15@40": ("battery", {"percent": 15.0}), "link:1:5@30": ("link_cut", {"seconds": 5.0}),
+                        "swap:2": ("battery_swap", {}), "kill:3@25": None}
+    assert all(r is None or r[0] in ACTIONS for r in requests.values())

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import swarmot.swarm
 
+from ..import_graph import DECISION_IO_MODULES as IO_MODULES
 from ..import_graph import imported_roots
 
 PACKAGE = Path(swarmot.swarm.__file__).parent
-IO_MODULES = {"socket", "asyncio", "selectors", "time"}
 
 
 
