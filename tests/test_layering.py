@@ -1,4 +1,4 @@
-"""The house's ground floor stays pure: every pure core the README's Architecture section names
+"""The house's ground floor stays pure: every pure core docs/architecture.md names
 imports no sockets, event loop, processes, threads or MAVSDK, and no import runs back up.
 
 Read from each file's AST (every `import`, also inside functions), not from what importing it
@@ -95,7 +95,7 @@ def test_no_import_runs_back_up(folder):
 
 def test_every_documented_shell_exists():
     missing = [rel for rel in SHELLS if rel not in PENDING_SHELLS and not (REPO / rel).is_file()]
-    assert not missing, f"SHELLS lists modules that are gone (update the list and the README): {missing}"
+    assert not missing, f"SHELLS lists modules that are gone (update the list and docs/architecture.md): {missing}"
 
 
 def test_the_ground_floor_imports_only_itself():

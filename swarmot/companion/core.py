@@ -5,7 +5,7 @@ the time; it answers with actions (`events.py`): vehicle commands, datagrams to 
 records and, at the end, an exit. It owns the sans-IO `SwarmNode` (replicated state) and the `Planner`
 (warm allocator), so every decision is reproducible from its inputs.
 
-Flight, for one drone (paper Alg. 2 and §V-A, as the README's "The companion" section reads
+Flight, for one drone (paper Alg. 2 and §V-A, as docs/companion.md reads
 them; the phases and their transitions are the table in `phases.py`):
 
     preflight -> arming -> takeoff -> deciding -> flying -> dwelling -> deciding -> ...
