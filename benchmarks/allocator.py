@@ -48,14 +48,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from swarmot.allocation import DynamicAllocator, make_problem, solve  # noqa: E402
-from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step  # noqa: E402
-from swarmot.allocation.auction import EPS_FACTOR, solve_auction  # noqa: E402
-from swarmot.allocation.certificate import default_tolerance  # noqa: E402
-from swarmot.allocation.dense_certifier import DenseCertifier  # noqa: E402
-from swarmot.allocation.price_certificate import PriceCertifier  # noqa: E402
-from swarmot.allocation.pruning import EdgeLayout, kept_edges, utility_spread  # noqa: E402
-from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance  # noqa: E402
+from swarmot.allocation import DynamicAllocator, make_problem, solve
+from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
+from swarmot.allocation.auction import EPS_FACTOR, solve_auction
+from swarmot.allocation.certificate import default_tolerance
+from swarmot.allocation.dense_certifier import DenseCertifier
+from swarmot.allocation.price_certificate import PriceCertifier
+from swarmot.allocation.pruning import EdgeLayout, kept_edges, utility_spread
+from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
 
 DEFAULT_SIZES = "4x40,10x100,30x300,100x1000"
 SUITES = ("uniform", "distance", "ties", "clustered", "two-clusters", "clustered-10m")
@@ -161,7 +161,7 @@ def paper_ms_per_iteration(gamma: np.ndarray, delta: np.ndarray, rounds: int) ->
     checker = DenseCertifier(problem)
     dense = ADMMState.zeros(problem.shape)
     started = time.perf_counter()
-    for done in range(1, rounds + 1):
+    for done in range(1, rounds + 1):  # noqa: B007 - the rounds run, read after the loop
         dense = admm_step(problem, dense, PAPER_ETA)
         if checker.certify(dense.plan, dense.alpha, tol).certified:
             break
@@ -207,7 +207,7 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             inst.remove_waypoint(j)
             prices = None if prices is None else np.delete(prices, j)
             inst.gamma[0] = inst.new_gamma_row(0, position)
-            apply = lambda d: (d.remove_waypoint(visited), d.set_utilities(gamma=inst.gamma))  # noqa: E731
+            apply = lambda d, visited=visited: (d.remove_waypoint(visited), d.set_utilities(gamma=inst.gamma))  # noqa: E731
         elif event == "change":
             i = int(rng.integers(1, len(drones)))
             inst.gamma[i] = inst.new_gamma_row(i)
@@ -216,7 +216,7 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             i = int(rng.integers(1, len(drones)))
             leaving = drones[i]
             inst.remove_drone(i)
-            apply = lambda d: d.remove_drone(leaving)  # noqa: E731
+            apply = lambda d, leaving=leaving: d.remove_drone(leaving)  # noqa: E731
         exact, _ = _exact(inst.gamma, inst.delta)
         for k, d in dyn.items():
             if k == "admm" and event != "visit":
@@ -242,7 +242,8 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
         out["auction"]["warm"][event] = dict(
             iters=auction.rounds, seconds=time.perf_counter() - started,
             certified=auction.certificate.certified,
-            optimal=auction.certificate.certified and _is_optimal(auction.certificate.value, exact, inst.gamma, inst.delta))
+            optimal=auction.certificate.certified
+            and _is_optimal(auction.certificate.value, exact, inst.gamma, inst.delta))
     return dict(suite=suite, n=n, m=m, results=out)
 
 
@@ -272,7 +273,8 @@ def summarise(rows: list[dict], cap: int, methods: tuple[str, ...]) -> list[str]
             cold = (f"{_median(iters):>7.0f} {max(iters):>6d} {passes:>5.0f} {cert:>3}/{k:<3} {opt:>3}/{k:<3} "
                     f"{ms_it:>6.2f} {1e3 * _median(setups):>6.1f} {1e3 * _median(seconds):>8.1f}")
             if cert < k:
-                cold += f"  ({k - cert} not certified within cap {cap})" if method == "admm" else f"  ({k - cert} NOT CERTIFIED)"
+                cold += (f"  ({k - cert} not certified within cap {cap})" if method == "admm"
+                         else f"  ({k - cert} NOT CERTIFIED)")
         warm_parts = []
         for event in EVENTS:
             w = [r["warm"][event] for r in res if event in r["warm"]]

@@ -12,6 +12,7 @@ flight and over a window while it cruises with a certified plan (idle); memory i
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import sys
 import tempfile
@@ -23,6 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(REPO), str(REPO / "tests" / "companion")]
 
 from companion_harness import DEFAULT_MISSION, SwarmRun, fast_mission  # noqa: E402
+
 from swarmot.companion.log_schema import is_own_arrival  # noqa: E402
 
 TICKS = 100.0  # os.sysconf("SC_CLK_TCK") on Linux
@@ -82,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         for d in run.ids:
             s = samples[d]
             total = 100 * (s[-1][1] - s[0][1]) / (s[-1][0] - s[0][0]) if len(s) > 1 else float("nan")
-            idle = [(b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(s, s[1:]) if a[2] == b[2] == "flying"]
+            idle = [(b[1] - a[1]) / (b[0] - a[0]) for a, b in itertools.pairwise(s) if a[2] == b[2] == "flying"]
             idle_pct = 100 * statistics.median(idle) if idle else float("nan")
             print(f"{d:>5} | {total:>14.1f} | {idle_pct:>27.1f} | {peak.get(d, float('nan')):>11.1f}")
         if latencies:

@@ -30,11 +30,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sitl.ardupilot.modes import CopterMode  # noqa: E402
-from sitl.config import VehicleConfig  # noqa: E402
-from sitl.fleet import Fleet, FleetConfig  # noqa: E402
-from sitl.multicopter import Result  # noqa: E402
-from swarmot.ports import pick_ports  # noqa: E402
+from sitl.ardupilot.modes import CopterMode
+from sitl.config import VehicleConfig
+from sitl.fleet import Fleet, FleetConfig
+from sitl.multicopter import Result
+from swarmot.ports import pick_ports
 
 UDP_SINK = r"""
 import selectors, socket, sys
@@ -181,8 +181,9 @@ def main() -> None:
     for autopilot in args.autopilots.split(","):
         for n in counts:
             r = asyncio.run(measure(n, args.seconds, args.tick_hz, autopilot))
-            print(f"{r['autopilot']:>9} {r['n']:>5} {r['rate']:>8.1f} {r['late_mean_ms']:>8.2f}ms {r['late_p99_ms']:>7.2f}ms "
-                  f"{r['late_max_ms']:>7.2f}ms {r['cpu_pct']:>7.1f} {r['cpu_ms_per_vehicle_s']:>13.2f} {r['msgs_per_s']:>8.0f}",
+            print(f"{r['autopilot']:>9} {r['n']:>5} {r['rate']:>8.1f} {r['late_mean_ms']:>8.2f}ms "
+                  f"{r['late_p99_ms']:>7.2f}ms {r['late_max_ms']:>7.2f}ms {r['cpu_pct']:>7.1f} "
+                  f"{r['cpu_ms_per_vehicle_s']:>13.2f} {r['msgs_per_s']:>8.0f}",
                   flush=True)
 
 

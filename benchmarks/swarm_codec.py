@@ -8,8 +8,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from swarmot.swarm import PACKET_SIZE, Arrived, ReplayGuard, decode, encode
-from swarmot.swarm import simulation
+from swarmot.swarm import PACKET_SIZE, Arrived, ReplayGuard, decode, encode, simulation
 
 KEY = bytes(range(32))
 

@@ -42,8 +42,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from swarmot.audit import (deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict,  # noqa: E402
-                           summarize)
+from sitl.truth import flown_distance  # noqa: E402
+from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize  # noqa: E402
 from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
 from swarmot.mission import load_mission  # noqa: E402
@@ -51,7 +51,6 @@ from swarmot.mission.synthetic import survey_document, survey_mission  # noqa: E
 from swarmot.mission.writer import toml_document  # noqa: E402
 from swarmot.swarm import FaultConfig  # noqa: E402
 from swarmot.virtual.fleet import FleetOptions, VirtualFleet  # noqa: E402
-from sitl.truth import flown_distance  # noqa: E402
 
 WAYPOINTS_PER_DRONE = 4
 
@@ -109,7 +108,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
     arrivals = arrivals_from_logs(logs)
     separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
     cpu, sent, lifetime = [], [], []
-    for d, records in logs.items():
+    for records in logs.values():
         final = next((r for r in reversed(records) if r.get("kind") == "final_state"), {})
         times = [r["t"] for r in records if isinstance(r.get("t"), (int, float))]
         life = (max(times) - min(times)) if times else 0.0

@@ -16,7 +16,7 @@ import os
 import random
 import socket
 import time
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 from swarmot.errors import SwarmotError
 

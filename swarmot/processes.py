@@ -21,9 +21,10 @@ import subprocess
 import sys
 import time
 from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Callable, Sequence
+from typing import IO
 
 _PR_SET_PDEATHSIG = 1
 
@@ -67,7 +68,7 @@ class Child:
     started_at: float = 0.0
     returncode: int | None = None
 
-    def start(self) -> "Child":
+    def start(self) -> Child:
         out = _open_output(self.stdout_path)
         try:
             err = _open_output(self.stderr_path)

@@ -41,7 +41,8 @@ SHELLS: dict[str, tuple[set[str], str]] = {
     "swarmot/swarm/virtual_radio.py": ({"asyncio"}, "the radio's in-memory twin: deliveries are event-loop timers"),
     "swarmot/companion/mavsdk_vehicle.py": ({"asyncio", "mavsdk"}, "the autopilot link (MavsdkVehicle)"),
     "swarmot/companion/process.py": ({"asyncio", "signal"}, "the companion process: event loop, SIGTERM"),
-    "swarmot/companion/virtual_vehicle.py": ({"asyncio"}, "the vehicle's in-memory twin: the simulator on the loop's clock"),
+    "swarmot/companion/virtual_vehicle.py": ({"asyncio"},
+                                             "the vehicle's in-memory twin: the simulator on the loop's clock"),
     "sitl/cli.py": ({"asyncio", "signal"}, "the simulator process"),
     "sitl/fleet.py": ({"asyncio"}, "N vehicles ticked in one event loop"),
     "sitl/links.py": ({"asyncio"}, "MAVLink over UDP or TCP"),
@@ -52,7 +53,8 @@ SHELLS: dict[str, tuple[set[str], str]] = {
 EXTRA_IMPORTS: dict[str, tuple[set[str], str]] = {
     "swarmot/companion/virtual_vehicle.py": ({"sitl"}, "the twin flies the simulator's PX4 in-process"),
     "swarmot/companion/sim_commands.py": ({"sitl"}, "the twins' mapping onto the simulator's PX4 body"),
-    "swarmot/virtual/fleet.py": ({"swarmot.runner"}, "runner/settings.py only (pure): it flies what `swarmot run` flies"),
+    "swarmot/virtual/fleet.py": ({"swarmot.runner"},
+                                 "runner/settings.py only (pure): it flies what `swarmot run` flies"),
 }
 PENDING_SHELLS: set[str] = set()  # shells named above before they exist (none now)
 
@@ -72,7 +74,8 @@ def test_pure_cores_do_no_io(folder):
         io = {name.split(".")[0] for name in imports(path)} & IO_MODULES
         if io - allowed:
             problems.append(f"{rel} imports {sorted(io - allowed)}")
-    assert not problems, "pure cores must not do I/O (or list the module in SHELLS with a reason):\n" + "\n".join(problems)
+    assert not problems, ("pure cores must not do I/O (or list the module in SHELLS with a reason):\n"
+                          + "\n".join(problems))
 
 
 @pytest.mark.parametrize("folder", sorted(CORES))

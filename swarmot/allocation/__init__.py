@@ -29,13 +29,18 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS)
 
-if TYPE_CHECKING:
-    from swarmot.allocation.certificate import Certificate, certify, default_tolerance
-    from swarmot.allocation.dynamic import DynamicAllocator
-    from swarmot.allocation.greedy import greedy_routes
-    from swarmot.allocation.methods import METHODS
-    from swarmot.allocation.problem import Problem, default_bounds, make_problem
-    from swarmot.allocation.solvers import AllocationResult, solve
+if TYPE_CHECKING:  # `X as X`: re-exported, for the type checker (imported for real by __getattr__)
+    from swarmot.allocation.certificate import Certificate as Certificate
+    from swarmot.allocation.certificate import certify as certify
+    from swarmot.allocation.certificate import default_tolerance as default_tolerance
+    from swarmot.allocation.dynamic import DynamicAllocator as DynamicAllocator
+    from swarmot.allocation.greedy import greedy_routes as greedy_routes
+    from swarmot.allocation.methods import METHODS as METHODS
+    from swarmot.allocation.problem import Problem as Problem
+    from swarmot.allocation.problem import default_bounds as default_bounds
+    from swarmot.allocation.problem import make_problem as make_problem
+    from swarmot.allocation.solvers import AllocationResult as AllocationResult
+    from swarmot.allocation.solvers import solve as solve
 
 
 def __getattr__(name: str) -> object:

@@ -31,7 +31,7 @@ class ADMMState:
     alpha: FloatArray
 
     @classmethod
-    def zeros(cls, shape: tuple[int, int]) -> "ADMMState":
+    def zeros(cls, shape: tuple[int, int]) -> ADMMState:
         return cls(np.zeros(shape), np.zeros(shape))
 
 

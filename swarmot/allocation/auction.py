@@ -132,7 +132,7 @@ def _bid_until_assigned(
         order = np.lexsort((bidders, -bid, target))
         first = np.unique(target[order], return_index=True)[1]
         win = order[first]
-        for j, i, amount in zip(target[win], bidders[win], bid[win]):
+        for j, i, amount in zip(target[win], bidders[win], bid[win], strict=True):
             previous = holder[j]
             if previous >= 0:
                 choice[previous] = -1
@@ -189,8 +189,8 @@ def _reverse_until_clean(
         offer_profit = flat_utility[slots[active, best_at[active]]] - offer_price
         order = np.lexsort((objects, -offer_profit, target))
         win = order[np.unique(target[order], return_index=True)[1]]
-        for j, i, p_new, gain, slot in zip(objects[win], target[win], offer_price[win],
-                                           offer_profit[win], slots[active, best_at[active]][win]):
+        for j, i, p_new, gain, _slot in zip(objects[win], target[win], offer_price[win],
+                                           offer_profit[win], slots[active, best_at[active]][win], strict=True):
             holder[choice[i]] = -1
             holder[j], choice[i], price[j], profit[i] = i, j, p_new, gain
     return rounds

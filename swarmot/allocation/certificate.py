@@ -181,7 +181,7 @@ def tight_sets(
     in [c_min, c_max]: at least `lower`, every clearly positive one up to `upper`, never a
     clearly negative one beyond `lower`. Values within `slack` count as equal.
     """
-    k, width = values.shape
+    k, _width = values.shape
     masked = np.where(mask, values, -np.inf)
     ordered = -np.sort(-masked, axis=1)
     positive = np.sum(masked > slack, axis=1)

@@ -47,8 +47,8 @@ class DynamicAllocator:
 
     `method`: "admm-bellman-ford" (default; alias "fast"), "pruned-admm" (`pruned_admm.py`) or
     "admm" (the paper's). `eta`: None for the method's default (the pruned ones: 0.1,
-    relative to the utilities' scale; admm: 10, absolute). `tolerance`: the certificate's absolute gap (default 1e-6 x the
-    largest |utility|).
+    relative to the utilities' scale; admm: 10, absolute). `tolerance`: the certificate's
+    absolute gap (default 1e-6 x the largest |utility|).
     """
 
     def __init__(

@@ -31,7 +31,7 @@ def greedy_routes(starts: ArrayLike, waypoints: ArrayLike) -> list[list[int]]:
     quotas = [m // n + (1 if k < m % n else 0) for k in range(n)]
     free = np.ones(m, dtype=bool)
     routes: list[list[int]] = []
-    for start, quota in zip(start_arr, quotas):
+    for start, quota in zip(start_arr, quotas, strict=True):
         dist = np.hypot(*(wp_arr - start).T)
         order = [int(j) for j in np.lexsort((np.arange(m), dist)) if free[j]][:quota]
         free[order] = False

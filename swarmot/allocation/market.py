@@ -66,7 +66,7 @@ def contributions(utility: FloatArray) -> FloatArray:
 def market_prices(problem: Problem, utility: FloatArray | None = None) -> FloatArray:
     """w_j of the module docstring (from `usable_utility`, if given): each waypoint's sum over
     its competing drones, divided by their number; zeros where the estimate does not apply."""
-    n, m = problem.shape
+    _n, m = problem.shape
     if not problem.is_rectangular_assignment:
         return np.zeros(m)
     utility = usable_utility(problem) if utility is None else utility

@@ -12,16 +12,16 @@ drone terms run over the drone's whole row of allowed edges, pruned ones include
 edge is priced by its waypoint's price, so the bound covers the full network (`pruning.py`).
 
 Where the prices come from. For a candidate assignment, an optional waypoint no drone takes
-charges nothing (w_j = 0), as complementary slackness requires. The taken waypoints' prices
-are then found by price passes (`_Relaxation`): each drone lowers the price of its own
-waypoint to u_i,own - (its best alternative surplus), the most it can charge while the drone
-still wants it (a dropped edge counts at its utility less the lowest price, an upper bound on
-its surplus). Started from "a taken waypoint may cost anything", this is Bellman-Ford on the
-assignment's optimality conditions (Kuhn's potentials): if the assignment is optimal (and
-the dropped edges' bound does not bind) the passes settle (typically in two or three; at most `REPAIR_PASSES`) at prices where every
-drone is happy, and then bound == value exactly. If they do not settle, the passes restart
-from the ADMM waypoints' own terms, w_j = max_i (delta_ij + alpha_ij), which is where the
-multipliers' implied node prices enter. Each pass is one exchange of prices between
+charges nothing (w_j = 0), as complementary slackness requires. The taken waypoints' prices are
+then found by price passes (`_Relaxation`): each drone lowers the price of its own waypoint to
+u_i,own - (its best alternative surplus), the most it can charge while the drone still wants it
+(a dropped edge counts at its utility less the lowest price, an upper bound on its surplus).
+Started from "a taken waypoint may cost anything", this is Bellman-Ford on the assignment's
+optimality conditions (Kuhn's potentials): if the assignment is optimal (and the dropped edges'
+bound does not bind) the passes settle (typically in two or three; at most `REPAIR_PASSES`) at
+prices where every drone is happy, and then bound == value exactly. If they do not settle, the
+passes restart from the ADMM waypoints' own terms, w_j = max_i (delta_ij + alpha_ij), which is
+where the multipliers' implied node prices enter. Each pass is one exchange of prices between
 neighbours, the same communication as an ADMM round.
 
 Only when the bound over the kept edges already meets the tolerance is the full-network term

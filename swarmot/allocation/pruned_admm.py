@@ -279,7 +279,7 @@ class PrunedADMM:
             return False
         return self.dropped_edges_bind or rounds_on_layout >= WIDEN_AFTER
 
-    def widened(self, state: PrunedState) -> tuple["PrunedADMM", PrunedState]:
+    def widened(self, state: PrunedState) -> tuple[PrunedADMM, PrunedState]:
         """The solver on a table `WIDEN_FACTOR` times wider (at most exact), warm from `state`."""
         exact = exact_keep_count(self.problem)
         assert self.keep is not None and exact is not None

@@ -123,7 +123,7 @@ class EdgeLayout:
     segment_waypoints: IntArray  # which waypoint each group is
 
     @classmethod
-    def build(cls, keep: BoolArray) -> "EdgeLayout":
+    def build(cls, keep: BoolArray) -> EdgeLayout:
         n, m = keep.shape
         degree = keep.sum(axis=1)
         width = max(int(degree.max(initial=0)), 1)

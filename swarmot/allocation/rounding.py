@@ -54,7 +54,7 @@ def greedy_assignment(problem: Problem, layout: EdgeLayout, plan: FloatArray) ->
     picked: list[int] = [-1] * n
     holder: dict[int, int] = {}
     is_open = open_row.tolist()
-    for i, j in zip(ii[order].tolist(), jj[order].tolist()):
+    for i, j in zip(ii[order].tolist(), jj[order].tolist(), strict=True):
         if picked[i] < 0 and is_open[i] and j not in holder:
             picked[i], holder[j] = j, i
     short = [i for i in np.flatnonzero(required).tolist() if picked[i] < 0]
@@ -92,7 +92,7 @@ class _Support:
         return self._cols[self._bounds[drone]: self._bounds[drone + 1]]
 
 
-def _augment(start: int, choice: list[int], holder: dict[int, int], support: "_Support") -> bool:
+def _augment(start: int, choice: list[int], holder: dict[int, int], support: _Support) -> bool:
     """Give drone `start` a waypoint by an augmenting path over supported edges (BFS).
 
     With tied optima the plan can settle on a convex combination of optimal assignments (e.g.

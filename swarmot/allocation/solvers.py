@@ -32,7 +32,6 @@ from swarmot.allocation.pruned_admm import DEFAULT_ETA
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper, run
 
 
-
 @dataclass(frozen=True)
 class AllocationResult:
     """An allocation: `assignment[i]` is drone i's waypoint (-1: none), `matrix` the full 0/1 plan.

@@ -9,10 +9,19 @@ checks, the in-memory fleet and the benchmarks all judge a flight with these sam
 
 from swarmot.audit.hovers import HOVER_SLACK_M, HOVER_SPEED_M_S, hover_visits, min_visit_s
 from swarmot.audit.latency import Delivery, LatencySummary, LatencyTracker, deliveries, summarize
-from swarmot.audit.separation import (Approach, Peak, SeparationVerdict, closest_approach, highest_altitude,
-                                      pairs_within, separation_verdict)
+from swarmot.audit.separation import (
+    Approach,
+    Peak,
+    SeparationVerdict,
+    closest_approach,
+    highest_altitude,
+    pairs_within,
+    separation_verdict,
+)
 from swarmot.audit.visits import repeated_waypoints
 
-__all__ = ["Approach", "Delivery", "HOVER_SLACK_M", "HOVER_SPEED_M_S", "LatencySummary", "LatencyTracker", "Peak",
-           "SeparationVerdict", "closest_approach", "deliveries", "highest_altitude", "hover_visits", "min_visit_s",
-           "pairs_within", "repeated_waypoints", "separation_verdict", "summarize"]
+__all__ = [
+    "HOVER_SLACK_M", "HOVER_SPEED_M_S", "Approach", "Delivery", "LatencySummary", "LatencyTracker", "Peak",
+    "SeparationVerdict", "closest_approach", "deliveries", "highest_altitude", "hover_visits", "min_visit_s",
+    "pairs_within", "repeated_waypoints", "separation_verdict", "summarize",
+]

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 HOVER_SPEED_M_S = 1.0
 HOVER_CLIMB_M_S = 0.3  # a vehicle climbing or descending in place (take-off, landing) is not dwelling

@@ -10,8 +10,9 @@ applied (superseded before it arrived, or the peer was down) is not a delivery.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 MEASURED = ("Heading", "Arrived")
 

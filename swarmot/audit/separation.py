@@ -34,8 +34,9 @@ the same `t` keep the last.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -212,7 +213,7 @@ def _path(drone: int, a: np.ndarray, airborne_only: bool) -> _Path | None:
     breaks = np.flatnonzero(np.diff(seg) > 1)
     starts = np.concatenate([[seg[0]], seg[breaks + 1]])
     ends = np.concatenate([seg[breaks], [seg[-1]]])
-    runs = [(float(t[s]), float(t[e + 1])) for s, e in zip(starts, ends)]
+    runs = [(float(t[s]), float(t[e + 1])) for s, e in zip(starts, ends, strict=True)]
     return _Path(drone, t, p, seg, runs)
 
 
@@ -343,7 +344,8 @@ class _Pairs:
         first = np.concatenate([[candidate[0]], candidate[breaks + 1]])
         last = np.concatenate([candidate[breaks], [candidate[-1]]])
         # a hair wider than the bins, so a time rounded across an edge still falls in
-        span = [(float(self.edges[f]) - self.pad, float(self.edges[l + 1]) + self.pad) for f, l in zip(first, last)]
+        span = [(float(self.edges[f]) - self.pad, float(self.edges[e + 1]) + self.pad)
+                for f, e in zip(first, last, strict=True)]
         windows = _intersect(_intersect(a.runs, b.runs), span)
         found = _exact(a, b, windows) if windows else None
         return None if found is None else _approach(a, b, found)

@@ -8,7 +8,8 @@ distances with these; `hovers` decides which stops were visits.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 
 def takeoff_t(truth: Sequence[Mapping[str, Any]]) -> float | None:
@@ -39,7 +40,7 @@ def landed(truth: Sequence[Mapping[str, Any]]) -> bool:
 
 def _polyline(truth: Sequence[Mapping[str, Any]], start: int, stop: int) -> float:
     total = 0.0
-    for a, b in zip(truth[start:stop], truth[start + 1:stop + 1]):
+    for a, b in zip(truth[start:stop], truth[start + 1:stop + 1], strict=False):
         total += math.hypot(float(b["east"]) - float(a["east"]), float(b["north"]) - float(a["north"]))
     return total
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 
 def repeated_waypoints(visits: Iterable[tuple[int, int]]) -> dict[int, list[int]]:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from swarmot.mission import Mission
 from swarmot.swarm.keys import key_warnings

@@ -47,7 +47,8 @@ FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id in the mission (its autopilot's MAVLink system id may differ)")
+    p.add_argument("--id", type=bounded_int(1, 255), required=True,
+                   help="this drone's id in the mission (its autopilot's MAVLink system id may differ)")
     p.add_argument("--connect", required=True,
                    help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14540 (PX4 SITL "
                         "instance 0, system id 1), tcpout://127.0.0.1:5760 (ArduPilot SITL), serial:///dev/ttyAMA0:921600")

@@ -94,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
     started = time.monotonic()
     print(f"swarmot drill: {len(chosen)} scenario(s) on mission {mission.name!r} "
-          f"({len(mission.drones)} drones, {len(mission.waypoints)} waypoints), {min(args.jobs, len(chosen))} at a time",
+          f"({len(mission.drones)} drones, {len(mission.waypoints)} waypoints), "
+          f"{min(args.jobs, len(chosen))} at a time",
           flush=True)
     verdicts, doc = run_suite(chosen, mission, args.out.resolve(), jobs=args.jobs,
                               settings=DrillSettings(speed_m_s=args.speed), repo=Path.cwd(),

@@ -50,7 +50,8 @@ MAX_TIMEOUT_S = 7 * 24 * 3600.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = add_command(sub, "run", description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_command(sub, "run", description=__doc__, epilog=EPILOG,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mission", nargs="?", help="mission file or bundled mission name (default: the bundled default)")
     p.add_argument("--strategy", choices=[*STRATEGIES, "both"], default="both",
                    help="allocation to fly (default both: OT, then greedy)")

@@ -28,9 +28,9 @@ import time
 from pathlib import Path
 
 from swarmot.drill.attack import INSIDER_KINDS, RateLimiter, forged_packet, garbage_packet, insider_packet, sender_of
-from swarmot.swarm.packet import PACKET_SIZE
 from swarmot.drill.nft import attack_port
 from swarmot.hexkey import key_from_hex
+from swarmot.swarm.packet import PACKET_SIZE
 
 HARD_MAX_RATE = 2000.0
 TICK_S = 0.005

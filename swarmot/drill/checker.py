@@ -37,8 +37,8 @@ from typing import Any
 from swarmot.audit import hover_visits, min_visit_s
 from swarmot.companion.log_schema import BOOT, EXIT, FINAL_STATE, READING, REPORT_RECEIVED, REPORT_SENT, arrivals
 from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
-from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.drill.drill_scenarios import Scenario
+from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.swarm import reading_to_raw
 
 REPLAY_REASONS = ("replay", "stale")
@@ -138,7 +138,8 @@ def check(run: RunData) -> Verdict:
         rec = exit_record(run.logs.get(d, []))
         code = run.exit_codes.get(d, rec.get("code") if rec else None)
         if rec is None or rec.get("code") != 0 or code != 0:
-            bad_exit[d] = (f"process {code}, log " + (f"exit {rec.get('code')} ({rec.get('reason')})" if rec else "no exit record"))
+            bad_exit[d] = (f"process {code}, log "
+                           + (f"exit {rec.get('code')} ({rec.get('reason')})" if rec else "no exit record"))
     checks.append(Check("mission complete", not bad_exit,
                         "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items()) or "every companion exit 0"))
 

@@ -6,8 +6,8 @@ from typing import Any
 
 from swarmot.drill.checker import Verdict
 
-COLUMNS = ("scenario", "loss cfg", "loss meas", "forged", "replayed", "x-flight", "insider", "garbage", "rejected", "waypoints",
-           "visited once", "readings lost", "mission s", "result")
+COLUMNS = ("scenario", "loss cfg", "loss meas", "forged", "replayed", "x-flight", "insider", "garbage", "rejected",
+           "waypoints", "visited once", "readings lost", "mission s", "result")
 
 
 def _pct(x: float | None) -> str:
@@ -33,7 +33,7 @@ def table(verdicts: list[Verdict]) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(COLUMNS))]
     lines = []
     for k, r in enumerate(rows):
-        cells = [c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))]
+        cells = [c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True))]
         lines.append("  ".join(cells).rstrip())
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))

@@ -22,12 +22,23 @@ from pathlib import Path
 from swarmot.companion.log_schema import REPORT_SENT, STATE, is_own_arrival
 from swarmot.drill.attack import earlier_flight_capture
 from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
+from swarmot.drill.drill_scenarios import (
+    After,
+    AllJoined,
+    AllVisited,
+    Arrivals,
+    Control,
+    InPhase,
+    KillCompanion,
+    LandedDisarmed,
+    Scenario,
+    StartAttacker,
+    StartCompanion,
+    Step,
+    StopAttacker,
+)
 from swarmot.drill.netns import Network, call_in_namespace
 from swarmot.drill.nft import TABLE, NsRules, parse_counters, parse_udp_snmp, ruleset
-from swarmot.drill.drill_scenarios import (
-    After, AllJoined, AllVisited, Arrivals, Control, InPhase, KillCompanion, LandedDisarmed, Scenario,
-    StartAttacker, StartCompanion, Step, StopAttacker,
-)
 from swarmot.jsonl import last_jsonl, read_jsonl
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
 from swarmot.processes import Child, stop_all

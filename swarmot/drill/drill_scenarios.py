@@ -14,7 +14,6 @@ mission with at least three drones (two for the ones that only use "first" and "
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Union
 
 # --- triggers ---------------------------------------------------------------------------------
 
@@ -59,7 +58,7 @@ class After:
     seconds: float
 
 
-Trigger = Union[AllJoined, AllVisited, Arrivals, InPhase, LandedDisarmed, After]
+Trigger = AllJoined | AllVisited | Arrivals | InPhase | LandedDisarmed | After
 
 # --- acts -------------------------------------------------------------------------------------
 
@@ -98,7 +97,7 @@ class StopAttacker:
     hostile packet counted by nft was also seen by a running companion)."""
 
 
-Act = Union[Control, KillCompanion, StartCompanion, StartAttacker, StopAttacker]
+Act = Control | KillCompanion | StartCompanion | StartAttacker | StopAttacker
 
 
 @dataclass(frozen=True)
@@ -145,7 +144,7 @@ class Scenario:
     expect: Expect = field(default_factory=Expect)
     max_mission_s: float = 150.0
 
-    def resolve(self, drone_ids: list[int]) -> "Scenario":
+    def resolve(self, drone_ids: list[int]) -> Scenario:
         """The same scenario with rank names ("first", "second", "last") replaced by drone ids."""
         ids = sorted(drone_ids)
 

@@ -36,7 +36,7 @@ DRONE_IF = "eth0"
 
 CLONE_NEWNET = 0x40000000
 
-_live: set["Network"] = set()
+_live: set[Network] = set()
 _live_lock = threading.Lock()
 
 
@@ -63,7 +63,8 @@ class DrillEnvError(RuntimeError):
     """The machine cannot run the drill (not root, no `ip netns`, no `nft`): a clear message."""
 
 
-def ip_cmd(*args: str, input: str | None = None, check: bool = True, timeout: float = 20.0) -> subprocess.CompletedProcess:
+def ip_cmd(*args: str, input: str | None = None, check: bool = True,
+           timeout: float = 20.0) -> subprocess.CompletedProcess:
     try:
         proc = subprocess.run([_ip(), *args], input=input, capture_output=True, text=True, timeout=timeout)
     except FileNotFoundError:
@@ -194,7 +195,7 @@ class Network:
         return f"{SUBNET_FIRST_OCTETS}.{self.slot}.255"
 
     # lifecycle
-    def create(self) -> "Network":
+    def create(self) -> Network:
         with _live_lock:
             _live.add(self)
         hub = self.hub

@@ -136,7 +136,7 @@ def parse_udp_snmp(text: str) -> dict[str, int]:
     if len(rows) < 2 or len(rows[0]) != len(rows[1]):
         return {}
     out = {}
-    for name, value in zip(rows[0][1:], rows[1][1:]):
+    for name, value in zip(rows[0][1:], rows[1][1:], strict=True):
         try:
             out[name] = int(value)
         except ValueError:

@@ -6,15 +6,15 @@ import json
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Callable
 
 from swarmot.drill.checker import Check, Verdict
-from swarmot.drill.netns import DrillEnvError
 from swarmot.drill.drill_report import results_document, table
 from swarmot.drill.drill_run import DrillAborted, DrillSettings, ScenarioRun
 from swarmot.drill.drill_scenarios import Scenario
+from swarmot.drill.netns import DrillEnvError
 from swarmot.mission import Mission
 from swarmot.processes import ProcessError
 

@@ -6,16 +6,7 @@
 
 from swarmot.mission.importers import ImportedPlan, ImportedWaypoint, import_plan_file, parse_qgc_plan, parse_wpl
 from swarmot.mission.loader import load_mission, parse_mission, parse_mission_toml
-from swarmot.mission.model import (
-    ChemicalSource,
-    Drone,
-    Mission,
-    MissionError,
-    Sensor,
-    SwarmSettings,
-    Waypoint,
-    World,
-)
+from swarmot.mission.model import ChemicalSource, Drone, Mission, MissionError, Sensor, SwarmSettings, Waypoint, World
 from swarmot.mission.writer import mission_toml, plan_document, world_scenario_toml
 
 __all__ = [

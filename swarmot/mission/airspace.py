@@ -2,10 +2,11 @@
 
 Drones are spread over altitude *layers*, the same number to each (give or take one), and
 within that each drone goes to the layer whose drones' launch slots are farthest from its own:
-drones that take off side by side, and so set off together, cruise on different layers. Between two layers lies each lower layer's *passing
-band*: a drone that must give way to a neighbour of its own layer climbs into it and flies on
-over (or under) the neighbour, `min_separation_m + VERTICAL_MARGIN_M` from both layers. So the
-layer spacing is twice that, and the top layer's passing band must stay under the ceiling.
+drones that take off side by side, and so set off together, cruise on different layers. Between
+two layers lies each lower layer's *passing band*: a drone that must give way to a neighbour of
+its own layer climbs into it and flies on over (or under) the neighbour,
+`min_separation_m + VERTICAL_MARGIN_M` from both layers. So the layer spacing is twice that, and
+the top layer's passing band must stay under the ceiling.
 
 Everything here is derived from the mission alone, so every companion computes the same plan
 for every peer (what altitude a climbing peer is heading for is known without asking it).
@@ -74,7 +75,7 @@ def _assign(mission: Mission, count: int) -> dict[int, int]:
         slot = mission.slot(drone)
         fewest = min(len(m) for m in members)
 
-        def spread(k: int) -> float:
+        def spread(k: int, slot: tuple[float, float] = slot) -> float:
             return min((math.dist(slot, other) for other in members[k]), default=math.inf)
 
         layer = max((k for k in range(count) if len(members[k]) == fewest), key=lambda k: (spread(k), -k))

@@ -252,7 +252,7 @@ def parse_wpl(text: str, source: str, home: GeoPoint | None = None) -> ImportedP
                                        f"(index, current, frame, command, param1-4, lat, lon, alt, "
                                        f"autocontinue), got {len(cells)}")
         values = []
-        for name, cell in zip(_WPL_FIELDS, cells):
+        for name, cell in zip(_WPL_FIELDS, cells, strict=True):
             try:
                 value = float(cell)
             except ValueError:

@@ -46,8 +46,9 @@ import difflib
 import ipaddress
 import math
 import tomllib
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping, NoReturn
+from typing import Any, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
@@ -290,7 +291,7 @@ def _parse_drones(t: _Table) -> tuple[Drone, ...]:
     return tuple(Drone(id=i, **overrides.get(i, defaults)) for i in ids)  # type: ignore[arg-type]
 
 
-def _one_per_drone(t: "_Table", key: str, ids: list[int], taken: Mapping[int, Any],
+def _one_per_drone(t: _Table, key: str, ids: list[int], taken: Mapping[int, Any],
                    what: Callable[[int], str]) -> int:
     """The drone id in `t[key]`: one of the mission's, and not one that already has
     `what(drone_id)` (an override, a slot) in `taken`."""

@@ -56,7 +56,7 @@ def summarize(mission: Mission) -> list[str]:
     the world and the swarm link."""
     easts = [w.east for w in mission.waypoints]
     norths = [w.north for w in mission.waypoints]
-    farthest = max(math.hypot(e, n) for e, n in zip(easts, norths))
+    farthest = max(math.hypot(e, n) for e, n in zip(easts, norths, strict=True))
     d0 = mission.drones[0]
     same_battery = all((d.start_percent, d.dropout_percent, d.reserve_percent)
                        == (d0.start_percent, d0.dropout_percent, d0.reserve_percent) for d in mission.drones)

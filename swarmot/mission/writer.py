@@ -157,7 +157,7 @@ def _emit_table(table: dict[str, Any], path: list[str], out: list[str]) -> None:
         if key not in nested:
             out.append(f"{_key(key)} = {_value(value)}")
     for key, value in nested.items():
-        sub = path + [key]
+        sub = [*path, key]
         dotted = ".".join(_key(k) for k in sub)
         if isinstance(value, dict):
             out.extend(["", f"[{dotted}]"])

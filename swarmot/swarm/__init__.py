@@ -9,9 +9,6 @@ Thin shell: `transport` (asyncio UDP broadcast / multicast), the only module tha
 and therefore not imported here.
 """
 
-from .faults import FaultConfig, plan_delivery
-from .flight import flight_key, format_flight_id, new_flight_id, parse_flight_id
-from .keys import KeyLoadError, generate_key_file, load_key
 from .events import (
     CannotReport,
     Event,
@@ -22,6 +19,9 @@ from .events import (
     ReservationLost,
     SilenceRefuted,
 )
+from .faults import FaultConfig, plan_delivery
+from .flight import flight_key, format_flight_id, new_flight_id, parse_flight_id
+from .keys import KeyLoadError, generate_key_file, load_key
 from .node import NodeConfig, SwarmNode
 from .packet import PACKET_SIZE, Packet, PacketError, Reason, decode, encode
 from .replay import ReplayGuard, SequenceSource
@@ -47,11 +47,51 @@ from .reports import (
 from .state import MemberStatus, MissionState, StatusKind
 
 __all__ = [
-    "Arrived", "CannotReport", "DropCause", "Dropout", "Event", "FaultConfig", "Heading", "Heartbeat", "Join",
-    "flight_key", "format_flight_id", "new_flight_id", "parse_flight_id",
-    "KeyLoadError", "Kind", "Motion", "Position", "PositionHeard", "MemberStatus", "MissionState", "NO_READING", "NodeConfig",
-    "PACKET_SIZE", "Packet", "PacketError", "PacketRejected", "PeerSilent", "READING_SCALE",
-    "Reason", "ReplayGuard", "Report", "ReportApplied", "ReservationLost", "SequenceSource",
-    "SilenceRefuted", "StatusKind", "SwarmNode", "Want", "decode", "encode", "format_report", "generate_key_file",
-    "load_key", "parse_report", "plan_delivery", "raw_to_reading", "reading_to_raw",
+    "NO_READING",
+    "PACKET_SIZE",
+    "READING_SCALE",
+    "Arrived",
+    "CannotReport",
+    "DropCause",
+    "Dropout",
+    "Event",
+    "FaultConfig",
+    "Heading",
+    "Heartbeat",
+    "Join",
+    "KeyLoadError",
+    "Kind",
+    "MemberStatus",
+    "MissionState",
+    "Motion",
+    "NodeConfig",
+    "Packet",
+    "PacketError",
+    "PacketRejected",
+    "PeerSilent",
+    "Position",
+    "PositionHeard",
+    "Reason",
+    "ReplayGuard",
+    "Report",
+    "ReportApplied",
+    "ReservationLost",
+    "SequenceSource",
+    "SilenceRefuted",
+    "StatusKind",
+    "SwarmNode",
+    "Want",
+    "decode",
+    "encode",
+    "flight_key",
+    "format_flight_id",
+    "format_report",
+    "generate_key_file",
+    "load_key",
+    "new_flight_id",
+    "parse_flight_id",
+    "parse_report",
+    "plan_delivery",
+    "raw_to_reading",
+    "reading_to_raw",
 ]

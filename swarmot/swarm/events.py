@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 from .packet import Reason
 from .reports import Position, Report
@@ -60,5 +59,4 @@ class PositionHeard:
     position: Position
 
 
-Event = Union[ReportApplied, ReservationLost, PeerSilent, SilenceRefuted, PacketRejected, CannotReport,
-              PositionHeard]
+Event = ReportApplied | ReservationLost | PeerSilent | SilenceRefuted | PacketRejected | CannotReport | PositionHeard

@@ -40,7 +40,7 @@ class FaultConfig:
         return bool(self.drop or self.dup or (self.delay and self.delay_max))
 
     @classmethod
-    def parse(cls, text: str) -> "FaultConfig":
+    def parse(cls, text: str) -> FaultConfig:
         """Parse ``drop=P,dup=P,delay=P:SECONDS,seed=N`` (any subset, any order)."""
         text = text.strip()
         if text.lower() in ("", "none", "off"):

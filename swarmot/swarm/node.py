@@ -60,16 +60,33 @@ Hostile input
 from __future__ import annotations
 
 from collections import Counter, deque
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Collection, Iterable, Mapping
 
 from .events import (
-    CannotReport, Event, PacketRejected, PeerSilent, PositionHeard, ReportApplied, ReservationLost, SilenceRefuted,
+    CannotReport,
+    Event,
+    PacketRejected,
+    PeerSilent,
+    PositionHeard,
+    ReportApplied,
+    ReservationLost,
+    SilenceRefuted,
 )
 from .packet import Packet, PacketError, Reason, claimed_sender, decode, encode
 from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
 from .reports import (
-    VERSION_MAX, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Position, Report, StatusReport, Want,
+    VERSION_MAX,
+    Arrived,
+    DropCause,
+    Dropout,
+    Heading,
+    Heartbeat,
+    Join,
+    Position,
+    Report,
+    StatusReport,
+    Want,
     reading_to_raw,
 )
 from .state import MissionState, StatusKind

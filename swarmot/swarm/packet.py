@@ -57,7 +57,7 @@ SENDER_OFFSET = HEADER.size - 8 - 2  # the u16 sender sits before the u64 sequen
 assert PACKET_SIZE == 38
 
 
-class Reason(str, enum.Enum):
+class Reason(str, enum.Enum):  # noqa: UP042 - a StrEnum would print differently (str(), format())
     """Why a datagram was rejected. A str enum so counters and logs print plain words."""
 
     SHORT = "short"

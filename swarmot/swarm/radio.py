@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import ipaddress
 from collections import Counter
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
-from typing import Awaitable, Callable, Protocol
+from typing import Protocol
 
 from .faults import FaultConfig
 
@@ -48,7 +49,7 @@ class TransportConfig:
     @classmethod
     def from_cli(
         cls, address: str, *, interface: str | None = None, bind: str = "0.0.0.0", faults: str = ""
-    ) -> "TransportConfig":
+    ) -> TransportConfig:
         """Build from CLI strings: ``ADDRESS[:PORT]`` plus a fault string such as ``drop=0.3``."""
         host, colon, port = address.rpartition(":") if ":" in address else (address, "", "")
         try:
@@ -58,11 +59,12 @@ class TransportConfig:
         return cls(address=host, port=port_number, bind=bind, interface=interface, faults=FaultConfig.parse(faults))
 
     @classmethod
-    def loopback_broadcast(cls, port: int, faults: FaultConfig = FaultConfig()) -> "TransportConfig":
+    def loopback_broadcast(cls, port: int, faults: FaultConfig = FaultConfig()) -> TransportConfig:
         return cls(address="127.255.255.255", port=port, faults=faults)
 
     @classmethod
-    def loopback_multicast(cls, port: int, group: str = DEFAULT_GROUP, faults: FaultConfig = FaultConfig()) -> "TransportConfig":
+    def loopback_multicast(cls, port: int, group: str = DEFAULT_GROUP,
+                           faults: FaultConfig = FaultConfig()) -> TransportConfig:
         return cls(address=group, port=port, interface="127.0.0.1", faults=faults)
 
 

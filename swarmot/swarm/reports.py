@@ -24,7 +24,6 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import Union
 
 INT32_MIN = -(2**31)
 INT32_MAX = 2**31 - 1
@@ -279,7 +278,7 @@ class Position:
 
     @classmethod
     def of(cls, east: float, north: float, up: float, velocity: tuple[float, float, float],
-           motion: Motion) -> "Position":
+           motion: Motion) -> Position:
         """From metres and m/s, clamped to what the wire carries (a vehicle beyond it is lost anyway)."""
         def clamp(value: float, limit: float, scale: float) -> int:
             return round(max(-limit, min(limit, value)) * scale)
@@ -303,7 +302,7 @@ class Position:
         return (_int32(a), _int32(b), _int32(c))
 
     @classmethod
-    def from_payload(cls, a: int, b: int, c: int) -> "Position":
+    def from_payload(cls, a: int, b: int, c: int) -> Position:
         a, b, c = a & 0xFFFFFFFF, b & 0xFFFFFFFF, c & 0xFFFFFFFF
         vel, vup = (1 << _VEL_BITS) - 1, (1 << _VUP_BITS) - 1
         return cls(_signed(a >> _VEL_BITS, _POS_BITS), _signed(b >> _VEL_BITS, _POS_BITS),
@@ -314,8 +313,8 @@ class Position:
 
 _MOTIONS = frozenset(int(m) for m in Motion)
 
-Report = Union[Arrived, Heading, Dropout, Join, Heartbeat, Want, Position]
-StatusReport = Union[Heading, Dropout, Join]
+Report = Arrived | Heading | Dropout | Join | Heartbeat | Want | Position
+StatusReport = Heading | Dropout | Join
 
 
 def report_from_payload(kind: Kind, a: int, b: int, c: int) -> Report:

@@ -13,10 +13,10 @@ quoted in `swarmot/swarm/README.md`.
 from __future__ import annotations
 
 import argparse
-from collections import Counter
 import heapq
 import itertools
 import random
+from collections import Counter
 from dataclasses import dataclass, field
 
 from .faults import FaultConfig, plan_delivery
@@ -160,7 +160,8 @@ def run_mission(
             if all(s == truth for s in states):
                 return MissionRun(True, round_ + 1, round_ + 1 - last_action, datagrams, states, truth, _stats(nodes))
     truth = MissionState.from_reports(f for node in nodes.values() for f in node.export_reports())
-    return MissionRun(False, max_rounds, max_rounds - last_action, datagrams, [nodes[d].state for d in ids], truth, _stats(nodes))
+    return MissionRun(False, max_rounds, max_rounds - last_action, datagrams, [nodes[d].state for d in ids], truth,
+                      _stats(nodes))
 
 
 @dataclass

@@ -35,20 +35,10 @@ from __future__ import annotations
 import enum
 import hashlib
 import struct
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from typing import Iterable, Iterator
 
-from .reports import (
-    INT32_MAX,
-    NO_READING,
-    Arrived,
-    Dropout,
-    Heading,
-    Join,
-    Report,
-    StatusReport,
-    raw_to_reading,
-)
+from .reports import INT32_MAX, NO_READING, Arrived, Dropout, Heading, Join, Report, StatusReport, raw_to_reading
 
 NO_WAYPOINT = -1
 _FACT = struct.Struct("!Biii")
@@ -83,7 +73,7 @@ class MemberStatus:
         return Dropout(drone, self.version, self.cause)
 
     @staticmethod
-    def of(report: StatusReport) -> "MemberStatus":
+    def of(report: StatusReport) -> MemberStatus:
         if isinstance(report, Join):
             return MemberStatus(report.version, StatusKind.JOINED)
         if isinstance(report, Heading):
@@ -103,14 +93,14 @@ class MissionState:
     # -- building ---------------------------------------------------------------------------
 
     @classmethod
-    def from_reports(cls, reports: Iterable[Report]) -> "MissionState":
+    def from_reports(cls, reports: Iterable[Report]) -> MissionState:
         """Rebuild a state from reports (e.g. a durable log); heartbeats are ignored."""
         state = cls()
         for report in reports:
             state.apply(report)
         return state
 
-    def copy(self) -> "MissionState":
+    def copy(self) -> MissionState:
         return MissionState.from_reports(self.facts())
 
     def apply(self, report: Report) -> bool:
@@ -147,7 +137,7 @@ class MissionState:
             return status is not None and status == MemberStatus.of(report)
         return False
 
-    def merge(self, other: "MissionState") -> bool:
+    def merge(self, other: MissionState) -> bool:
         """Join every fact of `other` into this state. Returns True if anything changed."""
         changed = False
         for fact in other.facts():

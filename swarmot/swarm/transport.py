@@ -30,7 +30,7 @@ import random
 import socket
 import struct
 from collections import Counter
-from typing import Callable
+from collections.abc import Callable
 
 from .faults import plan_delivery
 from .radio import DEFAULT_GROUP, DEFAULT_PORT, TransportConfig
@@ -96,7 +96,7 @@ class SwarmTransport:
     @classmethod
     async def open(
         cls, config: TransportConfig, on_batch: Callable[[list[bytes]], None], *, rng: random.Random | None = None
-    ) -> "SwarmTransport":
+    ) -> SwarmTransport:
         """Bind the socket and start receiving. `rng` overrides the faults' seeded RNG."""
         self = cls(config, on_batch, rng=rng)
         self._loop = asyncio.get_running_loop()

@@ -31,12 +31,12 @@ class VirtualAirspace:
         self._radios: list[VirtualRadio] = []
         self.stats: Counter[str] = Counter()
 
-    async def open(self, config: TransportConfig, on_batch: OnBatch) -> "VirtualRadio":
+    async def open(self, config: TransportConfig, on_batch: OnBatch) -> VirtualRadio:
         radio = VirtualRadio(self, config, on_batch, asyncio.get_running_loop())
         self._radios.append(radio)
         return radio
 
-    def _carry(self, sender: "VirtualRadio", data: bytes) -> None:
+    def _carry(self, sender: VirtualRadio, data: bytes) -> None:
         channel = (sender.config.address, sender.config.port)
         for radio in self._radios:
             if radio.closed or (radio.config.address, radio.config.port) != channel:
@@ -45,7 +45,7 @@ class VirtualAirspace:
                 self.stats["copies"] += 1
                 radio._arrive_later(data, delay + self.rng.uniform(0.0, self.jitter_s))
 
-    def _forget(self, radio: "VirtualRadio") -> None:
+    def _forget(self, radio: VirtualRadio) -> None:
         if radio in self._radios:
             self._radios.remove(radio)
 

@@ -9,6 +9,7 @@ from swarmot.allocation import case_study, make_problem, solve
 from swarmot.allocation.admm import ADMMState, admm_step, admm_step_per_node
 from swarmot.allocation.certificate import certify, dual_bound, round_plan
 from swarmot.allocation.exact import optimal_value, solve_highs
+
 from ..hypothesis_profiles import examples
 
 

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from swarmot.allocation import make_problem, solve
 from swarmot.allocation.auction import solve_auction
 from swarmot.allocation.certificate import default_tolerance
+
 from ..hypothesis_profiles import examples
 
 

@@ -5,7 +5,11 @@ import pytest
 
 from swarmot.allocation.greedy import greedy_routes
 from swarmot.allocation.utilities import (
-    delta_from_importance, distance_matrix, gamma_from_distance, importance, tie_breaker,
+    delta_from_importance,
+    distance_matrix,
+    gamma_from_distance,
+    importance,
+    tie_breaker,
 )
 
 

@@ -15,6 +15,7 @@ from swarmot.allocation.pruned_admm import DEFAULT_ETA
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import gamma_from_distance
+
 from ..hypothesis_profiles import examples
 
 seeds = st.integers(0, 2**32 - 1)

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmot.allocation import DynamicAllocator, solve
+
 from ..hypothesis_profiles import examples
 
 

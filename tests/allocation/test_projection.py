@@ -5,6 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmot.allocation.projection import project_capped_simplex
+
 from ..hypothesis_profiles import examples
 
 

@@ -6,13 +6,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmot.allocation import make_problem, solve
-from swarmot.allocation.exact import optimal_value, solve_highs
 from swarmot.allocation.certificate import default_tolerance
+from swarmot.allocation.exact import optimal_value, solve_highs
 from swarmot.allocation.price_certificate import PriceCertifier
 from swarmot.allocation.pruned_admm import DEFAULT_ETA, WIDEN_AFTER, PrunedADMM
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
+
 from ..hypothesis_profiles import examples
 
 seeds = st.integers(0, 2**32 - 1)
@@ -185,7 +186,8 @@ def test_more_drones_than_waypoints_and_forbidden_edges():
     rng = np.random.default_rng(12)
     gamma = rng.uniform(1, 10, (6, 4))
     result = solve(gamma, method="fast", row_bounds=[0, 1])
-    assert result.converged and result.value == pytest.approx(solve(gamma, row_bounds=[0, 1], method="assignment").value)
+    expected = solve(gamma, row_bounds=[0, 1], method="assignment").value
+    assert result.converged and result.value == pytest.approx(expected)
     edges = rng.random((5, 20)) < 0.5
     edges[:, :5] |= np.eye(5, dtype=bool)
     g = rng.uniform(1, 10, (5, 20))

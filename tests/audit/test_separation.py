@@ -3,6 +3,7 @@ how results.json, Table I and the in-memory fleet's summary report them."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import time
@@ -12,8 +13,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmot.audit import (Approach, Peak, SeparationVerdict, closest_approach, highest_altitude, pairs_within,
-                           separation_verdict)
+from swarmot.audit import (
+    Approach,
+    Peak,
+    SeparationVerdict,
+    closest_approach,
+    highest_altitude,
+    pairs_within,
+    separation_verdict,
+)
 
 from ..hypothesis_profiles import examples
 
@@ -24,7 +32,8 @@ def rec(t, east, north, up, in_air=True):
 
 def straight(t0, dt, n, start, velocity, in_air=True):
     """`n` samples every `dt` s from `t0` of a drone moving from `start` at `velocity`."""
-    return [rec(t0 + k * dt, *(s + v * k * dt for s, v in zip(start, velocity)), in_air=in_air) for k in range(n)]
+    return [rec(t0 + k * dt, *(s + v * k * dt for s, v in zip(start, velocity, strict=True)), in_air=in_air)
+            for k in range(n)]
 
 
 # --------------------------------------------------------------------------- hand-made tracks
@@ -68,7 +77,7 @@ def test_a_drone_on_the_ground_is_no_collision_risk():
     hover = straight(0.0, 0.2, 4, (2.0, 0.0, 5.0), (0.0, 0.0, 0.0))
     c = closest_approach({1: hover, 2: takeoff})
     assert c.distance_m == pytest.approx(3.0) and c.t == pytest.approx(0.6)
-    c = closest_approach({1: hover[:2] + [rec(0.3, 2.0, 0.0, 5.0, in_air=False)], 2: takeoff})
+    c = closest_approach({1: [*hover[:2], rec(0.3, 2.0, 0.0, 5.0, in_air=False)], 2: takeoff})
     assert c.distance_m == pytest.approx(4.5) and c.t == pytest.approx(0.3)  # both counted on (0.2, 0.3)
 
 
@@ -170,7 +179,7 @@ def linear_tracks(draw):
         t0 = draw(st.floats(0.0, 2.0))
         times = np.concatenate([[t0], t0 + np.cumsum(gaps)])
         points = [(draw(coordinate), draw(coordinate), draw(st.floats(0.0, 40.0))) for _ in range(n)]
-        tracks[drone] = [rec(float(t), *p) for t, p in zip(times, points)]
+        tracks[drone] = [rec(float(t), *p) for t, p in zip(times, points, strict=True)]
     return tracks
 
 
@@ -195,7 +204,7 @@ def test_the_closest_approach_is_the_exact_minimum_of_the_interpolated_tracks(tr
                     assert c.distance_m <= math.dist((r["east"], r["north"], r["up"]), there) + 1e-9
     within = pairs_within(tracks, c.distance_m + 1e-3)
     assert within and within[0].distance_m == pytest.approx(c.distance_m, abs=1e-9)
-    assert all(x.distance_m <= y.distance_m for x, y in zip(within, within[1:]))
+    assert all(x.distance_m <= y.distance_m for x, y in itertools.pairwise(within))
 
 
 @settings(max_examples=examples(100), deadline=None)
@@ -219,7 +228,7 @@ def test_fifty_drones_of_two_thousand_samples_are_fast():
         t = rng.uniform(0.0, 0.2) + 0.2 * np.arange(2000)
         p = np.cumsum(rng.normal(0.0, 1.5, (2000, 3)), axis=0) + rng.uniform(-400.0, 400.0, 3)
         p[:, 2] = np.abs(p[:, 2]) % 100.0
-        tracks[d] = [rec(float(a), float(e), float(n), float(u)) for a, (e, n, u) in zip(t, p)]
+        tracks[d] = [rec(float(a), float(e), float(n), float(u)) for a, (e, n, u) in zip(t, p, strict=True)]
     start = time.perf_counter()
     c = closest_approach(tracks)
     elapsed = time.perf_counter() - start

@@ -163,7 +163,7 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
         out.append((["mission", "scenario", path], name))
         if name.endswith((".plan", ".waypoints")):
             out.append((["mission", "import", path], name))
-    for value in bad_numbers + ["1000", "256"]:
+    for value in [*bad_numbers, "1000", "256"]:
         out.append((["mission", "check", str(f["good.plan"]), "--drones", value], "--drones"))
         out.append((["mission", "import", str(f["good.plan"]), "--drones", value], "--drones"))
     for home in ["nan,nan", "1,2,3,4", "91,0", "0,181", f"{HUGE},1", "inf,0", "x"]:
@@ -231,7 +231,7 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
     for option, too_big in (("--speed", "31"), ("--speed-up", "21"), ("--dwell", "601"), ("--timeout", HUGE)):
         for value in ["-1", "nan", "inf", "1e999", "abc", too_big]:
             out.append((["run", str(f["good.toml"]), "--out", run_out, option, value], option))
-    for name in bad_missions + ["missing.plan"]:
+    for name in [*bad_missions, "missing.plan"]:
         out.append((["run", str(f[name]), "--out", run_out], name))
     for name in ("short.key", "notes.key", "binary.key", "missing.toml"):
         out.append((["run", str(f["good.toml"]), "--out", run_out, "--key", str(f[name])], name))
@@ -242,7 +242,8 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
     for value in ["drop=2", "x", "dup=nan"]:
         out.append((["run", str(f["good.toml"]), "--out", run_out, "--swarm-faults", value], "--swarm-faults"))
     for value in ["", '"unbalanced']:
-        out.append((["run", str(f["good.toml"]), "--out", run_out, "--companion-command", value], "--companion-command"))
+        out.append((["run", str(f["good.toml"]), "--out", run_out, "--companion-command", value],
+                    "--companion-command"))
     out.append((["run", "no-such-bundled-mission", "--out", run_out], "no-such-bundled-mission"))
     out.append((["run", str(f["good.toml"]), "--out", str(f["good.toml"])], "good.toml"))
     out.append((["run", str(f["good.toml"]), "--strategy", "best"], "--strategy"))
@@ -254,7 +255,7 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
         out.append((["drill", "--speed", value], "--speed"))
     out.append((["drill", "--scenario", "nope"], "nope"))
     out.append((["drill", "--scenario", "nope,loss"], "nope"))
-    for name in bad_missions + ["two_drones.toml"]:
+    for name in [*bad_missions, "two_drones.toml"]:
         out.append((["drill", "--mission", str(f[name])], name))
 
     # top level and flight-id

@@ -17,8 +17,9 @@ import sys
 
 import pytest
 
-from .hostile_inputs import REPO, invocations, write_files
 from swarmot.cli import main
+
+from .hostile_inputs import REPO, invocations, write_files
 
 WATCHDOG_S = 10
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from .drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
-from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS
 from swarmot.audit import hover_visits
+from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS
 from swarmot.drill.checker import check, final_state, loss_tolerance
-from swarmot.drill.nft import attack_comment
 from swarmot.drill.drill_scenarios import Expect
+from swarmot.drill.nft import attack_comment
+
+from .drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
 
 
 def failed(verdict) -> set[str]:
@@ -134,7 +135,8 @@ def test_hover_visits_ignores_flying_over_a_waypoint():
     assert hover_visits(recs, {1: (0.0, 0.0)}, radius_m=1.5, min_s=0.4) == []
     stop = [{"t": 1.1 + 0.1 * k, "east": 10.0, "north": 0.0, "in_air": True} for k in range(8)]
     visits = hover_visits(recs + stop, {1: (0.0, 0.0), 2: (10.0, 0.0)}, radius_m=1.5, min_s=0.4)
-    assert [(w, round(a, 1), round(b, 1)) for w, a, b in visits] == [(2, 0.9, 1.8)]  # from the first sample within radius + slack
+    # from the first sample within radius + slack
+    assert [(w, round(a, 1), round(b, 1)) for w, a, b in visits] == [(2, 0.9, 1.8)]
 
 
 def test_hover_on_the_ground_is_not_a_visit():
@@ -257,8 +259,8 @@ def test_link_cut_needs_lost_then_restored():
     assert check(run).ok
 
 
-def _attack_run(*, rejected_replay: int = None, rejected_other: int = None, udp_errors: int = 0,
-                rejected_tag: int = None, insider_rejected: dict | None = None):
+def _attack_run(*, rejected_replay: int | None = None, rejected_other: int | None = None, udp_errors: int = 0,
+                rejected_tag: int | None = None, insider_rejected: dict | None = None):
     run = good_run(scenario(name="attack", expect=Expect(attacker=True)))
     run.attacker = {"forged_total": 30, "replay_total": 12, "garbage_total": 50, "crossflight_total": 18,
                     "insider_total": 40}

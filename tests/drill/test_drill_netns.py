@@ -93,7 +93,7 @@ def test_network_lives_only_in_its_own_namespaces_and_carries_broadcast_with_nft
                 while True:
                     rx.recv(64)
                     count += 1
-            except socket.timeout:
+            except TimeoutError:
                 got.append(count)
 
         reader = threading.Thread(target=drain)
@@ -203,7 +203,8 @@ def test_drill_prints_the_table_and_leaves_nothing_behind(drill):
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     assert "Traceback" not in proc.stdout + proc.stderr
     header = next(line for line in proc.stdout.splitlines() if line.startswith("scenario"))
-    for col in ("loss cfg", "loss meas", "forged", "x-flight", "waypoints", "visited once", "readings lost", "mission s"):
+    for col in ("loss cfg", "loss meas", "forged", "x-flight", "waypoints", "visited once", "readings lost",
+                "mission s"):
         assert col in header
     for name in ("loss", "battery", "crash", "link", "attack"):
         assert re.search(rf"^{name}\s.*PASS$", proc.stdout, re.M), proc.stdout

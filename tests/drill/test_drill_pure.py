@@ -8,21 +8,37 @@ from collections import Counter
 
 import pytest
 
-from .drill_fakes import good_run
 from swarmot.drill.attack import (
-    FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER_KINDS, NON_MEMBER, RateLimiter, forged_packet, garbage_packet,
-    insider_packet, is_forged_content, sender_of,
+    FORGED_READING_MIN,
+    FORGED_VERSION_MIN,
+    INSIDER_KINDS,
+    NON_MEMBER,
+    RateLimiter,
+    forged_packet,
+    garbage_packet,
+    insider_packet,
+    is_forged_content,
+    sender_of,
 )
 from swarmot.drill.checker import check
-from swarmot.drill.nft import (
-    NsRules, attack_port, measured_loss, parse_counters, parse_udp_snmp, ruleset,
-)
 from swarmot.drill.drill_report import COLUMNS, rejection_lines, results_document, table
 from swarmot.drill.drill_scenarios import (
-    SCENARIO_NAMES, Arrivals, Control, Expect, InPhase, KillCompanion, Scenario, Step, scenarios, select,
+    SCENARIO_NAMES,
+    Arrivals,
+    Control,
+    Expect,
+    InPhase,
+    KillCompanion,
+    Scenario,
+    Step,
+    scenarios,
+    select,
 )
+from swarmot.drill.nft import NsRules, attack_port, measured_loss, parse_counters, parse_udp_snmp, ruleset
 from swarmot.swarm import PacketError, Reason, ReplayGuard, decode, encode
 from swarmot.swarm.reports import Arrived
+
+from .drill_fakes import good_run
 
 KEY = bytes(range(32))
 

@@ -112,7 +112,8 @@ def test_import_creates_the_key_private_from_the_start(tmp_path, monkeypatch, ca
     monkeypatch.setattr(os, "open", spy)
     old_umask = os.umask(0)
     try:
-        assert swarmot.cli.main(["mission", "import", str(MISSIONS / "samples" / "survey.plan"), "-o", str(tmp_path / "s.toml")]) == 0
+        args = ["mission", "import", str(MISSIONS / "samples" / "survey.plan"), "-o", str(tmp_path / "s.toml")]
+        assert swarmot.cli.main(args) == 0
     finally:
         os.umask(old_umask)
     key = str(tmp_path / "s.key")

@@ -10,9 +10,10 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from swarmot.mission import MissionError, parse_mission, parse_qgc_plan, parse_wpl
+
 from ..hypothesis_profiles import examples
 from .mission_texts import VALID
-from swarmot.mission import MissionError, parse_mission, parse_qgc_plan, parse_wpl
 
 SCHEMA_KEYS = ["mission", "home", "drones", "waypoints", "world", "swarm", "sensor", "sources",
                "name", "id", "altitude_m", "lat", "lon", "alt", "east", "north", "count", "ids",

@@ -73,7 +73,8 @@ def test_plan_home_override() -> None:
     ('{"fileType": "Plan", "mission": {', r"x\.plan: line 1: invalid JSON"),
     ('{"fileType": "Fence"}', r"x\.plan: fileType: expected \"Plan\""),
     ("[1, 2]", r"x\.plan: fileType: expected \"Plan\""),
-    (plan([simple(16, 147.39, 8.54)]), r"x\.plan: mission\.items\[0\]: latitude must be between -90 and 90, got 147\.39"),
+    (plan([simple(16, 147.39, 8.54)]),
+     r"x\.plan: mission\.items\[0\]: latitude must be between -90 and 90, got 147\.39"),
     (plan([{**simple(16), "params": [0, 0, 0, 0, "47", 8.5, 50]}]),
      r"mission\.items\[0\]\.params\[4\] \(latitude\): expected a number, got '47'"),
     (plan([{**simple(16), "params": [0, 0, 0]}]), r"mission\.items\[0\]\.params: expected 7 values"),
@@ -81,7 +82,8 @@ def test_plan_home_override() -> None:
     (plan([simple(22), simple(20)]), r"mission\.items: no NAV_WAYPOINT \(16\) items .*skipped: RETURN_TO_LAUNCH"),
     (plan([{"type": "Waypoint"}]), r"mission\.items\[0\]\.type: expected \"SimpleItem\" or \"ComplexItem\""),
     (plan([simple(16)]), r"mission\.items\[0\]: position is 0, 0"),
-    (plan([simple(16, 47.39, 8.54)], home=[47.39, "8.5", 0]), r"mission\.plannedHomePosition: expected \[lat, lon, alt\]"),
+    (plan([simple(16, 47.39, 8.54)], home=[47.39, "8.5", 0]),
+     r"mission\.plannedHomePosition: expected \[lat, lon, alt\]"),
 ])
 def test_plan_errors(text: str, message: str) -> None:
     with pytest.raises(MissionError, match=message):
@@ -143,7 +145,8 @@ def test_wpl_missing_home_can_be_supplied() -> None:
 def test_wpl_with_a_byte_order_mark_imports(tmp_path) -> None:
     path = tmp_path / "bom.waypoints"
     path.write_bytes(b"\xef\xbb\xbf" + (MISSIONS / "samples" / "survey.waypoints").read_bytes())
-    assert len(import_plan_file(path).waypoints) == len(import_plan_file(MISSIONS / "samples" / "survey.waypoints").waypoints)
+    sample = import_plan_file(MISSIONS / "samples" / "survey.waypoints")
+    assert len(import_plan_file(path).waypoints) == len(sample.waypoints)
 
 
 def test_plan_waypoint_below_home_and_plan_version_are_errors() -> None:

@@ -57,7 +57,7 @@ def test_defaults_give_a_grid_at_twice_the_separation(write_mission) -> None:
     assert m.launch_layout == LaunchLayout("grid", 10.0, 0.0)
     for s in m.launch:
         assert s.enu == (s.east, s.north, 0.0) and s.geo.alt == m.home.alt
-        assert all(abs(a - b) < 1e-6 for a, b in zip(m.frame.to_enu(s.geo), s.enu))
+        assert all(abs(a - b) < 1e-6 for a, b in zip(m.frame.to_enu(s.geo), s.enu, strict=True))
     assert m.slot(2) == (5.0, 0.0)
     with pytest.raises(KeyError):
         m.slot(9)
@@ -96,7 +96,8 @@ def test_line_spacing_and_heading(write_mission) -> None:
     m = load_mission(write_mission(with_drones(4, "[launch]\nheading_deg = 30\n")))
     points = list(slots(m).values())
     assert closest(points) == pytest.approx(10.0)
-    assert sum(e for e, _ in points) == pytest.approx(0.0, abs=1e-9) and sum(n for _, n in points) == pytest.approx(0.0, abs=1e-9)
+    assert sum(e for e, _ in points) == pytest.approx(0.0, abs=1e-9)
+    assert sum(n for _, n in points) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_default_spacing_follows_min_separation(write_mission) -> None:
@@ -163,7 +164,8 @@ ERRORS = [
     (with_drones(2, mission="max_altitude_m = 600\n"), "mission.max_altitude_m", "at most 500, got 600.0"),
     (with_drones(2, mission="max_altitude_m = 20\n"), "mission.max_altitude_m",
      "max_altitude_m (20) must be above altitude_m (20)"),
-    (with_drones(2, mission="altitude_m = 150\n"), "mission.altitude_m", "max_altitude_m (120) must be above altitude_m (150)"),
+    (with_drones(2, mission="altitude_m = 150\n"), "mission.altitude_m",
+     "max_altitude_m (120) must be above altitude_m (150)"),
     (with_drones(2, '[launch]\nlayout = "circle"\n'), "launch.layout", "expected 'grid' or 'line', got 'circle'"),
     (with_drones(2, "[launch]\nspacing_m = 4.0\n"), "launch.spacing_m",
      "4 m is less than min_separation_m (5 m)"),
@@ -173,14 +175,16 @@ ERRORS = [
     (with_drones(2, "[launch]\nspacing_m = 10.0\n" + EXPLICIT),
      "launch.spacing_m", "give either [[launch.slots]] or a generated layout"),
     (with_drones(2, "[launch]\nslots = 3\n"), "launch.slots", "expected an array of tables"),
-    (text_with_slots((1, 0, 0), (3, 10, 0)), "launch.slots[2].drone", "no drone with id 3 in this mission (drones are [1, 2])"),
+    (text_with_slots((1, 0, 0), (3, 10, 0)), "launch.slots[2].drone",
+     "no drone with id 3 in this mission (drones are [1, 2])"),
     (text_with_slots((1, 0, 0), (1, 10, 0)), "launch.slots[2].drone", "drone 1 already has a slot (launch.slots[1])"),
     (text_with_slots((2, 0, 0), count=2), "launch.slots", "no slot for drone(s) 1: give every drone exactly one"),
     (text_with_slots((1, 0, 0), (2, 3, 0), (3, 0, 4.0), count=3), "launch.slots[2]",
      "drone 2's slot is 3.00 m from drone 1's (launch.slots[1]), closer than min_separation_m (5)"),
     (text_with_slots((1, 0, 0), (2, 30, 0), (3, 3, 4.0 - 1e-3), count=3), "launch.slots[3]",
      "drone 3's slot is 4.99 m from drone 1's (launch.slots[1])"),  # 4.9992 m: too close, shown so
-    (text_with_slots((1, 0, 0), (2, 0, 10_001)), "launch.slots[2].east", "point is 10.0 km from home; it must be within 10 km"),
+    (text_with_slots((1, 0, 0), (2, 0, 10_001)), "launch.slots[2].east",
+     "point is 10.0 km from home; it must be within 10 km"),
     (with_drones(2, "\n[[launch.slots]]\ndrone = 1\neast = 1.0\n[[launch.slots]]\ndrone = 2\neast = 9\nnorth = 0\n"),
      "launch.slots[1].north", "missing (required)"),
     (with_drones(2, "\n[[launch.slots]]\ndrone = 1\neast = 1.0\nnorth = 0\nlat = 41.0\n"),
@@ -253,7 +257,7 @@ def test_mission_check_slots_says_where_to_put_each_vehicle(capsys, only_mission
     lines = [line.strip() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("slot ")]
     mission = load_mission(MISSIONS / "default.toml")
     assert len(lines) == len(mission.drones)
-    for line, drone in zip(lines, mission.drones):
+    for line, drone in zip(lines, mission.drones, strict=True):
         assert line.startswith(f"slot       drone {drone.id}: ")
         lat, lon = (float(v) for v in line.rsplit("= ", 1)[1].split(", "))
         east, north, _ = mission.frame.to_enu(GeoPoint(lat, lon, mission.frame.home.alt))
@@ -262,10 +266,11 @@ def test_mission_check_slots_says_where_to_put_each_vehicle(capsys, only_mission
 
 def test_summary_of_given_and_turned_layouts(write_mission) -> None:
     given = summarize(load_mission(write_mission(text_with_slots((1, 0, 0), (2, 30, 40)))))
-    assert any(line.startswith("launch     given slots, 2 slot(s), closest pair 50.0 m apart, extent 30 m E-W x 40 m N-S")
-               for line in given)
+    assert any(line.startswith("launch     given slots, 2 slot(s), closest pair 50.0 m apart, "
+                               "extent 30 m E-W x 40 m N-S") for line in given)
     turned = summarize(load_mission(write_mission(with_drones(1, "[launch]\nheading_deg = 45\n"))))
-    assert any(line.startswith("launch     grid (spacing 10 m, turned 45 deg), 1 slot(s), extent 0 m") for line in turned)
+    assert any(line.startswith("launch     grid (spacing 10 m, turned 45 deg), 1 slot(s), extent 0 m")
+               for line in turned)
 
 
 # --------------------------------------------------------------------------- writing and importing

@@ -21,6 +21,7 @@ from swarmot.mission import (
     world_scenario_toml,
 )
 from swarmot.mission.writer import toml_document
+
 from ..hypothesis_profiles import examples
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -50,7 +51,7 @@ def test_bundled_missions_survive_mission_toml(tmp_path: Path) -> None:
         assert again.swarm.key == original.swarm.key
         for a, b in zip(again.waypoints, original.waypoints, strict=True):
             assert (a.name, a.geo, a.importance) == (b.name, b.geo, b.importance)
-            assert all(abs(x - y) < 1e-6 for x, y in zip(a.enu, b.enu))
+            assert all(abs(x - y) < 1e-6 for x, y in zip(a.enu, b.enu, strict=True))
 
 
 def test_world_scenario_format() -> None:

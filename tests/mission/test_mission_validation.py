@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from .mission_texts import VALID
 from swarmot.mission import MissionError, load_mission
+
+from .mission_texts import VALID
 
 
 def test_valid_mission_loads_with_defaults(write_mission) -> None:
@@ -29,7 +30,8 @@ CASES = [
     ("missing name", 'name = "t"\nid = 7', "id = 7", "mission.name", "missing (required)"),
     ("missing home table", "[home]\nlat = 41.39\nlon = -73.95\nalt = 50.0\n", "", "home", "missing"),
     ("missing lon", "lon = -73.95\n", "", "home.lon", "missing"),
-    ("wrong type", "id = 7", 'id = "seven"', "mission.id", "expected an integer between 0 and 65535, got string 'seven'"),
+    ("wrong type", "id = 7", 'id = "seven"', "mission.id",
+     "expected an integer between 0 and 65535, got string 'seven'"),
     ("bool is not a number", "alt = 50.0", "alt = true", "home.alt", "got boolean True"),
     ("id out of range", "id = 7", "id = 70000", "mission.id", "got 70000"),
     ("lat out of range", "lat = 41.3905", "lat = 123.0", "waypoints[2].lat",
@@ -73,7 +75,8 @@ CASES = [
     ("nonexistent key file", 'key_file = "k.key"', 'key_file = "nope.key"', "swarm.key_file", "file not found"),
     ("bad address", 'key_file = "k.key"', 'key_file = "k.key"\naddress = "swarm.local"', "swarm.address",
      "expected an IPv4 address"),
-    ("timeout shorter than heartbeat", 'key_file = "k.key"', 'key_file = "k.key"\nheartbeat_s = 5.0\nsilence_timeout_s = 2.0',
+    ("timeout shorter than heartbeat", 'key_file = "k.key"',
+     'key_file = "k.key"\nheartbeat_s = 5.0\nsilence_timeout_s = 2.0',
      "swarm.silence_timeout_s", "longer than heartbeat_s"),
 ]
 
@@ -126,7 +129,7 @@ def test_key_file_resolves_relative_to_mission_file(write_mission, tmp_path, mon
 
 
 def test_missing_file(tmp_path) -> None:
-    with pytest.raises(MissionError, match="nope.toml: file not found"):
+    with pytest.raises(MissionError, match=r"nope\.toml: file not found"):
         load_mission(tmp_path / "nope.toml")
 
 
@@ -153,7 +156,8 @@ def test_mission_must_be_a_table(write_mission) -> None:
 
 
 def test_a_field_across_the_antimeridian_is_metres_wide_not_the_whole_earth(write_mission) -> None:
-    text = (VALID.replace("lon = -73.95\n", "lon = 180.0\n").replace("lat = 41.3905\nlon = -73.9505", "lat = 41.39\nlon = -179.9999"))
+    text = (VALID.replace("lon = -73.95\n", "lon = 180.0\n")
+            .replace("lat = 41.3905\nlon = -73.9505", "lat = 41.39\nlon = -179.9999"))
     mission = load_mission(write_mission(text))
     corner = mission.waypoints[1]
     assert corner.geo.lon == -179.9999 and 8.0 < corner.east < 9.0 and abs(corner.north) < 1e-6

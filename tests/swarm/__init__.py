@@ -1,1 +1,2 @@
-"""Swarm protocol tests; helpers: swarm_strategies (hypothesis), swarm_endpoint (node on a UDP radio), swarm_companion_child (a script)."""
+"""Swarm protocol tests; helpers: swarm_strategies (hypothesis), swarm_endpoint (node on a UDP radio),
+swarm_companion_child (a script)."""

@@ -12,10 +12,10 @@ import sys
 import time
 from pathlib import Path
 
+from swarm_endpoint import SwarmEndpoint  # this script's folder is on sys.path[0]
+
 from swarmot.swarm import NodeConfig, SequenceSource, SwarmNode, format_report, parse_report
 from swarmot.swarm.transport import TransportConfig
-
-from swarm_endpoint import SwarmEndpoint  # this script's folder is on sys.path[0]
 
 KEY = bytes(range(32))
 MISSION = 42

@@ -10,7 +10,7 @@ from __future__ import annotations
 import asyncio
 import random
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from swarmot.swarm.node import Event, SwarmNode
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
@@ -61,7 +61,7 @@ class SwarmEndpoint:
             self.transport.close()
             self.transport = None
 
-    async def __aenter__(self) -> "SwarmEndpoint":
+    async def __aenter__(self) -> SwarmEndpoint:
         await self.start()
         return self
 

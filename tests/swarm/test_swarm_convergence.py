@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import random
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmot.swarm import FaultConfig, NodeConfig
 from swarmot.swarm.simulation import LossyBus, run_mission, script
 
-import random
 from ..hypothesis_profiles import examples
 
 

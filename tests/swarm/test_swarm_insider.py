@@ -18,13 +18,23 @@ from swarmot.companion.core import Command, CompanionCore, CoreSettings, Exit, P
 from swarmot.companion.planner import Planner
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
-    Arrived, CannotReport, DropCause, Dropout, Heading, Heartbeat, Join, NodeConfig, Reason, SequenceSource, SwarmNode,
+    Arrived,
+    CannotReport,
+    DropCause,
+    Dropout,
+    Heading,
+    Heartbeat,
+    Join,
+    NodeConfig,
+    Reason,
+    SequenceSource,
+    SwarmNode,
     encode,
 )
 from swarmot.swarm.packet import MAGIC, WIRE_VERSION
 from swarmot.swarm.replay import COUNTER_BITS
-from swarmot.swarm.reports import Kind
-from swarmot.swarm.reports import INT32_MAX, VERSION_MAX, Want
+from swarmot.swarm.reports import INT32_MAX, VERSION_MAX, Kind, Want
+
 from .swarm_strategies import KEY, MISSION
 
 MEMBERS = (1, 2, 3)

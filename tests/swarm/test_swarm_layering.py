@@ -31,4 +31,5 @@ def test_package_uses_the_standard_library_only():
 
     for path in sorted(PACKAGE.glob("*.py")):
         for root in imported_roots(path):
-            assert root in sys.stdlib_module_names or root in allowed_third_party or root == "swarmot", (path.name, root)
+            allowed = root in sys.stdlib_module_names or root in allowed_third_party or root == "swarmot"
+            assert allowed, (path.name, root)

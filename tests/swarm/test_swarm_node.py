@@ -10,8 +10,8 @@ from swarmot.swarm import (
     NodeConfig,
     PacketRejected,
     PeerSilent,
-    ReportApplied,
     Reason,
+    ReportApplied,
     ReservationLost,
     SequenceSource,
     SilenceRefuted,
@@ -19,13 +19,15 @@ from swarmot.swarm import (
     encode,
 )
 from swarmot.swarm.reports import DropCause
+
 from .swarm_strategies import KEY, MISSION, OTHER_KEY
 
 CONFIG = NodeConfig(heartbeat_interval=1.0, orphan_push_interval=1.0, silence_timeout=5.0)
 
 
 def make(drone: int, boot_ms: int = 1000, reports=(), config=CONFIG) -> SwarmNode:
-    return SwarmNode(drone, mission=MISSION, key=KEY, sequence=SequenceSource(boot_ms + drone), config=config, reports=reports)
+    return SwarmNode(drone, mission=MISSION, key=KEY, sequence=SequenceSource(boot_ms + drone), config=config,
+                     reports=reports)
 
 
 def deliver(src: SwarmNode, *dsts: SwarmNode, now: float) -> list:

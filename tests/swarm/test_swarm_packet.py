@@ -29,6 +29,7 @@ from swarmot.swarm import (
     raw_to_reading,
     reading_to_raw,
 )
+
 from ..hypothesis_profiles import examples
 from .swarm_strategies import KEY, MISSION, OTHER_KEY, any_report, arrived, dropout, heading, heartbeat, join, want
 

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from swarmot.swarm import Arrived, PacketError, Reason, ReplayGuard, SequenceSource, decode, encode
 from swarmot.swarm.replay import COUNTER_BITS, sequence_time_ms
-from .swarm_strategies import KEY, MISSION
 
-import pytest
+from .swarm_strategies import KEY, MISSION
 
 
 def test_sequence_is_strictly_increasing_and_carries_the_send_time():

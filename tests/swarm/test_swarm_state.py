@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from swarmot.swarm import NO_READING, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, MissionState
 from swarmot.swarm.state import StatusKind
+
 from ..hypothesis_profiles import examples
 
 small_drone = st.integers(1, 5)
@@ -114,7 +115,8 @@ def test_same_version_dropout_outranks_status_so_peers_can_declare_silence():
 
 def test_readings_are_deterministic_and_real_readings_beat_no_reading():
     state = MissionState.from_reports(
-        [Arrived(2, 5, NO_READING), Arrived(1, 9, 1250), Arrived(3, 5, 700), Arrived(2, 5, 300), Arrived(4, 6, NO_READING)]
+        [Arrived(2, 5, NO_READING), Arrived(1, 9, 1250), Arrived(3, 5, 700), Arrived(2, 5, 300),
+         Arrived(4, 6, NO_READING)]
     )
     assert list(state.readings()) == [5, 6, 9]
     assert state.readings() == {5: 0.7, 6: None, 9: 1.25}

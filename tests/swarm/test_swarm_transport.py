@@ -174,7 +174,8 @@ def test_sigkilled_companion_restarts_from_its_log_and_is_not_taken_for_a_replay
 
 def test_transport_config_from_cli_strings():
     config = TransportConfig.from_cli("239.255.42.99:15000", interface="127.0.0.1", faults="drop=0.3,seed=1")
-    assert (config.address, config.port, config.interface, config.multicast) == ("239.255.42.99", 15000, "127.0.0.1", True)
+    got = (config.address, config.port, config.interface, config.multicast)
+    assert got == ("239.255.42.99", 15000, "127.0.0.1", True)
     assert config.faults == FaultConfig(drop=0.3, seed=1)
     assert TransportConfig.from_cli("10.42.255.255").port == 14650
     for bad in ("nonsense:1", "10.0.0.1:x", "10.0.0.1:70000"):
