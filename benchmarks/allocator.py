@@ -41,6 +41,7 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -49,10 +50,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from swarmot.allocation import DynamicAllocator, make_problem, solve
-from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step
+from swarmot.allocation.admm import ADMMState, admm_step
 from swarmot.allocation.auction import EPS_FACTOR, solve_auction
 from swarmot.allocation.certificate import default_tolerance
 from swarmot.allocation.dense_certifier import DenseCertifier
+from swarmot.allocation.methods import PAPER_ETA
 from swarmot.allocation.price_certificate import PriceCertifier
 from swarmot.allocation.pruning import EdgeLayout, kept_edges, utility_spread
 from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
@@ -207,7 +209,12 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             inst.remove_waypoint(j)
             prices = None if prices is None else np.delete(prices, j)
             inst.gamma[0] = inst.new_gamma_row(0, position)
-            apply = lambda d, visited=visited: (d.remove_waypoint(visited), d.set_utilities(gamma=inst.gamma))  # noqa: E731
+
+            def after_visit(d: DynamicAllocator) -> None:  # applied below, in this same iteration
+                d.remove_waypoint(visited)  # noqa: B023
+                d.set_utilities(gamma=inst.gamma)
+
+            apply: Callable[[DynamicAllocator], object] = after_visit
         elif event == "change":
             i = int(rng.integers(1, len(drones)))
             inst.gamma[i] = inst.new_gamma_row(i)
@@ -216,7 +223,7 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             i = int(rng.integers(1, len(drones)))
             leaving = drones[i]
             inst.remove_drone(i)
-            apply = lambda d, leaving=leaving: d.remove_drone(leaving)  # noqa: E731
+            apply = lambda d: d.remove_drone(leaving)  # noqa: E731, B023
         exact, _ = _exact(inst.gamma, inst.delta)
         for k, d in dyn.items():
             if k == "admm" and event != "visit":
@@ -230,7 +237,7 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             cert = d.certificate
             out[k]["warm"][event] = dict(
                 iters=d.iterations_since_change, seconds=seconds, certified=d.converged,
-                optimal=d.converged and _is_optimal(cert.value, exact, inst.gamma, inst.delta))
+                optimal=d.converged and cert is not None and _is_optimal(cert.value, exact, inst.gamma, inst.delta))
         if prices is None:
             continue
         problem = make_problem(inst.gamma, inst.delta)

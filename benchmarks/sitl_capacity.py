@@ -112,6 +112,7 @@ async def measure(n: int, seconds: float, tick_hz: float, autopilot: str) -> dic
 
     def start_sink() -> subprocess.Popen:
         sink = subprocess.Popen([sys.executable, "-c", sink_code, str(base), str(n)], stdout=subprocess.PIPE, text=True)
+        assert sink.stdout is not None  # stdout=PIPE
         sink.stdout.readline()
         return sink
 

@@ -109,7 +109,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
     separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
     cpu, sent, lifetime = [], [], []
     for records in logs.values():
-        final = next((r for r in reversed(records) if r.get("kind") == "final_state"), {})
+        final: dict[str, Any] = next((r for r in reversed(records) if r.get("kind") == "final_state"), {})
         times = [r["t"] for r in records if isinstance(r.get("t"), (int, float))]
         life = (max(times) - min(times)) if times else 0.0
         lifetime.append(life)

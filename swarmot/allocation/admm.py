@@ -48,9 +48,10 @@ def drone_proposal(
 ) -> FloatArray:
     """Drone i's proposal (eq. 5) from its own utilities and the shared plan/multipliers."""
     target = plan_row + (gamma_row - alpha_row) / eta
-    return project_capped_simplex(
+    proposal: FloatArray = project_capped_simplex(
         target[None, :], edges_row[None, :], bounds[0:1], bounds[1:2]
     )[0]
+    return proposal
 
 
 def waypoint_proposal(
@@ -72,9 +73,10 @@ def waypoint_proposal(
     if summed:
         kept = np.clip(target[edges_col], 0.0, 1.0)
         totals = segment_sums(kept, np.zeros(1, dtype=np.intp)) if kept.size else np.zeros(1)
-    return project_capped_simplex(
+    proposal: FloatArray = project_capped_simplex(
         target[None, :], edges_col[None, :], bounds[0:1], bounds[1:2], totals
     )[0]
+    return proposal
 
 
 def edge_update(

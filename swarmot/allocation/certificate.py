@@ -79,7 +79,8 @@ def node_best(
     taken = np.where(
         rank < lower[:, None], finite, np.where(rank < upper[:, None], np.maximum(finite, 0.0), 0.0)
     )
-    return taken.sum(axis=1)
+    total: FloatArray = taken.sum(axis=1)
+    return total
 
 
 def dual_bound(problem: Problem, alpha: FloatArray) -> float:
@@ -134,7 +135,7 @@ def _fill_deficits(
     """Give each node below its lower bound its best free edge; False if one cannot be filled."""
     lo_r, hi_r = problem.row_bounds[:, 0], problem.row_bounds[:, 1]
     lo_c, hi_c = problem.col_bounds[:, 0], problem.col_bounds[:, 1]
-    for i in np.flatnonzero(row_count < lo_r):
+    for i in np.flatnonzero(row_count < lo_r).tolist():
         while row_count[i] < lo_r[i]:
             free = problem.edges[i] & ~chosen[i] & (col_count < hi_c)
             if not free.any():
@@ -143,7 +144,7 @@ def _fill_deficits(
             chosen[i, j] = True
             row_count[i] += 1
             col_count[j] += 1
-    for j in np.flatnonzero(col_count < lo_c):
+    for j in np.flatnonzero(col_count < lo_c).tolist():
         while col_count[j] < lo_c[j]:
             free = problem.edges[:, j] & ~chosen[:, j] & (row_count < hi_r)
             if not free.any():

@@ -26,13 +26,14 @@ valid (every bound met) at every round, certified or not.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmot.allocation.admm import PAPER_ETA, ADMMState
+from swarmot.allocation.admm import ADMMState
 from swarmot.allocation.certificate import Certificate, default_tolerance
+from swarmot.allocation.methods import PAPER_ETA
 from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
 from swarmot.allocation.pruned_admm import DEFAULT_ETA, DEFAULT_KEEP
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper
@@ -259,8 +260,8 @@ class DynamicAllocator:
     def _grow(self, axis: int, gamma: ArrayLike, delta: ArrayLike | None, length: int) -> None:
         g = _shaped(gamma, (length,), "utilities of the new node")
         d = np.zeros(length) if delta is None else _shaped(delta, (length,), "utilities of the new node")
-        insert = (lambda a, v: np.vstack([a, v[None, :]])) if axis == 0 else (
-            lambda a, v: np.hstack([a, v[:, None]])
+        insert: Callable[[FloatArray, FloatArray], FloatArray] = (
+            (lambda a, v: np.vstack([a, v[None, :]])) if axis == 0 else (lambda a, v: np.hstack([a, v[:, None]]))
         )
         self._gamma = insert(self._gamma, g)
         self._delta = insert(self._delta, d)

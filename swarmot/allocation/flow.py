@@ -32,7 +32,9 @@ def feasible_flow(
 
     def arc(u: np.ndarray | int, v: np.ndarray | int, cap: np.ndarray | int) -> None:
         u, v, cap = np.broadcast_arrays(np.asarray(u), np.asarray(v), np.asarray(cap))
-        tails.append(u.ravel()), heads.append(v.ravel()), caps.append(cap.ravel())
+        tails.append(u.ravel())
+        heads.append(v.ravel())
+        caps.append(cap.ravel())
 
     ii, jj = np.nonzero(edges)
     arc(ii, n + jj, 1)

@@ -37,7 +37,7 @@ class Problem:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.gamma.shape  # type: ignore[return-value]
+        return self.gamma.shape
 
     @property
     def is_one_to_one(self) -> bool:

@@ -67,7 +67,8 @@ def row_sums(values: FloatArray) -> FloatArray:
     """
     if values.shape[1] == 0:
         return np.zeros(values.shape[0])
-    return np.cumsum(np.ascontiguousarray(values.T), axis=0)[-1]
+    sums: FloatArray = np.cumsum(np.ascontiguousarray(values.T), axis=0)[-1]
+    return sums
 
 
 def segment_sums(values: FloatArray, starts: np.ndarray) -> FloatArray:
@@ -128,7 +129,8 @@ def _simplex_shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> F
     ranks = np.arange(1, ordered.shape[1] + 1)
     count = np.sum(ordered * ranks > running - target[:, None], axis=1)
     count = np.maximum(count, 1)
-    return (running[np.arange(len(count)), count - 1] - target) / count
+    shift: FloatArray = (running[np.arange(len(count)), count - 1] - target) / count
+    return shift
 
 
 def _shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArray:
@@ -154,7 +156,7 @@ def _shift(values: FloatArray, mask: BoolArray, target: FloatArray) -> FloatArra
     reached = f_at >= target[:, None] - 1e-9
     first = np.argmax(reached, axis=1)
     rows = np.arange(k)
-    tau = points[rows, first].copy()
+    tau: FloatArray = points[rows, first].copy()
     inner = first > 0
     seg_slope = slope_after[rows[inner], first[inner] - 1]
     tau[inner] += (f_at[rows[inner], first[inner]] - target[inner]) / seg_slope

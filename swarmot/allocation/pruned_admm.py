@@ -107,7 +107,7 @@ class PrunedADMM:
         exact = exact_keep_count(problem)
         # Narrower than exact only where the price certificate can say a dropped edge binds.
         narrow = keep is not None and problem.is_one_to_one and exact is not None and keep < exact
-        self.keep: int | None = int(keep) if narrow else None  # None: exact pruning
+        self.keep: int | None = int(keep) if narrow and keep is not None else None  # None: exact pruning
         kept = kept_edges(problem, self.keep)
         while self.keep is not None and not _seats_everyone(problem, kept):
             # Drones that share their favourites (one take-off field) leave too few waypoints

@@ -72,7 +72,8 @@ def kept_edges(problem: Problem, keep: int | None = None) -> BoolArray:
     above = ranked > threshold[:, None]
     level = edges & (ranked == threshold[:, None])
     places = keep_count - above.sum(axis=1)
-    return above | (level & (np.cumsum(level, axis=1) <= places[:, None]))
+    kept: BoolArray = above | (level & (np.cumsum(level, axis=1) <= places[:, None]))
+    return kept
 
 
 def exact_spread(problem: Problem) -> FloatArray:

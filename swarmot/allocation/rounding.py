@@ -134,7 +134,7 @@ def best_response(
     surplus = np.where(layout.drone_mask, kept_utility - prices[layout.cols], -np.inf)
     best_slot = np.argmax(surplus, axis=1)
     rows = np.arange(problem.shape[0])
-    choice = layout.cols[rows, best_slot]
+    choice: np.ndarray = layout.cols[rows, best_slot]
     valid = np.all(np.isfinite(surplus[rows, best_slot])) and np.all(problem.row_bounds[:, 1] >= 1)
     if not valid or np.unique(choice).size != choice.size:
         return None

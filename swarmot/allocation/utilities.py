@@ -32,7 +32,8 @@ def distance_matrix(sources: ArrayLike, targets: ArrayLike) -> FloatArray:
     """Ground distances (n, m) between (n, 2) and (m, 2) east/north positions."""
     src = np.asarray(sources, dtype=float).reshape(-1, 2)
     dst = np.asarray(targets, dtype=float).reshape(-1, 2)
-    return np.hypot(src[:, None, 0] - dst[None, :, 0], src[:, None, 1] - dst[None, :, 1])
+    distances: FloatArray = np.hypot(src[:, None, 0] - dst[None, :, 0], src[:, None, 1] - dst[None, :, 1])
+    return distances
 
 
 def gamma_from_distance(

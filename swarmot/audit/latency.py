@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 MEASURED = ("Heading", "Arrived")
+_Identity = tuple[str, int, int, int | None]  # report kind, sender, waypoint, Heading version
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,7 @@ class LatencySummary:
                 "max_s": _round(self.max_s)}
 
 
-def _identity(record: Mapping[str, Any]) -> tuple | None:
+def _identity(record: Mapping[str, Any]) -> _Identity | None:
     kind = record.get("report")
     if kind not in MEASURED:
         return None
@@ -57,9 +58,9 @@ class LatencyTracker:
     """
 
     def __init__(self) -> None:
-        self._sent: dict[tuple, float] = {}
-        self._received: dict[tuple[int, tuple], float] = {}
-        self._waiting: dict[tuple, list[tuple[int, float]]] = {}
+        self._sent: dict[_Identity, float] = {}
+        self._received: dict[tuple[int, _Identity], float] = {}
+        self._waiting: dict[_Identity, list[tuple[int, float]]] = {}
         self.deliveries: list[Delivery] = []
 
     def feed(self, drone: int, records: Iterable[Mapping[str, Any]]) -> None:
@@ -83,7 +84,7 @@ class LatencyTracker:
                 else:
                     self._waiting.setdefault(ident, []).append((drone, float(t)))
 
-    def _add(self, ident: tuple, receiver: int, at: float) -> None:
+    def _add(self, ident: _Identity, receiver: int, at: float) -> None:
         sent = self._sent[ident]
         self.deliveries.append(Delivery(ident[1], receiver, ident[0], sent, max(at - sent, 0.0)))
 

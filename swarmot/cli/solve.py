@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
 def _case_study(args: argparse.Namespace) -> int:
     from swarmot.allocation import case_study, solve
 
-    runs = {
+    runs: dict[str, dict[str, Any]] = {
         "printed delta + gamma matrix": dict(gamma=case_study.PRINTED_SUM),
         "printed delta and gamma": dict(gamma=case_study.GAMMA, delta=case_study.DELTA),
     }

@@ -31,7 +31,7 @@ import random
 import struct
 
 from swarmot.companion.log_schema import ARRIVED
-from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, encode
+from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, Report, encode
 from swarmot.swarm.flight import flight_key
 from swarmot.swarm.packet import MAGIC, PACKET_SIZE, SENDER_OFFSET, WIRE_VERSION, claimed_sender, encode_fields
 from swarmot.swarm.replay import COUNTER_BITS, SEQ_MAX
@@ -54,7 +54,7 @@ def forged_packet(rng: random.Random, *, key: bytes, mission: int, drones: list[
     drone = rng.choice(drones)
     kind = rng.randrange(5)
     if kind == 0:
-        report = Arrived(drone, rng.choice(waypoints), FORGED_READING_MIN + rng.randrange(1_000_000))
+        report: Report = Arrived(drone, rng.choice(waypoints), FORGED_READING_MIN + rng.randrange(1_000_000))
     elif kind == 1:
         report = Heading(drone, rng.choice(waypoints), FORGED_VERSION_MIN + rng.randrange(700_000))
     elif kind == 2:
@@ -99,16 +99,18 @@ def insider_packet(rng: random.Random, *, key: bytes, mission: int, drones: list
     if kind == "insider-future":
         made = rng.choice([SEQ_MAX >> COUNTER_BITS, now_ms + skew_ms + 5_000 + rng.randrange(3_600_000)])
         seq = min((made << COUNTER_BITS) | rng.randrange(1 << COUNTER_BITS), SEQ_MAX)
-        report = Arrived(sender, rng.choice(waypoints), marked_reading)
+        report: Report = Arrived(sender, rng.choice(waypoints), marked_reading)
     elif kind == "insider-sender":
         sender = rng.choice(INSIDER_OUTSIDERS)
-        report = rng.choice([Arrived(sender, rng.choice(waypoints), marked_reading),
-                             Heading(sender, rng.choice(waypoints), marked_version)])
+        either: list[Report] = [Arrived(sender, rng.choice(waypoints), marked_reading),
+                                Heading(sender, rng.choice(waypoints), marked_version)]
+        report = rng.choice(either)
     elif kind == "insider-drone":
         report = Arrived(NON_MEMBER, rng.choice(waypoints), marked_reading)
     else:
         outside = max(waypoints) + 1 + rng.randrange(10_000)
-        report = rng.choice([Arrived(sender, outside, marked_reading), Heading(sender, outside, marked_version)])
+        either = [Arrived(sender, outside, marked_reading), Heading(sender, outside, marked_version)]
+        report = rng.choice(either)
     return kind, sender, encode(report, key=key, mission=mission, sender=sender, seq=seq)
 
 

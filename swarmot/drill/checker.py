@@ -37,7 +37,7 @@ from typing import Any
 from swarmot.audit import hover_visits, min_visit_s
 from swarmot.companion.log_schema import BOOT, EXIT, FINAL_STATE, READING, REPORT_RECEIVED, REPORT_SENT, arrivals
 from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
-from swarmot.drill.drill_scenarios import Scenario
+from swarmot.drill.drill_scenarios import Scenario, resolved
 from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.swarm import reading_to_raw
 
@@ -177,7 +177,7 @@ def check(run: RunData) -> Verdict:
                         or f"{len(finals)} final states, every waypoint visited by one drone"))
 
     # Readings: everything recorded is in every survivor's final state.
-    recorded: dict[tuple[int, int], int] = {}
+    recorded: dict[tuple[int, Any], int | None] = {}
     for d in m.drones:
         for a in sent[d]:
             recorded[(d, a.waypoint)] = a.raw_reading
@@ -231,10 +231,10 @@ def check(run: RunData) -> Verdict:
             if r.get("kind") == BOOT:
                 seen = set()
             elif r.get("kind") == REPORT_RECEIVED:
-                key = tuple(sorted((k, v) for k, v in r.items() if k not in ("t", "kind", "sender")))
-                if key in seen:
-                    twice_applied.append((d, dict(key)))
-                seen.add(key)
+                fields = tuple(sorted((k, v) for k, v in r.items() if k not in ("t", "kind", "sender")))
+                if fields in seen:
+                    twice_applied.append((d, dict(fields)))
+                seen.add(fields)
     checks.append(Check("no report applied twice", not twice_applied,
                         f"{len(twice_applied)} re-applied, e.g. {twice_applied[:2]}" if twice_applied else "none"))
 
@@ -252,23 +252,23 @@ def check(run: RunData) -> Verdict:
     # Loss.
     loss = measured_loss([run.counters.get(d, {}) for d in m.drones]) if run.counters else None
     if sc.loss_percent:
-        seen = sum(c.get("swarm-in", 0) for c in run.counters.values())
-        tol = loss_tolerance(sc.loss_percent / 100, seen)
+        received = sum(c.get("swarm-in", 0) for c in run.counters.values())
+        tol = loss_tolerance(sc.loss_percent / 100, received)
         ok = loss is not None and abs(loss - sc.loss_percent / 100) <= tol
         checks.append(Check("measured loss", ok, f"configured {sc.loss_percent} %, measured "
-                            + (f"{100 * loss:.1f} % of {seen} (tolerance ±{100 * tol:.1f} %)"
+                            + (f"{100 * loss:.1f} % of {received} (tolerance ±{100 * tol:.1f} %)"
                                if loss is not None else "nothing")))
 
     e = sc.expect
     if e.dropout_rejoin is not None:
-        checks.append(_check_rejoin(run, e.dropout_rejoin, notes))
+        checks.append(_check_rejoin(run, resolved(e.dropout_rejoin), notes))
     if e.restarted is not None:
-        checks.append(_check_restart(run.logs.get(e.restarted, []), e.restarted))
+        checks.append(_check_restart(run.logs.get(resolved(e.restarted), []), resolved(e.restarted)))
     if e.link_cut is not None:
-        states = [r.get("state") for r in _kind(run.logs.get(e.link_cut, []), "vehicle_link")]
+        states = [r.get("state") for r in _kind(run.logs.get(resolved(e.link_cut), []), "vehicle_link")]
         ok = "lost" in states and "restored" in states[states.index("lost"):]
         checks.append(Check("vehicle link lost and restored", ok, f"drone {e.link_cut}: {states}"))
-    attack = {}
+    attack: dict[Any, Any] = {}
     if e.attacker:
         chk, attack = _check_attacker(run, finals)
         checks.append(chk)

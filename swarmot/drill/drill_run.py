@@ -18,6 +18,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from swarmot.companion.log_schema import REPORT_SENT, STATE, is_own_arrival
 from swarmot.drill.attack import earlier_flight_capture
@@ -36,6 +37,7 @@ from swarmot.drill.drill_scenarios import (
     StartCompanion,
     Step,
     StopAttacker,
+    resolved,
 )
 from swarmot.drill.netns import Network, call_in_namespace
 from swarmot.drill.nft import TABLE, NsRules, parse_counters, parse_udp_snmp, ruleset
@@ -282,13 +284,15 @@ class ScenarioRun:
             seen = {r.get("waypoint") for d in self.drones for r in read_jsonl(self.log_path(d)) if is_own_arrival(r)}
             return seen >= {wp.id for wp in self.mission.waypoints}
         if isinstance(w, Arrivals):
-            return sum(1 for r in read_jsonl(self.log_path(w.drone)) if is_own_arrival(r)) >= w.count
+            return sum(1 for r in read_jsonl(self.log_path(resolved(w.drone))) if is_own_arrival(r)) >= w.count
         if isinstance(w, InPhase):
-            states = [r for r in read_jsonl(self.log_path(w.drone)) if r.get("kind") == STATE]
+            states = [r for r in read_jsonl(self.log_path(resolved(w.drone))) if r.get("kind") == STATE]
             return bool(states) and states[-1].get("phase") == w.phase
         if isinstance(w, LandedDisarmed):
-            last = last_jsonl(self.truth_path(w.drone))
-            return bool(last) and not last.get("in_air") and not last.get("armed")
+            last = last_jsonl(self.truth_path(resolved(w.drone)))
+            if not last:
+                return False
+            return not last.get("in_air") and not last.get("armed")
         raise ValueError(f"unknown trigger {w!r}")
 
     def _act(self, step: Step, i: int) -> None:
@@ -297,11 +301,11 @@ class ScenarioRun:
             ok, detail = self._control(a)
             self._event(i, step, "done" if ok else "failed", ok=ok, detail=detail)
         elif isinstance(a, KillCompanion):
-            proc = self.companions[a.drone]
+            proc = self.companions[resolved(a.drone)]
             proc.kill()
             self._event(i, step, "done", detail=f"SIGKILL companion {a.drone} (pid {proc.pid})")
         elif isinstance(a, StartCompanion):
-            self._start_companion(a.drone)
+            self._start_companion(resolved(a.drone))
             self._event(i, step, "done", detail=f"companion {a.drone} started again")
         elif isinstance(a, StartAttacker):
             self._start_attacker()
@@ -316,12 +320,12 @@ class ScenarioRun:
         is refused until the vehicle has landed and disarmed)."""
         from sitl.control import send_command
 
-        kwargs = dict(a.args)
-        ns = self.net.drone_ns(a.drone)
+        kwargs: dict[str, Any] = dict(a.args)
+        ns = self.net.drone_ns(resolved(a.drone))
         detail = ""
         for _ in range(tries):
             try:
-                reply = call_in_namespace(ns, lambda: send_command(CONTROL_PORT, a.drone, a.action, **kwargs))
+                reply = call_in_namespace(ns, lambda: send_command(CONTROL_PORT, resolved(a.drone), a.action, **kwargs))
             except (OSError, TimeoutError) as exc:
                 reply = {"ok": False, "error": str(exc)}
             detail = json.dumps(reply)[-300:]

@@ -14,6 +14,13 @@ mission with at least three drones (two for the ones that only use "first" and "
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import cast
+
+
+def resolved(drone: int | str) -> int:
+    """`drone` of a resolved scenario, whose role names `Scenario.resolve` has replaced by ids."""
+    return cast(int, drone)
+
 
 # --- triggers ---------------------------------------------------------------------------------
 

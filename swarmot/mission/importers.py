@@ -211,13 +211,13 @@ def _plan_item(source: str, where: str, item: Any, home: GeoPoint,
     elif kind == "ComplexItem":
         complex_type = shown(item.get("complexItemType", "?"))
         transect = item.get("TransectStyleComplexItem")
-        inner = transect.get("Items") if isinstance(transect, dict) else None
-        if not isinstance(inner, list) or not inner:
+        items = transect.get("Items") if isinstance(transect, dict) else None
+        if not isinstance(items, list) or not items:
             raise _fail(source, where, f"complex item {complex_type} has no generated "
                                        "TransectStyleComplexItem.Items; convert it to waypoints in "
                                        "QGroundControl first (Plan view: select the item, "
                                        "'Convert to simple waypoints')")
-        for n, sub in enumerate(inner):
+        for n, sub in enumerate(items):
             _plan_item(source, f"{where}.TransectStyleComplexItem.Items[{n}]", sub, home, waypoints, skipped,
                        inner=True)
     else:

@@ -113,7 +113,9 @@ def _describe(value: Any) -> str:
 
 
 def _number_range(lo: float | None, hi: float | None, lo_open: bool) -> str:
-    fmt = lambda x: f"{x:g}"  # noqa: E731
+    def fmt(x: float) -> str:
+        return f"{x:g}"
+
     if lo is not None and hi is not None:
         if lo_open:
             return f"a number greater than {fmt(lo)} and at most {fmt(hi)}"

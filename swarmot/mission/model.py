@@ -11,7 +11,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from swarmot.errors import MissionError  # noqa: F401 - defined there, imported from here too
+from swarmot.errors import MissionError as MissionError  # defined there, imported from here too
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 

@@ -77,7 +77,7 @@ class FaultConfig:
         return random.Random(self.seed)
 
 
-def _number(name: str, text: str, cast: type) -> float | int:
+def _number(name: str, text: str, cast: type[float] | type[int]) -> float | int:
     try:
         return cast(text.strip())
     except ValueError:

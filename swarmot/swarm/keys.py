@@ -21,7 +21,7 @@ import secrets
 import stat
 from pathlib import Path
 
-from swarmot.errors import KeyLoadError
+from swarmot.errors import KeyLoadError as KeyLoadError  # defined there, imported from here too
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 
 GENERATED_KEY_BYTES = 32
@@ -58,10 +58,10 @@ def load_key(path: str | os.PathLike[str] | None = None, env: str = DEFAULT_KEY_
         except OSError as exc:
             raise KeyLoadError(f"cannot read mission key file {os.fspath(path)!r}: {exc.strerror}") from None
         return parse_key(text, f"file {os.fspath(path)!r}")
-    text = os.environ.get(env)
-    if text is None:
+    env_text = os.environ.get(env)
+    if env_text is None:
         raise KeyLoadError(f"no mission key: set ${env} or give a key file")
-    return parse_key(text, f"${env}")
+    return parse_key(env_text, f"${env}")
 
 
 def generate_key_file(path: str | os.PathLike[str], *, overwrite: bool = False) -> bytes:

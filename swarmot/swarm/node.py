@@ -123,6 +123,7 @@ class _RecentMinimum:
             self._previous = self._current if age is not None and age < 2 * self._memory_ms else None
             self._bucket_start, self._current = now_ms, value
         else:
+            assert self._current is not None  # set with _bucket_start
             self._current = min(self._current, value)
         return self._current if self._previous is None else min(self._current, self._previous)
 
@@ -601,8 +602,8 @@ class SwarmNode:
         have_version, have_arrivals = self.state.own_summary(origin)
         if have_version <= want.version and have_arrivals <= want.arrivals:
             return  # nothing to give
-        if origin != self.drone and self._alive(origin, now) and self.state.status(origin) is not None \
-                and self.state.status(origin).active:
+        if origin != self.drone and self._alive(origin, now) and (status := self.state.status(origin)) is not None \
+                and status.active:
             return  # the origin itself answers
         if origin in self._relay_due:
             return  # an answer is already scheduled; one broadcast serves every asker

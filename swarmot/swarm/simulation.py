@@ -37,7 +37,7 @@ class LossyBus:
     rng: random.Random
     jitter: float = 0.5
     _queue: list[tuple[float, float, int, int, bytes]] = field(default_factory=list)
-    _order: itertools.count = field(default_factory=itertools.count)
+    _order: itertools.count[int] = field(default_factory=itertools.count)
 
     def broadcast(self, sender: int, receivers: list[int], data: bytes, now: float) -> None:
         for receiver in receivers:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import random
 from collections import Counter
+from collections.abc import Callable
 
 from .faults import FaultConfig, plan_delivery
 from .radio import OnBatch, TransportConfig
@@ -89,7 +90,7 @@ class VirtualRadio:
     def _arrive_later(self, data: bytes, delay: float) -> None:
         self._later(delay, self._arrive, data)
 
-    def _later(self, delay: float, callback, *args) -> None:
+    def _later(self, delay: float, callback: Callable[..., object], *args: object) -> None:
         def fire() -> None:
             self._timers.discard(handle)
             callback(*args)
