@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from swarmot.geo import LocalFrame
-from swarmot.mission.synthetic import HOME, spread_points as _spread_points, survey_document
+from swarmot.mission.synthetic import HOME, survey_document
+from swarmot.mission.synthetic import spread_points as _spread_points
 from swarmot.mission.writer import toml_document
 
 HERE = Path(__file__).resolve().parent
