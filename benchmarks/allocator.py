@@ -41,6 +41,7 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -48,14 +49,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from swarmot.allocation import DynamicAllocator, make_problem, solve  # noqa: E402
-from swarmot.allocation.admm import PAPER_ETA, ADMMState, admm_step  # noqa: E402
-from swarmot.allocation.auction import EPS_FACTOR, solve_auction  # noqa: E402
-from swarmot.allocation.certificate import default_tolerance  # noqa: E402
-from swarmot.allocation.dense_certifier import DenseCertifier  # noqa: E402
-from swarmot.allocation.price_certificate import PriceCertifier  # noqa: E402
-from swarmot.allocation.pruning import EdgeLayout, kept_edges, utility_spread  # noqa: E402
-from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance  # noqa: E402
+from swarmot.allocation import DynamicAllocator, make_problem, solve
+from swarmot.allocation.admm import ADMMState, admm_step
+from swarmot.allocation.auction import EPS_FACTOR, solve_auction
+from swarmot.allocation.certificate import default_tolerance
+from swarmot.allocation.dense_certifier import DenseCertifier
+from swarmot.allocation.methods import PAPER_ETA
+from swarmot.allocation.price_certificate import PriceCertifier
+from swarmot.allocation.pruning import EdgeLayout, kept_edges, utility_spread
+from swarmot.allocation.utilities import delta_from_importance, gamma_from_distance
 
 DEFAULT_SIZES = "4x40,10x100,30x300,100x1000"
 SUITES = ("uniform", "distance", "ties", "clustered", "two-clusters", "clustered-10m")
@@ -161,7 +163,7 @@ def paper_ms_per_iteration(gamma: np.ndarray, delta: np.ndarray, rounds: int) ->
     checker = DenseCertifier(problem)
     dense = ADMMState.zeros(problem.shape)
     started = time.perf_counter()
-    for done in range(1, rounds + 1):
+    for done in range(1, rounds + 1):  # noqa: B007 - the rounds run, read after the loop
         dense = admm_step(problem, dense, PAPER_ETA)
         if checker.certify(dense.plan, dense.alpha, tol).certified:
             break
@@ -207,7 +209,12 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             inst.remove_waypoint(j)
             prices = None if prices is None else np.delete(prices, j)
             inst.gamma[0] = inst.new_gamma_row(0, position)
-            apply = lambda d: (d.remove_waypoint(visited), d.set_utilities(gamma=inst.gamma))  # noqa: E731
+
+            def after_visit(d: DynamicAllocator) -> None:  # applied below, in this same iteration
+                d.remove_waypoint(visited)  # noqa: B023
+                d.set_utilities(gamma=inst.gamma)
+
+            apply: Callable[[DynamicAllocator], object] = after_visit
         elif event == "change":
             i = int(rng.integers(1, len(drones)))
             inst.gamma[i] = inst.new_gamma_row(i)
@@ -216,7 +223,7 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             i = int(rng.integers(1, len(drones)))
             leaving = drones[i]
             inst.remove_drone(i)
-            apply = lambda d: d.remove_drone(leaving)  # noqa: E731
+            apply = lambda d: d.remove_drone(leaving)  # noqa: E731, B023
         exact, _ = _exact(inst.gamma, inst.delta)
         for k, d in dyn.items():
             if k == "admm" and event != "visit":
@@ -230,7 +237,7 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
             cert = d.certificate
             out[k]["warm"][event] = dict(
                 iters=d.iterations_since_change, seconds=seconds, certified=d.converged,
-                optimal=d.converged and _is_optimal(cert.value, exact, inst.gamma, inst.delta))
+                optimal=d.converged and cert is not None and _is_optimal(cert.value, exact, inst.gamma, inst.delta))
         if prices is None:
             continue
         problem = make_problem(inst.gamma, inst.delta)
@@ -242,7 +249,8 @@ def run_instance(task: tuple[str, int, int, int, int, tuple[str, ...], bool]) ->
         out["auction"]["warm"][event] = dict(
             iters=auction.rounds, seconds=time.perf_counter() - started,
             certified=auction.certificate.certified,
-            optimal=auction.certificate.certified and _is_optimal(auction.certificate.value, exact, inst.gamma, inst.delta))
+            optimal=auction.certificate.certified
+            and _is_optimal(auction.certificate.value, exact, inst.gamma, inst.delta))
     return dict(suite=suite, n=n, m=m, results=out)
 
 
@@ -272,7 +280,8 @@ def summarise(rows: list[dict], cap: int, methods: tuple[str, ...]) -> list[str]
             cold = (f"{_median(iters):>7.0f} {max(iters):>6d} {passes:>5.0f} {cert:>3}/{k:<3} {opt:>3}/{k:<3} "
                     f"{ms_it:>6.2f} {1e3 * _median(setups):>6.1f} {1e3 * _median(seconds):>8.1f}")
             if cert < k:
-                cold += f"  ({k - cert} not certified within cap {cap})" if method == "admm" else f"  ({k - cert} NOT CERTIFIED)"
+                cold += (f"  ({k - cert} not certified within cap {cap})" if method == "admm"
+                         else f"  ({k - cert} NOT CERTIFIED)")
         warm_parts = []
         for event in EVENTS:
             w = [r["warm"][event] for r in res if event in r["warm"]]

@@ -31,7 +31,6 @@ from swarmot.allocation.problem import BoolArray, Problem, make_problem
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper, run
 
 
-
 @dataclass(frozen=True)
 class AllocationResult:
     """An allocation: `assignment[i]` is drone i's waypoint (-1: none), `matrix` the full 0/1 plan.

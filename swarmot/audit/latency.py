@@ -10,12 +10,14 @@ applied (superseded before it arrived, or the peer was down) is not a delivery.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from swarmot.log_kinds import REPORT_KINDS, LogKind
 
 MEASURED = ("Heading", "Arrived")
+_Identity = tuple[str, int, int, int | None]  # report kind, sender, waypoint, Heading version
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,7 @@ class LatencySummary:
                 "max_s": _round(self.max_s)}
 
 
-def _identity(record: Mapping[str, Any]) -> tuple | None:
+def _identity(record: Mapping[str, Any]) -> _Identity | None:
     kind = record.get("report")
     if kind not in MEASURED:
         return None
@@ -58,9 +60,9 @@ class LatencyTracker:
     """
 
     def __init__(self) -> None:
-        self._sent: dict[tuple, float] = {}
-        self._received: dict[tuple[int, tuple], float] = {}
-        self._waiting: dict[tuple, list[tuple[int, float]]] = {}
+        self._sent: dict[_Identity, float] = {}
+        self._received: dict[tuple[int, _Identity], float] = {}
+        self._waiting: dict[_Identity, list[tuple[int, float]]] = {}
         self.deliveries: list[Delivery] = []
 
     def feed(self, drone: int, records: Iterable[Mapping[str, Any]]) -> None:
@@ -84,7 +86,7 @@ class LatencyTracker:
                 else:
                     self._waiting.setdefault(ident, []).append((drone, float(t)))
 
-    def _add(self, ident: tuple, receiver: int, at: float) -> None:
+    def _add(self, ident: _Identity, receiver: int, at: float) -> None:
         sent = self._sent[ident]
         self.deliveries.append(Delivery(ident[1], receiver, ident[0], sent, max(at - sent, 0.0)))
 

@@ -36,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "companion", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                     epilog="exit codes (the reason is the last line on stderr and the log's \"exit\" record):\n"
                            + describe(COMPANION))
-    p.add_argument("--id", type=bounded_int(1, 255), required=True, help="this drone's id in the mission (its autopilot's MAVLink system id may differ)")
+    p.add_argument("--id", type=bounded_int(1, 255), required=True,
+                   help="this drone's id in the mission (its autopilot's MAVLink system id may differ)")
     p.add_argument("--connect", required=True,
                    help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14540 (PX4 SITL "
                         "instance 0, system id 1), tcpout://127.0.0.1:5760 (ArduPilot SITL), serial:///dev/ttyAMA0:921600")

@@ -14,7 +14,13 @@ mission with at least three drones (two for the ones that only use "first" and "
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Union
+from typing import cast
+
+
+def resolved(drone: int | str) -> int:
+    """`drone` of a resolved scenario, whose role names `Scenario.resolve` has replaced by ids."""
+    return cast(int, drone)
+
 
 # --- triggers ---------------------------------------------------------------------------------
 
@@ -59,7 +65,7 @@ class After:
     seconds: float
 
 
-Trigger = Union[AllJoined, AllVisited, Arrivals, InPhase, LandedDisarmed, After]
+Trigger = AllJoined | AllVisited | Arrivals | InPhase | LandedDisarmed | After
 
 # --- acts -------------------------------------------------------------------------------------
 
@@ -98,7 +104,7 @@ class StopAttacker:
     hostile packet counted by nft was also seen by a running companion)."""
 
 
-Act = Union[Control, KillCompanion, StartCompanion, StartAttacker, StopAttacker]
+Act = Control | KillCompanion | StartCompanion | StartAttacker | StopAttacker
 
 
 @dataclass(frozen=True)
@@ -145,7 +151,7 @@ class Scenario:
     expect: Expect = field(default_factory=Expect)
     max_mission_s: float = 150.0
 
-    def resolve(self, drone_ids: list[int]) -> "Scenario":
+    def resolve(self, drone_ids: list[int]) -> Scenario:
         """The same scenario with rank names ("first", "second", "last") replaced by drone ids."""
         ids = sorted(drone_ids)
 

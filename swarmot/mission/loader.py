@@ -46,8 +46,9 @@ import difflib
 import ipaddress
 import math
 import tomllib
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping, NoReturn
+from typing import Any, NoReturn
 
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
@@ -112,7 +113,9 @@ def _describe(value: Any) -> str:
 
 
 def _number_range(lo: float | None, hi: float | None, lo_open: bool) -> str:
-    fmt = lambda x: f"{x:g}"  # noqa: E731
+    def fmt(x: float) -> str:
+        return f"{x:g}"
+
     if lo is not None and hi is not None:
         if lo_open:
             return f"a number greater than {fmt(lo)} and at most {fmt(hi)}"
@@ -290,7 +293,7 @@ def _parse_drones(t: _Table) -> tuple[Drone, ...]:
     return tuple(Drone(id=i, **overrides.get(i, defaults)) for i in ids)  # type: ignore[arg-type]
 
 
-def _one_per_drone(t: "_Table", key: str, ids: list[int], taken: Mapping[int, Any],
+def _one_per_drone(t: _Table, key: str, ids: list[int], taken: Mapping[int, Any],
                    what: Callable[[int], str]) -> int:
     """The drone id in `t[key]`: one of the mission's, and not one that already has
     `what(drone_id)` (an override, a slot) in `taken`."""

@@ -40,7 +40,7 @@ class FaultConfig:
         return bool(self.drop or self.dup or (self.delay and self.delay_max))
 
     @classmethod
-    def parse(cls, text: str) -> "FaultConfig":
+    def parse(cls, text: str) -> FaultConfig:
         """Parse ``drop=P,dup=P,delay=P:SECONDS,seed=N`` (any subset, any order)."""
         text = text.strip()
         if text.lower() in ("", "none", "off"):
@@ -77,7 +77,7 @@ class FaultConfig:
         return random.Random(self.seed)
 
 
-def _number(name: str, text: str, cast: type) -> float | int:
+def _number(name: str, text: str, cast: type[float] | type[int]) -> float | int:
     try:
         return cast(text.strip())
     except ValueError:

@@ -60,16 +60,33 @@ Hostile input
 from __future__ import annotations
 
 from collections import Counter, deque
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Collection, Iterable, Mapping
 
 from .events import (
-    CannotReport, Event, PacketRejected, PeerSilent, PositionHeard, ReportApplied, ReservationLost, SilenceRefuted,
+    CannotReport,
+    Event,
+    PacketRejected,
+    PeerSilent,
+    PositionHeard,
+    ReportApplied,
+    ReservationLost,
+    SilenceRefuted,
 )
 from .packet import Packet, PacketError, Reason, claimed_sender, decode, encode
 from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
 from .reports import (
-    VERSION_MAX, Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Position, Report, StatusReport, Want,
+    VERSION_MAX,
+    Arrived,
+    DropCause,
+    Dropout,
+    Heading,
+    Heartbeat,
+    Join,
+    Position,
+    Report,
+    StatusReport,
+    Want,
     reading_to_raw,
 )
 from .state import MissionState, StatusKind
@@ -106,6 +123,7 @@ class _RecentMinimum:
             self._previous = self._current if age is not None and age < 2 * self._memory_ms else None
             self._bucket_start, self._current = now_ms, value
         else:
+            assert self._current is not None  # set with _bucket_start
             self._current = min(self._current, value)
         return self._current if self._previous is None else min(self._current, self._previous)
 
@@ -579,8 +597,8 @@ class SwarmNode:
         have_version, have_arrivals = self.state.own_summary(origin)
         if have_version <= want.version and have_arrivals <= want.arrivals:
             return  # nothing to give
-        if origin != self.drone and self._alive(origin, now) and self.state.status(origin) is not None \
-                and self.state.status(origin).active:
+        if origin != self.drone and self._alive(origin, now) and (status := self.state.status(origin)) is not None \
+                and status.active:
             return  # the origin itself answers
         if origin in self._relay_due:
             return  # an answer is already scheduled; one broadcast serves every asker

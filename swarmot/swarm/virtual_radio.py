@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import random
 from collections import Counter
+from collections.abc import Callable
 
 from .faults import FaultConfig, plan_delivery
 from .radio import OnBatch, TransportConfig
@@ -31,12 +32,12 @@ class VirtualAirspace:
         self._radios: list[VirtualRadio] = []
         self.stats: Counter[str] = Counter()
 
-    async def open(self, config: TransportConfig, on_batch: OnBatch) -> "VirtualRadio":
+    async def open(self, config: TransportConfig, on_batch: OnBatch) -> VirtualRadio:
         radio = VirtualRadio(self, config, on_batch, asyncio.get_running_loop())
         self._radios.append(radio)
         return radio
 
-    def _carry(self, sender: "VirtualRadio", data: bytes) -> None:
+    def _carry(self, sender: VirtualRadio, data: bytes) -> None:
         channel = (sender.config.address, sender.config.port)
         for radio in self._radios:
             if radio.closed or (radio.config.address, radio.config.port) != channel:
@@ -45,7 +46,7 @@ class VirtualAirspace:
                 self.stats["copies"] += 1
                 radio._arrive_later(data, delay + self.rng.uniform(0.0, self.jitter_s))
 
-    def _forget(self, radio: "VirtualRadio") -> None:
+    def _forget(self, radio: VirtualRadio) -> None:
         if radio in self._radios:
             self._radios.remove(radio)
 
@@ -89,7 +90,7 @@ class VirtualRadio:
     def _arrive_later(self, data: bytes, delay: float) -> None:
         self._later(delay, self._arrive, data)
 
-    def _later(self, delay: float, callback, *args) -> None:
+    def _later(self, delay: float, callback: Callable[..., object], *args: object) -> None:
         def fire() -> None:
             self._timers.discard(handle)
             callback(*args)
