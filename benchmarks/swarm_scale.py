@@ -45,8 +45,8 @@ sys.path.insert(0, str(ROOT))
 from sitl.truth import flown_distance  # noqa: E402
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize  # noqa: E402
 from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
-from swarmot.log_kinds import LogKind  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
+from swarmot.log_kinds import LogKind  # noqa: E402
 from swarmot.mission import load_mission  # noqa: E402
 from swarmot.mission.synthetic import survey_document, survey_mission  # noqa: E402
 from swarmot.mission.writer import toml_document  # noqa: E402

@@ -33,9 +33,8 @@ from numpy.typing import ArrayLike
 
 from swarmot.allocation.admm import ADMMState
 from swarmot.allocation.certificate import Certificate, default_tolerance
-from swarmot.allocation.methods import PAPER_ETA
-from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
 from swarmot.allocation.methods import default_eta
+from swarmot.allocation.problem import FloatArray, Problem, default_bounds, make_problem
 from swarmot.allocation.pruned_admm import DEFAULT_KEEP
 from swarmot.allocation.stepping import PaperADMMStepper, PrunedADMMStepper
 

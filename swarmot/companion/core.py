@@ -61,14 +61,34 @@ from typing import Any
 
 from swarmot.companion.battery import BatteryDrain, BatteryDropouts
 from swarmot.companion.commands import CommandRetries
-from swarmot.companion.events import (  # noqa: F401 - re-exported: `from swarmot.companion.core import Goto`
-    Action, Arm, Broadcast, Command, CommandDone, Exit, Goto, Land, Record, ReturnToLaunch, SetReturnAltitude,
-    Takeoff, Telemetry, VehicleCommand,
+from swarmot.companion.events import (
+    Action,
+    Arm,
+    Broadcast,
+    Command,
+    CommandDone,
+    Exit,
+    Goto,
+    Land,
+    Record,
+    ReturnToLaunch,
+    SetReturnAltitude,
+    Takeoff,
+    Telemetry,
+    VehicleCommand,
 )
 from swarmot.companion.held import HeldWaypoints
 from swarmot.companion.link import LinkWatch
 from swarmot.companion.phases import (
-    AIRBORNE, BEFORE_CRUISE, CHOOSING, EXIT_ON_THE_GROUND, NOTHING_TO_STOP, ON_A_TARGET, TRANSITIONS, Phase, PhaseError,
+    AIRBORNE,
+    BEFORE_CRUISE,
+    CHOOSING,
+    EXIT_ON_THE_GROUND,
+    NOTHING_TO_STOP,
+    ON_A_TARGET,
+    TRANSITIONS,
+    Phase,
+    PhaseError,
     Trigger,
 )
 from swarmot.companion.planner import Planner
@@ -80,11 +100,21 @@ from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.log_kinds import LogKind
 from swarmot.swarm import (
-    Arrived, CannotReport, DropCause, Heading, Motion, PeerSilent, Position, PositionHeard, Report, ReportApplied,
-    ReservationLost, SilenceRefuted, SwarmNode,
+    Arrived,
+    CannotReport,
+    DropCause,
+    Heading,
+    Motion,
+    PeerSilent,
+    Position,
+    PositionHeard,
+    Report,
+    ReportApplied,
+    ReservationLost,
+    SilenceRefuted,
+    SwarmNode,
 )
 from swarmot.swarm.state import StatusKind
-
 
 UNANSWERED_FACTOR = 3  # a command left unanswered (telemetry flowing) gets this many times the attempts
 

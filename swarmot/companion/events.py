@@ -43,7 +43,7 @@ class Telemetry:
 
 @dataclass(frozen=True)
 class CommandDone:
-    command: "VehicleCommand"
+    command: VehicleCommand
     ok: bool
     detail: str = ""
     refused: bool = False  # the autopilot answered no (not: no answer in time)
@@ -122,5 +122,18 @@ class Exit:
 Action = Union[Command, Broadcast, Record, Exit]
 
 __all__ = [
-    "Telemetry", "CommandDone", "Arm", "Takeoff", "Goto", "ReturnToLaunch", "SetReturnAltitude", "Land",
-    "VehicleCommand", "Command", "Broadcast", "Record", "Exit", "Action"]
+    "Action",
+    "Arm",
+    "Broadcast",
+    "Command",
+    "CommandDone",
+    "Exit",
+    "Goto",
+    "Land",
+    "Record",
+    "ReturnToLaunch",
+    "SetReturnAltitude",
+    "Takeoff",
+    "Telemetry",
+    "VehicleCommand",
+]

@@ -42,9 +42,9 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from swarmot.companion.log_schema import ARRIVED
+from swarmot.errors import JournalError
 from swarmot.exit_codes import ExitCode
 from swarmot.log_kinds import REPORT_KINDS, LogKind
-from swarmot.errors import JournalError
 from swarmot.swarm import Arrived, Dropout, Heading, Join, Report
 
 _REPORTS = {ARRIVED: Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Join}

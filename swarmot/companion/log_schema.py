@@ -20,8 +20,9 @@ companion, takes records in and never reads the log's schema from here.)
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from swarmot.log_kinds import LogKind
 from swarmot.swarm.reports import NO_READING, READING_SCALE

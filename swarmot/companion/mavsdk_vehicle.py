@@ -29,7 +29,15 @@ from typing import Any
 
 from swarmot.companion import autopilots as ap
 from swarmot.companion.events import (
-    Arm, CommandDone, Goto, Land, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry, VehicleCommand,
+    Arm,
+    CommandDone,
+    Goto,
+    Land,
+    ReturnToLaunch,
+    SetReturnAltitude,
+    Takeoff,
+    Telemetry,
+    VehicleCommand,
 )
 from swarmot.companion.vehicle import VehicleUnreachable
 from swarmot.geo import GeoPoint
@@ -241,7 +249,7 @@ class MavsdkVehicle:
     async def execute(self, command: VehicleCommand) -> CommandDone:
         try:
             detail = await asyncio.wait_for(self._run(command), self.command_timeout_s)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             return CommandDone(command, False, f"no answer within {self.command_timeout_s:g} s")
         except CommandRefused as exc:
             return CommandDone(command, False, str(exc), refused=True)

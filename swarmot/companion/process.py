@@ -25,14 +25,14 @@ from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver
 from swarmot.companion.events import Exit, Record, Telemetry, VehicleCommand
 from swarmot.companion.journal import FlightIdentity, Journal, recover
-from swarmot.exit_codes import LINGERING, ExitCode
-from swarmot.log_kinds import LogKind
 from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
+from swarmot.exit_codes import LINGERING, ExitCode
+from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
-from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 from swarmot.swarm.flight import flight_key, format_flight_id
+from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 from swarmot.swarm.radio import Radio, RadioOpener
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
 
@@ -333,7 +333,7 @@ class Companion:
             self._command_task.cancel()
         try:
             await asyncio.wait_for(self.vehicle.close(), 3.0)
-        except (asyncio.TimeoutError, Exception):  # noqa: BLE001 - closing must not raise
+        except (TimeoutError, Exception):  # noqa: BLE001 - closing must not raise
             pass
         self.journal.close()
 

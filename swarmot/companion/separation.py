@@ -58,7 +58,7 @@ class SeparationRules:
     descent_m_s: float = 1.5
     forget_s: float = 15.0  # a track not heard for this long is dropped (its drone landed or died)
 
-    def sped_up(self, factor: float) -> "SeparationRules":
+    def sped_up(self, factor: float) -> SeparationRules:
         """The rules for a simulator flying `factor` times faster than life (`swarmot run
         --speed-up`: speeds and accelerations times `factor`): braking, climbs and descents as it
         flies them, and the horizon (and its steps) shortened by `factor` so that it reaches as
@@ -310,5 +310,17 @@ def column_clear(own: OwnState, top_m: float, tracks: list[Track], now: float, r
     return None
 
 
-__all__ = ["Manoeuvre", "OwnState", "SeparationRules", "Track", "Traffic", "acceptable", "choose", "clearances",
-           "column_clear", "outranks", "predict_own", "UNSTEERED"]
+__all__ = [
+    "UNSTEERED",
+    "Manoeuvre",
+    "OwnState",
+    "SeparationRules",
+    "Track",
+    "Traffic",
+    "acceptable",
+    "choose",
+    "clearances",
+    "column_clear",
+    "outranks",
+    "predict_own",
+]

@@ -17,7 +17,11 @@ from swarmot.companion.separation import SeparationRules
 from swarmot.mission import Mission
 from swarmot.mission.airspace import VERTICAL_MARGIN_M, altitude_plan
 from swarmot.mission.model import (
-    DEFAULT_ACCEPTANCE_RADIUS_M, DEFAULT_ALTITUDE_M, DEFAULT_CRUISE_SPEED_M_S, DEFAULT_DROPOUT_PERCENT, DEFAULT_DWELL_S,
+    DEFAULT_ACCEPTANCE_RADIUS_M,
+    DEFAULT_ALTITUDE_M,
+    DEFAULT_CRUISE_SPEED_M_S,
+    DEFAULT_DROPOUT_PERCENT,
+    DEFAULT_DWELL_S,
     DEFAULT_STRATEGY,
 )
 

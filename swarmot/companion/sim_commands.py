@@ -8,7 +8,15 @@ from __future__ import annotations
 
 from sitl.px4.vehicle import Px4Vehicle
 from swarmot.companion.events import (
-    Arm, CommandDone, Goto, Land, ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry, VehicleCommand,
+    Arm,
+    CommandDone,
+    Goto,
+    Land,
+    ReturnToLaunch,
+    SetReturnAltitude,
+    Takeoff,
+    Telemetry,
+    VehicleCommand,
 )
 
 

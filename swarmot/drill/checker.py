@@ -36,10 +36,10 @@ from typing import Any
 
 from swarmot.audit import hover_visits, min_visit_s
 from swarmot.companion.log_schema import arrivals
-from swarmot.log_kinds import LogKind
 from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
 from swarmot.drill.drill_scenarios import Scenario, resolved
 from swarmot.drill.nft import attack_comment, measured_loss
+from swarmot.log_kinds import LogKind
 from swarmot.swarm import reading_to_raw
 
 REPLAY_REASONS = ("replay", "stale")

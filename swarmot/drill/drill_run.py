@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 from swarmot.companion.log_schema import is_own_arrival
-from swarmot.log_kinds import LogKind
 from swarmot.drill.attack import earlier_flight_capture
 from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
 from swarmot.drill.drill_scenarios import (
@@ -43,6 +42,7 @@ from swarmot.drill.drill_scenarios import (
 from swarmot.drill.netns import Network, call_in_namespace
 from swarmot.drill.nft import TABLE, NsRules, parse_counters, parse_udp_snmp, ruleset
 from swarmot.jsonl import last_jsonl, read_jsonl
+from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
 from swarmot.processes import Child, stop_all
 from swarmot.swarm.flight import flight_key, format_flight_id, new_flight_id

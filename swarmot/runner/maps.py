@@ -12,13 +12,14 @@ broken rule is seen where it happened.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 NO_CHEMICAL = "tab:blue"
 CHEMICAL = "tab:orange"

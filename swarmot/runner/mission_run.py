@@ -24,32 +24,33 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import swarmot
 from sitl.control import send_command
 from sitl.truth import load as load_truth
-from swarmot.exit_codes import DECIDED, ExitCode
-from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
-from swarmot.mission.summary import waypoints_in_sources
-from swarmot.runner.options import RunError, RunOptions, check_vehicles
-from swarmot.runner.vehicle_faults import Fault, FaultSchedule
-from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
 from swarmot.companion.phases import IN_FLIGHT_PHASES
+from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.log_kinds import LogKind
-from swarmot.runner import results
-from swarmot.runner.results import TABLE_ORDER
-from swarmot.runner.maps import draw_maps
-from swarmot.runner.observer import SwarmListener, SwarmObserver
+from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
+from swarmot.mission.summary import waypoints_in_sources
 from swarmot.ports import NoFreePorts, pick_ports
 from swarmot.processes import Child, ProcessError, stop_all
+from swarmot.runner import results
+from swarmot.runner.maps import draw_maps
+from swarmot.runner.observer import SwarmListener, SwarmObserver
+from swarmot.runner.options import RunError, RunOptions, check_vehicles
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
 from swarmot.runner.rescue import rescue_if_airborne
+from swarmot.runner.results import TABLE_ORDER
+from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
 from swarmot.runner.tracks import track_from_tlog
+from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 from swarmot.swarm.keys import load_key
 from swarmot.swarm.reports import DropCause
@@ -88,7 +89,7 @@ class Interrupts:
     def _handle(self, signum, frame) -> None:
         self.count += 1
 
-    def __enter__(self) -> "Interrupts":
+    def __enter__(self) -> Interrupts:
         for sig in (signal.SIGINT, signal.SIGTERM):
             try:
                 self._old[sig] = signal.signal(sig, self._handle)

@@ -48,7 +48,7 @@ class SwarmObserver:
         self.accepted = 0
 
     @classmethod
-    def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int) -> "SwarmObserver":
+    def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int) -> SwarmObserver:
         """An observer of one flight: packets of any other flight are rejected ("tag")."""
         return cls(flight_key(mission_key, flight_id, mission_id=mission_id), mission_id)
 
@@ -131,7 +131,7 @@ class SwarmListener:
             self.sock.close()
             self.sock = None
 
-    def __enter__(self) -> "SwarmListener":
+    def __enter__(self) -> SwarmListener:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -5,8 +5,8 @@ companions' logs as they grow (report delivery latency)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 CURSOR_UP_AND_CLEAR = "\x1b[{n}F\x1b[J"
 

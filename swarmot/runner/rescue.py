@@ -12,9 +12,9 @@ import re
 import socket
 import time
 
-from sitl.control import send_command
-
 from pymavlink.dialects.v20 import common as mavlink
+
+from sitl.control import send_command
 
 RTL_COMMAND = 20  # MAV_CMD_NAV_RETURN_TO_LAUNCH
 RUNNER_SYSID = 254  # below QGroundControl's 255, clear of drone ids in practice
@@ -55,7 +55,7 @@ def command_rtl(address: tuple[str, int], sysid: int, timeout: float = 2.0) -> i
                 next_send = time.monotonic() + 0.5
             try:
                 data, _ = sock.recvfrom(4096)
-            except socket.timeout:
+            except TimeoutError:
                 continue
             try:
                 for m in link.parse_buffer(data) or []:

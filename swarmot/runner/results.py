@@ -26,15 +26,16 @@ touch-down. Visit and chemical-find times are seconds since mission start.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize
 from swarmot.audit.separation import SeparationVerdict
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
-from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.companion.log_schema import first_arrivals
+from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
 

@@ -3,7 +3,14 @@ virtual time (`fleet.VirtualFleet`). Tests and the scale benchmark fly it; nothi
 socket or reads a clock."""
 
 from swarmot.virtual.fleet import (
-    DroneTrack, FleetOptions, FleetResult, VirtualFleet, Window, fly, scenario_of, simulated_vehicle,
+    DroneTrack,
+    FleetOptions,
+    FleetResult,
+    VirtualFleet,
+    Window,
+    fly,
+    scenario_of,
+    simulated_vehicle,
 )
 
 __all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly", "scenario_of",

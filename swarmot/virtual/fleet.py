@@ -29,11 +29,18 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from sitl.scenario import Scenario, SensorSpec, Source
 from sitl.config import VehicleConfig
 from sitl.px4.vehicle import Px4Vehicle as Vehicle  # sitl/vehicle.py moved with the personalities
-from swarmot.audit import (SeparationVerdict, deliveries, hover_visits, min_visit_s, repeated_waypoints,
-                           separation_verdict, summarize)
+from sitl.scenario import Scenario, SensorSpec, Source
+from swarmot.audit import (
+    SeparationVerdict,
+    deliveries,
+    hover_visits,
+    min_visit_s,
+    repeated_waypoints,
+    separation_verdict,
+    summarize,
+)
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver

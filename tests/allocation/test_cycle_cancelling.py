@@ -10,8 +10,8 @@ from swarmot.allocation import DynamicAllocator, default_tolerance, make_problem
 from swarmot.allocation.cycle_cancelling import CycleCancelling
 from swarmot.allocation.exact import optimal_value
 from swarmot.allocation.market import contributions, market_prices, price_bound, starting_prices, usable_utility
-from swarmot.allocation.price_certificate import PriceCertifier
 from swarmot.allocation.methods import DEFAULT_ETA
+from swarmot.allocation.price_certificate import PriceCertifier
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run
 from swarmot.allocation.utilities import gamma_from_distance

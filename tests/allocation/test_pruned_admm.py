@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 from swarmot.allocation import make_problem, solve
 from swarmot.allocation.certificate import default_tolerance
 from swarmot.allocation.exact import optimal_value, solve_highs
-from swarmot.allocation.price_certificate import PriceCertifier
 from swarmot.allocation.methods import DEFAULT_ETA
+from swarmot.allocation.price_certificate import PriceCertifier
 from swarmot.allocation.pruned_admm import WIDEN_AFTER, PrunedADMM
 from swarmot.allocation.pruning import EdgeLayout, kept_edges
 from swarmot.allocation.stepping import PrunedADMMStepper, run

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from swarmot.mission import load_mission
 from swarmot.swarm.flight import format_flight_id, new_flight_id
-from tests.sitl.sitl_support import free_ports  # noqa: F401 - the companion tests' ports too
+from tests.sitl.sitl_support import free_ports
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_MISSION = REPO / "missions" / "default.toml"
@@ -67,7 +67,7 @@ class SwarmRun:
         self.companions: dict[int, subprocess.Popen] = {}
         self.truth_dir = tmp / "truth"
 
-    def start(self) -> "SwarmRun":
+    def start(self) -> SwarmRun:
         scenario = self.tmp / "scenario.toml"
         from swarmot.mission import world_scenario_toml
 

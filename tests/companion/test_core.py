@@ -7,13 +7,25 @@ from pathlib import Path
 import pytest
 
 from swarmot.companion.core import (
-    Arm, Broadcast, Command, CommandDone, CompanionCore, CoreSettings, Exit, Goto, Phase, Record,
-    ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
+    Arm,
+    Broadcast,
+    Command,
+    CommandDone,
+    CompanionCore,
+    CoreSettings,
+    Exit,
+    Goto,
+    Phase,
+    Record,
+    ReturnToLaunch,
+    SetReturnAltitude,
+    Takeoff,
+    Telemetry,
 )
 from swarmot.companion.journal import FlightIdentity, Journal, read_log, recover, report_from_record
 from swarmot.companion.planner import Planner
 from swarmot.geo import GeoPoint, LocalFrame
-from swarmot.swarm import Arrived, Heading, Join, NO_READING, SequenceSource, SwarmNode, encode
+from swarmot.swarm import NO_READING, Arrived, Heading, Join, SequenceSource, SwarmNode, encode
 
 KEY = b"k" * 32
 HOME = GeoPoint(41.39, -73.957, 55.0)
@@ -283,7 +295,7 @@ def test_planner_network_is_canonical_whatever_the_report_order():
 
 
 def test_finished_drone_rejoins_only_when_nobody_else_can_fly():
-    from swarmot.swarm import Dropout, DropCause
+    from swarmot.swarm import DropCause, Dropout
 
     core = make_core()
     now = fly_to_first_hop(core)
@@ -311,11 +323,12 @@ def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
 
 
 def test_drones_are_altitude_deconflicted_by_rank(tmp_path):
-    from .companion_harness import fast_mission
+    import dataclasses
+
     from swarmot.companion.build import build_core
     from swarmot.mission import MissionError, load_mission
 
-    import dataclasses
+    from .companion_harness import fast_mission
 
     mission = dataclasses.replace(load_mission(fast_mission(tmp_path)), altitude_step_m=15.0)
     alts, unseparated = [], []

@@ -4,11 +4,21 @@ that end in a decision, batteries that drain fast or reset on the ground (pure, 
 from __future__ import annotations
 
 from swarmot.companion.core import (
-    Arm, CommandDone, Exit, Goto, Land, Phase, Record,
-    ReturnToLaunch, SetReturnAltitude, Takeoff, Telemetry,
+    Arm,
+    CommandDone,
+    Exit,
+    Goto,
+    Land,
+    Phase,
+    Record,
+    ReturnToLaunch,
+    SetReturnAltitude,
+    Takeoff,
+    Telemetry,
 )
 from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint
+
 from .test_core import FRAME, HOME, at, commands, fly_to_first_hop, make_core, ok
 
 

@@ -16,9 +16,10 @@ import time
 
 import pytest
 
-from .companion_harness import SwarmRun, fast_mission
 from swarmot.swarm.flight import format_flight_id
 from swarmot.swarm.transport import TransportConfig, open_socket
+
+from .companion_harness import SwarmRun, fast_mission
 
 MAX_REPLAYED = 50_000  # bound on what the replayer sends, whatever happens
 

@@ -20,10 +20,10 @@ import pytest
 
 from swarmot.audit import hover_visits, min_visit_s, repeated_waypoints
 from swarmot.companion import log_schema
-from swarmot.log_kinds import LogKind
 from swarmot.companion.phases import Phase, allowed
 from swarmot.companion.process import Companion, CompanionOptions
 from swarmot.companion.virtual_vehicle import VirtualVehicle
+from swarmot.log_kinds import LogKind
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import resolve_mission
 from swarmot.runner.settings import flight_settings
@@ -37,7 +37,7 @@ class _Skipping(selectors.BaseSelector):
     """A selector that never waits for a timer: it polls, and if nothing is ready moves the
     loop's clock on to the next timer instead of sleeping until it."""
 
-    def __init__(self, loop: "FastForwardLoop") -> None:
+    def __init__(self, loop: FastForwardLoop) -> None:
         self._inner = selectors.DefaultSelector()
         self._loop = loop
 

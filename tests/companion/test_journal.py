@@ -8,11 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from swarmot.exit_codes import ExitCode
-from swarmot.companion.journal import (
-    FlightIdentity, Journal, JournalMismatch, read_log, recover,
-)
+from swarmot.companion.journal import FlightIdentity, Journal, JournalMismatch, read_log, recover
 from swarmot.errors import SwarmotError
+from swarmot.exit_codes import ExitCode
 from swarmot.swarm import Arrived, Join, SequenceSource
 
 THIS = FlightIdentity(mission_id=1, mission_sha256="a" * 64, flight="11" * 16)
@@ -126,9 +124,10 @@ def test_unparseable_lines_are_torn_lines(tmp_path, line):
 
 
 def test_companion_moves_an_earlier_flights_log_aside_and_says_so(tmp_path, capsys):
-    from .companion_harness import fast_mission
     from swarmot.companion.process import Companion, CompanionOptions
     from swarmot.mission import load_mission
+
+    from .companion_harness import fast_mission
 
     mission = load_mission(fast_mission(tmp_path))
     log = tmp_path / "swarmot-drone-1.jsonl"
@@ -148,8 +147,9 @@ def test_companion_moves_an_earlier_flights_log_aside_and_says_so(tmp_path, caps
 
 
 def test_companion_refuses_a_log_of_this_flight_for_another_mission_file(tmp_path, capsys):
-    from .companion_harness import fast_mission
     from swarmot.cli import main
+
+    from .companion_harness import fast_mission
 
     mission = fast_mission(tmp_path)
     log = tmp_path / "d1.jsonl"

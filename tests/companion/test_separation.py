@@ -4,10 +4,20 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from swarmot.companion.separation import (
-    Manoeuvre, OwnState, SeparationRules, Track, Traffic, choose, clearances, column_clear, outranks, predict_own,
+    Manoeuvre,
+    OwnState,
+    SeparationRules,
+    Track,
+    Traffic,
+    choose,
+    clearances,
+    column_clear,
+    outranks,
+    predict_own,
 )
 from swarmot.swarm import Motion, Position, PositionHeard, SequenceSource, SwarmNode
 from swarmot.swarm.reports import Kind, report_from_payload

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 
-from .companion_harness import fast_mission
 from swarmot.companion.build import build_core
 from swarmot.companion.settings import CoreSettings, core_settings
 from swarmot.mission import Drone, Mission, load_mission
 from swarmot.swarm import SequenceSource, SwarmNode
+
+from .companion_harness import fast_mission
 
 FROM_MISSION = ("altitude_m", "cruise_speed_m_s", "acceptance_radius_m", "dwell_s", "strategy")
 

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from .runner_support import REPO, fake_companion_command, processes_mentioning, run_env
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import MissionNotFound, missions_dir, resolve_mission
 from swarmot.runner.settings import flight_settings, mission_timeout
+
+from .runner_support import REPO, fake_companion_command, processes_mentioning, run_env
 
 
 def swarmot(*args, env=None, timeout=60):

@@ -7,8 +7,8 @@ import time
 
 import pytest
 
-from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.ports import pick_ports
+from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.swarm import Arrived, DropCause, Dropout, Heading, Heartbeat, encode, reading_to_raw
 
 KEY = bytes(range(32))

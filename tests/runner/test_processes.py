@@ -11,8 +11,9 @@ import time
 
 import pytest
 
-from .runner_support import processes_mentioning
 from swarmot.processes import Child, ProcessError, stop_all, tail_text
+
+from .runner_support import processes_mentioning
 
 # A parent that starts a grandchild (same group) and reacts to SIGINT per its first argument.
 FAMILY = textwrap.dedent("""

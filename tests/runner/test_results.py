@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from swarmot.jsonl import read_jsonl
 from swarmot.audit.truth import arrival_indices, between_waypoints_distance, landed, takeoff_t, touchdown_t
+from swarmot.jsonl import read_jsonl
 from swarmot.mission import load_mission
 from swarmot.runner import results
 from swarmot.runner.results import DroneRun, StrategyRun, Visit

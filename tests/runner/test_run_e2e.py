@@ -14,9 +14,10 @@ import time
 
 import pytest
 
-from .runner_support import REPO, processes_mentioning, run_env
 from swarmot.mission import load_mission
 from swarmot.mission.summary import waypoints_in_sources
+
+from .runner_support import REPO, processes_mentioning, run_env
 
 pytestmark = pytest.mark.realtime  # `swarmot run` flies both strategies in real time (~80 s)
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from swarmot.companion.tlog import TlogWriter
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.mission import load_mission
 from swarmot.runner.options import RunError, RunOptions, check_vehicles, parse_vehicles
 from swarmot.runner.tracks import track_from_tlog
-from swarmot.mission import load_mission
-
-import pytest
 
 HOME = GeoPoint(41.3905, -73.957, 55.0)
 FRAME = LocalFrame(HOME)
