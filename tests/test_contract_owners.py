@@ -63,7 +63,7 @@ def kind_literals(tree: ast.AST) -> list[tuple[int, str]]:
             for side in (node.left, *node.comparators):
                 found += [(node.lineno, s) for s in _strings(side) if s in KIND_VALUES]
         elif isinstance(node, ast.Dict):
-            for key, value in zip(node.keys, node.values):
+            for key, value in zip(node.keys, node.values, strict=True):
                 if key is not None and _strings(key) == ["kind"]:
                     found += [(node.lineno, s) for s in _strings(value) if s in KIND_VALUES]
     return found
@@ -113,7 +113,8 @@ def test_the_checks_find_what_they_look_for():
     """The detectors above find the patterns they forbid (else the test above proves nothing)."""
     bad = ast.parse('Record("dropout", {})\nif r.get("kind") == "state": pass\njournal.write("exit", {})\n'
                     'x = {"kind": "boot"}\nok = r["kind"] in ("resume", "start")\n')
-    assert sorted(kind_literals(bad)) == [(1, "dropout"), (2, "state"), (3, "exit"), (4, "boot"), (5, "resume"), (5, "start")]
+    assert sorted(kind_literals(bad)) == [(1, "dropout"), (2, "state"), (3, "exit"), (4, "boot"), (5, "resume"),
+                                          (5, "start")]
     bad_codes = ast.parse("def f():\n    return 3\nExit(9, 'x')\nif self._exit.code in (0, 130): pass\n"
                           "exit_code = 6\n")
     assert sorted(exit_literals(bad_codes)) == [(2, 3), (3, 9), (4, 130), (5, 6)]

@@ -71,7 +71,9 @@ def _case_study(args: argparse.Namespace) -> int:
         exact = solve(**inputs, method="assignment")
         out[title] = {**_as_json(result), "exact_value": exact.value}
         if not args.json:
-            eta = args.eta if args.eta is not None else (None if args.method in PENALTY_FREE else default_eta(args.method))
+            eta = args.eta
+            if eta is None and args.method not in PENALTY_FREE:
+                eta = default_eta(args.method)
             how = args.method + (f", eta={eta:g}" if eta is not None else "")
             _print_result(f"Case study, {title} ({how})", result)
             print(f"  exact optimum (linear_sum_assignment): {exact.value:g}")

@@ -24,7 +24,7 @@ class BatteryDrain:
 
     window_s: float  # CoreSettings.drain_window_s
     min_span_s: float  # CoreSettings.drain_min_span_s
-    samples: deque = field(default_factory=deque)
+    samples: deque[tuple[float, float]] = field(default_factory=deque)
 
     def note(self, now: float, percent: float, flying: bool) -> None:
         if not flying:

@@ -26,7 +26,8 @@ them; the phases and their transitions are the table in `phases.py`):
   STATUSTEXT, e.g. ArduPilot's "PreArm: ..." lines) every `readiness_report_s`, and exit 7 with
   that list if the bound passes (arming refusals count as not ready).
 - refusals: a command the autopilot refuses is retried until it was refused `command_attempts`
-  times in a row (left unanswered while its telemetry flows: three times as many), then decided: take-off -> land; goto -> leave the swarm
+  times in a row (left unanswered while its telemetry flows: three times as many), then decided:
+  take-off -> land; goto -> leave the swarm
   and return; return -> land; land -> nothing left to command. Each exits 8 once on the ground
   (or at once for land), naming the command, the answer and the autopilot's own words.
 - vehicle link: without telemetry for `link_dropout_s` while flying, leave the swarm (peers
@@ -57,7 +58,8 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 from swarmot.companion.battery import BatteryDrain, BatteryDropouts
 from swarmot.companion.commands import CommandRetries
@@ -114,6 +116,7 @@ from swarmot.swarm import (
     SilenceRefuted,
     SwarmNode,
 )
+from swarmot.swarm.events import Event as SwarmEvent
 from swarmot.swarm.state import StatusKind
 
 UNANSWERED_FACTOR = 3  # a command left unanswered (telemetry flowing) gets this many times the attempts
@@ -159,7 +162,7 @@ class CompanionCore:
         self._return_altitude_set = False
         self._decision_note: Record | None = None  # the last choice's record, logged with the step
         self._fatal: Exit | None = None  # leave once on the ground (swarm or vehicle cannot go on)
-        self._synced_key: tuple | None = None
+        self._synced_key: tuple[int, frozenset[int]] | None = None
         # separation (`separation.py`): the neighbours' tracks, what we fly now, how we go home
         self.traffic = Traffic(settings.separation) if settings.separation is not None else None
         self._manoeuvre: Manoeuvre | None = None
@@ -350,7 +353,7 @@ class CompanionCore:
         missing = self._not_ready(t)
         self.preflight.begin(now)
         if self._mission_complete():
-            out += self._enter(Trigger.COMPLETE, now) + [Exit(ExitCode.OK, "mission complete")]
+            out += [*self._enter(Trigger.COMPLETE, now), Exit(ExitCode.OK, "mission complete")]
         elif offset is not None and offset > self.settings.max_home_offset_m:
             reason = (f"vehicle home is {offset:,.0f} m from the mission home "
                       f"(limit {self.settings.max_home_offset_m:g} m): wrong mission or "
@@ -486,7 +489,7 @@ class CompanionCore:
         if not wanted or attempt < limit:
             self.commands.retry = cmd if wanted else None
             return [Record(LogKind.COMMAND_REFUSED, note, say=f"{text} [attempt {attempt} of {limit}]")]
-        return [Record(LogKind.COMMAND_REFUSED, note)] + self._give_up(cmd, f"{text}; {attempt} attempts", now)
+        return [Record(LogKind.COMMAND_REFUSED, note), *self._give_up(cmd, f"{text}; {attempt} attempts", now)]
 
     def _give_up(self, cmd: VehicleCommand, text: str, now: float) -> list[Action]:
         """The clear decision after a command keeps failing: never a silent hover."""
@@ -512,8 +515,8 @@ class CompanionCore:
             out += self._drop_out(now, DropCause.FAULT)
         if self._fatal is None and not isinstance(cmd, Land):
             self._fatal = Exit(ExitCode.REFUSED, f"{text}; {decision}")
-        return [Record(LogKind.COMMAND_GIVEN_UP, {"command": type(cmd).__name__, "decision": decision, "reason": text},
-                       say=f"{text}: {decision}")] + out
+        given_up = {"command": type(cmd).__name__, "decision": decision, "reason": text}
+        return [Record(LogKind.COMMAND_GIVEN_UP, given_up, say=f"{text}: {decision}"), *out]
 
     def _still_wanted(self, cmd: VehicleCommand, t: Telemetry) -> bool:
         """Is a failed command still what the current phase needs (then send it again)?"""
@@ -629,7 +632,7 @@ class CompanionCore:
         if self._fatal is not None:
             return []  # leaving: the exit follows in `_advance`
         if self._mission_complete():
-            return self._enter(Trigger.COMPLETE, now) + [Exit(ExitCode.OK, "mission complete")]
+            return [*self._enter(Trigger.COMPLETE, now), Exit(ExitCode.OK, "mission complete")]
         if self.dropouts.grounded is not None and self._fatal is None:
             self._fatal = Exit(ExitCode.BATTERY, self.dropouts.grounded)
             return [Record(LogKind.GROUNDED, {"reason": self.dropouts.grounded})]
@@ -759,7 +762,7 @@ class CompanionCore:
 
     # --- helpers ----------------------------------------------------------------------------
 
-    def _swarm_events(self, events: list, now: float) -> list[Action]:
+    def _swarm_events(self, events: list[SwarmEvent], now: float) -> list[Action]:
         out: list[Action] = []
         for ev in events:
             if isinstance(ev, ReportApplied):
@@ -795,7 +798,7 @@ class CompanionCore:
                     out += self._send(ReturnToLaunch(), now)
         return out
 
-    def _publish(self, events: list, what: str, now: float, **extra: Any) -> list[Action]:
+    def _publish(self, events: list[SwarmEvent], what: str, now: float, **extra: Any) -> list[Action]:
         """Log the report this drone just issued (its new status, or its arrival)."""
         if what == "arrived":
             fields = {"report": "Arrived", "drone": self.drone, **extra}
@@ -974,9 +977,9 @@ class CompanionCore:
         if not move.logged:
             return []
         return [Record(LogKind.STATE, {"phase": self.phase.value, "target": self.target,
-                                 "battery_percent": self.telemetry.battery_percent if self.telemetry else None})]
+                                       "battery_percent": self.telemetry.battery_percent if self.telemetry else None})]
 
-    _STEPS = {
+    _STEPS: ClassVar[dict[Phase, Callable[[CompanionCore, Telemetry, float], list[Action]]]] = {
         Phase.PREFLIGHT: _preflight, Phase.ARMING: _arming, Phase.TAKEOFF: _takeoff, Phase.DECIDING: _deciding,
         Phase.FLYING: _flying, Phase.DWELLING: _dwelling, Phase.RETURNING: _returning, Phase.LANDED: _landed,
     }  # DONE has none: `_advance` does nothing once an exit was decided

@@ -10,7 +10,7 @@ importing the decisions.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 from swarmot.geo import GeoPoint
 
@@ -89,7 +89,7 @@ class Land:
     """Land where the vehicle is (when it refuses to take off or to return)."""
 
 
-VehicleCommand = Union[Arm, Takeoff, Goto, ReturnToLaunch, SetReturnAltitude, Land]
+VehicleCommand = Arm | Takeoff | Goto | ReturnToLaunch | SetReturnAltitude | Land
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ class Exit:
     reason: str
 
 
-Action = Union[Command, Broadcast, Record, Exit]
+Action = Command | Broadcast | Record | Exit
 
 __all__ = [
     "Action",

@@ -33,13 +33,14 @@ numbers to send with).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, TextIO, TypeGuard
 
 from swarmot.companion.log_schema import ARRIVED
 from swarmot.errors import JournalError
@@ -261,7 +262,7 @@ def report_from_record(record: dict[str, Any]) -> Report | None:
     cls = _REPORTS.get(name) if isinstance(name, str) else None
     if cls is None:
         return None
-    names = list(cls.__dataclass_fields__)
+    names = [f.name for f in dataclasses.fields(cls)]
     values = {n: record[n] for n in names if n in record}
     if not all(_is_int(v) for v in values.values()):
         return None
@@ -271,7 +272,7 @@ def report_from_record(record: dict[str, Any]) -> Report | None:
         return None
 
 
-def _is_int(value: Any) -> bool:
+def _is_int(value: Any) -> TypeGuard[int]:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
@@ -284,5 +285,5 @@ def _is_finite(value: Any) -> bool:
         return False
 
 
-def _plausible_sequence(value: Any) -> bool:
+def _plausible_sequence(value: Any) -> TypeGuard[int]:
     return _is_int(value) and 0 <= value <= MAX_PLAUSIBLE_SEQUENCE

@@ -25,7 +25,7 @@ import time
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from swarmot.companion import autopilots as ap
 from swarmot.companion.events import (
@@ -41,6 +41,9 @@ from swarmot.companion.events import (
 )
 from swarmot.companion.vehicle import VehicleUnreachable
 from swarmot.geo import GeoPoint
+
+if TYPE_CHECKING:  # pymavlink's dialect loads only with --tlog
+    from swarmot.companion.tlog import TlogWriter
 
 STREAM_CHECK_S = 3.0  # after asking for rates: if data is still missing, ask the ArduPilot way
 AUTOPILOT_DETECT_S = 3.0
@@ -107,16 +110,17 @@ class MavsdkVehicle:
         self.autopilot = ap.GENERIC
         self.battery_floor: float | None = None
         self.system_id = 1
-        self._mavsdk = None
-        self._system = None
-        self._action = None
-        self._telemetry = None
-        self._param = None
-        self._direct = None
+        # MAVSDK's objects (its Python wrapper ships no type information: Any)
+        self._mavsdk: Any = None
+        self._system: Any = None
+        self._action: Any = None
+        self._telemetry: Any = None
+        self._param: Any = None
+        self._direct: Any = None
         self._latest = _Latest()
         self._tasks: list[asyncio.Task] = []
         self._takeoff_alt: float | None = None
-        self._tlog = None  # TlogWriter with --tlog
+        self._tlog: TlogWriter | None = None  # with --tlog
         self.setup: dict[str, Any] = {}  # what connect() asked for and got, for the log
 
     async def connect(self, timeout_s: float) -> dict[str, Any]:

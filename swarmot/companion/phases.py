@@ -12,6 +12,7 @@ the phases it fires from, which the tests hold every flight to.
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 
@@ -64,13 +65,14 @@ BEFORE_CRUISE = frozenset({Phase.PREFLIGHT, Phase.ARMING, Phase.TAKEOFF})  # no 
 CHOOSING = frozenset({Phase.DECIDING, Phase.DWELLING})  # the allocator's answer is needed now or soon
 ON_A_TARGET = frozenset({Phase.FLYING, Phase.DWELLING})  # flying to or dwelling at a reserved waypoint
 EXIT_ON_THE_GROUND = frozenset({Phase.LANDED, Phase.PREFLIGHT, Phase.ARMING})  # a decided exit may end it here
-NOTHING_TO_STOP = frozenset({Phase.DONE, Phase.LANDED, Phase.PREFLIGHT, Phase.RETURNING})  # an operator stop: nothing to do
+# an operator stop has nothing to do in these
+NOTHING_TO_STOP = frozenset({Phase.DONE, Phase.LANDED, Phase.PREFLIGHT, Phase.RETURNING})
 # The phases, as the state file names them, in which the vehicle is off the ground (the
 # runner's "in the air" for the progress line and for waiting on returning drones).
 IN_FLIGHT_PHASES = frozenset(p.value for p in AIRBORNE | {Phase.RETURNING})
 
 
-def _t(sources, target: Phase, logged: bool = True) -> Transition:
+def _t(sources: Iterable[Phase], target: Phase, logged: bool = True) -> Transition:
     return Transition(frozenset(sources), target, logged)
 
 
@@ -100,5 +102,5 @@ def allowed(before: Phase, after: Phase) -> bool:
     return before == after or any(before in t.sources and t.target is after for t in TRANSITIONS.values())
 
 
-__all__ = ["AIRBORNE", "BEFORE_CRUISE", "CHOOSING", "EXIT_ON_THE_GROUND", "NOTHING_TO_STOP", "ON_A_TARGET", "TRANSITIONS",
-           "Phase", "PhaseError", "Transition", "Trigger", "allowed"]
+__all__ = ["AIRBORNE", "BEFORE_CRUISE", "CHOOSING", "EXIT_ON_THE_GROUND", "NOTHING_TO_STOP", "ON_A_TARGET",
+           "TRANSITIONS", "Phase", "PhaseError", "Transition", "Trigger", "allowed"]

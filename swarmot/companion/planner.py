@@ -147,7 +147,8 @@ class Planner:
         """The drone's waypoint in the current allocation (None: nothing for it)."""
         if self._allocator is None or drone not in self._allocator.drones:
             return None
-        return self._allocator.assignment().get(drone)
+        waypoint = self._allocator.assignment().get(drone)
+        return None if waypoint is None else int(waypoint)  # type: ignore[call-overload]
 
     @property
     def iterations(self) -> int:

@@ -128,7 +128,8 @@ class Companion:
                                               speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,
                                               separation=opts.separation, sim_speed_up=opts.sim_speed_up)
         self.driver = CoreDriver(self.core, _ProcessEffects(self), Cadence())
-        self.vehicle: Vehicle = vehicle if vehicle is not None else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path)
+        self.vehicle: Vehicle = (vehicle if vehicle is not None
+                                 else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path))
         self._open_radio: RadioOpener = radio if radio is not None else SwarmTransport.open
         self._signals = signals
         self.transport: Radio | None = None
@@ -140,6 +141,7 @@ class Companion:
         self._next_seq_record = 0.0
         self._journaled_seqs: dict[int, int] = {}
         self._telemetry_stamp: float | None = None
+        self._background: set[asyncio.Task[None]] = set()  # tasks nobody awaits: kept alive until done
 
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
@@ -243,6 +245,7 @@ class Companion:
             "transport": dict(self.transport.stats) if self.transport is not None else {},
             "node_stats": dict(self.core.node.stats),
         })
+        assert self._exit is not None  # `_linger` runs once an exit is decided
         self.journal.write(LogKind.EXIT, {"code": self._exit.code, "reason": self._exit.reason})
 
     def _journal_peer_sequences(self, now: float) -> None:
@@ -324,7 +327,8 @@ class Companion:
                     return
                 await asyncio.sleep(0.1)
 
-        loop.create_task(when_commanded())
+        self._background.add(task := loop.create_task(when_commanded()))
+        task.add_done_callback(self._background.discard)
 
     async def _shutdown(self) -> None:
         if self.transport is not None:

@@ -214,7 +214,7 @@ def clearances(path: list[Vec], other: list[Vec], age: float, rules: SeparationR
     radius_h = rules.separation_m + rules.horizontal_buffer_m + rules.age_buffer_m_per_s * min(age, 5.0)
     radius_v = rules.separation_m + rules.vertical_buffer_m
     return [max(math.hypot(e - pe, n - pn) / radius_h, abs(u - pu) / radius_v)
-            for (e, n, u), (pe, pn, pu) in zip(path, other)]
+            for (e, n, u), (pe, pn, pu) in zip(path, other, strict=False)]
 
 
 def acceptable(c: list[float], upto: int | None = None) -> bool:

@@ -11,6 +11,7 @@ and tests all get their settings here, through `build.build_core`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from swarmot.allocation.greedy import greedy_routes
 from swarmot.companion.separation import SeparationRules
@@ -91,14 +92,15 @@ def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_ST
         positions = {w.id: (w.east, w.north) for w in mission.waypoints}
         routes = greedy_routes([(0.0, 0.0)] * len(drone_ids), [positions[w] for w in waypoint_ids])
         route = tuple(waypoint_ids[j] for j in routes[rank])
-    extra: dict = {} if preflight_timeout_s is None else {"preflight_timeout_s": preflight_timeout_s}
+    extra: dict[str, Any] = {} if preflight_timeout_s is None else {"preflight_timeout_s": preflight_timeout_s}
     altitude = mission.altitude_m + rank * mission.altitude_step_m
     if separation:
         plan = altitude_plan(mission)
         altitude = plan.cruise_m(drone_id)
         sep = mission.min_separation_m
         extra.update(
-            separation=SeparationRules(separation_m=sep).sped_up(sim_speed_up), passing_altitude_m=plan.passing_m(drone_id),
+            separation=SeparationRules(separation_m=sep).sped_up(sim_speed_up),
+            passing_altitude_m=plan.passing_m(drone_id),
             peer_cruise_m={d.id: plan.cruise_m(d.id) for d in mission.drones}, launch_slot=mission.slot(drone_id),
             max_slot_offset_m=sep / 2 + 2 * VERTICAL_MARGIN_M)
     return CoreSettings(

@@ -18,6 +18,7 @@ from swarmot.companion.events import (
     Telemetry,
     VehicleCommand,
 )
+from swarmot.geo import GeoPoint
 
 
 def execute_on(vehicle: Px4Vehicle, command: VehicleCommand) -> CommandDone:
@@ -45,7 +46,9 @@ def telemetry_of(vehicle: Px4Vehicle) -> Telemetry:
     """The simulated body as the link would merge it (always healthy: no GPS or EKF to wait for)."""
     p = vehicle.position
     floor = vehicle.params.get("SIM_BAT_MIN_PCT")  # only with PX4's SITL battery (px4-sih)
+    home = vehicle.home  # the simulator's own GeoPoint (`sitl` imports nothing of swarmot): ours
     return Telemetry(p.lat, p.lon, p.alt, vehicle.relative_alt, vehicle.in_air, vehicle.armed,
-                     vehicle.battery.percent, True, vehicle.home, vehicle.horizontal_speed,
+                     vehicle.battery.percent, True, None if home is None else GeoPoint(home.lat, home.lon, home.alt),
+                     vehicle.horizontal_speed,
                      battery_floor_percent=None if floor is None else floor.value,
                      velocity_enu=(vehicle.v_east, vehicle.v_north, vehicle.v_up))

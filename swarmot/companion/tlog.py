@@ -84,7 +84,7 @@ class TlogWriter:
             self._file.close()
 
 
-def _value(value: Any, cls: type, field: str) -> Any:
+def _value(value: Any, cls: Any, field: str) -> Any:
     """JSON null is NaN for float fields; char arrays travel as text."""
     kind = cls.fieldtypes[cls.fieldnames.index(field)]
     if isinstance(value, list):

@@ -71,12 +71,14 @@ class VirtualVehicle:
 
     async def sensor(self, name: str) -> AsyncIterator[float]:
         """Readings at the scenario's rate, where the vehicle is (as the simulator sends them)."""
-        if self.scenario is None or self.scenario.sensor.name != name or self.scenario.sensor.rate_hz <= 0:
+        scenario = self.scenario
+        if scenario is None or scenario.sensor.name != name or scenario.sensor.rate_hz <= 0:
             await asyncio.Event().wait()  # no such sensor: nothing, ever (not an ended stream)
-        period = 1.0 / self.scenario.sensor.rate_hz
+            return
+        period = 1.0 / scenario.sensor.rate_hz
         while True:
             await asyncio.sleep(period)
-            yield self.scenario.sample(self.vehicle.east, self.vehicle.north)
+            yield scenario.sample(self.vehicle.east, self.vehicle.north)
 
     async def status_texts(self) -> AsyncIterator[tuple[int, str]]:
         while True:

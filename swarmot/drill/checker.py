@@ -217,7 +217,8 @@ def check(run: RunData) -> Verdict:
         checks.append(Check("ground truth", False, "no ground-truth records"))
 
     # Forged content never applied.
-    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), LogKind.REPORT_RECEIVED) if is_forged_content(r)]
+    applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), LogKind.REPORT_RECEIVED)
+               if is_forged_content(r)]
     forged_final = [(d, w) for d, f in finals.items() for w, by in (f.get("arrivals") or {}).items()
                     if any(isinstance(v, int) and v >= FORGED_READING_MIN for v in by.values())]
     checks.append(Check("no forged report applied", not applied and not forged_final,

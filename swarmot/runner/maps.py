@@ -118,7 +118,7 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
             if distances and drone in distances.get(strategy, {}):
                 label += f" ({distances[strategy][drone]:.0f} m)"
             if pts:
-                xs, ys = zip(*pts)
+                xs, ys = zip(*pts, strict=True)
                 ax.plot(xs, ys, color=colour, linestyle=style, linewidth=1.6, label=label, zorder=2)
             else:
                 ax.plot([], [], color=colour, label=label + " (no track)")

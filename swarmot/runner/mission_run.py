@@ -137,7 +137,7 @@ class StrategyFlight:
         self.observer = SwarmObserver.for_flight(key, self.flight_id, mission.id)
         self.status: dict[int, dict] = {}
         self.result = results.StrategyRun(strategy, {i: results.DroneRun(i) for i in self.ids})
-        self.vehicles = dict(zip(self.ids, options.vehicles)) if options.vehicles else {}
+        self.vehicles = dict(zip(self.ids, options.vehicles, strict=True)) if options.vehicles else {}
         self.timeout_s = options.timeout_s or (mission_timeout(mission, fs)
                                                + (VEHICLES_PREFLIGHT_S if self.vehicles else 0.0))
         self.result.timeout_s = self.timeout_s
@@ -225,7 +225,8 @@ class StrategyFlight:
             if len({x.start_percent for x in self.mission.drones}) > 1 and d.start_percent != 100.0:
                 reply = send_command(control, d.id, "battery", percent=d.start_percent)
                 if not reply.get("ok"):
-                    raise RunError(f"simulator refused battery {d.start_percent}% for drone {d.id}: {reply.get('error')}")
+                    raise RunError(f"simulator refused battery {d.start_percent}% for drone {d.id}: "
+                                   f"{reply.get('error')}")
         self.result.files["simulator"] = {"stdout": "logs/sitl.stdout", "stderr": "logs/sitl.stderr"}
 
     def _start_companions(self, base: int, mission_file: Path, swarm_address: str, swarm_port: int) -> None:
@@ -368,6 +369,7 @@ class StrategyFlight:
         old = self.companions[drone]
         if old.poll() is not None:
             return {"ok": False, "error": "companion had already exited"}
+        assert old.proc is not None  # it was started (poll() answered)
         old.proc.kill()
         old.proc.wait(5)
         time.sleep(1.0)
@@ -460,9 +462,8 @@ class StrategyFlight:
                 return
 
     def execute(self) -> results.StrategyRun:
-        base, control, swarm_port = self._ports()
-        if self.vehicles:
-            control = None  # nothing to ask: no simulator
+        base, sim_control, swarm_port = self._ports()
+        control = None if self.vehicles else sim_control  # with user vehicles: no simulator to ask
         self.control_port = control
         swarm_address = self._swarm_address()
         mission_file, scenario = self._write_inputs(swarm_address, swarm_port)
@@ -474,16 +475,18 @@ class StrategyFlight:
         try:
             if self.vehicles:
                 self.log(f"your vehicles: {', '.join(f'UAV {d} {u}' for d, u in self.vehicles.items())}; "
-                         f"cruise {self.fs.cruise_m_s:g} m/s, dwell {self.fs.dwell_s:g} s; limit {self.timeout_s:.0f} s")
+                         f"cruise {self.fs.cruise_m_s:g} m/s, dwell {self.fs.dwell_s:g} s; "
+                         f"limit {self.timeout_s:.0f} s")
                 self.result.sim_start = time.time()  # track time 0: the tlogs' clock is the wall clock
             else:
                 self.log(f"simulator: {len(self.ids)} drone(s), cruise {self.fs.cruise_m_s:g} m/s, "
                          f"dwell {self.fs.dwell_s:g} s; limit {self.timeout_s:.0f} s")
-                self._start_sim(base, control, scenario)
+                self._start_sim(base, sim_control, scenario)
             try:
                 self.listener = SwarmListener(self.observer, swarm_address, swarm_port)
             except OSError as exc:
-                raise RunError(f"cannot listen on swarm port {swarm_address}:{swarm_port}: {exc.strerror or exc}") from None
+                raise RunError(f"cannot listen on swarm port {swarm_address}:{swarm_port}: "
+                               f"{exc.strerror or exc}") from None
             self._start_companions(base, mission_file, swarm_address, swarm_port)
             self._fly(control)
             # a Ctrl-C beyond the one that started the stop (if any) means: do not wait
@@ -623,7 +626,8 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
         on_table(table)
     else:
         options.stream.write("\n" + table + "\n")
-        options.stream.write(f"\nresults: {out / 'results.json'}" + (f", maps: {out / 'maps.png'}" if options.maps else "")
+        maps = f", maps: {out / 'maps.png'}" if options.maps else ""
+        options.stream.write(f"\nresults: {out / 'results.json'}" + maps
                              + "\n")
         options.stream.flush()
     if fatal is not None:

@@ -164,13 +164,15 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     takeoffs = [t for d in run.drones.values() if (t := takeoff_t(d.truth)) is not None]
     touchdowns = [touchdown_t(d.truth) for d in run.drones.values() if takeoff_t(d.truth) is not None]
     first_takeoff = min(takeoffs) if takeoffs else None
+    start_unix: float | None
     if run.sim_start is not None and first_takeoff is not None:
         start_unix = run.sim_start + first_takeoff
     else:
         start_unix = run.launched_at
     mission_time = None
-    if first_takeoff is not None and touchdowns and all(t is not None for t in touchdowns):
-        mission_time = max(touchdowns) - first_takeoff  # type: ignore[type-var]
+    landed_at = [t for t in touchdowns if t is not None]
+    if first_takeoff is not None and touchdowns and len(landed_at) == len(touchdowns):
+        mission_time = max(landed_at) - first_takeoff
 
     def since(t: float) -> float | None:
         return None if start_unix is None else round(t - start_unix, 2)
@@ -196,8 +198,8 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
             "exit_code": d.exit_code,
             "landed": landed(d.truth),
             "battery_end_pct": last.get("battery_pct"),
-            "takeoff_t_s": _round(None if takeoff_t(d.truth) is None or first_takeoff is None
-                                  else takeoff_t(d.truth) - first_takeoff, 2),
+            "takeoff_t_s": _round(None if (t0 := takeoff_t(d.truth)) is None or first_takeoff is None
+                                  else t0 - first_takeoff, 2),
             "stopped_by_runner": d.stopped,
             **({"stderr_tail": d.stderr_tail} if d.stderr_tail and d.crashed else {}),
         }
@@ -222,7 +224,8 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         + (["timed out"] if run.timed_out else []) + (["interrupted"] if run.interrupted else []) \
         + ([f"companions crashed: {', '.join(map(str, crashed))}"] if crashed else []) \
         + ([f"companions did not exit cleanly: {', '.join(map(str, unclean))}"] if unclean else []) \
-        + ([f"waypoints visited more than once: {', '.join(str(r['waypoint']) for r in repeated)}"] if repeated else []) \
+        + ([f"waypoints visited more than once: {', '.join(str(r['waypoint']) for r in repeated)}"]
+           if repeated else []) \
         + [f"error: {e}" for e in run.errors] + separation.reasons()
     complete = not because
     latency = summarize(deliveries({d.drone: d.log_events for d in run.drones.values()}))
@@ -274,14 +277,16 @@ def comparison(strategies: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
                                      "ratio": round(PAPER_RATIO, 3)}}
     ot, greedy = strategies.get("ot"), strategies.get("greedy")
     if ot and greedy:
-        for key, name in (("total_between_waypoints_m", "ratio_between_waypoints"), ("total_distance_m", "ratio_flown")):
+        for key, name in (("total_between_waypoints_m", "ratio_between_waypoints"),
+                          ("total_distance_m", "ratio_flown")):
             out[name] = round(ot[key] / greedy[key], 3) if greedy[key] else None
         if ot.get("mission_time_s") and greedy.get("mission_time_s"):
             out["ratio_mission_time"] = round(ot["mission_time_s"] / greedy["mission_time_s"], 3)
     return out
 
 
-def results_document(mission: Mission, runs: Sequence[StrategyRun], extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def results_document(mission: Mission, runs: Sequence[StrategyRun],
+                     extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The whole results.json document."""
     strategies = {run.strategy: strategy_summary(mission, run) for run in runs}
     return {
@@ -292,7 +297,7 @@ def results_document(mission: Mission, runs: Sequence[StrategyRun], extra: Mappi
             "drones": [d.id for d in mission.drones],
             "waypoints": mission_waypoints(mission),
             "acceptance_radius_m": mission.acceptance_radius_m,
-            **dict(zip(("min_separation_m", "max_altitude_m"), separation_limits(mission))),
+            **dict(zip(("min_separation_m", "max_altitude_m"), separation_limits(mission), strict=True)),
         },
         **(dict(extra) if extra else {}),
         "strategies": strategies,
@@ -321,13 +326,15 @@ def table_one(results: Mapping[str, Any]) -> str:
     drones = sorted({int(d) for s in order for d in strategies[s]["drones"]})
     title = STRATEGY_TITLES
     col = 11
-    head1 = f"{'':<10}" + f"{'between waypoints':^{col * len(order)}}" + "  " + f"{'flown in total':^{col * len(order)}}"
+    width = col * len(order)
+    head1 = f"{'':<10}" + f"{'between waypoints':^{width}}" + "  " + f"{'flown in total':^{width}}"
     head2 = f"{'UAV':<10}" + "".join(f"{title.get(s, s):>{col}}" for s in order) + "  " + \
             "".join(f"{title.get(s, s):>{col}}" for s in order)
     lines = [f"Table I: distance travelled per UAV ({results.get('mission', {}).get('name', '')}; "
              f"{results.get('tracks', 'simulator ground truth')}, horizontal)", head1, head2, "-" * len(head2)]
     for d in drones:
-        cells_b = "".join(f"{_m(strategies[s]['drones'].get(str(d), {}).get('between_waypoints_m')):>{col}}" for s in order)
+        cells_b = "".join(f"{_m(strategies[s]['drones'].get(str(d), {}).get('between_waypoints_m')):>{col}}"
+                          for s in order)
         cells_f = "".join(f"{_m(strategies[s]['drones'].get(str(d), {}).get('distance_m')):>{col}}" for s in order)
         lines.append(f"{d:<10}{cells_b}  {cells_f}")
     lines.append("-" * len(head2))
@@ -343,7 +350,8 @@ def table_one(results: Mapping[str, Any]) -> str:
     lines.append("")
     lines.append("Routes (waypoints in visiting order):")
     for s in order:
-        routes = [f"UAV {d}: " + (" > ".join(str(v["waypoint"]) for v in strategies[s]["drones"][str(d)]["visited"]) or "-")
+        routes = [f"UAV {d}: "
+                  + (" > ".join(str(v["waypoint"]) for v in strategies[s]["drones"][str(d)]["visited"]) or "-")
                   for d in drones if str(d) in strategies[s]["drones"]]
         if len(routes) <= 4:
             lines.append(f"  {title.get(s, s):<7}" + ";  ".join(routes))
@@ -376,7 +384,8 @@ def table_one(results: Mapping[str, Any]) -> str:
         st = strategies[s]
         latency = st.get("report_latency") or {}
         if latency.get("deliveries"):
-            lines.append(f"{title.get(s, s)}: report latency p50 {latency['p50_s']:.3f} s, p99 {latency['p99_s']:.3f} s, "
+            lines.append(f"{title.get(s, s)}: report latency p50 {latency['p50_s']:.3f} s, "
+                         f"p99 {latency['p99_s']:.3f} s, "
                          f"max {latency['max_s']:.3f} s over {latency['deliveries']} deliveries")
         if st["unvisited"]:
             lines.append(f"{title.get(s, s)}: waypoints not visited: {', '.join(map(str, st['unvisited']))}")
@@ -390,7 +399,8 @@ def table_one(results: Mapping[str, Any]) -> str:
             lines.append(f"{title.get(s, s)}: SEPARATION BROKEN: UAV {pair['drones'][0]} and UAV {pair['drones'][1]} "
                          f"{pair['distance_m']:.1f} m apart at {pair['t']:.1f} s")
         if len(sep.get("violations", [])) > 10:
-            lines.append(f"{title.get(s, s)}: SEPARATION BROKEN: {len(sep['violations']) - 10} more pairs (results.json)")
+            more = len(sep["violations"]) - 10
+            lines.append(f"{title.get(s, s)}: SEPARATION BROKEN: {more} more pairs (results.json)")
         for peak in sep.get("altitude_breaches", []):
             lines.append(f"{title.get(s, s)}: CEILING BROKEN: UAV {peak['drone']} at {peak['up']:.1f} m "
                          f"(at {peak['t']:.1f} s, ceiling {sep['max_altitude_m']:g} m)")

@@ -30,7 +30,8 @@ class FlightSettings:
         return dataclasses.asdict(self)
 
 
-def flight_settings(mission: Mission, speed: float | None, speed_up: float | None, dwell: float | None) -> FlightSettings:
+def flight_settings(mission: Mission, speed: float | None, speed_up: float | None,
+                    dwell: float | None) -> FlightSettings:
     """Pure: the speeds and dwell to fly. `speed_up` scales cruise, climb, descent and landing
     speeds and acceleration, and divides the dwell (not below 1 s, so a 2 Hz sensor still has
     a fresh sample); `speed` and `dwell` set those two directly and win over the factor."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Any
 
 KINDS = ("battery", "swap", "link", "kill")
 _SPEC = re.compile(r"^(?P<kind>[a-z]+):(?P<drone>\d+)(?::(?P<value>[0-9.]+))?(?:@(?P<at>[0-9.]+))?$")
@@ -37,7 +38,7 @@ class Fault:
             return f"companion {self.drone} SIGKILLed and restarted"
         return f"UAV {self.drone} battery swapped"
 
-    def control_request(self) -> tuple[str, dict[str, float]] | None:
+    def control_request(self) -> tuple[str, dict[str, Any]] | None:
         """The simulator control socket's action and arguments that inject this fault
         (`sitl.control`); None for `kill`, which the runner does to the companion itself."""
         if self.kind == "battery":
@@ -76,13 +77,14 @@ class FaultSchedule:
     """Which faults are due; pure, the flight loop does the doing."""
 
     def __init__(self, faults: tuple[Fault, ...]) -> None:
-        self._timed = sorted((f for f in faults if f.at_s is not None), key=lambda f: (f.at_s, f.drone))
+        timed = ((f.at_s, f) for f in faults if f.at_s is not None)
+        self._timed = sorted(timed, key=lambda t: (t[0], t[1].drone))
         self._swaps = {f.drone for f in faults if f.kind == "swap"}
         self._battery_failed: set[int] = set()
 
     def due(self, elapsed_s: float) -> list[Fault]:
-        out = [f for f in self._timed if f.at_s <= elapsed_s]
-        self._timed = [f for f in self._timed if f.at_s > elapsed_s]
+        out = [f for at_s, f in self._timed if at_s <= elapsed_s]
+        self._timed = [(at_s, f) for at_s, f in self._timed if at_s > elapsed_s]
         self._battery_failed |= {f.drone for f in out if f.kind == "battery"}
         return out
 

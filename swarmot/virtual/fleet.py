@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sitl.config import VehicleConfig
+from sitl.geo import GeoPoint as SimPoint
+from sitl.geo import LocalFrame as SimFrame
 from sitl.px4.vehicle import Px4Vehicle as Vehicle  # sitl/vehicle.py moved with the personalities
 from sitl.scenario import Scenario, SensorSpec, Source
 from swarmot.audit import (
@@ -148,7 +150,9 @@ def simulated_vehicle(mission: Mission, drone_id: int, fs: FlightSettings, batte
     """`drone_id`'s simulated PX4 on its launch slot, flying `fs`'s speeds (as `swarmot run`'s
     simulator does)."""
     east, north = mission.slot(drone_id)
-    return Vehicle(drone_id, mission.frame, VehicleConfig(
+    home = mission.frame.home  # in the simulator's own frame type (`sitl` imports nothing of swarmot)
+    frame = SimFrame(SimPoint(home.lat, home.lon, home.alt))
+    return Vehicle(drone_id, frame, VehicleConfig(
         cruise_speed=fs.cruise_m_s, climb_rate=fs.climb_m_s, descent_rate=fs.descent_m_s,
         land_speed=fs.land_m_s, accel=fs.accel_m_s2, rtl_return_alt=mission.altitude_m,
         disarm_after_land_s=1.0 if fs.factor > 1 else 2.0,
@@ -223,7 +227,8 @@ class VirtualFleet:
                              sequence=SequenceSource(boot_ms=0))  # virtual clock: sequences carry virtual ms
             core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s,
                               separation=options.keep_separation)
-            self.drones[drone_id] = _Drone(self, core, simulated_vehicle(mission, drone_id, fs, self.options.battery_model))
+            vehicle = simulated_vehicle(mission, drone_id, fs, self.options.battery_model)
+            self.drones[drone_id] = _Drone(self, core, vehicle)
         self.now = 0.0  # the virtual clock
         self._queue: list[tuple[float, int, int, bytes]] = []  # (due, order, receiver, data)
         self._order = itertools.count()
@@ -266,7 +271,7 @@ class VirtualFleet:
                 d.vehicle.step(opts.step_s)
             if now >= next_truth - 1e-9:
                 next_truth = now + opts.truth_period_s
-                for drone_id, d in self.drones.items():
+                for d in self.drones.values():
                     v = d.vehicle
                     d.track.truth.append({"t": now, "east": v.east, "north": v.north, "up": v.up,
                                           "in_air": v.in_air, "armed": v.armed,

@@ -144,7 +144,7 @@ def test_no_reading_is_reported_as_such_never_invented():
     core.on_telemetry(at(0, 50), now + 1)
     assert core.on_telemetry(at(0, 50), now + 2.5) == [] or core.phase is Phase.DWELLING
     a = core.on_telemetry(at(0, 50), now + 3.1)  # dwell 1 s + reading timeout 1 s passed
-    rec = [r for r in a if isinstance(r, Record) and r.kind == "reading"][0]
+    rec = next(r for r in a if isinstance(r, Record) and r.kind == "reading")
     assert rec.fields["no_reading"] is True and rec.fields["value"] is None
     assert core.node.state.arrivals()[1][1] == NO_READING
 
@@ -227,7 +227,7 @@ def test_rejoins_after_battery_swap_when_waypoints_remain():
 def test_mission_complete_exits_after_landing():
     core = make_core()
     core.on_start(0.0)
-    for w, seq in zip(WAYPOINTS, range(1, 5)):
+    for w, seq in zip(WAYPOINTS, range(1, 5), strict=True):
         core.on_datagram(peer_packet(9, Arrived(9, w, 0), (1 << 21) + seq), 0.1)
     a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.2)
     assert any(isinstance(x, Exit) and x.code == 0 for x in a)

@@ -158,7 +158,7 @@ def test_a_stale_view_waits_then_acts_anyway_and_the_last_note_wins():
 def test_a_trigger_from_a_phase_not_among_its_sources_raises():
     core = make_core()
     assert core.phase is Phase.PREFLIGHT and Phase.PREFLIGHT not in TRANSITIONS[Trigger.SETTLED].sources
-    with pytest.raises(PhaseError, match="SETTLED .* fired in preflight"):
+    with pytest.raises(PhaseError, match=r"SETTLED .* fired in preflight"):
         core._enter(Trigger.SETTLED, 0.0)
     assert core.phase is Phase.PREFLIGHT
     records = core._enter(Trigger.READY, 0.0)

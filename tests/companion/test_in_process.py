@@ -10,6 +10,7 @@ real cost, on the same clock. Nothing opens a socket or starts MAVSDK.
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import random
 import selectors
@@ -149,6 +150,6 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
         assert {LogKind.VEHICLE_CONNECTED, LogKind.FINAL_STATE, LogKind.EXIT} <= kinds
         assert LogKind.COMMAND_REFUSED not in kinds
         phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == LogKind.STATE]
-        assert all(allowed(a, b) for a, b in zip(phases, phases[1:])), phases
+        assert all(allowed(a, b) for a, b in itertools.pairwise(phases)), phases
         assert phases[-1] is Phase.DONE
     assert skipped > 60.0 > wall, (skipped, wall)  # minutes of mission time in seconds (~2 s idle here)

@@ -79,7 +79,7 @@ def test_same_flight_other_mission_file_is_refused(tmp_path):
     log = tmp_path / "d.jsonl"
     write_log(log, THIS, *ARRIVALS)
     edited = FlightIdentity(1, "c" * 64, THIS.flight)
-    with pytest.raises(JournalMismatch, match="same flight .* another mission file") as info:
+    with pytest.raises(JournalMismatch, match=r"same flight .* another mission file") as info:
         recover(log, edited)
     assert isinstance(info.value, SwarmotError) and info.value.exit_code == ExitCode.CANNOT_REPORT == 6
     assert "\n" not in str(info.value) and log.exists()  # untouched

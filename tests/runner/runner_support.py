@@ -72,7 +72,8 @@ def processes_mentioning(marker: str) -> list[int]:
             continue
         try:
             cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-            state = next((l for l in (entry / "status").read_text().splitlines() if l.startswith("State:")), "")
+            status = (entry / "status").read_text().splitlines()
+            state = next((line for line in status if line.startswith("State:")), "")
         except OSError:
             continue
         if marker in cmdline and "zombie" not in state:

@@ -192,7 +192,7 @@ def test_second_ctrl_c_does_not_wait_for_stubborn_companions(tmp_path, small_mis
     time.sleep(1.0)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    _, stderr = proc.communicate(timeout=60)
     assert time.monotonic() - t0 < 15
     assert proc.returncode == 130, stderr
     assert_nothing_left(out)
@@ -215,7 +215,8 @@ def test_sigkill_of_the_runner_leaves_no_orphans(tmp_path, small_mission):
 @pytest.mark.realtime
 def test_companion_contract_arguments(tmp_path, small_mission):
     out = tmp_path / "out"
-    text = small_mission.read_text().replace("count = 2", "count = 2\n\n[[drones.overrides]]\nid = 2\nstart_percent = 60.0")
+    text = small_mission.read_text().replace(
+        "count = 2", "count = 2\n\n[[drones.overrides]]\nid = 2\nstart_percent = 60.0")
     small_mission.write_text(text)
     r = subprocess.run([sys.executable, "-m", "swarmot", "run", small_mission, "--strategy", "greedy", "--speed", "7",
                         "--dwell", "0.5", "--out", out, "--no-maps", "--companion-command", fake_companion_command()],

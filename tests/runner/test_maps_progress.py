@@ -35,7 +35,8 @@ def test_maps_png_waypoints_only(tmp_path):
     assert _png_size(out)[0] > 0
 
 
-ROWS = [DroneRow(1, "HOLD", True, True, 87.4, 5, 2), DroneRow(2, None), DroneRow(3, "LAND", False, False, 60, None, 4, "exit 0")]
+ROWS = [DroneRow(1, "HOLD", True, True, 87.4, 5, 2), DroneRow(2, None),
+        DroneRow(3, "LAND", False, False, 60, None, 4, "exit 0")]
 HEADER = Header("ot", 12.3, 6, 12, 200.0)
 
 

@@ -15,7 +15,7 @@ KEY = bytes(range(32))
 MISSION = 7
 
 
-def packet(report, sender=None, seq=[0], key=KEY, mission=MISSION):
+def packet(report, sender=None, seq=[0], key=KEY, mission=MISSION):  # noqa: B006 - a counter kept across calls
     seq[0] += 1
     return encode(report, key=key, mission=mission, sender=sender if sender is not None else report.payload()[0],
                   seq=seq[0])

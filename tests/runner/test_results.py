@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -23,7 +24,7 @@ def rec(t, east, north, in_air=True, up=10.0, armed=True, battery=90.0):
 def line(points, t0=0.0, dt=1.0, step=1.0):
     """Records every `step` metres along straight segments through `points`, all in the air."""
     out, t = [], t0
-    for (e0, n0), (e1, n1) in zip(points, points[1:]):
+    for (e0, n0), (e1, n1) in itertools.pairwise(points):
         n = max(1, int(math.hypot(e1 - e0, n1 - n0) / step))
         for k in range(n):
             out.append(rec(t, e0 + (e1 - e0) * k / n, n0 + (n1 - n0) * k / n))
@@ -116,7 +117,7 @@ def _run(strategy, mission, routes, sim_start=1000.0, errors=(), exit_codes=None
         for r in truth:
             r["up"] = 12.0 * d if r["in_air"] else 0.0
         drones[d] = DroneRun(d, truth=truth, exit_code=(exit_codes or {}).get(d, 0))
-        for w, k in zip(route, arrival_indices(truth, [pos[w] for w in route], 0.5)):
+        for w, k in zip(route, arrival_indices(truth, [pos[w] for w in route], 0.5), strict=False):
             chem = 1.0 if w == 3 else 0.0
             visits.append(Visit(d, w, sim_start + truth[k]["t"] + 0.05, chem))
     return StrategyRun(strategy, drones, visits=visits, sim_start=sim_start, launched_at=sim_start - 2,
@@ -154,7 +155,8 @@ def test_results_document_table_and_ratio(mission):
     doc = results.results_document(mission, runs)
     json.dumps(doc)  # serialisable
     ot, greedy = doc["strategies"]["ot"], doc["strategies"]["greedy"]
-    assert doc["comparison"]["ratio_flown"] == pytest.approx(ot["total_distance_m"] / greedy["total_distance_m"], abs=1e-3)
+    ratio = ot["total_distance_m"] / greedy["total_distance_m"]
+    assert doc["comparison"]["ratio_flown"] == pytest.approx(ratio, abs=1e-3)
     assert doc["comparison"]["ratio_between_waypoints"] == pytest.approx(
         ot["total_between_waypoints_m"] / greedy["total_between_waypoints_m"], abs=1e-3)
     assert doc["complete"]
@@ -162,10 +164,10 @@ def test_results_document_table_and_ratio(mission):
     table = results.table_one(doc)
     lines = table.splitlines()
     assert "greedy" in lines[2] and "OT" in lines[2]
-    assert any(l.startswith("Total") for l in lines)
+    assert any(line.startswith("Total") for line in lines)
     assert "OT/greedy:" in table and "paper: 346 m / 426 m = 0.81" in table
     assert "WP3" in table and "by UAV 1" in table and "by UAV 2" in table
-    row1 = next(l for l in lines if l.startswith("1 "))
+    row1 = next(line for line in lines if line.startswith("1 "))
     assert f"{greedy['drones']['1']['between_waypoints_m']:.0f} m" in row1
 
 
@@ -186,14 +188,16 @@ def test_table_lists_routes(mission):
 
 
 def test_concentration_finds_need_more_than_a_trace(small_mission):
-    text = small_mission.read_text().replace("[[world.sources]]", '[world.sensor]\nmodel = "concentration"\n\n[[world.sources]]')
+    text = small_mission.read_text().replace(
+        "[[world.sources]]", '[world.sensor]\nmodel = "concentration"\n\n[[world.sources]]')
     small_mission.write_text(text.replace("radius_m = 5.0", "radius_m = 5.0\nstrength = 2.0"))
     mission = load_mission(small_mission)
     assert results.find_threshold(mission) == pytest.approx(2.0 * math.exp(-0.5))
     run = _run("ot", mission, {1: [1, 3], 2: [2]})
     run.visits = [Visit(v.drone, v.waypoint, v.t, 0.01 if v.waypoint != 3 else 1.9) for v in run.visits]
     s = results.strategy_summary(mission, run)
-    assert [f["waypoint"] for f in s["chemical_finds"]] == [3] and s["find_threshold"] == pytest.approx(1.2131, abs=1e-3)
+    assert [f["waypoint"] for f in s["chemical_finds"]] == [3]
+    assert s["find_threshold"] == pytest.approx(1.2131, abs=1e-3)
 
 
 def test_one_arrival_reader_for_runner_drill_and_audit():
@@ -202,11 +206,15 @@ def test_one_arrival_reader_for_runner_drill_and_audit():
     from swarmot.drill.checker import arrivals as checker_arrivals
 
     log = [
-        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500, "sequence": 7},
-        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500, "sequence": 7},
-        {"t": 6.0, "kind": "report_sent", "report": "ARRIVED", "drone": 1, "waypoint": 4, "sequence": 8},  # no companion writes it
+        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500,
+         "sequence": 7},
+        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500,
+         "sequence": 7},
+        # no companion writes this one
+        {"t": 6.0, "kind": "report_sent", "report": "ARRIVED", "drone": 1, "waypoint": 4, "sequence": 8},
         {"t": 7.0, "kind": "report_received", "report": "Arrived", "drone": 2, "waypoint": 5, "sequence": 3},
-        {"t": 8.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": NO_READING, "sequence": 9},
+        {"t": 8.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": NO_READING,
+         "sequence": 9},
         {"t": None, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 6, "sequence": 10},
         {"t": 9.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": "6", "sequence": 11},
     ]

@@ -80,7 +80,7 @@ def test_vehicle_urls_are_checked_before_anything_flies(tmp_path, small_mission)
         with pytest.raises(ValueError, match=message):
             parse_vehicles(bad)
     mission = load_mission(small_mission)
-    with pytest.raises(RunError, match="lists 1 vehicle.*has 2 drone"):
+    with pytest.raises(RunError, match=r"lists 1 vehicle.*has 2 drone"):
         check_vehicles(mission, RunOptions(small_mission, vehicles=("udpin://:1",)))
     with pytest.raises(RunError, match="--speed-up scales our simulator"):
         check_vehicles(mission, RunOptions(small_mission, vehicles=("udpin://:1", "udpin://:2"), speed_up=2.0))

@@ -42,6 +42,7 @@ def test_each_fault_maps_onto_the_simulator_control_socket_or_the_runner():
 
     requests = {spec: parse_fault(spec).control_request()
                 for spec in ("battery:2:15@40", "link:1:5@30", "swap:2", "kill:3@25")}
-    assert requests == {"battery:2:15@40": ("battery", {"percent": 15.0}), "link:1:5@30": ("link_cut", {"seconds": 5.0}),
+    assert requests == {"battery:2:15@40": ("battery", {"percent": 15.0}),
+                        "link:1:5@30": ("link_cut", {"seconds": 5.0}),
                         "swap:2": ("battery_swap", {}), "kill:3@25": None}
     assert all(r is None or r[0] in ACTIONS for r in requests.values())

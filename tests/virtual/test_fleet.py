@@ -39,7 +39,7 @@ def test_a_drone_that_hovered_at_a_waypoint_twice_is_counted_by_ground_truth():
              for w, _, _ in hover_visits(t.truth, positions, radius_m=mission.acceptance_radius_m,
                                          min_s=min_visit_s(mission.dwell_s))]
     assert len(stops) == 12 and repeated_waypoints(stops) == {}
-    assert repeated_waypoints(stops + [stops[0]]) == {stops[0][1]: sorted([stops[0][0]] * 2)}
+    assert repeated_waypoints([*stops, stops[0]]) == {stops[0][1]: sorted([stops[0][0]] * 2)}
 
 
 @pytest.mark.slow
@@ -88,5 +88,6 @@ def test_the_default_mission_flies_on_px4s_sitl_battery_at_its_own_speed(battery
     result = VirtualFleet(mission, options=FleetOptions(seed=2, battery_model=battery_model)).run()
     assert_visited_once(result)
     low_battery = [r for t in result.tracks.values() for r in t.records
-                   if r["kind"] == "report_sent" and r.get("report") == "Dropout" and r.get("cause") == DropCause.LOW_BATTERY]
+                   if r["kind"] == "report_sent" and r.get("report") == "Dropout"
+                   and r.get("cause") == DropCause.LOW_BATTERY]
     assert low_battery == []
