@@ -4,8 +4,9 @@ The simulator owns its frame so that it stands alone: it must not import the com
 library it is used to test (the dependency points one way, runner -> sitl). Missions span a
 few kilometres, so a local tangent plane on the WGS-84 ellipsoid (meridian and prime-vertical
 radii of curvature at the home latitude) is accurate to centimetres and trivially invertible.
-The companion's own frame (``swarmot.geo``) uses the same construction, so "100 m east"
-agrees on both sides of the MAVLink link.
+The companion's own frame (``swarmot.geo``) is the same code, so "100 m east" agrees on both
+sides of the MAVLink link, across the antimeridian too; ``tests/sitl/test_sitl_standalone.py``
+checks that the two modules keep the same public names and give the same numbers.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ class LocalFrame:
     def to_enu(self, point: GeoPoint) -> tuple[float, float, float]:
         """Metres east, north and up of ``point`` relative to home."""
         r_north, r_east = self._radii
-        east = math.radians(point.lon - self.home.lon) * r_east
+        east = math.radians(wrap_longitude(point.lon - self.home.lon)) * r_east
         north = math.radians(point.lat - self.home.lat) * r_north
         return east, north, point.alt - self.home.alt
 
@@ -52,6 +53,14 @@ class LocalFrame:
         r_north, r_east = self._radii
         return GeoPoint(
             lat=self.home.lat + math.degrees(north / r_north),
-            lon=self.home.lon + math.degrees(east / r_east),
+            lon=wrap_longitude(self.home.lon + math.degrees(east / r_east)),
             alt=self.home.alt + up,
         )
+
+
+def wrap_longitude(lon: float) -> float:
+    """``lon`` in -180..180 degrees: a field across the antimeridian is a few metres wide, not
+    40,000 km (values already in range, 180 included, are returned unchanged)."""
+    if -180.0 <= lon <= 180.0:
+        return lon
+    return (lon + 180.0) % 360.0 - 180.0
