@@ -18,7 +18,8 @@ import signal
 import sys
 from pathlib import Path
 
-from sitl.config import AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES
+from sitl.config import AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES, PX4_UNUSED_PARAMS
+from sitl.control import ACTIONS
 from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT
 from sitl.geo import GeoPoint, LocalFrame
 
@@ -121,8 +122,12 @@ def build_run_parser() -> argparse.ArgumentParser:
                    help="PX4 COM_DISARM_LAND seconds, -1 never (ArduPilot disarms at touchdown)" + stock)
     p.add_argument("--battery-model", choices=BATTERY_MODELS, default="physics",
                    help="px4-sih: PX4's SITL battery (linear SIM_BAT_DRAIN, floor SIM_BAT_MIN_PCT, full when disarmed)")
-    p.add_argument("--px4-command-int-frames", choices=PX4_COMMAND_INT_FRAMES, default="global-int",
-                   help="global-int: refuse COMMAND_INT in other frames as PX4 PR #26408 did; any: ignore the frame")
+    p.add_argument("--px4-command-int-frames", choices=PX4_COMMAND_INT_FRAMES, default="any",
+                   help="any: ignore the frame, as PX4 releases and main (since PR #26626) do; global-int: refuse "
+                        "COMMAND_INT in other frames as PX4 PR #26408 did (Feb 2026), a stricter test")
+    p.add_argument("--px4-unused-params", choices=PX4_UNUSED_PARAMS, default="deny",
+                   help="deny: MAV_RESULT_DENIED for a command setting a param it does not use (not NaN or 0), as "
+                        "PX4 main since PR #27541 does; accept: ignore them, as PX4 before it")
     p.add_argument("--gps-fix-s", type=_bounded(float, 0, 600, "--gps-fix-s"), default=10.0,
                    help="ardupilot: seconds from boot to a 3D GPS fix")
     p.add_argument("--ekf-ready-s", type=_bounded(float, 0, 600, "--ekf-ready-s"), default=40.0,
@@ -148,7 +153,7 @@ def build_ctl_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=_bounded(int, 1, 65535, "--port"), required=True)
     p.add_argument("--vehicle", type=_bounded(int, 0, 255, "--vehicle"), default=None)
     p.add_argument("--timeout", type=_bounded(float, 0.01, 3600, "--timeout"), default=2.0, help="seconds to wait for the reply")
-    p.add_argument("action", choices=["status", "battery", "link_cut", "kill", "battery_swap", "drain", "list", "ping"])
+    p.add_argument("action", choices=ACTIONS)
     p.add_argument("value", nargs="?", type=_bounded(float, 0, 1_000_000, "value"), help="percent / seconds / multiplier")
     return p
 
@@ -187,6 +192,7 @@ def config_from_args(args: argparse.Namespace):
         takeoff_alt=args.takeoff_alt, rtl_return_alt=args.rtl_alt, disarm_after_land_s=args.disarm_after_land,
         battery_start_pct=args.battery_start, drain_multiplier=args.drain_multiplier,
         battery_model=args.battery_model, px4_command_int_frames=args.px4_command_int_frames,
+        px4_unused_params=args.px4_unused_params,
         gps_fix_s=args.gps_fix_s, ekf_ready_s=args.ekf_ready_s,
     )
     vehicle.battery.capacity_mah = args.capacity_mah

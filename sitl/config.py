@@ -14,7 +14,8 @@ from sitl.battery import BatteryConfig
 
 AUTOPILOTS = ("px4", "ardupilot")
 BATTERY_MODELS = ("physics", "px4-sih")
-PX4_COMMAND_INT_FRAMES = ("global-int", "any")
+PX4_COMMAND_INT_FRAMES = ("any", "global-int")
+PX4_UNUSED_PARAMS = ("deny", "accept")
 
 
 @dataclass
@@ -32,9 +33,12 @@ class VehicleConfig:
     drain_multiplier: float = 1.0
     battery: BatteryConfig = field(default_factory=BatteryConfig)
     battery_model: str = "physics"  # PX4 only: "px4-sih" is PX4's SITL battery simulator
-    # PX4 main between PR #26408 and its revert #26626 accepted COMMAND_INT only in
-    # MAV_FRAME_GLOBAL_INT; "any" is PX4 <= 1.16 (and main after the revert): frame ignored.
-    px4_command_int_frames: str = "global-int"
+    # "any": PX4 releases and main since PR #26626 ignore COMMAND_INT's frame. "global-int":
+    # PX4 main between PR #26408 and that revert (2026-02/03) accepted MAV_FRAME_GLOBAL_INT only.
+    px4_command_int_frames: str = "any"
+    # "deny": PX4 main since PR #27541 (2026-06; v1.18 betas) denies a command that sets a param
+    # it does not use (not NaN or 0); "accept": PX4 before it (sitl/px4/command_params.py).
+    px4_unused_params: str = "deny"
     gps_fix_s: float = 10.0  # ArduPilot: seconds from boot to a 3D GPS fix
     ekf_ready_s: float = 40.0  # ArduPilot: seconds from boot until EKF3 uses GPS (home set)
     extra_params: dict[str, float] = field(default_factory=dict)
@@ -53,5 +57,7 @@ class VehicleConfig:
             raise ValueError("battery model px4-sih is PX4's simulator; use it with --autopilot px4")
         if self.px4_command_int_frames not in PX4_COMMAND_INT_FRAMES:
             raise ValueError(f"PX4 COMMAND_INT frames must be one of {', '.join(PX4_COMMAND_INT_FRAMES)}")
+        if self.px4_unused_params not in PX4_UNUSED_PARAMS:
+            raise ValueError(f"PX4 unused params must be one of {', '.join(PX4_UNUSED_PARAMS)}")
         if not 0.0 <= self.gps_fix_s <= self.ekf_ready_s:
             raise ValueError("GPS fix time must be >= 0 and no later than the EKF-ready time")

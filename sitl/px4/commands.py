@@ -2,13 +2,21 @@
 
 Unknown commands are UNSUPPORTED, malformed or out-of-range ones DENIED, as PX4 answers them.
 
-COMMAND_INT frames: PX4 main, from PR #26408 ("mavlink: COMMAND_INT - reject invalid frame",
-merged 2026-02) until its revert in PR #26626 (2026-03-03), rejected every COMMAND_INT whose
-frame was not MAV_FRAME_GLOBAL_INT with MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME; that is what
-refused MAVSDK 4.1's goto_location (frame 0, MAV_FRAME_GLOBAL) and QGC 5.0.8's goto (PR #26577).
-PX4 before and after ignores the frame and reads x/y as lat/lon x 1e7 and z as AMSL. With
-``px4_command_int_frames = "global-int"`` (the default) the simulator refuses like #26408, so a
-companion that works here works on every PX4; "any" models the frame-blind versions.
+Unused params (``px4_unused_params``, default "deny"): PX4 main since PR #27541 (2026-06,
+issue #27483; in the v1.18 betas) answers MAV_RESULT_DENIED to a COMMAND_LONG or COMMAND_INT
+that sets a param its table (``mavlink_command_params.hpp``) says the command does not use;
+NaN and 0 count as unset. "accept" models PX4 before it. The table and the check are
+:mod:`sitl.px4.command_params`. SET_MESSAGE_INTERVAL's own check (PR #23643: param3, param4
+and param7 NaN or 0, else MAV_RESULT_FAILED) is in every PX4 since 2024 and always applies.
+
+COMMAND_INT frames (``px4_command_int_frames``, default "any"): PX4 releases, and main since
+PR #26626 (2026-03-03), ignore the frame and read x/y as lat/lon x 1e7 and z as AMSL; that is
+"any". PX4 main from PR #26408 ("mavlink: COMMAND_INT - reject invalid frame", merged
+2026-02) until that revert rejected every COMMAND_INT whose frame was not MAV_FRAME_GLOBAL_INT
+with MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME; that is what refused MAVSDK 4.1's
+goto_location (frame 0, MAV_FRAME_GLOBAL) and QGC 5.0.8's goto (PR #26577). "global-int"
+refuses like #26408, a stricter test for a companion (which sends MAV_FRAME_GLOBAL_INT), so
+that one that works there works on every PX4.
 """
 
 from __future__ import annotations
@@ -26,12 +34,20 @@ from sitl.commands import (
 from sitl.commands import finite as _finite
 from sitl.geo import GeoPoint
 from sitl.multicopter import FORCE_ARM_DISARM_MAGIC, Result, Severity
+from sitl.px4.command_params import first_unused_param_set, message_interval_unused_param_set
 from sitl.px4.streams import INTERVALS as PX4_INTERVALS
 from sitl.px4.modes import mode_from_px4
 from sitl.px4.vehicle import Px4Vehicle
 
 # Messages the endpoint can produce on request (REQUEST_MESSAGE).
 REQUESTABLE = set(PX4_INTERVALS) | {streams.NAMED_VALUE_FLOAT}
+
+# MavlinkReceiver::set_message_interval's PX4_ERR lines, by the param it refused.
+_MESSAGE_INTERVAL_REFUSALS = {
+    3: "SET_MESSAGE_INTERVAL requested param3 not supported.",
+    4: "SET_MESSAGE_INTERVAL requested param4 not supported.",
+    7: "SET_MESSAGE_INTERVAL response target not supported.",
+}
 
 
 def handle_command(vehicle: Px4Vehicle, schedule: streams.StreamSchedule, cmd: CommandRequest, now: float) -> CommandOutcome:
@@ -50,6 +66,10 @@ def _dispatch(v: Px4Vehicle, schedule: streams.StreamSchedule, c: CommandRequest
         # in a PX4 build of 2026-03: a console line, no STATUSTEXT, so the GCS hears nothing).
         v.console("ERROR", "mavlink", f"frame invalid for command {cmd}")
         return CommandOutcome(Result.COMMAND_UNSUPPORTED_MAV_FRAME)
+    if v.config.px4_unused_params == "deny" and first_unused_param_set(c) > 0:
+        # PR #27541: handle_message_command_both acks DENIED before any handler runs, and
+        # says nothing (the 0.0-instead-of-NaN note is PX4_DEBUG only).
+        return CommandOutcome(Result.DENIED)
     if cmd == MAV_CMD_COMPONENT_ARM_DISARM:
         if c.p1 == 1.0:
             return CommandOutcome(v.arm())
@@ -90,6 +110,11 @@ def _dispatch(v: Px4Vehicle, schedule: streams.StreamSchedule, c: CommandRequest
             return CommandOutcome(Result.UNSUPPORTED)
         return CommandOutcome(Result.ACCEPTED, [int(c.p1)])
     if cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
+        unused = message_interval_unused_param_set(c)
+        if unused:
+            # PR #23643: set_message_interval() returns PX4_ERROR -> VEHICLE_CMD_RESULT_FAILED.
+            v.console("ERROR", "mavlink", _MESSAGE_INTERVAL_REFUSALS[unused])
+            return CommandOutcome(Result.FAILED)
         if not _finite(c.p1, c.p2) or c.p1 != int(c.p1):
             return CommandOutcome(Result.DENIED)
         if not schedule.streamable(int(c.p1)):

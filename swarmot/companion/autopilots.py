@@ -8,10 +8,15 @@ What MAVSDK 4.1 does per autopilot (observed in our simulator's tlogs, and in MA
 cpp/src/mavsdk/plugins/action/action_impl.cpp and telemetry/telemetry_impl.cpp):
 
 - `goto_location` sends DO_REPOSITION as COMMAND_INT in frame 0 (MAV_FRAME_GLOBAL). PX4 main
-  from PR #26408 ("mavlink: COMMAND_INT - reject invalid frame") accepts COMMAND_INT only in
-  MAV_FRAME_GLOBAL_INT and answers MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME ("frame invalid for
-  command 192"). We send it ourselves in MAV_FRAME_GLOBAL_INT, which PX4 (every version) and
-  ArduPilot (GCS_MAVLINK_Copter::handle_command_int_do_reposition) accept.
+  from PR #26408 ("mavlink: COMMAND_INT - reject invalid frame") until its revert (#26626,
+  2026-03) accepted COMMAND_INT only in MAV_FRAME_GLOBAL_INT and answered
+  MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME ("frame invalid for command 192"). We send it
+  ourselves in MAV_FRAME_GLOBAL_INT, which PX4 (every version) and ArduPilot
+  (GCS_MAVLINK_Copter::handle_command_int_do_reposition) accept.
+- PX4 main since PR #27541 denies a command that sets a param it does not use (not NaN or 0;
+  `mavlink_command_params.hpp`). DO_REPOSITION and SET_MESSAGE_INTERVAL are outside its table
+  (SET_MESSAGE_INTERVAL's param3/4/7 must be 0 or NaN since PR #23643); what MAVSDK's `arm`,
+  `takeoff`, `return_to_launch`, `land` and `set_rate_*` send passes (tests/sitl/test_px4_command_params.py).
 - DO_REPOSITION param1 is the ground speed on PX4 (navigator_main.cpp: `rep->current.
   cruising_speed = cmd.param1`); ArduCopter ignores it ("Speed parameter (param1) currently
   not implemented") and takes MAV_CMD_DO_CHANGE_SPEED in GUIDED instead (MAVSDK's

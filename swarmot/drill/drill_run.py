@@ -31,6 +31,7 @@ from swarmot.drill.drill_scenarios import (
 from swarmot.jsonl import last_jsonl, read_jsonl
 from swarmot.mission import Mission, mission_toml, world_scenario_toml
 from swarmot.processes import Child, stop_all
+from swarmot.runner.settings import STRICT_PX4
 from swarmot.swarm.flight import flight_key, format_flight_id, new_flight_id
 from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 
@@ -184,7 +185,7 @@ class ScenarioRun:
                 "--climb-rate", "8", "--descent-rate", "8", "--land-speed", "5",
                 "--rtl-alt", str(s.altitude_m), "--disarm-after-land", "1",
                 "--scenario", str(self.world_path), "--truth-dir", str(self.out / "truth"),
-                "--truth-rate", str(s.truth_rate_hz), "--quiet"]
+                "--truth-rate", str(s.truth_rate_hz), "--quiet", *STRICT_PX4]
         self.sims[d] = self._start(f"sitl{d}", self.net.drone_ns(d), argv)
 
     def _start_companion(self, d: int) -> None:

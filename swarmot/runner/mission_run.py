@@ -37,7 +37,7 @@ from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_
 from swarmot.mission.model import STRATEGIES
 from swarmot.mission.summary import waypoints_in_sources
 from swarmot.runner.vehicle_faults import Fault, FaultSchedule
-from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
+from swarmot.runner.settings import STRICT_PX4, FlightSettings, flight_settings, mission_timeout
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
 from swarmot.companion.events import DECIDED_EXITS
@@ -239,7 +239,8 @@ class StrategyFlight:
                 "--climb-rate", str(self.fs.climb_m_s), "--descent-rate", str(self.fs.descent_m_s),
                 "--land-speed", str(self.fs.land_m_s), "--accel", str(self.fs.accel_m_s2),
                 "--rtl-alt", str(self.mission.altitude_m), "--scenario", str(scenario),
-                "--truth-dir", str(self.dir / "truth"), "--tlog-dir", str(self.dir / "tlog")]
+                "--truth-dir", str(self.dir / "truth"), "--tlog-dir", str(self.dir / "tlog"),
+                *STRICT_PX4]
         if len(starts) == 1:
             argv += ["--battery-start", str(starts.pop())]
         if self.fs.factor > 1:

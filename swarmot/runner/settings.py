@@ -13,6 +13,13 @@ from swarmot.mission import Mission
 
 MAX_CRUISE = 30.0  # the mission schema's limit
 
+# The simulator's strictest PX4, which `swarmot run`, the drill and the companion's end-to-end
+# tests fly the companions against, as `swarmot run` always has: COMMAND_INT only in
+# MAV_FRAME_GLOBAL_INT (PX4 PR #26408, reverted by #26626, so no longer the simulator's
+# default) and no unused command param set (PR #27541, PX4 main; the simulator's default).
+# A companion that flies here flies on every PX4 (sitl/README.md).
+STRICT_PX4 = ("--px4-command-int-frames", "global-int", "--px4-unused-params", "deny")
+
 
 @dataclass(frozen=True)
 class FlightSettings:

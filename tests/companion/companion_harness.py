@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from swarmot.mission import load_mission
+from swarmot.runner.settings import STRICT_PX4
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 from tests.sitl.sitl_support import free_ports  # noqa: F401 - the companion tests' ports too
 
@@ -89,7 +90,9 @@ class SwarmRun:
         if self.autopilot == "ardupilot":
             return ["--autopilot", "ardupilot", "--tcp-base-port", str(self.tcp_base),
                     "--gps-fix-s", "2", "--ekf-ready-s", "6"]
-        return ["--autopilot", self.autopilot]
+        # The strictest PX4 the simulator models (COMMAND_INT in GLOBAL_INT only, PR #26408; no
+        # unused param set, PR #27541), as `swarmot run` flies the companions.
+        return ["--autopilot", self.autopilot, *STRICT_PX4]
 
     def connect_url(self, drone: int) -> str:
         if self.autopilot == "ardupilot":  # ArduPilot SITL: instance s - 1 on TCP 5760 + 10 (s - 1)

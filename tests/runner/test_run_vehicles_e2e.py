@@ -13,6 +13,7 @@ import sys
 import pytest
 
 from swarmot.mission import load_mission, world_scenario_toml
+from swarmot.runner.settings import STRICT_PX4
 
 from ..companion.companion_harness import free_ports, free_tcp_ports
 from .runner_support import REPO, processes_mentioning, run_env
@@ -32,7 +33,7 @@ def start_simulator(tmp_path, mission_path, autopilot: str) -> tuple[subprocess.
         urls = [f"tcpout://127.0.0.1:{tcp + 10 * k}" for k in range(len(ids))]
     else:
         base = free_ports(len(ids) + 2)
-        argv += ["--base-port", str(base)]
+        argv += ["--base-port", str(base), *STRICT_PX4]
         urls = [f"udpin://127.0.0.1:{base + i}" for i in ids]
     sim = subprocess.Popen(argv, cwd=REPO, env=run_env(), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert "swarmot-sitl: ready" in sim.stdout.readline() + sim.stdout.readline() + sim.stdout.readline()

@@ -24,8 +24,9 @@ MAV_FRAME_GLOBAL_INT = 5
 async def reposition_global_int(system, target_sysid: int, lat: float, lon: float, alt_amsl: float) -> int:
     """DO_REPOSITION as COMMAND_INT in MAV_FRAME_GLOBAL_INT, through MAVSDK 4's MavlinkDirect.
 
-    MAVSDK 4.1's goto_location sends frame 0 (MAV_FRAME_GLOBAL), which PX4 main with PR #26408
-    refuses; frame 5 is what every PX4 and ArduPilot accepts. Returns the COMMAND_ACK's
+    MAVSDK 4.1's goto_location sends frame 0 (MAV_FRAME_GLOBAL), which PX4 main refused between
+    PR #26408 and its revert #26626 (the simulator's ``--px4-command-int-frames global-int``);
+    frame 5 is what every PX4 and ArduPilot accepts. Returns the COMMAND_ACK's
     MAV_RESULT (MavlinkDirect resends until an ack arrives). param1 -1: default speed; param2 1:
     MAV_DO_REPOSITION_FLAGS_CHANGE_MODE (ArduPilot switches to GUIDED); param4 NaN (JSON null,
     which MavlinkDirect turns into NaN; a NaN literal is INVALID_FIELD): keep the yaw.

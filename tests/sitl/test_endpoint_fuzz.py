@@ -37,9 +37,11 @@ class FakeTransport:
 
 AUTOPILOTS = ("px4", "ardupilot")
 # What each autopilot answers: PX4 says DENIED where ArduCopter mostly says FAILED, and only
-# PX4 main (#26408) knows COMMAND_UNSUPPORTED_MAV_FRAME.
+# PX4 main of Feb 2026 (#26408, --px4-command-int-frames global-int) knows COMMAND_UNSUPPORTED_MAV_FRAME.
 RESULTS = {
-    "px4": (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_UNSUPPORTED, 9),
+    # FAILED: SET_MESSAGE_INTERVAL with param3/4/7 set (PX4 PR #23643)
+    "px4": (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_UNSUPPORTED,
+            mavlink.MAV_RESULT_FAILED, 9),
     "ardupilot": (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_UNSUPPORTED,
                   mavlink.MAV_RESULT_FAILED),
 }

@@ -3,9 +3,13 @@
 - ArduPilot streams nothing MAVSDK's health needs until a client asks: health stays bad until
   ``telemetry.set_rate_*``; after that MAVSDK's arm, takeoff, goto_location and
   return_to_launch fly the vehicle.
-- PX4 main (PR #26408) refuses MAVSDK 4.1's goto_location (COMMAND_INT in frame 0), which
-  MAVSDK reports as UNKNOWN and then cannot shut down (see mavsdk_goto_probe.py); a
-  DO_REPOSITION in MAV_FRAME_GLOBAL_INT (through MavlinkDirect) is accepted by both.
+- A plain MAVSDK script flies the default PX4 personality, goto_location included (the frame
+  is ignored, as PX4 releases and main since PR #26626 do), and every command stock MAVSDK
+  sends passes PX4 main's unused-param check (PR #27541; the simulator's default).
+- With ``--px4-command-int-frames global-int`` (PX4 main between PR #26408 and its revert) the
+  simulator refuses MAVSDK 4.1's goto_location (COMMAND_INT in frame 0), which MAVSDK reports
+  as UNKNOWN and then cannot shut down (see mavsdk_goto_probe.py); a DO_REPOSITION in
+  MAV_FRAME_GLOBAL_INT (through MavlinkDirect) is accepted by both personalities.
 """
 
 from __future__ import annotations
@@ -214,9 +218,9 @@ def test_reposition_in_global_int_is_accepted_by_both(sim_factory, autopilot):
     assert result == 0 and alt == pytest.approx(10.0, abs=0.5)
 
 
-@pytest.mark.parametrize("frames", ["global-int", "any"])
-def test_px4_refuses_mavsdk_goto_location_like_px4_main_unless_frames_are_ignored(sim_factory, frames):
-    sim = sim_factory([*FAST, "--px4-command-int-frames", frames])
+@pytest.mark.parametrize("frames", ["global-int", "any", None])  # None: the default
+def test_px4_refuses_mavsdk_goto_location_only_with_26408s_frame_check(sim_factory, frames):
+    sim = sim_factory([*FAST, "--px4-command-int-frames", frames] if frames else FAST)
     worker = REPO / "tests" / "sitl" / "mavsdk_goto_probe.py"
     done = subprocess.run([sys.executable, str(worker), str(sim.port(1))], capture_output=True, text=True, timeout=90)
     assert done.returncode == 0, done.stderr[-2000:]
@@ -228,3 +232,64 @@ def test_px4_refuses_mavsdk_goto_location_like_px4_main_unless_frames_are_ignore
         assert out["moved_m"] < 0.5
     else:
         assert out["error"] is None and out["moved_m"] > 5.0
+
+
+def test_a_plain_mavsdk_script_flies_the_default_px4_and_passes_px4_mains_param_check(sim_factory, tmp_path):
+    """Issue #24: stock MAVSDK's goto_location flies the default swarmot-sitl; every command
+    MAVSDK sent (rates, arm, take-off, goto, speed, return, land) is ACCEPTED, and none sets a
+    param PX4 main's table says the command does not use (the simulator checks that, by
+    default, as PX4 main does since PR #27541; this checks the check found nothing to deny)."""
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    from sitl.commands import CommandRequest
+    from sitl.px4.command_params import first_unused_param_set, message_interval_unused_param_set
+
+    quiet_mavsdk()
+    sim = sim_factory([*FAST, "--tlog-dir", str(tmp_path)])  # no PX4 option: the defaults
+
+    async def scenario():
+        async with Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION)) as mavsdk:
+            system = await connect(mavsdk, url(sim, "px4"))
+            tel, act = TelemetryAsync(system), ActionAsync(system)
+            for name, hz in [("position", 10.0), ("battery", 1.0), ("in_air", 2.0), ("health", 1.0)]:
+                await getattr(tel, f"set_rate_{name}")(hz)  # SET_MESSAGE_INTERVAL
+            await wait_for(tel.subscribe_health(), lambda h: h.is_global_position_ok and h.is_armable, 10)
+            home = await wait_for(tel.subscribe_home(), lambda h: math.isfinite(h.latitude_deg), 10)
+            await act.set_takeoff_altitude(10.0)
+            await act.set_return_to_launch_altitude(20.0)
+            await act.arm()
+            await act.takeoff()
+            pos = await wait_for(tel.subscribe_position(), lambda p: p.relative_altitude_m > 9.7, 15)
+            target_lat = home.latitude_deg + 50.0 / METRES_PER_DEG_LAT
+            await act.goto_location(target_lat, home.longitude_deg, pos.absolute_altitude_m, 0.0)
+            near = lambda p: abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0
+            await wait_for(tel.subscribe_position(), near, 15)
+            await act.set_current_speed(5.0)
+            await act.return_to_launch()
+            await asyncio.sleep(1.0)
+            await act.land()
+            await wait_for(tel.subscribe_armed(), lambda a: not a, 30)
+
+    asyncio.run(asyncio.wait_for(scenario(), 90))
+    sim.stop()
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tmp_path / "vehicle_1.tlog"), dialect="common")
+    sent, acks = [], []
+    while (m := log.recv_match(type=["COMMAND_INT", "COMMAND_LONG", "COMMAND_ACK"])) is not None:
+        (acks if m.get_type() == "COMMAND_ACK" else sent).append(m)
+    assert {m.command for m in sent} >= {511, 400, 22, 192, 178, 176, 21}
+    goto = [m for m in sent if m.command == 192]
+    assert goto and all(m.get_type() == "COMMAND_INT" and m.frame == 0 for m in goto)  # MAVSDK 4.1's frame
+    assert [a.result for a in acks] == [0] * len(sent)  # every one ACCEPTED, once
+    for m in sent:
+        if m.get_type() == "COMMAND_LONG":
+            req = CommandRequest(m.command, m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
+        else:
+            lat, lon = (math.nan if v == 2**31 - 1 else v / 1e7 for v in (m.x, m.y))
+            req = CommandRequest(m.command, m.param1, m.param2, m.param3, m.param4, lat, lon, m.z, frame=m.frame,
+                                 is_int=True)
+        assert first_unused_param_set(req) <= 0, m.to_dict()
+        assert m.command != 511 or message_interval_unused_param_set(req) == 0, m.to_dict()

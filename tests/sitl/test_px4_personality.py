@@ -1,4 +1,4 @@
-"""PX4-specific behaviour in simulated time: the COMMAND_INT frame rule and the SIH battery."""
+"""PX4-specific behaviour in simulated time: the COMMAND_INT frame rule, unused params and the SIH battery."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def reposition(v: Px4Vehicle, frame: int, alt: float, is_int: bool = True) -> Re
 
 @pytest.mark.parametrize("frame", [0, 1, 3, 6, 10, 11])
 def test_command_int_outside_global_int_is_refused_with_unsupported_mav_frame(frame):
-    v = airborne()
+    v = airborne(px4_command_int_frames="global-int")
     assert reposition(v, frame, 420.0) is Result.COMMAND_UNSUPPORTED_MAV_FRAME
     assert list(v.statustexts) == []  # PX4_ERR: a console line, no STATUSTEXT (mavlink_receiver.cpp)
     assert list(v.console_lines) == ["ERROR [mavlink] frame invalid for command 192"]
@@ -42,16 +42,23 @@ def test_command_int_outside_global_int_is_refused_with_unsupported_mav_frame(fr
 
 
 def test_every_command_int_is_checked_not_only_positions():
-    v = airborne()
+    v = airborne(px4_command_int_frames="global-int")
     req = CommandRequest(511, 33, 100_000, frame=0, is_int=True)  # SET_MESSAGE_INTERVAL as COMMAND_INT
     assert px4_commands.handle_command(v, PX4.new_schedule(v, 0.0, {}), req, 0.0).result is Result.COMMAND_UNSUPPORTED_MAV_FRAME
 
 
-def test_global_int_and_command_long_are_accepted():
-    v = airborne()
+@pytest.mark.parametrize("frames", ["global-int", "any"])
+def test_global_int_and_command_long_are_accepted(frames):
+    v = airborne(px4_command_int_frames=frames)
     assert reposition(v, 5, 420.0) is Result.ACCEPTED and v.target[1] == pytest.approx(30.0)
     assert reposition(v, 0, 420.0, is_int=False) is Result.ACCEPTED  # COMMAND_LONG has no frame field
     assert not v.statustexts
+
+
+def test_frame_any_is_the_default_as_px4_releases_and_main_since_the_revert():
+    assert VehicleConfig().px4_command_int_frames == "any"  # PR #26626 reverted #26408's check
+    v = airborne()
+    assert reposition(v, 0, 420.0) is Result.ACCEPTED and not v.console_lines  # MAVSDK's goto_location frame
 
 
 def test_frame_any_models_px4_that_ignores_the_frame_except_relative_altitude():
