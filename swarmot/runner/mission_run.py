@@ -48,7 +48,7 @@ from swarmot.runner.options import RunError, RunOptions, check_vehicles
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
 from swarmot.runner.rescue import rescue_if_airborne
 from swarmot.runner.results import TABLE_ORDER
-from swarmot.runner.settings import FlightSettings, flight_settings, mission_timeout
+from swarmot.runner.settings import STRICT_PX4, FlightSettings, flight_settings, mission_timeout
 from swarmot.runner.tracks import track_from_tlog
 from swarmot.runner.vehicle_faults import Fault, FaultSchedule
 from swarmot.swarm.flight import format_flight_id, new_flight_id
@@ -200,7 +200,8 @@ class StrategyFlight:
                 "--climb-rate", str(self.fs.climb_m_s), "--descent-rate", str(self.fs.descent_m_s),
                 "--land-speed", str(self.fs.land_m_s), "--accel", str(self.fs.accel_m_s2),
                 "--rtl-alt", str(self.mission.altitude_m), "--scenario", str(scenario),
-                "--truth-dir", str(self.dir / "truth"), "--tlog-dir", str(self.dir / "tlog")]
+                "--truth-dir", str(self.dir / "truth"), "--tlog-dir", str(self.dir / "tlog"),
+                *STRICT_PX4]
         if len(starts) == 1:
             argv += ["--battery-start", str(starts.pop())]
         if self.fs.factor > 1:
