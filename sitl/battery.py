@@ -42,7 +42,7 @@ class Battery:
     consumed_mah: float = 0.0
 
     @classmethod
-    def with_percent(cls, percent: float, config: BatteryConfig | None = None) -> "Battery":
+    def with_percent(cls, percent: float, config: BatteryConfig | None = None) -> Battery:
         config = config or BatteryConfig()
         battery = cls(config=config, charge_mah=0.0)
         battery.set_percent(percent)

@@ -27,7 +27,8 @@ from __future__ import annotations
 import json
 import math
 import socket
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 ACTIONS = ("status", "battery", "link_cut", "kill", "battery_swap", "drain", "list", "ping")
 MAX_REQUEST_BYTES = 4096
@@ -42,7 +43,7 @@ def send_command(port: int, vehicle_id: int | None, action: str, timeout: float 
         sock.sendto(json.dumps(request).encode(), (host, port))
         try:
             data, _ = sock.recvfrom(65536)
-        except socket.timeout:
+        except TimeoutError:
             raise TimeoutError(f"no reply from simulator control port {host}:{port}") from None
         return json.loads(data)
     finally:

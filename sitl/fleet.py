@@ -233,7 +233,7 @@ class Fleet:
         if self._control_transport is not None:
             self._control_transport.close()
 
-    async def __aenter__(self) -> "Fleet":
+    async def __aenter__(self) -> Fleet:
         await self.start()
         return self
 

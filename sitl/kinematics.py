@@ -46,7 +46,7 @@ def approach_2d(
     vx, vy = vel[0] + dvx, vel[1] + dvy
     step = math.hypot(vx, vy) * dt
     # Arrive exactly rather than oscillate when the remaining distance fits in one step.
-    if dist <= step and math.hypot(vx, vy) <= 2.0 * accel * dt or dist < 1e-4:
+    if (dist <= step and math.hypot(vx, vy) <= 2.0 * accel * dt) or dist < 1e-4:
         return target, (0.0, 0.0)
     return (pos[0] + vx * dt, pos[1] + vy * dt), (vx, vy)
 
@@ -62,6 +62,6 @@ def approach_1d(
     desired = math.copysign(min(limit, braking_speed(abs(d), accel, dt)), d)
     dv = max(-accel * dt, min(accel * dt, desired - vel))
     vel += dv
-    if abs(d) <= abs(vel) * dt and abs(vel) <= 2.0 * accel * dt or abs(d) < 1e-4:
+    if (abs(d) <= abs(vel) * dt and abs(vel) <= 2.0 * accel * dt) or abs(d) < 1e-4:
         return target, 0.0
     return pos + vel * dt, vel

@@ -14,7 +14,7 @@ Both hand parsed bytes to the endpoint with a ``peer`` handle and send what it g
 from __future__ import annotations
 
 import asyncio
-from typing import Iterable
+from collections.abc import Iterable
 
 Address = tuple[str, int]
 PEER_TIMEOUT_S = 5.0
@@ -79,7 +79,7 @@ class UdpLink(asyncio.DatagramProtocol):
 
 
 class _TcpClient(asyncio.Protocol):
-    def __init__(self, server: "TcpServerLink") -> None:
+    def __init__(self, server: TcpServerLink) -> None:
         self.server = server
         self.transport: asyncio.Transport | None = None
         self.parser = server.endpoint.personality.dialect.MAVLink(None)

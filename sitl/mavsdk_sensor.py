@@ -23,8 +23,8 @@ arrive after it starts (no replay of the last value); ``msg.system_id`` is the s
 from __future__ import annotations
 
 import json
+from collections.abc import AsyncIterator
 from dataclasses import dataclass
-from typing import AsyncIterator
 
 
 @dataclass(frozen=True)

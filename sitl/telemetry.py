@@ -10,7 +10,7 @@ EXTENDED_SYS_STATE, battery from SYS_STATUS and BATTERY_STATUS, home from HOME_P
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 

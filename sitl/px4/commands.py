@@ -25,18 +25,30 @@ import math
 
 from sitl import streams
 from sitl.commands import (
-    MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_DO_REPOSITION, MAV_CMD_DO_SET_HOME,
-    MAV_CMD_DO_SET_MODE, MAV_CMD_GET_HOME_POSITION, MAV_CMD_NAV_LAND, MAV_CMD_NAV_RETURN_TO_LAUNCH,
-    MAV_CMD_NAV_TAKEOFF, MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, MAV_CMD_REQUEST_MESSAGE,
-    MAV_CMD_SET_MESSAGE_INTERVAL, MAV_FRAME_GLOBAL_INT, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, RELATIVE_FRAMES,
-    CommandOutcome, CommandRequest,
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_DO_CHANGE_SPEED,
+    MAV_CMD_DO_REPOSITION,
+    MAV_CMD_DO_SET_HOME,
+    MAV_CMD_DO_SET_MODE,
+    MAV_CMD_GET_HOME_POSITION,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    MAV_CMD_NAV_TAKEOFF,
+    MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    MAV_CMD_REQUEST_MESSAGE,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    MAV_FRAME_GLOBAL_INT,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    RELATIVE_FRAMES,
+    CommandOutcome,
+    CommandRequest,
 )
 from sitl.commands import finite as _finite
 from sitl.geo import GeoPoint
-from sitl.multicopter import FORCE_ARM_DISARM_MAGIC, Result, Severity
+from sitl.multicopter import FORCE_ARM_DISARM_MAGIC, Result
 from sitl.px4.command_params import first_unused_param_set, message_interval_unused_param_set
-from sitl.px4.streams import INTERVALS as PX4_INTERVALS
 from sitl.px4.modes import mode_from_px4
+from sitl.px4.streams import INTERVALS as PX4_INTERVALS
 from sitl.px4.vehicle import Px4Vehicle
 
 # Messages the endpoint can produce on request (REQUEST_MESSAGE).

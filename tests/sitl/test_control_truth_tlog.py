@@ -13,13 +13,14 @@ import time
 
 import pytest
 
-from .sitl_support import FAST, REPO, free_port_block
-from .mav_client import Client, mavlink, mavutil
 from sitl import truth
+from sitl.config import VehicleConfig
 from sitl.control import send_command
 from sitl.fleet import Fleet, FleetConfig
-from sitl.config import VehicleConfig
 from sitl.geo import GeoPoint
+
+from .mav_client import Client, mavlink, mavutil
+from .sitl_support import FAST, REPO, free_port_block
 
 
 def drain(client: Client) -> None:

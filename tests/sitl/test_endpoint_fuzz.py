@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import math
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
-
-import pytest
 
 from sitl.config import VehicleConfig
 from sitl.endpoint import VehicleEndpoint
@@ -18,6 +17,7 @@ from sitl.geo import GeoPoint, LocalFrame
 from sitl.links import UdpLink
 from sitl.personality import personality
 from sitl.scenario import Scenario
+
 from ..hypothesis_profiles import examples
 
 FRAME = LocalFrame(GeoPoint(47.0, 8.0, 400.0))

@@ -8,9 +8,10 @@ import time
 
 import pytest
 
-from .sitl_support import FAST
-from .mav_client import Client, mavlink
 from sitl.px4.modes import FlightMode
+
+from .mav_client import Client, mavlink
+from .sitl_support import FAST
 
 pytestmark = pytest.mark.realtime  # simulator subprocesses, real-time flights
 

@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from .sitl_support import FAST, REPO
 from .mavsdk_flight import fly, wait_for
+from .sitl_support import FAST, REPO
 
 pytestmark = pytest.mark.realtime  # simulator subprocesses, real-time flights
 
@@ -110,8 +110,9 @@ def test_link_cut_is_a_telemetry_gap_in_mavsdk(sim_factory):
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-    from .sitl_support import quiet_mavsdk
     from sitl.control import send_command
+
+    from .sitl_support import quiet_mavsdk
 
     quiet_mavsdk()
     sim = sim_factory(FAST)

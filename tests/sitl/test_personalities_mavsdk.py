@@ -51,7 +51,7 @@ async def collect(agen, seconds: float) -> list:
 
     try:
         await asyncio.wait_for(scan(), seconds)
-    except asyncio.TimeoutError:
+    except TimeoutError:
         pass
     return items
 

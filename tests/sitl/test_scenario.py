@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from sitl.scenario import Scenario, ScenarioError, SensorSpec, Source, load_scenario, parse_scenario
 from sitl.geo import GeoPoint, LocalFrame
+from sitl.scenario import Scenario, ScenarioError, SensorSpec, Source, load_scenario, parse_scenario
 
 FRAME = LocalFrame(GeoPoint(47.0, 8.0, 400.0))
 

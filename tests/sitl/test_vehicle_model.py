@@ -7,12 +7,13 @@ import math
 import pytest
 
 from sitl.battery import Battery, BatteryConfig
-from sitl.kinematics import approach_1d, approach_2d
-from sitl.px4.modes import FlightMode, decode_custom_mode, encode_custom_mode, mode_from_px4
 from sitl.config import VehicleConfig
-from sitl.multicopter import FORCE_ARM_DISARM_MAGIC as FORCE_MAGIC, LandedState, Result
-from sitl.px4.vehicle import Px4Vehicle as Vehicle
 from sitl.geo import GeoPoint, LocalFrame
+from sitl.kinematics import approach_1d, approach_2d
+from sitl.multicopter import FORCE_ARM_DISARM_MAGIC as FORCE_MAGIC
+from sitl.multicopter import LandedState, Result
+from sitl.px4.modes import FlightMode, decode_custom_mode, encode_custom_mode, mode_from_px4
+from sitl.px4.vehicle import Px4Vehicle as Vehicle
 
 HOME = GeoPoint(47.397742, 8.545594, 488.0)
 FRAME = LocalFrame(HOME)

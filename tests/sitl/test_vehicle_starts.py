@@ -10,13 +10,14 @@ import asyncio
 
 import pytest
 
-from .sitl_support import free_port_block
 from sitl.cli import build_run_parser, config_from_args
+from sitl.config import VehicleConfig
 from sitl.fleet import Fleet, FleetConfig
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.personality import personality
-from sitl.config import VehicleConfig
 from sitl.scenario import Scenario, ScenarioError, VehicleStart, load_scenario, parse_scenario
+
+from .sitl_support import free_port_block
 
 HOME = GeoPoint(46.0, 7.0, 500.0)
 FRAME = LocalFrame(HOME)
