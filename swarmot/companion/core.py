@@ -95,7 +95,7 @@ from swarmot.companion.phases import (
 )
 from swarmot.companion.planner import Planner
 from swarmot.companion.readiness import WARNING_SEVERITY, AutopilotWords, PreflightWait
-from swarmot.companion.separation import Manoeuvre, OwnState, Traffic, choose, column_clear
+from swarmot.companion.separation import Keeping, Manoeuvre, OwnState, Traffic, choose, column_clear
 from swarmot.companion.settings import CoreSettings
 from swarmot.companion.view import ViewGate
 from swarmot.exit_codes import ExitCode
@@ -165,13 +165,7 @@ class CompanionCore:
         self._synced_key: tuple[int, frozenset[int]] | None = None
         # separation (`separation.py`): the neighbours' tracks, what we fly now, how we go home
         self.traffic = Traffic(settings.separation) if settings.separation is not None else None
-        self._manoeuvre: Manoeuvre | None = None
-        self._manoeuvre_at = -math.inf
-        self._cleared_at = -math.inf
-        self._position_at = -math.inf
-        self._homing = False  # returning by our own gotos to the slot, then landing in the column
-        self._landing = False
-        self._column_wait: int | None = None  # the drone we wait for before climbing or descending
+        self.keeping = Keeping()
         # The AMSL altitude our layers are measured from: the vehicle's home as it was on the
         # ground. PX4 re-estimates its home altitude for two minutes after take-off (baro vs
         # GPS, HomePosition.cpp) and reports relative altitude against the moving home: a real
@@ -204,8 +198,8 @@ class CompanionCore:
                 out += self._goto(self.target, now)  # the command may have been lost
         if t.battery_percent is not None:
             self._battery.note(now, t.battery_percent, t.in_air and self.phase not in BEFORE_CRUISE)
-        if self.traffic is not None and t.in_air and now - self._position_at >= self.settings.position_period_s:
-            self._position_at = now
+        if self.traffic is not None and t.in_air and now - self.keeping.position_at >= self.settings.position_period_s:
+            self.keeping.position_at = now
             self.node.share_position(self._position_report(t), now)
         return out + self._advance(now)
 
@@ -413,17 +407,17 @@ class CompanionCore:
     def _returning(self, t: Telemetry, now: float) -> list[Action]:
         if not t.in_air and not t.armed:
             self.dropouts.swap_noted = False
-            self._homing = self._landing = False
-            self._manoeuvre = None
+            self.keeping.homing = self.keeping.landing = False
+            self.keeping.manoeuvre = None
             return self._enter(Trigger.ON_GROUND, now)
-        if not self._homing or self._landing or not t.in_air:
+        if not self.keeping.homing or self.keeping.landing or not t.in_air:
             return []
         if not self._over_slot(t):
             return self._keep_clear(HOME_TARGET, now)
         blocker = self._column_blocker(t, now)
         if blocker is not None:
             return self._keep_clear(HOME_TARGET, now) + self._column_record(blocker, "landing")
-        self._landing = True
+        self.keeping.landing = True
         return self._column_record(None, "landing") + self._send(Land(), now)
 
 
@@ -508,7 +502,7 @@ class CompanionCore:
             out += self._enter(Trigger.LEAVE, now) + self._send(Land(), now)
         elif self.phase is Phase.RETURNING:  # a goto home: the autopilot's own return instead
             decision = "returning with the autopilot's own return to launch"
-            self._homing = False
+            self.keeping.homing = False
             out += self._send(ReturnToLaunch(), now)
         else:  # a goto
             decision = "leaving the swarm and returning"
@@ -522,7 +516,7 @@ class CompanionCore:
         """Is a failed command still what the current phase needs (then send it again)?"""
         if isinstance(cmd, Goto):
             if cmd.waypoint == HOME_TARGET:
-                return self.phase is Phase.RETURNING and self._homing and not self._landing
+                return self.phase is Phase.RETURNING and self.keeping.homing and not self.keeping.landing
             return self.phase is Phase.FLYING and self.target == cmd.waypoint
         if isinstance(cmd, Takeoff):
             return self.phase is Phase.TAKEOFF
@@ -816,7 +810,7 @@ class CompanionCore:
         """Fly toward `waypoint` (HOME_TARGET: our own launch slot) as separation allows."""
         if self.traffic is None:
             return self._command_manoeuvre(waypoint, Manoeuvre(True, self.settings.altitude_m), now)
-        self._manoeuvre = None
+        self.keeping.manoeuvre = None
         return self._keep_clear(waypoint, now)
 
     def _command_manoeuvre(self, waypoint: int, manoeuvre: Manoeuvre, now: float) -> list[Action]:
@@ -829,7 +823,7 @@ class CompanionCore:
             east, north = self._stopping_point(t)
         geo = self.frame.to_geo(east, north, manoeuvre.altitude_m)
         alt = self._ground_amsl + manoeuvre.altitude_m if self._ground_amsl is not None else geo.alt
-        self._manoeuvre, self._manoeuvre_at = manoeuvre, now
+        self.keeping.manoeuvre, self.keeping.manoeuvre_at = manoeuvre, now
         return self._send(Goto(waypoint, geo.lat, geo.lon, alt, self.settings.cruise_speed_m_s), now)
 
     # --- separation -------------------------------------------------------------------------
@@ -865,12 +859,12 @@ class CompanionCore:
         t, rules = self.telemetry, self.settings.separation
         if t is None or self.traffic is None or rules is None:
             return []
-        if self._manoeuvre is not None and now - self._cleared_at < CLEARANCE_PERIOD_S:
+        if self.keeping.manoeuvre is not None and now - self.keeping.cleared_at < CLEARANCE_PERIOD_S:
             return []
-        self._cleared_at = now
+        self.keeping.cleared_at = now
         layer = self.settings.altitude_m
         band = self.settings.passing_altitude_m or layer + rules.separation_m + 1.0
-        current = self._manoeuvre
+        current = self.keeping.manoeuvre
         hold = current.altitude_m if current is not None else self._here(t)[2]
         options = [Manoeuvre(True, layer), Manoeuvre(True, band), Manoeuvre(False, hold), Manoeuvre(False, band)]
         settle = current.altitude_m if current is not None and current.altitude_m > layer + 1e-6 else None
@@ -878,7 +872,7 @@ class CompanionCore:
                         settle_from=settle)
         if current is not None and (chosen.go, chosen.altitude_m) == (current.go, current.altitude_m):
             return []
-        if current is not None and not current.go and chosen.go and now - self._manoeuvre_at < 1.0:
+        if current is not None and not current.go and chosen.go and now - self.keeping.manoeuvre_at < 1.0:
             return []  # a hold lasts a second at least: no flapping between hold and go
         out: list[Action] = []
         if current is not None or not chosen.go or chosen.altitude_m != layer:
@@ -889,13 +883,13 @@ class CompanionCore:
     def _position_report(self, t: Telemetry) -> Position:
         if self.phase is Phase.TAKEOFF:
             motion = Motion.CLIMB
-        elif self._landing:
+        elif self.keeping.landing:
             motion = Motion.DESCEND
-        elif self.phase is Phase.RETURNING and not self._homing:
+        elif self.phase is Phase.RETURNING and not self.keeping.homing:
             motion = Motion.AUTOPILOT  # its own return to launch: we cannot make it give way
         elif self.phase is Phase.DWELLING:
             motion = Motion.HOVER
-        elif self._manoeuvre is not None and not self._manoeuvre.go:
+        elif self.keeping.manoeuvre is not None and not self.keeping.manoeuvre.go:
             motion = Motion.HOLD
         else:
             motion = Motion.CRUISE
@@ -925,9 +919,9 @@ class CompanionCore:
 
     def _column_record(self, blocker: int | None, what: str) -> list[Action]:
         """Log a wait for the column once, and its end."""
-        if blocker == self._column_wait:
+        if blocker == self.keeping.column_wait:
             return []
-        before, self._column_wait = self._column_wait, blocker
+        before, self.keeping.column_wait = self.keeping.column_wait, blocker
         if blocker is None:
             return [Record(LogKind.COLUMN_CLEAR, {"for": what, "waited_for": before})]
         return [Record(LogKind.COLUMN_WAIT, {"for": what, "drone": blocker})]
@@ -948,13 +942,13 @@ class CompanionCore:
     def _go_home(self, now: float, cause: DropCause) -> list[Action]:
         """Home by our own gotos at our layer, then land in our column once it is clear; the
         autopilot's own return where we cannot steer (the vehicle link is gone)."""
-        self._landing = False
+        self.keeping.landing = False
         t = self.telemetry
         if self.traffic is None or cause == DropCause.FAULT or t is None or not t.in_air:
-            self._homing = False
+            self.keeping.homing = False
             return self._send(ReturnToLaunch(), now)
-        self._homing = True
-        self._manoeuvre = None
+        self.keeping.homing = True
+        self.keeping.manoeuvre = None
         if self._over_slot(t):
             return self._returning(t, now)
         return self._keep_clear(HOME_TARGET, now)

@@ -141,6 +141,19 @@ class Traffic:
         return len(self._tracks)
 
 
+@dataclass
+class Keeping:
+    """What one drone is doing about its neighbours now: the core's separation state."""
+
+    manoeuvre: Manoeuvre | None = None  # what the vehicle was last told (None: to be chosen)
+    manoeuvre_at: float = -math.inf  # when it was told
+    cleared_at: float = -math.inf  # when the manoeuvre was last chosen
+    position_at: float = -math.inf  # when this drone's POSITION was last shared
+    homing: bool = False  # returning by our own gotos to the slot, then landing in the column
+    landing: bool = False  # the landing in the column was commanded
+    column_wait: int | None = None  # the drone we wait for before climbing or descending
+
+
 @dataclass(frozen=True)
 class Manoeuvre:
     """What to command: fly on toward the goal (`go`) or brake and hover, at `altitude_m` above home."""
@@ -312,6 +325,7 @@ def column_clear(own: OwnState, top_m: float, tracks: list[Track], now: float, r
 
 __all__ = [
     "UNSTEERED",
+    "Keeping",
     "Manoeuvre",
     "OwnState",
     "SeparationRules",
