@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sitl.params import ParamTable
+
 CELLS = 4
 CELL_FULL_V = 4.2
 CELL_EMPTY_V = 3.5
@@ -102,7 +104,7 @@ class Px4SihBattery:
     PX4 re-reads its parameters, so a PARAM_SET applies at once.
     """
 
-    def __init__(self, params, config: BatteryConfig | None = None, percent: float = 100.0) -> None:
+    def __init__(self, params: ParamTable, config: BatteryConfig | None = None, percent: float = 100.0) -> None:
         self.params = params
         self.config = config or BatteryConfig()
         self.drain_multiplier = 1.0

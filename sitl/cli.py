@@ -17,6 +17,7 @@ import math
 import signal
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from sitl.config import AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES, PX4_UNUSED_PARAMS
 from sitl.control import ACTIONS
@@ -28,7 +29,7 @@ from sitl.geo import GeoPoint, LocalFrame
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage dump
+    def error(self, message: str) -> NoReturn:  # one line, no usage dump
         self.exit(2, f"swarmot-sitl: error: {message}\n")
 
 
@@ -87,13 +88,15 @@ def _bounded(kind, low: float, high: float, name: str):
 def build_run_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="swarmot-sitl", description="Simulated PX4 or ArduCopter multicopters for MAVSDK (see sitl/).")
     p.add_argument("--autopilot", choices=AUTOPILOTS, default="px4",
-                   help="personality: px4 (UDP, streams from boot) or ardupilot (ArduCopter 4.7: TCP, silent until asked)")
+                   help="personality: px4 (UDP, streams from boot) or ardupilot "
+                        "(ArduCopter 4.7: TCP, silent until asked)")
     p.add_argument("--transport", choices=("udp", "tcp"), default=None,
                    help="override the autopilot's own transport (px4: udp, ardupilot: tcp)")
     p.add_argument("--tcp-base-port", type=_bounded(int, 1, 65535, "--tcp-base-port"), default=DEFAULT_TCP_BASE_PORT,
                    help="TCP: system id s listens on base + 10 (s - 1), as ArduPilot SITL instance s - 1")
     p.add_argument("--vehicles", type=_bounded(int, 1, 250, "--vehicles"), default=1)
-    p.add_argument("--first-id", type=_bounded(int, 1, 254, "--first-id"), default=1, help="system id of the first vehicle")
+    p.add_argument("--first-id", type=_bounded(int, 1, 254, "--first-id"), default=1,
+                   help="system id of the first vehicle")
     p.add_argument("--home", type=_home, default=DEFAULT_HOME, help="LAT,LON,ALT of the fleet home (AMSL metres)")
     p.add_argument("--spacing", type=_bounded(float, 0, 10_000, "--spacing"), default=0.0,
                    help="metres east between the start points of vehicles the scenario's [[vehicles]] does not "
@@ -141,7 +144,8 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", type=Path, default=None,
                    help="scenario TOML: sensor, sources, vehicle start points (see sitl/scenario.py)")
     p.add_argument("--truth-dir", type=Path, default=None, help="write vehicle_<id>.jsonl ground truth here")
-    p.add_argument("--truth-rate", type=_bounded(float, 0.1, 100, "--truth-rate"), default=5.0, help="truth records per second")
+    p.add_argument("--truth-rate", type=_bounded(float, 0.1, 100, "--truth-rate"), default=5.0,
+                   help="truth records per second")
     p.add_argument("--tlog-dir", type=Path, default=None, help="write vehicle_<id>.tlog MAVLink logs here")
     p.add_argument("--tick-hz", type=_bounded(float, 1, 1000, "--tick-hz"), default=50.0, help="physics rate")
     p.add_argument("--quiet", action="store_true", help="no start-up lines on stdout")
@@ -152,9 +156,11 @@ def build_ctl_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="swarmot-sitl ctl", description="Send a control command to a running simulator.")
     p.add_argument("--port", type=_bounded(int, 1, 65535, "--port"), required=True)
     p.add_argument("--vehicle", type=_bounded(int, 0, 255, "--vehicle"), default=None)
-    p.add_argument("--timeout", type=_bounded(float, 0.01, 3600, "--timeout"), default=2.0, help="seconds to wait for the reply")
+    p.add_argument("--timeout", type=_bounded(float, 0.01, 3600, "--timeout"), default=2.0,
+                   help="seconds to wait for the reply")
     p.add_argument("action", choices=ACTIONS)
-    p.add_argument("value", nargs="?", type=_bounded(float, 0, 1_000_000, "value"), help="percent / seconds / multiplier")
+    p.add_argument("value", nargs="?", type=_bounded(float, 0, 1_000_000, "value"),
+                   help="percent / seconds / multiplier")
     return p
 
 
@@ -223,7 +229,8 @@ async def _serve(cfg, quiet: bool) -> None:
         if not quiet:
             for vid in fleet.vehicle_ids:
                 if cfg.link_transport == "udp":
-                    where = f"sends to {cfg.target_host}:{cfg.base_port + vid} from udp {cfg.bind_host}:{fleet.local_port(vid)}"
+                    where = (f"sends to {cfg.target_host}:{cfg.base_port + vid} "
+                             f"from udp {cfg.bind_host}:{fleet.local_port(vid)}")
                 else:
                     where = f"{cfg.vehicle.autopilot} serves tcp {cfg.bind_host}:{fleet.local_port(vid)}"
                 print(f"swarmot-sitl: vehicle {vid}: sysid {vid}, {where}", flush=True)

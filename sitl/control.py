@@ -24,17 +24,19 @@ Wire format of a request: ``{"vehicle": 2, "action": "battery", "percent": 15}``
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 import socket
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 ACTIONS = ("status", "battery", "link_cut", "kill", "battery_swap", "drain", "list", "ping")
 MAX_REQUEST_BYTES = 4096
 
 
-def send_command(port: int, vehicle_id: int | None, action: str, timeout: float = 2.0, host: str = "127.0.0.1", **kwargs: Any) -> dict:
+def send_command(port: int, vehicle_id: int | None, action: str, timeout: float = 2.0, host: str = "127.0.0.1",
+                 **kwargs: Any) -> dict:
     """Send one control request to a simulator on ``host:port`` and return its reply."""
     request = {"vehicle": vehicle_id, "action": action, **kwargs}
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -84,7 +86,8 @@ def handle_request(raw: bytes, fleet) -> dict:
             "battery": lambda: _set_battery(vehicle, _number(request, "percent")),
             "link_cut": lambda: _cut(endpoint, _number(request, "seconds")),
             "kill": lambda: vehicle.kill(),
-            "battery_swap": lambda: None if vehicle.swap_battery() else "battery swap needs the vehicle landed and disarmed",
+            "battery_swap": lambda: (None if vehicle.swap_battery()
+                                     else "battery swap needs the vehicle landed and disarmed"),
             "drain": lambda: _drain(vehicle, _number(request, "multiplier")),
         }
         error = apply[action]()
@@ -122,18 +125,19 @@ def _drain(vehicle, multiplier: float) -> None:
     vehicle.battery.drain_multiplier = multiplier
 
 
-class ControlProtocol:
+class ControlProtocol(asyncio.DatagramProtocol):
     """asyncio datagram protocol serving :func:`handle_request` for a fleet."""
 
     def __init__(self, fleet) -> None:
         self.fleet = fleet
-        self.transport = None
+        self.transport: asyncio.DatagramTransport | None = None
 
-    def connection_made(self, transport) -> None:
-        self.transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.DatagramTransport, transport)  # create_datagram_endpoint's
 
-    def datagram_received(self, data: bytes, addr) -> None:
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         reply = handle_request(data, self.fleet)
+        assert self.transport is not None  # connection_made comes first
         try:
             self.transport.sendto(json.dumps(reply).encode(), addr)
         except OSError:
@@ -142,5 +146,5 @@ class ControlProtocol:
     def error_received(self, exc: Exception) -> None:
         pass
 
-    def connection_lost(self, exc) -> None:
+    def connection_lost(self, exc: Exception | None) -> None:
         pass

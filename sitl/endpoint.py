@@ -1,9 +1,10 @@
 """One vehicle's MAVLink 2 endpoint: a thin adapter between link bytes and the pure model.
 
 Inbound bytes (from a :mod:`sitl.links` transport) are parsed with pymavlink's generated
-v2.0 dialect the personality speaks (PX4 ``common``, ArduPilot ``ardupilotmega``); commands, parameter requests and other messages become calls on
-the vehicle through its :class:`~sitl.personality.Personality`; replies go to whoever sent the
-request, telemetry (streams, STATUSTEXT, parameter echoes) to every link's destinations.
+v2.0 dialect the personality speaks (PX4 ``common``, ArduPilot ``ardupilotmega``); commands,
+parameter requests and other messages become calls on the vehicle through its
+:class:`~sitl.personality.Personality`; replies go to whoever sent the request, telemetry
+(streams, STATUSTEXT, parameter echoes) to every link's destinations.
 Nothing a peer sends can raise out of here: garbage is counted and dropped.
 """
 
@@ -208,7 +209,8 @@ class VehicleEndpoint:
         elif kind == "PING":
             # MAVSDK pings every few seconds; PX4 answers a broadcast ping (target 0/0).
             if self.personality.answers_ping and msg.target_system == 0 and msg.target_component == 0:
-                self._reply(self.mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()), peer)
+                pong = self.mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent())
+                self._reply(pong, peer)
         else:
             self.personality.handle_message(self.vehicle, self.schedule, msg, self.clock())
 
@@ -222,7 +224,8 @@ class VehicleEndpoint:
             req = CommandRequest(msg.command, msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.z,
                                  frame=msg.frame, is_int=True)
         outcome = self.personality.handle_command(self.vehicle, self.schedule, req, self.clock())
-        ack = self.mav.command_ack_encode(msg.command, int(outcome.result), 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        ack = self.mav.command_ack_encode(msg.command, int(outcome.result), 0, 0,
+                                          msg.get_srcSystem(), msg.get_srcComponent())
         self._reply(ack, peer)
         for mid in outcome.send_now:
             self._reply(self._build(mid), peer)

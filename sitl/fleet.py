@@ -23,6 +23,7 @@ import asyncio
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +38,11 @@ from sitl.personality import personality
 from sitl.scenario import Scenario
 from sitl.tlog import TlogWriter
 from sitl.truth import TruthRecorder
+
+
+def _built(link: UdpLink) -> Callable[[], UdpLink]:
+    """A protocol factory for asyncio that hands over a link already made."""
+    return lambda: link
 
 
 @dataclass
@@ -118,7 +124,7 @@ class Fleet:
         self._endpoints: dict[int, VehicleEndpoint] = {}
         self._truth: dict[int, TruthRecorder] = {}
         self._tlogs: list[TlogWriter] = []
-        self._control_transport = None
+        self._control_transport: asyncio.DatagramTransport | None = None
         self._task: asyncio.Task | None = None
         self.start_time = time.monotonic()
         self.stats = TickStats()
@@ -157,14 +163,15 @@ class Fleet:
                 if cfg.gcs_port:
                     targets.append((cfg.target_host, cfg.gcs_port))
                 udp = UdpLink(endpoint, targets, endpoint.clock)
-                await loop.create_datagram_endpoint(lambda link=udp: link, local_addr=(cfg.bind_host, 0))
+                await loop.create_datagram_endpoint(_built(udp), local_addr=(cfg.bind_host, 0))
                 endpoint.links.append(udp)
             else:
                 tcp = TcpServerLink(endpoint)
                 await tcp.start(cfg.bind_host, cfg.tcp_port(sysid))
                 endpoint.links.append(tcp)
             if cfg.truth_dir is not None:
-                self._truth[sysid] = TruthRecorder(Path(cfg.truth_dir) / f"vehicle_{sysid}.jsonl", 1.0 / cfg.truth_rate_hz)
+                truth_path = Path(cfg.truth_dir) / f"vehicle_{sysid}.jsonl"
+                self._truth[sysid] = TruthRecorder(truth_path, 1.0 / cfg.truth_rate_hz)
         if cfg.control_port is not None:
             self._control_transport, _ = await loop.create_datagram_endpoint(
                 lambda: ControlProtocol(self), local_addr=("127.0.0.1", cfg.control_port)

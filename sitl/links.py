@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Iterable
+from typing import cast
 
 Address = tuple[str, int]
 PEER_TIMEOUT_S = 5.0
@@ -29,8 +30,8 @@ class UdpLink(asyncio.DatagramProtocol):
         self.peers: dict[Address, float] = {}
         self.transport: asyncio.DatagramTransport | None = None
 
-    def connection_made(self, transport) -> None:  # type: ignore[override]
-        self.transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.DatagramTransport, transport)  # create_datagram_endpoint's
 
     def error_received(self, exc: Exception) -> None:
         pass  # ICMP port unreachable when nobody listens yet: normal for UDP
@@ -39,7 +40,7 @@ class UdpLink(asyncio.DatagramProtocol):
     def local_port(self) -> int | None:
         return None if self.transport is None else self.transport.get_extra_info("sockname")[1]
 
-    def datagram_received(self, data: bytes, addr: Address) -> None:  # type: ignore[override]
+    def datagram_received(self, data: bytes, addr: Address) -> None:
         self.endpoint.receive_datagram(data, (self, addr))
 
     def heard(self, addr: Address) -> None:
@@ -53,7 +54,7 @@ class UdpLink(asyncio.DatagramProtocol):
             del self.peers[a]
         return self.targets + list(self.peers)
 
-    def broadcast(self, packet: bytes, also: object = None) -> int:
+    def broadcast(self, packet: bytes, also: Address | None = None) -> int:
         addrs = self.destinations()
         if also is not None and also not in addrs:
             addrs.append(also)
@@ -85,15 +86,15 @@ class _TcpClient(asyncio.Protocol):
         self.parser = server.endpoint.personality.dialect.MAVLink(None)
         self.parser.robust_parsing = True
 
-    def connection_made(self, transport) -> None:  # type: ignore[override]
-        self.transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.Transport, transport)  # create_server's: a stream transport
         self.server._joined(self)
 
     def data_received(self, data: bytes) -> None:
         if self.server.active is self:
             self.server.endpoint.receive_stream(data, self.parser, (self.server, self))
 
-    def connection_lost(self, exc) -> None:
+    def connection_lost(self, exc: Exception | None) -> None:
         self.server._left(self)
 
 
@@ -121,6 +122,7 @@ class TcpServerLink:
             self.active = client
             self.endpoint.on_connect()
         else:
+            assert client.transport is not None  # set by connection_made, which calls this
             client.transport.pause_reading()  # in the listen backlog, as far as the client can tell
             self.waiting.append(client)
 

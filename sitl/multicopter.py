@@ -16,6 +16,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from sitl.battery import Battery, Px4SihBattery
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.kinematics import approach_1d, approach_2d
 from sitl.params import ParamTable
@@ -68,12 +69,8 @@ class Multicopter:
     """Body, battery and faults; subclasses add the autopilot. Positions are ENU metres."""
 
     mode: enum.Enum  # each personality's own mode enum; truth records use mode.name
-    # What the estimator reports; a personality with a boot timeline (ArduCopter) overrides these.
-    gps_fix_type = 3  # GPS_FIX_TYPE_3D_FIX
-    reports_position = True
-    home_set = True
 
-    def __init__(self, system_id: int, frame: LocalFrame, params: ParamTable, battery,
+    def __init__(self, system_id: int, frame: LocalFrame, params: ParamTable, battery: Battery | Px4SihBattery,
                  start_east: float = 0.0, start_north: float = 0.0) -> None:
         self.system_id = system_id
         self.frame = frame
@@ -96,6 +93,19 @@ class Multicopter:
         self.pending_broadcasts: set[int] = set()  # message ids the adapter sends to every link now
 
     # ----- derived state -------------------------------------------------------------------
+
+    # What the estimator reports; a personality with a boot timeline (ArduCopter) overrides these.
+    @property
+    def gps_fix_type(self) -> int:
+        return 3  # GPS_FIX_TYPE_3D_FIX
+
+    @property
+    def reports_position(self) -> bool:
+        return True
+
+    @property
+    def home_set(self) -> bool:
+        return True
 
     @property
     def home(self) -> GeoPoint:

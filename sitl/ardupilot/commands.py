@@ -74,7 +74,8 @@ REQUESTABLE = {
 }
 
 
-def handle_command(vehicle: ArduCopter, schedule: streams.StreamSchedule, cmd: CommandRequest, now: float) -> CommandOutcome:
+def handle_command(vehicle: ArduCopter, schedule: streams.StreamSchedule, cmd: CommandRequest,
+                   now: float) -> CommandOutcome:
     """Apply one command; never raises on bad input."""
     try:
         return _dispatch(vehicle, schedule, cmd, now)
@@ -173,7 +174,8 @@ def _set_home(v: ArduCopter, c: CommandRequest) -> Result:
     return v.set_home(False, c.lat, c.lon)
 
 
-def set_position_target_global_int(v: ArduCopter, lat: float, lon: float, alt: float, frame: int, type_mask: int) -> bool:
+def set_position_target_global_int(v: ArduCopter, lat: float, lon: float, alt: float, frame: int,
+                                   type_mask: int) -> bool:
     """SET_POSITION_TARGET_GLOBAL_INT: GUIDED only, no ACK. Position-only targets fly there;
     velocity or acceleration targets are not simulated and are ignored (False)."""
     POS_IGNORE, VEL_IGNORE, ACC_IGNORE = 0b111, 0b111000, 0b111000000

@@ -21,7 +21,8 @@ import math
 from sitl.config import VehicleConfig
 from sitl.params import PARAM_TYPE_INT8, PARAM_TYPE_INT16, PARAM_TYPE_INT32, PARAM_TYPE_REAL32, Definitions, ParamTable
 
-STREAM_PARAMS = ("RAW_SENS", "EXT_STAT", "RC_CHAN", "RAW_CTRL", "POSITION", "EXTRA1", "EXTRA2", "EXTRA3", "PARAMS", "ADSB")
+STREAM_PARAMS = ("RAW_SENS", "EXT_STAT", "RC_CHAN", "RAW_CTRL", "POSITION", "EXTRA1", "EXTRA2", "EXTRA3", "PARAMS",
+                 "ADSB")
 LINK_PREFIX = "MAV1_"  # the simulator serves one link per vehicle: SITL's SERIAL0, MAVLink channel 0
 
 # name: (default, type, documented min, documented max)

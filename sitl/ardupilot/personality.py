@@ -11,11 +11,17 @@ not answer PING (MAVSDK does not ping it either).
 
 from __future__ import annotations
 
+from typing import Any
+
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.ardupilot import commands, params, streams, telemetry
 from sitl.ardupilot.vehicle import ArduCopter
+from sitl.commands import CommandOutcome, CommandRequest
 from sitl.config import VehicleConfig
+from sitl.geo import LocalFrame
+from sitl.params import ParamTable
+from sitl.streams import StreamSchedule
 
 
 class _ArduPilot:
@@ -28,20 +34,21 @@ class _ArduPilot:
     set_echo_index_is_none = True  # GCS::send_parameter_value: param_index -1
     builders = telemetry.BUILDERS
 
-    def new_vehicle(self, system_id, frame, config: VehicleConfig, start_east: float,
+    def new_vehicle(self, system_id: int, frame: LocalFrame, config: VehicleConfig, start_east: float,
                     start_north: float = 0.0) -> ArduCopter:
         return ArduCopter(system_id, frame, config, start_east=start_east, start_north=start_north)
 
-    def new_params(self, config: VehicleConfig):
+    def new_params(self, config: VehicleConfig) -> ParamTable:
         return params.new_table(config)
 
-    def new_schedule(self, vehicle, start, extra):
+    def new_schedule(self, vehicle: ArduCopter, start: float, extra: dict[int, float | None]) -> StreamSchedule:
         return streams.new_schedule(vehicle.params, start, extra)
 
-    def handle_command(self, vehicle, schedule, request, now):
+    def handle_command(self, vehicle: ArduCopter, schedule: StreamSchedule, request: CommandRequest,
+                       now: float) -> CommandOutcome:
         return commands.handle_command(vehicle, schedule, request, now)
 
-    def handle_message(self, vehicle: ArduCopter, schedule, msg, now) -> None:
+    def handle_message(self, vehicle: ArduCopter, schedule: StreamSchedule, msg: Any, now: float) -> None:
         kind = msg.get_type()
         if kind == "SET_MODE":  # GCS_MAVLINK::handle_set_mode: same rule as DO_SET_MODE, no ACK
             if msg.target_system == vehicle.system_id and msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:

@@ -24,7 +24,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl import streams, telemetry
 from sitl.ardupilot.modes import CopterMode
-from sitl.telemetry import TelemetryContext
+from sitl.ardupilot.vehicle import ArduCopter
+from sitl.telemetry import Builder, TelemetryContext
 
 ARDUCOPTER_SW_VERSION = (4 << 24) | (7 << 16) | (0 << 8) | 255  # 4.7.0, FIRMWARE_VERSION_TYPE_OFFICIAL
 CAPABILITIES = (
@@ -64,7 +65,7 @@ POSITION_CONTROLLED = (CopterMode.GUIDED, CopterMode.LOITER, CopterMode.RTL, Cop
 NAN4 = [math.nan] * 4
 
 
-def _heartbeat(c: TelemetryContext):
+def _heartbeat(c: TelemetryContext[ArduCopter]):
     v = c.vehicle
     base = (mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
             | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
@@ -83,7 +84,7 @@ def _heartbeat(c: TelemetryContext):
     )
 
 
-def _sys_status(c: TelemetryContext):
+def _sys_status(c: TelemetryContext[ArduCopter]):
     v = c.vehicle
     health = SENSORS
     if not v.gps_fixed:
@@ -97,17 +98,17 @@ def _sys_status(c: TelemetryContext):
     return telemetry.sys_status(c, SENSORS, health)
 
 
-def _home_position(c: TelemetryContext):
+def _home_position(c: TelemetryContext[ArduCopter]):
     return telemetry.home_position(c, NAN4) if c.vehicle.home_set else None
 
 
 EKF_AHRS_ONLY = mavlink.EKF_ATTITUDE | mavlink.EKF_VELOCITY_VERT | mavlink.EKF_POS_VERT_ABS | mavlink.EKF_CONST_POS_MODE
-EKF_NAVIGATING = (mavlink.EKF_ATTITUDE | mavlink.EKF_VELOCITY_HORIZ | mavlink.EKF_VELOCITY_VERT | mavlink.EKF_POS_HORIZ_REL
-                  | mavlink.EKF_POS_HORIZ_ABS | mavlink.EKF_POS_VERT_ABS | mavlink.EKF_PRED_POS_HORIZ_REL
-                  | mavlink.EKF_PRED_POS_HORIZ_ABS)
+EKF_NAVIGATING = (mavlink.EKF_ATTITUDE | mavlink.EKF_VELOCITY_HORIZ | mavlink.EKF_VELOCITY_VERT
+                  | mavlink.EKF_POS_HORIZ_REL | mavlink.EKF_POS_HORIZ_ABS | mavlink.EKF_POS_VERT_ABS
+                  | mavlink.EKF_PRED_POS_HORIZ_REL | mavlink.EKF_PRED_POS_HORIZ_ABS)
 
 
-def _ekf_status_report(c: TelemetryContext):
+def _ekf_status_report(c: TelemetryContext[ArduCopter]):
     v = c.vehicle
     if not v.ahrs_ready:
         flags = mavlink.EKF_UNINITIALIZED
@@ -116,11 +117,11 @@ def _ekf_status_report(c: TelemetryContext):
     return c.mav.ekf_status_report_encode(flags, 0.02, 0.02, 0.01, 0.03, 0.0, 0.0)
 
 
-def _autopilot_version(c: TelemetryContext):
+def _autopilot_version(c: TelemetryContext[ArduCopter]):
     return telemetry.autopilot_version(c, CAPABILITIES, ARDUCOPTER_SW_VERSION, 0x1209, 0x5740)
 
 
-BUILDERS = {
+BUILDERS: dict[int, Builder[ArduCopter]] = {
     **telemetry.BUILDERS,
     streams.HEARTBEAT: _heartbeat,
     streams.SYS_STATUS: _sys_status,

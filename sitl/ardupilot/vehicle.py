@@ -72,6 +72,8 @@ FS_TERMINATE = 5
 class ArduCopter(Multicopter):
     """One ArduCopter 4.7 multicopter (quad X), booting in STABILIZE."""
 
+    mode: CopterMode
+
     def __init__(self, system_id: int, frame: LocalFrame, config: VehicleConfig | None = None,
                  start_east: float = 0.0, start_north: float = 0.0) -> None:
         config = config or VehicleConfig(autopilot="ardupilot")
@@ -452,8 +454,10 @@ class ArduCopter(Multicopter):
             self._enter(CopterMode.LAND)
         remaining = b.charge_mah
         volts = b.voltage_v
-        self._low_volt_since = _since(self._low_volt_since, p["BATT_LOW_VOLT"] > 0 and volts < p["BATT_LOW_VOLT"], self.time_s)
-        self._crit_volt_since = _since(self._crit_volt_since, p["BATT_CRT_VOLT"] > 0 and volts < p["BATT_CRT_VOLT"], self.time_s)
+        low_volt = p["BATT_LOW_VOLT"] > 0 and volts < p["BATT_LOW_VOLT"]
+        crit_volt = p["BATT_CRT_VOLT"] > 0 and volts < p["BATT_CRT_VOLT"]
+        self._low_volt_since = _since(self._low_volt_since, low_volt, self.time_s)
+        self._crit_volt_since = _since(self._crit_volt_since, crit_volt, self.time_s)
         timer = p["BATT_LOW_TIMER"]
 
         def held(since: float | None) -> bool:

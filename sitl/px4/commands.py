@@ -62,7 +62,8 @@ _MESSAGE_INTERVAL_REFUSALS = {
 }
 
 
-def handle_command(vehicle: Px4Vehicle, schedule: streams.StreamSchedule, cmd: CommandRequest, now: float) -> CommandOutcome:
+def handle_command(vehicle: Px4Vehicle, schedule: streams.StreamSchedule, cmd: CommandRequest,
+                   now: float) -> CommandOutcome:
     """Apply one command to the vehicle (and its streams); never raises on bad input."""
     try:
         return _dispatch(vehicle, schedule, cmd, now)

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from pymavlink.dialects.v20 import common
 
 from sitl import streams
+from sitl.commands import CommandOutcome, CommandRequest
 from sitl.config import VehicleConfig
+from sitl.geo import LocalFrame
+from sitl.params import ParamTable
 from sitl.px4 import commands, params, telemetry
 from sitl.px4.streams import INTERVALS
 from sitl.px4.vehicle import Px4Vehicle
@@ -21,20 +26,21 @@ class _Px4:
     set_echo_index_is_none = False
     builders = telemetry.BUILDERS
 
-    def new_vehicle(self, system_id, frame, config: VehicleConfig, start_east: float,
+    def new_vehicle(self, system_id: int, frame: LocalFrame, config: VehicleConfig, start_east: float,
                     start_north: float = 0.0) -> Px4Vehicle:
         return Px4Vehicle(system_id, frame, config, start_east=start_east, start_north=start_north)
 
-    def new_params(self, config: VehicleConfig):
+    def new_params(self, config: VehicleConfig) -> ParamTable:
         return params.new_table(config)
 
-    def new_schedule(self, vehicle, start, extra):
+    def new_schedule(self, vehicle: Px4Vehicle, start: float, extra: dict[int, float | None]) -> streams.StreamSchedule:
         return streams.StreamSchedule({**INTERVALS, **extra}, start)
 
-    def handle_command(self, vehicle, schedule, request, now):
+    def handle_command(self, vehicle: Px4Vehicle, schedule: streams.StreamSchedule, request: CommandRequest,
+                       now: float) -> CommandOutcome:
         return commands.handle_command(vehicle, schedule, request, now)
 
-    def handle_message(self, vehicle, schedule, msg, now) -> None:
+    def handle_message(self, vehicle: Px4Vehicle, schedule: streams.StreamSchedule, msg: Any, now: float) -> None:
         return None  # SET_MODE and friends: not modelled for PX4 (MAVSDK uses DO_SET_MODE)
 
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 from pymavlink.dialects.v20 import common as mavlink
 
 from sitl import streams, telemetry
-from sitl.telemetry import TelemetryContext
+from sitl.px4.vehicle import Px4Vehicle
+from sitl.telemetry import Builder, TelemetryContext
 
 PX4_FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 0xFF  # v1.15.0 release
 CAPABILITIES = (
@@ -37,7 +38,7 @@ SENSORS = (
     | mavlink.MAV_SYS_STATUS_PREARM_CHECK
 )
 
-def _heartbeat(c: TelemetryContext):
+def _heartbeat(c: TelemetryContext[Px4Vehicle]):
     v = c.vehicle
     base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     if v.armed:
@@ -50,7 +51,7 @@ def _heartbeat(c: TelemetryContext):
     )
 
 
-def _sys_status(c: TelemetryContext):
+def _sys_status(c: TelemetryContext[Px4Vehicle]):
     v = c.vehicle
     health = SENSORS
     if v.battery.fraction < v.params["BAT_CRIT_THR"]:
@@ -58,15 +59,15 @@ def _sys_status(c: TelemetryContext):
     return telemetry.sys_status(c, SENSORS, health)
 
 
-def _home_position(c: TelemetryContext):
+def _home_position(c: TelemetryContext[Px4Vehicle]):
     return telemetry.home_position(c, [1.0, 0.0, 0.0, 0.0])
 
 
-def _autopilot_version(c: TelemetryContext):
+def _autopilot_version(c: TelemetryContext[Px4Vehicle]):
     return telemetry.autopilot_version(c, CAPABILITIES, PX4_FLIGHT_SW_VERSION, 0x26AC, 0x0011)
 
 
-BUILDERS = {
+BUILDERS: dict[int, Builder[Px4Vehicle]] = {
     **telemetry.BUILDERS,
     streams.HEARTBEAT: _heartbeat,
     streams.SYS_STATUS: _sys_status,

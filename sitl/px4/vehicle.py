@@ -29,11 +29,14 @@ from sitl.px4.modes import FlightMode
 class Px4Vehicle(Multicopter):
     """One PX4 multicopter."""
 
+    mode: FlightMode
+
     def __init__(self, system_id: int, frame: LocalFrame, config: VehicleConfig | None = None,
                  start_east: float = 0.0, start_north: float = 0.0) -> None:
         config = config or VehicleConfig()
         params = px4_params.new_table(config)
         params.set("MAV_SYS_ID", system_id)
+        battery: Battery | Px4SihBattery
         if config.battery_model == "px4-sih":
             battery = Px4SihBattery(params, config.battery, config.battery_start_pct)
         else:
@@ -92,7 +95,8 @@ class Px4Vehicle(Multicopter):
         self._goto_speed = None
         return Result.ACCEPTED
 
-    def goto(self, lat: float, lon: float, alt_amsl: float, speed: float | None = None, yaw_rad: float | None = None) -> Result:
+    def goto(self, lat: float, lon: float, alt_amsl: float, speed: float | None = None,
+             yaw_rad: float | None = None) -> Result:
         """PX4 DO_REPOSITION: fly to a point in Hold mode."""
         if not self.armed or not self.in_air or self.killed or self._falling:
             return Result.DENIED

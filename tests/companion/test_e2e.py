@@ -3,8 +3,9 @@
 The unchanged companion flies both of the simulator's autopilot personalities with their stock
 parameters: PX4 (UDP; the simulator's strictest PX4, as `swarmot run` flies it: COMMAND_INT only
 in MAV_FRAME_GLOBAL_INT, as PX4 main between #26408 and its revert #26626, and no unused command
-param set, as PX4 main since #27541; SIH's battery, full again on every disarm) and ArduCopter 4.7 (TCP; nothing streamed until asked,
-GUIDED for take-off and goto, RTL_ALT_M, "PreArm:" texts until its EKF uses GPS).
+param set, as PX4 main since #27541; SIH's battery, full again on every disarm) and ArduCopter 4.7
+(TCP; nothing streamed until asked, GUIDED for take-off and goto, RTL_ALT_M, "PreArm:" texts until
+its EKF uses GPS).
 """
 
 from __future__ import annotations

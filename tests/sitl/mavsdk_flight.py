@@ -79,7 +79,8 @@ async def fly(port: int, sysid: int, north_m: float = 100.0, speed: float = 40.0
         assert system is not None, "no autopilot discovered"
         out["system_id"] = await system.get_system_id()
         tel, act = TelemetryAsync(system), ActionAsync(system)
-        await wait_for(tel.subscribe_health(), lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable, 10)
+        await wait_for(tel.subscribe_health(),
+                       lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable, 10)
         home = await wait_for(tel.subscribe_home(), lambda h: math.isfinite(h.latitude_deg), 10)
         out["home"] = [home.latitude_deg, home.longitude_deg, home.absolute_altitude_m]
         await act.set_takeoff_altitude(takeoff_alt)
@@ -93,9 +94,14 @@ async def fly(port: int, sysid: int, north_m: float = 100.0, speed: float = 40.0
         await wait_for(tel.subscribe_in_air(), lambda a: a, 5)
         out["takeoff_rel_alt"] = pos.relative_altitude_m
         target_lat = home.latitude_deg + north_m / METRES_PER_DEG_LAT
-        out["goto_result"] = await reposition_global_int(system, sysid, target_lat, home.longitude_deg, pos.absolute_altitude_m)
+        out["goto_result"] = await reposition_global_int(system, sysid, target_lat, home.longitude_deg,
+                                                         pos.absolute_altitude_m)
         t_goto = time.monotonic()
-        near = lambda p: abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0 and abs(p.longitude_deg - home.longitude_deg) < 1e-5
+
+        def near(p):
+            return (abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0
+                    and abs(p.longitude_deg - home.longitude_deg) < 1e-5)
+
         await wait_for(tel.subscribe_position(), near, north_m / speed + speed / accel + 5)
         out["goto_s"] = time.monotonic() - t_goto
         out["goto_bound_s"] = north_m / speed + speed / accel
@@ -107,7 +113,8 @@ async def fly(port: int, sysid: int, north_m: float = 100.0, speed: float = 40.0
             reading = await asyncio.wait_for(gen.__anext__(), 5)
             await gen.aclose()
             out["sensor"] = reading.value
-        battery = await wait_for(tel.subscribe_battery(), lambda b: b.remaining_percent < battery_start.remaining_percent, 10)
+        battery = await wait_for(tel.subscribe_battery(),
+                                 lambda b: b.remaining_percent < battery_start.remaining_percent, 10)
         out["battery_after"] = battery.remaining_percent
         out["voltage"] = battery.voltage_v
         await act.return_to_launch()
@@ -116,7 +123,8 @@ async def fly(port: int, sysid: int, north_m: float = 100.0, speed: float = 40.0
         landed_at = await tel.position()
         out["landed_offset_m"] = math.hypot(
             (landed_at.latitude_deg - home.latitude_deg) * METRES_PER_DEG_LAT,
-            (landed_at.longitude_deg - home.longitude_deg) * METRES_PER_DEG_LAT * math.cos(math.radians(home.latitude_deg)),
+            (landed_at.longitude_deg - home.longitude_deg) * METRES_PER_DEG_LAT
+            * math.cos(math.radians(home.latitude_deg)),
         )
         await wait_for(tel.subscribe_armed(), lambda a: not a, 10)
         out["disarmed"] = True

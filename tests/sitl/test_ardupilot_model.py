@@ -5,6 +5,7 @@ Each test states the ArduPilot rule it checks; the sources are cited in sitl/ard
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -140,7 +141,7 @@ def test_prearm_failures_are_shown_every_30_s_while_disarmed():
         v.statustexts.clear()
     assert [t for _, t in shown] == ["PreArm: Need Position Estimate"] * 3
     at = [s for s, _ in shown]  # AP_Arming::update at 1 Hz, PREARM_DISPLAY_PERIOD 30 s
-    assert 30 <= at[0] <= 31 and all(30 <= b - a <= 31 for a, b in zip(at, at[1:]))
+    assert 30 <= at[0] <= 31 and all(30 <= b - a <= 31 for a, b in itertools.pairwise(at))
 
 
 def test_prearm_check_that_starts_failing_is_reported_within_4_s():
@@ -240,15 +241,18 @@ def test_reposition_frames_and_mode_rules():
     v = flying(alt=10.0)
     north = FRAME.to_geo(0.0, 50.0)
     v.set_mode(CopterMode.LOITER)
-    r = command(v, 192, 0, 0, 0, math.nan, lat=north.lat, lon=north.lon, alt=420.0, frame=MAV_FRAME_GLOBAL_INT, is_int=True)
+    r = command(v, 192, 0, 0, 0, math.nan, lat=north.lat, lon=north.lon, alt=420.0, frame=MAV_FRAME_GLOBAL_INT,
+                is_int=True)
     assert r.result is Result.DENIED  # not GUIDED and no CHANGE_MODE flag
-    r = command(v, 192, 0, 1, 0, math.nan, lat=north.lat, lon=north.lon, alt=420.0, frame=MAV_FRAME_LOCAL_NED, is_int=True)
+    r = command(v, 192, 0, 1, 0, math.nan, lat=north.lat, lon=north.lon, alt=420.0, frame=MAV_FRAME_LOCAL_NED,
+                is_int=True)
     assert r.result is Result.DENIED and "Unknown mavlink coordinate frame 1" in texts(v)
     r = command(v, 192, 0, 1, 0, math.nan, lat=north.lat, lon=north.lon, alt=420.0)  # COMMAND_LONG
     assert r.result is Result.UNSUPPORTED
     r = command(v, 192, 0, 1, 0, math.nan, lat=0.0, lon=0.0, alt=420.0, frame=MAV_FRAME_GLOBAL_INT, is_int=True)
     assert r.result is Result.DENIED  # Location::sanitize
-    for frame, alt in [(MAV_FRAME_GLOBAL, 420.0), (MAV_FRAME_GLOBAL_INT, 420.0), (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 20.0)]:
+    frames = [(MAV_FRAME_GLOBAL, 420.0), (MAV_FRAME_GLOBAL_INT, 420.0), (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 20.0)]
+    for frame, alt in frames:
         v.set_mode(CopterMode.LOITER)
         r = command(v, 192, 0, 1, 0, math.nan, lat=north.lat, lon=north.lon, alt=alt, frame=frame, is_int=True)
         assert r.result is Result.ACCEPTED and v.mode is CopterMode.GUIDED  # CHANGE_MODE switched it
@@ -262,7 +266,8 @@ def test_reposition_on_the_ground_is_accepted_but_waits():
     v.set_mode(CopterMode.GUIDED)
     v.arm()
     p = FRAME.to_geo(30.0, 0.0)
-    r = command(v, 192, 0, 0, 0, math.nan, lat=p.lat, lon=p.lon, alt=10.0, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, is_int=True)
+    r = command(v, 192, 0, 0, 0, math.nan, lat=p.lat, lon=p.lon, alt=10.0, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                is_int=True)
     assert r.result is Result.ACCEPTED
     run(v, 2.0)
     assert (v.east, v.up, v.in_air) == (0.0, 0.0, False)
@@ -290,10 +295,11 @@ def test_set_position_target_global_int_is_guided_only_and_position_only():
     p = FRAME.to_geo(0.0, 40.0)
     position_only = 0b0000_1111_1111_1000
     v.set_mode(CopterMode.LOITER)
-    assert not ap_commands.set_position_target_global_int(v, p.lat, p.lon, 15.0, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, position_only)
+    relative = MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    assert not ap_commands.set_position_target_global_int(v, p.lat, p.lon, 15.0, relative, position_only)
     v.set_mode(CopterMode.GUIDED)
-    assert not ap_commands.set_position_target_global_int(v, p.lat, p.lon, 15.0, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b0000_1111_1100_0111)
-    assert ap_commands.set_position_target_global_int(v, p.lat, p.lon, 15.0, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, position_only)
+    assert not ap_commands.set_position_target_global_int(v, p.lat, p.lon, 15.0, relative, 0b0000_1111_1100_0111)
+    assert ap_commands.set_position_target_global_int(v, p.lat, p.lon, 15.0, relative, position_only)
     run(v, 30, lambda v: abs(v.north - 40.0) < 0.05 and abs(v.up - 15.0) < 0.05)
 
 

@@ -87,7 +87,8 @@ def test_nothing_but_heartbeat_is_streamed_until_a_client_asks(client):
     assert status.onboard_control_sensors_present & mavlink.MAV_SYS_STATUS_SENSOR_GPS
     client.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 0, 0)  # stop everything
     collect(client, 0.5)  # drain what was already on its way
-    assert {m.get_type() for m in collect(client, 1.5)} <= {"HEARTBEAT", "STATUSTEXT", "NAMED_VALUE_FLOAT", "HOME_POSITION"}
+    unasked = {"HEARTBEAT", "STATUSTEXT", "NAMED_VALUE_FLOAT", "HOME_POSITION"}
+    assert {m.get_type() for m in collect(client, 1.5)} <= unasked
 
 
 def test_set_message_interval_and_request_message(client):
@@ -144,10 +145,12 @@ def test_prearm_path_then_guided_takeoff_reposition_rtl(client):
     ack = client.command_long(mavlink.MAV_CMD_DO_REPOSITION, 0, 1, 0, 0, 47.0004, 8.0, 420.0)
     assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
     # COMMAND_INT in MAV_FRAME_GLOBAL (what MAVSDK 4.1 sends) and in MAV_FRAME_GLOBAL_INT both work
-    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL, 0, 1, 0, 0, 470004000, 80000000, 415.0)
+    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL, 0, 1, 0, 0,
+                             470004000, 80000000, 415.0)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     client.recv("GLOBAL_POSITION_INT", 8, lambda m: abs(m.lat - 470004000) < 30 and abs(m.relative_alt - 15_000) < 300)
-    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, 0, 1, 0, 0, 470008000, 80000000, 420.0)
+    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, 0, 1, 0, 0,
+                             470008000, 80000000, 420.0)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     client.recv("GLOBAL_POSITION_INT", 8, lambda m: abs(m.lat - 470008000) < 30 and abs(m.relative_alt - 20_000) < 300)
     assert client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0).result == mavlink.MAV_RESULT_FAILED  # flying
@@ -165,9 +168,11 @@ def test_takeoff_and_reposition_rules_outside_guided(client):
     assert client.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10.0).result == mavlink.MAV_RESULT_FAILED
     ack = client.command_int(mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_FRAME_GLOBAL_INT, z=10.0)
     assert ack.result == mavlink.MAV_RESULT_DENIED  # COMMAND_INT take-off wants GLOBAL_RELATIVE_ALT
-    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, 0, 0, 0, 0, 470004000, 80000000, 415.0)
+    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, 0, 0, 0, 0,
+                             470004000, 80000000, 415.0)
     assert ack.result == mavlink.MAV_RESULT_DENIED  # STABILIZE, no CHANGE_MODE flag
-    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, 0, 1, 0, 0, 470004000, 80000000, 415.0)
+    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, 0, 1, 0, 0,
+                             470004000, 80000000, 415.0)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     client.recv("HEARTBEAT", 3, lambda m: m.custom_mode == GUIDED)  # the flag switched it
     assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 1, 8).result == mavlink.MAV_RESULT_FAILED

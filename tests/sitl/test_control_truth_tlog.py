@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import math
 import signal
@@ -139,9 +140,10 @@ def test_sigterm_and_sigint_exit_cleanly_with_truth_and_tlog(tmp_path):
         assert proc.returncode == 0 and "Traceback" not in stderr
         records = truth.load(truth_dir / "vehicle_1.jsonl")
         assert len(records) >= 5
-        assert set(records[0]) >= {"t", "east", "north", "up", "lat", "lon", "alt", "mode", "armed", "in_air", "battery_pct"}
+        assert set(records[0]) >= {"t", "east", "north", "up", "lat", "lon", "alt", "mode", "armed", "in_air",
+                                   "battery_pct"}
         assert records[-1]["in_air"] is True and records[-1]["up"] > 8.5  # final record written at shutdown
-        assert all(b["t"] > a["t"] for a, b in zip(records, records[1:]))
+        assert all(b["t"] > a["t"] for a, b in itertools.pairwise(records))
         # the tlog holds both directions and pymavlink reads it
         log = mavutil.mavlink_connection(str(tlog_dir / "vehicle_1.tlog"))
         senders, kinds, stamps = set(), set(), []

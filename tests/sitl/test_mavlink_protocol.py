@@ -113,7 +113,8 @@ def test_flight_with_command_long_and_int(client):
     ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, -1, 1, 0,
                              math.pi / 2, 470004500, 80000000, 425.0)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
-    pos = client.recv("GLOBAL_POSITION_INT", 6, lambda m: abs(m.lat - 470004500) < 20 and abs(m.relative_alt - 25_000) < 200)
+    pos = client.recv("GLOBAL_POSITION_INT", 6,
+                      lambda m: abs(m.lat - 470004500) < 20 and abs(m.relative_alt - 25_000) < 200)
     assert pos.alt == pytest.approx(425_000, abs=200)
     # DO_SET_MODE AUTO.RTL goes home and lands
     ack = client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 5)
@@ -175,7 +176,8 @@ def test_garbage_never_crashes(sim, client):
             blob = b"\xfd" + blob  # looks like a MAVLink 2 start
         s.sendto(blob, target)
     # a valid frame with absurd field values
-    bad = client.mav.command_long_encode(1, 1, mavlink.MAV_CMD_DO_REPOSITION, 0, 1e30, -1e30, math.inf, math.nan, 1e9, -1e9, 1e38)
+    bad = client.mav.command_long_encode(1, 1, mavlink.MAV_CMD_DO_REPOSITION, 0,
+                                         1e30, -1e30, math.inf, math.nan, 1e9, -1e9, 1e38)
     s.sendto(bad.pack(client.mav), target)
     s.close()
     assert client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import math
 import subprocess
@@ -58,7 +59,7 @@ def test_five_vehicles_at_once_each_in_its_own_mavsdk_process(sim_factory):
         results.append(json.loads(stdout.strip().splitlines()[-1]))
     assert sorted(r["system_id"] for r in results) == list(range(1, n + 1))
     homes = sorted(r["home"][1] for r in results)
-    assert all(b > a for a, b in zip(homes, homes[1:]))  # --spacing puts them 5 m apart east
+    assert all(b > a for a, b in itertools.pairwise(homes))  # --spacing puts them 5 m apart east
     for r in results:
         assert r["goto_s"] <= r["goto_bound_s"] + 1.5
         assert r["landed_offset_m"] < 1.0 and r["disarmed"]
@@ -134,7 +135,7 @@ def test_link_cut_is_a_telemetry_gap_in_mavsdk(sim_factory):
             assert send_command(sim.control_port, 1, "link_cut", seconds=2.0)["ok"]
             await asyncio.sleep(3.5)
             task.cancel()
-            gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+            gaps = [b - a for a, b in itertools.pairwise(stamps)]
             return cut_at, stamps, max(gaps)
 
     cut_at, stamps, biggest_gap = asyncio.run(asyncio.wait_for(scenario(), 20))

@@ -111,24 +111,31 @@ def test_mavsdk_flies_the_ardupilot_personality_once_rates_are_set(sim_factory, 
         async with Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION)) as mavsdk:
             system = await connect(mavsdk, url(sim, "ardupilot"))
             tel, act = TelemetryAsync(system), ActionAsync(system)
-            for set_rate, hz in [(tel.set_rate_health, 2.0), (tel.set_rate_position, 10.0), (tel.set_rate_battery, 1.0)]:
+            rates = [(tel.set_rate_health, 2.0), (tel.set_rate_position, 10.0), (tel.set_rate_battery, 1.0)]
+            for set_rate, hz in rates:
                 await set_rate(hz)
-            await wait_for(tel.subscribe_health(), lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable, 10)
+            await wait_for(tel.subscribe_health(),
+                           lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable, 10)
             home = await tel.home()
             out = {"mode_at_boot": (await wait_for(tel.subscribe_flight_mode(), lambda m: True, 3)).name}
             await act.arm()  # in STABILIZE
             await act.set_takeoff_altitude(10.0)  # ArduPilot: kept by MAVSDK, sent as NAV_TAKEOFF param7
             await act.takeoff()  # MAVSDK switches to GUIDED first
-            out["mode_after_takeoff"] = (await wait_for(tel.subscribe_flight_mode(), lambda m: m.name == "OFFBOARD", 3)).name
+            mode = await wait_for(tel.subscribe_flight_mode(), lambda m: m.name == "OFFBOARD", 3)
+            out["mode_after_takeoff"] = mode.name
             pos = await wait_for(tel.subscribe_position(), lambda p: p.relative_altitude_m > 9.7, 15)
             target_lat = home.latitude_deg + 60.0 / METRES_PER_DEG_LAT
             await act.goto_location(target_lat, home.longitude_deg, pos.absolute_altitude_m, math.nan)  # frame 0: fine
-            near = lambda p: abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0
+
+            def near(p):
+                return abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0
+
             await wait_for(tel.subscribe_position(), near, 15)
             await act.set_return_to_launch_altitude(25.0)  # PARAM_SET RTL_ALT_M, ArduCopter 4.7's name
             out["rtl_alt"] = await act.get_return_to_launch_altitude()
             await act.return_to_launch()
-            out["mode_rtl"] = (await wait_for(tel.subscribe_flight_mode(), lambda m: m.name == "RETURN_TO_LAUNCH", 3)).name
+            mode = await wait_for(tel.subscribe_flight_mode(), lambda m: m.name == "RETURN_TO_LAUNCH", 3)
+            out["mode_rtl"] = mode.name
             top = await wait_for(tel.subscribe_position(), lambda p: p.relative_altitude_m > 24.5, 15)
             out["rtl_top"] = top.relative_altitude_m
             await wait_for(tel.subscribe_in_air(), lambda a: not a, 40)
@@ -202,7 +209,8 @@ def test_reposition_in_global_int_is_accepted_by_both(sim_factory, autopilot):
             if autopilot == "ardupilot":
                 await tel.set_rate_health(2.0)
                 await tel.set_rate_position(10.0)
-            await wait_for(tel.subscribe_health(), lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable, 10)
+            await wait_for(tel.subscribe_health(),
+                           lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable, 10)
             home = await tel.home()
             await act.set_takeoff_altitude(10.0)
             await act.arm()
@@ -264,7 +272,10 @@ def test_a_plain_mavsdk_script_flies_the_default_px4_and_passes_px4_mains_param_
             pos = await wait_for(tel.subscribe_position(), lambda p: p.relative_altitude_m > 9.7, 15)
             target_lat = home.latitude_deg + 50.0 / METRES_PER_DEG_LAT
             await act.goto_location(target_lat, home.longitude_deg, pos.absolute_altitude_m, 0.0)
-            near = lambda p: abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0
+
+            def near(p):
+                return abs(p.latitude_deg - target_lat) * METRES_PER_DEG_LAT < 1.0
+
             await wait_for(tel.subscribe_position(), near, 15)
             await act.set_current_speed(5.0)
             await act.return_to_launch()

@@ -44,7 +44,8 @@ def test_command_int_outside_global_int_is_refused_with_unsupported_mav_frame(fr
 def test_every_command_int_is_checked_not_only_positions():
     v = airborne(px4_command_int_frames="global-int")
     req = CommandRequest(511, 33, 100_000, frame=0, is_int=True)  # SET_MESSAGE_INTERVAL as COMMAND_INT
-    assert px4_commands.handle_command(v, PX4.new_schedule(v, 0.0, {}), req, 0.0).result is Result.COMMAND_UNSUPPORTED_MAV_FRAME
+    outcome = px4_commands.handle_command(v, PX4.new_schedule(v, 0.0, {}), req, 0.0)
+    assert outcome.result is Result.COMMAND_UNSUPPORTED_MAV_FRAME
 
 
 @pytest.mark.parametrize("frames", ["global-int", "any"])

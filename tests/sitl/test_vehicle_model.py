@@ -60,7 +60,7 @@ def test_px4_custom_mode_encoding_matches_mavsdk():
 def test_starts_disarmed_on_ground_at_home_with_offset():
     v = Vehicle(3, FRAME, fast_config(), start_east=12.0)
     assert not v.armed and not v.in_air and v.landed_state is LandedState.ON_GROUND
-    e, n, u = FRAME.to_enu(v.home)
+    e, n, _ = FRAME.to_enu(v.home)
     assert e == pytest.approx(12.0, abs=1e-6) and n == pytest.approx(0.0, abs=1e-6)
 
 

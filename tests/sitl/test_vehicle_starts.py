@@ -44,7 +44,8 @@ def test_vehicles_parse_into_starts():
         ([{"id": 1, "east": "x", "north": 2}], "'east' must be a finite number"),
         ([{"id": 1, "east": float("nan"), "north": 2}], "'east' must be a finite number"),
         ([{"id": 1, "east": 1, "north": 2, "lat": 46.0}], "vehicles[0]: unknown key(s) lat"),
-        ([{"id": 1, "east": 1, "north": 2}, {"id": 1, "east": 9, "north": 2}], "vehicles[1]: vehicle 1 is listed twice"),
+        ([{"id": 1, "east": 1, "north": 2}, {"id": 1, "east": 9, "north": 2}],
+         "vehicles[1]: vehicle 1 is listed twice"),
         ([{"id": 1, "east": 8000, "north": 8000}], "vehicles[0]: start is 11.3 km from the fleet home"),
     ],
 )
@@ -66,7 +67,8 @@ def test_cli_takes_starts_from_the_scenario(tmp_path):
     path = tmp_path / "world.toml"
     path.write_text('[sensor]\nname = "CHEM"\n[[vehicles]]\nid = 2\neast = -5.0\nnorth = 5.0\n'
                     "[[vehicles]]\nid = 9\neast = 1.0\nnorth = 1.0\n")
-    cfg = config_from_args(build_run_parser().parse_args(["--vehicles", "3", "--spacing", "4", "--scenario", str(path)]))
+    args = build_run_parser().parse_args(["--vehicles", "3", "--spacing", "4", "--scenario", str(path)])
+    cfg = config_from_args(args)
     assert cfg.starts == {2: (-5.0, 5.0), 9: (1.0, 1.0)} and cfg.spacing == 4.0
     assert config_from_args(build_run_parser().parse_args([])).starts == {}
 
