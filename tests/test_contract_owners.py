@@ -1,7 +1,7 @@
 """Every log kind and every exit code has one owner (`swarmot/log_kinds.py`,
 `swarmot/exit_codes.py`) and is written nowhere else as a literal.
 
-Read from the AST of every module of `swarmot/` and `benchmarks/`: a record written with a
+Read from the AST of every module of `swarmot/`, `benchmarks/` and `tests/`: a record written with a
 string for its kind (`Record("dropout", ...)`, `journal.write("exit", ...)`), a record's
 "kind" compared with a string, or an exit decided, returned or compared as a bare number
 would let the writer and its readers drift apart, as `drill/checker.py` and `process.py`
@@ -26,9 +26,15 @@ KIND_VALUES = {k.value for k in LogKind}
 OWN_CODES = {int(c) for c in ExitCode} - {0, 1, 2}
 
 
+SELF = "tests/test_contract_owners.py"  # its own detectors' examples are literals on purpose
+SIMULATOR = ("sitl/", "tests/sitl/")  # the simulator stands alone: its exits are its own (and it writes no log)
+
+
 def modules() -> list[Path]:
-    return sorted(p for folder in ("swarmot", "benchmarks") for p in (REPO / folder).rglob("*.py")
-                  if p.relative_to(REPO).as_posix() not in OWNERS)
+    """Every module of ours that writes or reads a companion log or an exit status, tests included."""
+    return sorted(p for folder in ("swarmot", "benchmarks", "tests") for p in (REPO / folder).rglob("*.py")
+                  if p.relative_to(REPO).as_posix() not in OWNERS | {SELF}
+                  and not p.relative_to(REPO).as_posix().startswith(SIMULATOR))
 
 
 def _strings(node: ast.AST) -> list[str]:

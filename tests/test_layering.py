@@ -44,7 +44,7 @@ SHELLS: dict[str, tuple[set[str], str]] = {
     "sitl/cli.py": ({"asyncio", "signal"}, "the simulator process"),
     "sitl/fleet.py": ({"asyncio"}, "N vehicles ticked in one event loop"),
     "sitl/links.py": ({"asyncio"}, "MAVLink over UDP or TCP"),
-    "sitl/control.py": ({"socket"}, "the fault-injection socket and its client"),
+    "sitl/control.py": ({"socket", "asyncio"}, "the fault-injection socket (asyncio datagrams) and its client"),
     "sitl/mavsdk_sensor.py": ({"mavsdk"}, "reads the payload sensor through MAVSDK (a client-side helper)"),
 }
 # file -> packages it may import beyond its folder's floors, and why.

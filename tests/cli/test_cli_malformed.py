@@ -18,6 +18,7 @@ import sys
 import pytest
 
 from swarmot.cli import main
+from swarmot.exit_codes import ExitCode
 
 from .hostile_inputs import REPO, invocations, write_files
 
@@ -139,7 +140,7 @@ def test_output_into_a_pipe_nobody_reads_stops_quietly():
                            cwd=REPO, stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=60)
     finally:
         os.close(write_end)
-    assert r.returncode == 141 and r.stderr == ""
+    assert r.returncode == ExitCode.READER_GONE and r.stderr == ""
 
 
 def test_a_bug_is_not_disguised_as_a_user_error(monkeypatch, capsys):

@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from swarmot.log_kinds import LogKind
 from swarmot.mission import load_mission
 from swarmot.runner.settings import STRICT_PX4
 from swarmot.swarm.flight import format_flight_id, new_flight_id
@@ -136,7 +137,7 @@ class SwarmRun:
 
     def arrivals_sent(self, drone: int) -> list[int]:
         return [r["waypoint"] for r in self.records(drone)
-                if r["kind"] == "report_sent" and r.get("report") == "Arrived"]
+                if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Arrived"]
 
     def control(self, vehicle: int, action: str, **kw) -> dict:
         from sitl.control import send_command
@@ -176,10 +177,10 @@ class SwarmRun:
         readings = {}
         for d in self.ids:
             for r in self.records(d):
-                if r["kind"] == "report_sent" and r.get("report") == "Arrived":
+                if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Arrived":
                     readings[str(r["waypoint"])] = {str(d): r["reading"]}
         for d in self.ids:
-            final = [r for r in self.records(d) if r["kind"] == "final_state"][-1]
+            final = [r for r in self.records(d) if r["kind"] == LogKind.FINAL_STATE][-1]
             assert final["visited"] == waypoints
             for wp, by in readings.items():
                 for drone, raw in by.items():

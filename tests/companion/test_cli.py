@@ -8,6 +8,8 @@ import time
 
 import pytest
 
+from swarmot.exit_codes import ExitCode
+
 from .companion_harness import REPO, fast_mission, free_ports
 
 FLIGHT = "0123456789abcdef0123456789abcdef"
@@ -28,7 +30,7 @@ def test_vehicle_that_never_answers_is_a_clear_error_not_a_hang(tmp_path):
                        "--swarm", f"127.255.255.255:{port + 1}", "--log", str(log), "--connect-timeout", "2",
                        "--flight", FLIGHT)
     assert time.monotonic() - started < 20
-    assert result.returncode == 3
+    assert result.returncode == ExitCode.NO_AUTOPILOT
     assert "no autopilot answered" in result.stderr and "Traceback" not in result.stderr
     kinds = [line for line in log.read_text().splitlines()]
     assert any('"kind":"boot"' in k for k in kinds) and any('"kind":"fatal"' in k for k in kinds)

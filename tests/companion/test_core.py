@@ -24,7 +24,9 @@ from swarmot.companion.core import (
 )
 from swarmot.companion.journal import FlightIdentity, Journal, read_log, recover, report_from_record
 from swarmot.companion.planner import Planner
+from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.log_kinds import LogKind
 from swarmot.swarm import NO_READING, Arrived, Heading, Join, SequenceSource, SwarmNode, encode
 
 KEY = b"k" * 32
@@ -263,13 +265,13 @@ def test_garbage_datagrams_are_counted_not_fatal():
 def test_journal_survives_a_torn_line_and_recovers_reports(tmp_path: Path):
     log = tmp_path / "d.jsonl"
     j = Journal(log, fsync=False)
-    j.write("report_sent", {"report": "Join", "drone": 1, "version": 1, "sequence": 42})
-    j.write("report_received", {"report": "Arrived", "drone": 2, "waypoint": 3, "reading": 1000, "sender": 2})
+    j.write(LogKind.REPORT_SENT, {"report": "Join", "drone": 1, "version": 1, "sequence": 42})
+    j.write(LogKind.REPORT_RECEIVED, {"report": "Arrived", "drone": 2, "waypoint": 3, "reading": 1000, "sender": 2})
     j.close()
     with log.open("a") as fh:
         fh.write('{"t": 1, "kind": "report_sent", "rep')  # killed mid-write
     again = Journal(log, fsync=False)
-    again.write("boot", {})
+    again.write(LogKind.BOOT, {})
     again.close()
     with log.open("a") as fh:
         fh.write('{"t": 2, "kind": "peer_sequences", "seqs": {"2": 77, "3": 5}}\n')
@@ -278,7 +280,7 @@ def test_journal_survives_a_torn_line_and_recovers_reports(tmp_path: Path):
     assert rec.peer_sequences == {2: 77, 3: 5}  # the line with sender "x" is corrupt: skipped whole
     assert rec.torn_lines == 1 and rec.bad_lines == 1 and rec.last_sequence == 42
     assert rec.reports == [Join(1, 1), Arrived(2, 3, 1000)]
-    assert report_from_record({"kind": "report_sent", "report": "Heading", "drone": "x"}) is None
+    assert report_from_record({"kind": LogKind.REPORT_SENT, "report": "Heading", "drone": "x"}) is None
     assert recover(tmp_path / "missing.jsonl", FlightIdentity(1, "ab", "cd" * 16)).records == 0
 
 
@@ -318,7 +320,7 @@ def test_refuses_to_fly_when_the_vehicle_is_homed_elsewhere():
     t = Telemetry(g.lat, g.lon, g.alt, 0.0, False, False, 100.0, True, far)
     a = core.on_telemetry(t, 0.1)
     exits = [x for x in a if isinstance(x, Exit)]
-    assert exits and exits[0].code == 5 and "from the mission home" in exits[0].reason
+    assert exits and exits[0].code == ExitCode.HOMED_ELSEWHERE and "from the mission home" in exits[0].reason
     assert commands(a) == []
 
 

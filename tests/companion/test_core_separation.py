@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from swarmot.companion.core import HOME_TARGET, Exit, Goto, Land, Phase, Record, ReturnToLaunch
 from swarmot.companion.separation import SeparationRules
+from swarmot.exit_codes import ExitCode
 from swarmot.swarm import Kind, Motion, Position, decode
 
 from .test_core import HOME, KEY, at, commands, make_core, ok, peer_packet, preflight
@@ -37,7 +38,7 @@ def test_a_vehicle_off_its_slot_does_not_fly():
     core.on_start(0.0)
     a = core.on_telemetry(at(0, 0, alt=0, in_air=False, armed=False), 0.1)
     (exit_,) = [x for x in a if isinstance(x, Exit)]
-    assert exit_.code == 5 and "20.0 m from drone 1's launch slot" in exit_.reason
+    assert exit_.code == ExitCode.HOMED_ELSEWHERE and "20.0 m from drone 1's launch slot" in exit_.reason
     assert commands(a) == []
 
 

@@ -16,6 +16,7 @@ import time
 
 import pytest
 
+from swarmot.log_kinds import LogKind
 from swarmot.swarm.flight import format_flight_id
 from swarmot.swarm.transport import TransportConfig, open_socket
 
@@ -86,9 +87,9 @@ def test_flight_one_replayed_into_flight_two_applies_nothing(tmp_path):
         assert old.exists() and '"kind":"final_state"' in old.read_text()  # flight one's log, kept
         records = second.records(d)
         boot = records[0]
-        assert boot["kind"] == "boot" and boot["flight"] == format_flight_id(second.flight_id)
+        assert boot["kind"] == LogKind.BOOT and boot["flight"] == format_flight_id(second.flight_id)
         assert boot["previous_log"] == str(old) and boot["recovered_reports"] == 0
-        final = [r for r in records if r["kind"] == "final_state"][-1]
+        final = [r for r in records if r["kind"] == LogKind.FINAL_STATE][-1]
         assert set(final["rejections"]) == {"tag"}, final["rejections"]
         assert final["rejections"]["tag"] >= len(capture), (final["rejections"], len(capture), sent[0])
     assert sent[0] >= 2 * len(capture)

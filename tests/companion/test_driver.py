@@ -8,6 +8,7 @@ from pathlib import Path
 
 from swarmot.companion.driver import Cadence, CoreDriver
 from swarmot.companion.events import Arm, Broadcast, Command, Exit, Record
+from swarmot.exit_codes import ExitCode
 from swarmot.log_kinds import LogKind
 
 from .test_core import at, make_core
@@ -56,9 +57,10 @@ def test_own_records_are_durable_before_anything_leaves():
 def test_only_the_first_exit_is_carried_out():
     rec = Recorder()
     driver = CoreDriver(make_core(), rec)
-    driver.feed([Exit(7, "not ready"), Exit(0, "later")])
-    driver.feed([Exit(8, "again")])
-    assert [c for c in rec.calls if c[0] == "exit"] == [("exit", 7)] and driver.exit == Exit(7, "not ready")
+    driver.feed([Exit(ExitCode.NOT_READY, "not ready"), Exit(ExitCode.OK, "later")])
+    driver.feed([Exit(ExitCode.REFUSED, "again")])
+    assert [c for c in rec.calls if c[0] == "exit"] == [("exit", ExitCode.NOT_READY)]
+    assert driver.exit == Exit(ExitCode.NOT_READY, "not ready")
 
 
 def test_the_cadence_polls_telemetry_and_ticks_at_their_periods():

@@ -16,6 +16,8 @@ import time
 
 import pytest
 
+from swarmot.log_kinds import LogKind
+
 from .companion_harness import SwarmRun, fast_mission
 
 
@@ -47,16 +49,16 @@ def test_three_companions_fly_twelve_waypoints(swarm, personality):
     run.assert_mission_complete(codes)
     for d in run.ids:
         recs = run.records(d)
-        connected = next(r for r in recs if r["kind"] == "vehicle_connected")
+        connected = next(r for r in recs if r["kind"] == LogKind.VEHICLE_CONNECTED)
         assert connected["autopilot"] == PERSONALITIES[personality]["autopilot"]
         assert connected["rates"]["position"] == "5 Hz"
-        assert not [r for r in recs if r["kind"] in ("command_refused", "command_given_up")]
-        gotos = [r for r in recs if r["kind"] == "command_result" and r["command"]["name"] == "Goto"]
+        assert not [r for r in recs if r["kind"] in (LogKind.COMMAND_REFUSED, LogKind.COMMAND_GIVEN_UP)]
+        gotos = [r for r in recs if r["kind"] == LogKind.COMMAND_RESULT and r["command"]["name"] == "Goto"]
         assert gotos and all(r["ok"] for r in gotos)
     if personality == "ardupilot":  # its EKF takes seconds to use GPS: the wait is explained
         assert "waiting for the vehicle" in run.stderr(1) and "vehicle ready after" in run.stderr(1)
     chem = {r["waypoint"]: r["reading"] for d in run.ids for r in run.records(d)
-            if r["kind"] == "report_sent" and r.get("report") == "Arrived"}
+            if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Arrived"}
     assert {w for w, raw in chem.items() if raw > 0} == {5, 7, 8}
     first = {d: run.arrivals_sent(d)[0] for d in run.ids}
     assert first == {1: 1, 2: 2, 3: 3}  # the fixed first hops of §V-A
@@ -74,9 +76,9 @@ def test_a_vehicle_that_never_gets_ready_ends_the_companion_with_the_reason(swar
     assert re.fullmatch(r"swarmot companion 1: error: vehicle not ready after [67] s: no position, no home",
                         last), last
     assert re.search(r"waiting for the vehicle \([345] of 6 s\): no position, no home", run.stderr(1))
-    failed = [r for r in run.records(1) if r["kind"] == "preflight_failed"]
+    failed = [r for r in run.records(1) if r["kind"] == LogKind.PREFLIGHT_FAILED]
     assert failed and failed[0]["missing"] == ["no position", "no home"]
-    assert not [r for r in run.records(1) if r["kind"] == "command"]  # nothing was commanded
+    assert not [r for r in run.records(1) if r["kind"] == LogKind.COMMAND]  # nothing was commanded
 
 
 @pytest.mark.realtime
@@ -86,10 +88,10 @@ def test_drained_battery_drops_out_and_others_take_over(swarm):
     run.control(3, "battery", percent=20)
     codes = run.wait()
     run.assert_mission_complete(codes)
-    dropouts = [r for r in run.records(3) if r["kind"] == "dropout"]
+    dropouts = [r for r in run.records(3) if r["kind"] == LogKind.DROPOUT]
     assert dropouts and dropouts[0]["cause"] == "LOW_BATTERY"
     after = dropouts[0]["t"]
-    assert not [r for r in run.records(3) if r["kind"] == "report_sent"
+    assert not [r for r in run.records(3) if r["kind"] == LogKind.REPORT_SENT
                 and r.get("report") == "Arrived" and r["t"] > after]
 
 
@@ -104,10 +106,10 @@ def test_companion_killed_and_restarted_mid_flight(swarm):
     run.start_companion(2)
     codes = run.wait()
     run.assert_mission_complete(codes)
-    boots = [r for r in run.records(2) if r["kind"] == "boot"]
+    boots = [r for r in run.records(2) if r["kind"] == LogKind.BOOT]
     assert len(boots) == 2 and boots[1]["recovered_reports"] > 0
     assert run.arrivals_sent(2)[: len(before)] == before
-    assert any(r["kind"] == "resume" for r in run.records(2))
+    assert any(r["kind"] == LogKind.RESUME for r in run.records(2))
 
 
 @pytest.mark.realtime
@@ -117,5 +119,5 @@ def test_autopilot_link_drop_is_survived(swarm):
     run.control(1, "link_cut", seconds=5)
     codes = run.wait()
     run.assert_mission_complete(codes)
-    link = [r["state"] for r in run.records(1) if r["kind"] == "vehicle_link"]
+    link = [r["state"] for r in run.records(1) if r["kind"] == LogKind.VEHICLE_LINK]
     assert link[:2] == ["lost", "restored"]

@@ -11,6 +11,7 @@ import pytest
 from swarmot.companion.journal import FlightIdentity, Journal, JournalMismatch, read_log, recover
 from swarmot.errors import SwarmotError
 from swarmot.exit_codes import ExitCode
+from swarmot.log_kinds import LogKind
 from swarmot.swarm import Arrived, Join, SequenceSource
 
 THIS = FlightIdentity(mission_id=1, mission_sha256="a" * 64, flight="11" * 16)
@@ -19,19 +20,19 @@ EARLIER = FlightIdentity(mission_id=1, mission_sha256="a" * 64, flight="22" * 16
 
 def write_log(path: Path, identity: FlightIdentity | None, *records: dict) -> None:
     j = Journal(path, fsync=False)
-    j.write("boot", {"drone": 1, **(identity.fields() if identity else {})})
+    j.write(LogKind.BOOT, {"drone": 1, **(identity.fields() if identity else {})})
     for r in records:
         j.write(r["kind"], {k: v for k, v in r.items() if k != "kind"})
     j.close()
 
 
-ARRIVALS = [{"kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": w, "reading": 0,
+ARRIVALS = [{"kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": w, "reading": 0,
              "sequence": 100 + w} for w in range(1, 13)]
 
 
 def test_same_flight_same_mission_file_is_recovered(tmp_path):
     log = tmp_path / "d.jsonl"
-    write_log(log, THIS, {"kind": "report_sent", "report": "Join", "drone": 1, "version": 1, "sequence": 7},
+    write_log(log, THIS, {"kind": LogKind.REPORT_SENT, "report": "Join", "drone": 1, "version": 1, "sequence": 7},
               *ARRIVALS[:3])
     write_log(log, THIS)  # a second boot of the same flight
     rec = recover(log, THIS)
@@ -81,7 +82,7 @@ def test_same_flight_other_mission_file_is_refused(tmp_path):
     edited = FlightIdentity(1, "c" * 64, THIS.flight)
     with pytest.raises(JournalMismatch, match=r"same flight .* another mission file") as info:
         recover(log, edited)
-    assert isinstance(info.value, SwarmotError) and info.value.exit_code == ExitCode.CANNOT_REPORT == 6
+    assert isinstance(info.value, SwarmotError) and info.value.exit_code == ExitCode.CANNOT_REPORT
     assert "\n" not in str(info.value) and log.exists()  # untouched
 
 
@@ -103,10 +104,10 @@ def test_same_flight_other_mission_file_is_refused(tmp_path):
 ])
 def test_impossible_lines_are_skipped_and_counted(tmp_path, line):
     log = tmp_path / "d.jsonl"
-    write_log(log, THIS, {"kind": "report_sent", "report": "Join", "drone": 1, "version": 1, "sequence": 42})
+    write_log(log, THIS, {"kind": LogKind.REPORT_SENT, "report": "Join", "drone": 1, "version": 1, "sequence": 42})
     with log.open("a") as fh:
         fh.write(line + "\n")
-    write_log(log, THIS, {"kind": "peer_sequences", "seqs": {"3": 9}})
+    write_log(log, THIS, {"kind": LogKind.PEER_SEQUENCES, "seqs": {"3": 9}})
     rec = recover(log, THIS)
     assert rec.bad_lines == 1 and rec.torn_lines == 0
     assert rec.reports == [Join(1, 1)] and rec.last_sequence == 42 and rec.peer_sequences == {3: 9}
@@ -141,7 +142,7 @@ def test_companion_moves_an_earlier_flights_log_aside_and_says_so(tmp_path, caps
     err = capsys.readouterr().err
     assert "is the log of another flight (flight 22222222" in err and "swarmot-drone-1.22222222.jsonl" in err
     boot = json.loads(log.read_text().splitlines()[0])
-    assert boot["kind"] == "boot" and boot["flight"] == "33" * 16 and boot["mission_id"] == mission.id
+    assert boot["kind"] == LogKind.BOOT and boot["flight"] == "33" * 16 and boot["mission_id"] == mission.id
     assert boot["mission_sha256"] == mission.source_sha256 and len(mission.source_sha256) == 64
     assert boot["previous_log"].endswith("swarmot-drone-1.22222222.jsonl")
 
@@ -157,4 +158,4 @@ def test_companion_refuses_a_log_of_this_flight_for_another_mission_file(tmp_pat
     code = main(["companion", "--id", "1", "--connect", "udpin://127.0.0.1:9", "--mission", str(mission),
                  "--swarm", "127.255.255.255:39111", "--log", str(log), "--flight", "44" * 16])
     err = capsys.readouterr().err
-    assert code == 6 and "another mission file" in err and err.count("error:") == 1
+    assert code == ExitCode.CANNOT_REPORT and "another mission file" in err and err.count("error:") == 1

@@ -11,6 +11,7 @@ import copy
 
 from swarmot.drill.checker import MissionFacts, RunData
 from swarmot.drill.drill_scenarios import Expect, Scenario
+from swarmot.log_kinds import LogKind
 
 WAYPOINTS = {1: (-40.0, 30.0), 2: (0.0, 40.0), 3: (40.0, 30.0), 4: (0.0, 90.0)}
 DRONES = (1, 2, 3)
@@ -54,15 +55,15 @@ def _truth(drone: int) -> list[dict]:
 
 def _log(drone: int) -> list[dict]:
     t = T0 + drone * 0.01
-    recs = [{"t": t, "kind": "boot", "drone": drone, "recovered_records": 0, "recovered_reports": 0},
-            {"t": t + 1, "kind": "report_sent", "report": "Join", "drone": drone, "version": 1, "sequence": 10}]
+    recs = [{"t": t, "kind": LogKind.BOOT, "drone": drone, "recovered_records": 0, "recovered_reports": 0},
+            {"t": t + 1, "kind": LogKind.REPORT_SENT, "report": "Join", "drone": drone, "version": 1, "sequence": 10}]
     seq = 11
     for k, w in enumerate(ROUTES[drone]):
         at = t + 5 + 4 * k
         raw = READINGS[w]
-        recs.append({"t": at, "kind": "reading", "waypoint": w,
+        recs.append({"t": at, "kind": LogKind.READING, "waypoint": w,
                      "value": None if raw == -2147483648 else raw / 1000, "no_reading": raw == -2147483648})
-        recs.append({"t": at, "kind": "report_sent", "report": "Arrived", "drone": drone, "waypoint": w,
+        recs.append({"t": at, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": drone, "waypoint": w,
                      "reading": raw, "sequence": seq})
         seq += 1
         for other in DRONES:
@@ -78,18 +79,18 @@ def good_run(scenario: Scenario | None = None) -> RunData:
             if other == d:
                 continue
             for r in list(logs[other]):
-                if r["kind"] == "report_sent" and r["report"] == "Arrived":
-                    logs[d].append({"t": r["t"] + 0.01, "kind": "report_received", "sender": other,
+                if r["kind"] == LogKind.REPORT_SENT and r["report"] == "Arrived":
+                    logs[d].append({"t": r["t"] + 0.01, "kind": LogKind.REPORT_RECEIVED, "sender": other,
                                     "report": "Arrived", "drone": other, "waypoint": r["waypoint"],
                                     "reading": r["reading"]})
     arrivals = {str(w): {str(d): READINGS[w]} for d, ws in ROUTES.items() for w in ws}
     for d in DRONES:
         logs[d].sort(key=lambda r: r["t"])
         end = T0 + 30 + d
-        logs[d].append({"t": end, "kind": "final_state", "visited": sorted(WAYPOINTS),
+        logs[d].append({"t": end, "kind": LogKind.FINAL_STATE, "visited": sorted(WAYPOINTS),
                         "arrivals": copy.deepcopy(arrivals), "members": {},
                         "rejections": {}, "allocator_iterations": 10})
-        logs[d].append({"t": end + 0.01, "kind": "exit", "code": 0, "reason": "mission complete"})
+        logs[d].append({"t": end + 0.01, "kind": LogKind.EXIT, "code": 0, "reason": "mission complete"})
     return RunData(
         scenario=scenario or Scenario("plain", "a clean run"),
         mission=mission(), logs=logs, truth={d: _truth(d) for d in DRONES},
@@ -103,4 +104,4 @@ def scenario(**kw) -> Scenario:
 
 
 def final(run: RunData, drone: int) -> dict:
-    return [r for r in run.logs[drone] if r["kind"] == "final_state"][-1]
+    return [r for r in run.logs[drone] if r["kind"] == LogKind.FINAL_STATE][-1]

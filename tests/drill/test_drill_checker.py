@@ -9,6 +9,8 @@ from swarmot.drill.attack import FORGED_READING_MIN, FORGED_VERSION_MIN, INSIDER
 from swarmot.drill.checker import check, final_state, loss_tolerance
 from swarmot.drill.drill_scenarios import Expect
 from swarmot.drill.nft import attack_comment
+from swarmot.exit_codes import ExitCode
+from swarmot.log_kinds import LogKind
 
 from .drill_fakes import DRONES, T0, WAYPOINTS, final, good_run, scenario
 
@@ -29,7 +31,7 @@ def test_clean_run_passes_every_check():
 
 def test_waypoint_reported_twice_fails_visited_once():
     run = good_run()
-    run.logs[1].insert(3, {"t": T0 + 9, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 4,
+    run.logs[1].insert(3, {"t": T0 + 9, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": 4,
                            "reading": 0, "sequence": 99})
     v = check(run)
     assert "visited exactly once" in failed(v)
@@ -38,7 +40,7 @@ def test_waypoint_reported_twice_fails_visited_once():
 
 def test_duplicate_log_line_of_one_report_is_not_a_second_visit():
     run = good_run()
-    dup = next(r for r in run.logs[3] if r["kind"] == "report_sent" and r["report"] == "Arrived")
+    dup = next(r for r in run.logs[3] if r["kind"] == LogKind.REPORT_SENT and r["report"] == "Arrived")
     run.logs[3].insert(5, dict(dup))
     assert check(run).ok
 
@@ -73,14 +75,14 @@ def test_reading_changed_in_a_final_state_is_lost():
 def test_recorded_reading_without_arrival_report_is_lost():
     """A `reading` record whose ARRIVED never made it anywhere (killed in between)."""
     run = good_run()
-    run.logs[1].insert(4, {"t": T0 + 20, "kind": "reading", "waypoint": 4, "value": 0.5, "no_reading": False})
+    run.logs[1].insert(4, {"t": T0 + 20, "kind": LogKind.READING, "waypoint": 4, "value": 0.5, "no_reading": False})
     v = check(run)
     assert v.metrics["readings_lost"] == 3  # missing from all three final states
 
 
 def test_dead_companion_without_final_state_fails():
     run = good_run()
-    run.logs[2] = [r for r in run.logs[2] if r["kind"] not in ("final_state", "exit")]
+    run.logs[2] = [r for r in run.logs[2] if r["kind"] not in (LogKind.FINAL_STATE, LogKind.EXIT)]
     run.exit_codes[2] = -9
     v = check(run)
     assert {"mission complete", "final states agree"} <= failed(v)
@@ -88,14 +90,14 @@ def test_dead_companion_without_final_state_fails():
 
 def test_final_state_of_an_earlier_boot_does_not_count():
     run = good_run()
-    run.logs[2].append({"t": T0 + 40, "kind": "boot", "drone": 2, "recovered_reports": 5})
+    run.logs[2].append({"t": T0 + 40, "kind": LogKind.BOOT, "drone": 2, "recovered_reports": 5})
     assert final_state(run.logs[2]) is None
     assert "final states agree" in failed(check(run))
 
 
 def test_nonzero_exit_fails():
     run = good_run()
-    run.exit_codes[3] = 4
+    run.exit_codes[3] = ExitCode.TIME_LIMIT
     assert failed(check(run)) == {"mission complete"}
 
 
@@ -145,11 +147,11 @@ def test_hover_on_the_ground_is_not_a_visit():
 
 
 @pytest.mark.parametrize("record", [
-    {"kind": "report_received", "sender": 2, "report": "Arrived", "drone": 2, "waypoint": 1,
+    {"kind": LogKind.REPORT_RECEIVED, "sender": 2, "report": "Arrived", "drone": 2, "waypoint": 1,
      "reading": FORGED_READING_MIN + 5},
-    {"kind": "report_received", "sender": 1, "report": "Dropout", "drone": 1, "version": FORGED_VERSION_MIN,
+    {"kind": LogKind.REPORT_RECEIVED, "sender": 1, "report": "Dropout", "drone": 1, "version": FORGED_VERSION_MIN,
      "cause": 1},
-    {"kind": "report_received", "sender": 3, "report": "Heading", "drone": 3, "waypoint": 2,
+    {"kind": LogKind.REPORT_RECEIVED, "sender": 3, "report": "Heading", "drone": 3, "waypoint": 2,
      "version": FORGED_VERSION_MIN + 7},
 ])
 def test_applied_forged_content_fails(record):
@@ -196,12 +198,13 @@ def test_timed_out_step_fails():
 def _battery_run(*, rejoin_arrival: bool, swap_at: float):
     run = good_run(scenario(name="battery", expect=Expect(dropout_rejoin=2)))
     log = run.logs[2]
-    log.insert(4, {"t": T0 + 6, "kind": "dropout", "cause": "LOW_BATTERY", "battery_percent": 15.0})
-    log.insert(5, {"t": T0 + 7, "kind": "report_sent", "report": "Join", "drone": 2, "version": 5, "sequence": 40})
+    log.insert(4, {"t": T0 + 6, "kind": LogKind.DROPOUT, "cause": "LOW_BATTERY", "battery_percent": 15.0})
+    log.insert(5, {"t": T0 + 7, "kind": LogKind.REPORT_SENT, "report": "Join", "drone": 2, "version": 5,
+                   "sequence": 40})
     if not rejoin_arrival:  # move drone 2's second arrival to drone 1, before the dropout
         arr = next(r for r in log if r.get("report") == "Arrived" and r.get("waypoint") == 4)
         log.remove(arr)
-        log[:] = [r for r in log if not (r["kind"] == "reading" and r["waypoint"] == 4)]
+        log[:] = [r for r in log if not (r["kind"] == LogKind.READING and r["waypoint"] == 4)]
         run.logs[1].insert(3, {**arr, "drone": 1, "t": T0 + 5.5, "sequence": 77})
         for d in DRONES:
             final(run, d)["arrivals"]["4"] = {"1": arr["reading"]}
@@ -228,7 +231,7 @@ def test_battery_rejoin_without_work_passes_with_a_note_if_the_others_had_taken_
 
 def test_battery_rejoin_without_work_fails_while_waypoints_remained():
     run = _battery_run(rejoin_arrival=False, swap_at=T0 + 6.5)
-    run.logs[3].append({"t": T0 + 25, "kind": "report_sent", "report": "Arrived", "drone": 3, "waypoint": 3,
+    run.logs[3].append({"t": T0 + 25, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 3, "waypoint": 3,
                         "reading": 0, "sequence": 500})  # someone was still visiting long after the swap
     assert "battery dropout and rejoin" in failed(check(run))
 
@@ -242,8 +245,8 @@ def test_restart_needs_two_boots_recovered_reports_and_a_resume():
     run = good_run(scenario(expect=Expect(restarted=2)))
     assert failed(check(run)) == {"restart after SIGKILL"}
     log = run.logs[2]
-    log.insert(3, {"t": T0 + 5.5, "kind": "boot", "drone": 2, "recovered_reports": 4})
-    log.insert(4, {"t": T0 + 6.5, "kind": "resume", "in_air": True})
+    log.insert(3, {"t": T0 + 5.5, "kind": LogKind.BOOT, "drone": 2, "recovered_reports": 4})
+    log.insert(4, {"t": T0 + 6.5, "kind": LogKind.RESUME, "in_air": True})
     assert check(run).ok
     log[3]["recovered_reports"] = 0
     assert failed(check(run)) == {"restart after SIGKILL"}
@@ -252,10 +255,10 @@ def test_restart_needs_two_boots_recovered_reports_and_a_resume():
 def test_link_cut_needs_lost_then_restored():
     run = good_run(scenario(expect=Expect(link_cut=1)))
     assert failed(check(run)) == {"vehicle link lost and restored"}
-    run.logs[1][3:3] = [{"t": T0 + 4, "kind": "vehicle_link", "state": "restored"},
-                        {"t": T0 + 5, "kind": "vehicle_link", "state": "lost"}]
+    run.logs[1][3:3] = [{"t": T0 + 4, "kind": LogKind.VEHICLE_LINK, "state": "restored"},
+                        {"t": T0 + 5, "kind": LogKind.VEHICLE_LINK, "state": "lost"}]
     assert failed(check(run)) == {"vehicle link lost and restored"}  # restored must follow lost
-    run.logs[1].insert(5, {"t": T0 + 5.5, "kind": "vehicle_link", "state": "restored"})
+    run.logs[1].insert(5, {"t": T0 + 5.5, "kind": LogKind.VEHICLE_LINK, "state": "restored"})
     assert check(run).ok
 
 
@@ -348,8 +351,8 @@ def test_verdict_serialises():
 
 def test_a_report_applied_twice_in_one_boot_fails_but_not_across_a_restart():
     run = good_run()
-    again = next(r for r in run.logs[1] if r["kind"] == "report_received")
+    again = next(r for r in run.logs[1] if r["kind"] == LogKind.REPORT_RECEIVED)
     run.logs[1].insert(-2, {**again, "t": T0 + 25, "sender": 3})
     assert failed(check(run)) == {"no report applied twice"}
-    run.logs[1].insert(-3, {"t": T0 + 24, "kind": "boot", "drone": 1, "recovered_reports": 3})
+    run.logs[1].insert(-3, {"t": T0 + 24, "kind": LogKind.BOOT, "drone": 1, "recovered_reports": 3})
     assert check(run).ok

@@ -7,6 +7,7 @@ import stat
 
 from swarmot.drill.drill_run import DrillSettings, fast_mission
 from swarmot.jsonl import last_jsonl, read_jsonl
+from swarmot.log_kinds import LogKind
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import resolve_mission
 
@@ -33,5 +34,5 @@ def test_jsonl_readers_skip_torn_and_foreign_lines(tmp_path):
     path = tmp_path / "log.jsonl"
     path.write_text('{"t": 1, "kind": "boot"}\n[1, 2]\nnot json\n{"t": 2, "kind": "exit", "code": 0}\n{"t": 3, "ki')
     assert [r["t"] for r in read_jsonl(path)] == [1, 2]
-    assert last_jsonl(path) == {"t": 2, "kind": "exit", "code": 0}
+    assert last_jsonl(path) == {"t": 2, "kind": LogKind.EXIT, "code": 0}
     assert read_jsonl(tmp_path / "missing.jsonl") == [] and last_jsonl(tmp_path / "missing.jsonl") is None

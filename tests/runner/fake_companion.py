@@ -19,6 +19,8 @@ import signal
 import sys
 import time
 
+from swarmot.exit_codes import ExitCode
+
 p = argparse.ArgumentParser()
 for name in ("--id", "--connect", "--mission", "--swarm", "--key", "--log", "--strategy", "--speed", "--flight",
              "--sim-speed-up"):
@@ -73,4 +75,4 @@ signal.signal(signal.SIGTERM, lambda s, f: got.append(s))
 while not got:
     time.sleep(0.05)
 log("signal", signal=signal.Signals(got[0]).name)
-sys.exit(130)
+sys.exit(ExitCode.INTERRUPTED)

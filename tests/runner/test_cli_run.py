@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from swarmot.exit_codes import ExitCode
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import MissionNotFound, missions_dir, resolve_mission
 from swarmot.runner.settings import flight_settings, mission_timeout
@@ -171,7 +172,7 @@ def test_ctrl_c_stops_everything_and_writes_partial_results(tmp_path, small_miss
     assert len(processes_mentioning(str(out))) >= 3  # simulator and two companions
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == ExitCode.INTERRUPTED, stderr
     assert "interrupted" in stdout and "Table I" in stdout
     assert_nothing_left(out)
     doc = json.loads((out / "results.json").read_text())
@@ -194,7 +195,7 @@ def test_second_ctrl_c_does_not_wait_for_stubborn_companions(tmp_path, small_mis
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert time.monotonic() - t0 < 15
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == ExitCode.INTERRUPTED, stderr
     assert_nothing_left(out)
     assert json.loads((out / "results.json").read_text())["strategies"]["greedy"]["interrupted"]
 

@@ -10,6 +10,7 @@ import pytest
 
 from swarmot.audit.truth import arrival_indices, between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.jsonl import read_jsonl
+from swarmot.log_kinds import LogKind
 from swarmot.mission import load_mission
 from swarmot.runner import results
 from swarmot.runner.results import DroneRun, StrategyRun, Visit
@@ -75,13 +76,14 @@ def test_arrival_indices_respect_visit_order():
 
 def test_visits_from_companion_log_use_raw_fixed_point_readings():
     events = [
-        {"t": 100.0, "kind": "boot", "drone": 2},
-        {"t": 101.0, "kind": "report_sent", "report": "Heading", "drone": 2, "waypoint": 2, "version": 1},
-        {"t": 105.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 2, "reading": 1000},
-        {"t": 106.0, "kind": "report_received", "report": "Arrived", "drone": 1, "waypoint": 1, "reading": 0},
-        {"t": 109.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 5, "reading": NO_READING},
-        {"t": 110.0, "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 5, "reading": 0},
-        {"t": "bad", "kind": "report_sent", "report": "Arrived", "drone": 2, "waypoint": 6, "reading": 0},
+        {"t": 100.0, "kind": LogKind.BOOT, "drone": 2},
+        {"t": 101.0, "kind": LogKind.REPORT_SENT, "report": "Heading", "drone": 2, "waypoint": 2, "version": 1},
+        {"t": 105.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 2, "waypoint": 2, "reading": 1000},
+        {"t": 106.0, "kind": LogKind.REPORT_RECEIVED, "report": "Arrived", "drone": 1, "waypoint": 1, "reading": 0},
+        {"t": 109.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 2, "waypoint": 5,
+         "reading": NO_READING},
+        {"t": 110.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 2, "waypoint": 5, "reading": 0},
+        {"t": "bad", "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 2, "waypoint": 6, "reading": 0},
     ]
     visits = results.visits_from_log(2, events)
     assert visits == [Visit(2, 2, 105.0, 1.0, "log"), Visit(2, 5, 109.0, None, "log")]
@@ -206,17 +208,17 @@ def test_one_arrival_reader_for_runner_drill_and_audit():
     from swarmot.drill.checker import arrivals as checker_arrivals
 
     log = [
-        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500,
+        {"t": 5.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500,
          "sequence": 7},
-        {"t": 5.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500,
+        {"t": 5.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": 3, "reading": 1500,
          "sequence": 7},
         # no companion writes this one
-        {"t": 6.0, "kind": "report_sent", "report": "ARRIVED", "drone": 1, "waypoint": 4, "sequence": 8},
-        {"t": 7.0, "kind": "report_received", "report": "Arrived", "drone": 2, "waypoint": 5, "sequence": 3},
-        {"t": 8.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 3, "reading": NO_READING,
+        {"t": 6.0, "kind": LogKind.REPORT_SENT, "report": "ARRIVED", "drone": 1, "waypoint": 4, "sequence": 8},
+        {"t": 7.0, "kind": LogKind.REPORT_RECEIVED, "report": "Arrived", "drone": 2, "waypoint": 5, "sequence": 3},
+        {"t": 8.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": 3, "reading": NO_READING,
          "sequence": 9},
-        {"t": None, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": 6, "sequence": 10},
-        {"t": 9.0, "kind": "report_sent", "report": "Arrived", "drone": 1, "waypoint": "6", "sequence": 11},
+        {"t": None, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": 6, "sequence": 10},
+        {"t": 9.0, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 1, "waypoint": "6", "sequence": 11},
     ]
     every = arrivals(log)
     assert [(a.waypoint, a.t, a.reading, a.sequence) for a in every] == [(3, 5.0, 1.5, 7), (3, 8.0, None, 9)]

@@ -12,6 +12,8 @@ from collections import Counter
 
 import pytest
 
+from swarmot.log_kinds import LogKind
+
 from .runner_support import REPO, run_env
 
 pytestmark = pytest.mark.realtime  # `swarmot run` flies a faulted mission in real time
@@ -32,12 +34,12 @@ def test_rehearsed_faults_do_not_lose_the_mission(tmp_path):
     logs = {d: [json.loads(x) for x in (out / "ot" / "logs" / f"companion_{d}.jsonl").read_text().splitlines()
                 if x.strip()] for d in (1, 2, 3)}
     sent = [(d, r["waypoint"], r["reading"]) for d, recs in logs.items() for r in recs
-            if r["kind"] == "report_sent" and r.get("report") == "Arrived"]
+            if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Arrived"]
     visits = Counter(w for _, w, _ in sent)
     assert sorted(visits) == list(range(1, 13)) and set(visits.values()) == {1}
-    assert len([r for r in logs[2] if r["kind"] == "boot"]) == 2  # killed and restarted
-    assert any(r["kind"] == "dropout" and r["cause"] == "LOW_BATTERY" for r in logs[3])
+    assert len([r for r in logs[2] if r["kind"] == LogKind.BOOT]) == 2  # killed and restarted
+    assert any(r["kind"] == LogKind.DROPOUT and r["cause"] == "LOW_BATTERY" for r in logs[3])
     for d, recs in logs.items():
-        final = [r for r in recs if r["kind"] == "final_state"][-1]
+        final = [r for r in recs if r["kind"] == LogKind.FINAL_STATE][-1]
         for drone, waypoint, raw in sent:
             assert final["arrivals"][str(waypoint)][str(drone)] == raw, (d, drone, waypoint)

@@ -16,6 +16,7 @@ import pytest
 
 from swarmot.companion.core import Command, CompanionCore, CoreSettings, Exit, Phase, Record, ReturnToLaunch
 from swarmot.companion.planner import Planner
+from swarmot.exit_codes import ExitCode
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.swarm import (
     Arrived,
@@ -85,7 +86,8 @@ def test_a_victim_pushed_to_the_version_limit_says_so_and_goes_home_instead_of_r
     out += core._swarm_events(victim.head_to(4, 0.4), 0.4)
     assert any(isinstance(a, Record) and a.kind == "cannot_report" for a in out)
     assert any(isinstance(a, Command) and isinstance(a.command, ReturnToLaunch) for a in out)
-    assert core.phase is Phase.RETURNING and isinstance(core._fatal, Exit) and core._fatal.code == 6
+    assert core.phase is Phase.RETURNING and isinstance(core._fatal, Exit)
+    assert core._fatal.code == ExitCode.CANNOT_REPORT
 
 
 def test_a_far_future_sequence_cannot_mute_a_drone():

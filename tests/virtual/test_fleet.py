@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import pytest
 
+from swarmot.log_kinds import LogKind
 from swarmot.mission.synthetic import survey_mission
 from swarmot.swarm import DropCause, FaultConfig
 from swarmot.virtual import FleetOptions, VirtualFleet, Window, fly
@@ -24,8 +25,8 @@ def test_three_drones_survey_and_the_run_is_deterministic():
     mission = survey_mission(3, 12, seed=4)
     first, second = fly(mission, seed=3), fly(mission, seed=3)
     assert_visited_once(first)
-    assert [r for r in first.tracks[2].records if r["kind"] == "report_sent"] == \
-        [r for r in second.tracks[2].records if r["kind"] == "report_sent"]
+    assert [r for r in first.tracks[2].records if r["kind"] == LogKind.REPORT_SENT] == \
+        [r for r in second.tracks[2].records if r["kind"] == LogKind.REPORT_SENT]
     assert first.latency["p99_s"] <= 0.1  # one physics step: the bus itself adds ~2 ms
 
 
@@ -88,6 +89,6 @@ def test_the_default_mission_flies_on_px4s_sitl_battery_at_its_own_speed(battery
     result = VirtualFleet(mission, options=FleetOptions(seed=2, battery_model=battery_model)).run()
     assert_visited_once(result)
     low_battery = [r for t in result.tracks.values() for r in t.records
-                   if r["kind"] == "report_sent" and r.get("report") == "Dropout"
+                   if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Dropout"
                    and r.get("cause") == DropCause.LOW_BATTERY]
     assert low_battery == []

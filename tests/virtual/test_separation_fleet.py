@@ -12,6 +12,7 @@ import dataclasses
 
 import pytest
 
+from swarmot.log_kinds import LogKind
 from swarmot.mission.synthetic import survey_mission
 from swarmot.swarm import FaultConfig
 from swarmot.virtual import FleetOptions, VirtualFleet, Window
@@ -54,7 +55,7 @@ def test_a_drone_that_drops_out_and_a_radio_cut_keep_their_distance():
     options = FleetOptions(seed=6, partitions=(Window(7, 30.0, 6.0),), radio=FaultConfig(drop=0.1, seed=6),
                            **EVERY_STEP)
     result = VirtualFleet(mission, options=options).run()
-    dropouts = [r for r in result.tracks[4].records if r["kind"] == "dropout"]
+    dropouts = [r for r in result.tracks[4].records if r["kind"] == LogKind.DROPOUT]
     assert dropouts and dropouts[0]["cause"] == "LOW_BATTERY"  # it really left mid-flight
     assert result.visited == set(range(1, result.waypoints + 1))
     assert_separated(result, mission)
