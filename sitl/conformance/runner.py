@@ -45,7 +45,7 @@ class Session:
 
     def __post_init__(self) -> None:
         self.conn: Any = mavutil.mavlink_connection(self.url, source_system=GCS_SYSID, source_component=GCS_COMPID,
-                                                    dialect="common", autoreconnect=True)
+                                                    dialect="common")
         self._last_heartbeat = 0.0
 
     def close(self) -> None:
@@ -215,7 +215,10 @@ class Session:
                 try:
                     answer, attempts = self.run_step(step)
                 except Exception as exc:  # noqa: BLE001 - one broken step must not lose the recording
-                    answer, attempts = {"type": None, "error": f"{type(exc).__name__}: {exc}"}, 1
+                    why = f"{type(exc).__name__}: {exc} (the vehicle is gone?)"
+                    self.log(f"  ABORT the session at {script.name} / {step.name}: {why}")
+                    aborted.append({"script": script.name, "step": step.name, "reason": why})
+                    return exchanges, aborted
                 raw = answer.pop("raw", None)
                 record: dict[str, Any] = {"script": script.name, "phase": step.phase, "step": step.name,
                                           "request": request_record(step), "answer": answer}

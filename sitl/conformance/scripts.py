@@ -327,6 +327,25 @@ def clear(ctx: Context, phase: str, label: str, mission_type: int, when: str = "
 # --- the scripts -------------------------------------------------------------------------------
 
 
+def _non_finite(step: Step) -> bool:
+    return step.send is not None and any(isinstance(v, float) and not math.isfinite(v)
+                                         for k, v in step.send.fields.items()
+                                         if k not in ("param4",) or step.send.type == "MISSION_ITEM_INT")
+
+
+def keeps(ctx: Context, step: Step) -> bool:
+    """Whether the autopilot's SITL survives the step. ArduCopter SITL traps floating-point
+    exceptions (a NaN or infinity converted to an integer aborts the process: "ERROR: Floating
+    point exception - aborting", seen with SET_MESSAGE_INTERVAL param1 NaN; a flight controller
+    has no such trap), so NaN/inf in commands and mission items is probed on PX4 only. NaN yaw
+    (param4, "unchanged") and PARAM_SET values (ArduPilot checks them) stay."""
+    if ctx.autopilot != ARDUPILOT or step.send is None or step.send.type == "PARAM_SET":
+        return True
+    if step.send.type == "COMMAND_LONG" and step.send.fields.get("command") in (NAV_LAND, NAV_TAKEOFF):
+        return True  # MAVSDK's own NaNs in unused params, which ArduCopter ignores
+    return not _non_finite(step)
+
+
 def ground_disarmed(ctx: Context) -> Script:
     """Boot to armable: home, message intervals, capability requests, commands refused or not."""
     ph = GROUND_DISARMED
@@ -428,7 +447,7 @@ def bad_values(ctx: Context) -> Script:
         param_set(ctx, ph, speed_param, 5.0 if ctx.autopilot == PX4 else 50.0,
                   name=f"param set {speed_param} back to its default"),
     ]
-    return Script("bad_values", tuple(steps))
+    return Script("bad_values", tuple(s for s in steps if keeps(ctx, s)))
 
 
 def mission_protocol(ctx: Context) -> Script:
@@ -476,6 +495,8 @@ def mission_protocol(ctx: Context) -> Script:
         "fence vertex count 2": mission_item(ctx, 0, FENCE, NAV_FENCE_POLYGON_VERTEX_INCLUSION, FRAME_GLOBAL_INT,
                                              *corners[0], 0.0, p1=2),
     }
+    if ctx.autopilot == ARDUPILOT:
+        del bad["altitude NaN"]  # see keeps(): ArduCopter SITL aborts on a NaN it converts
     for label, item in bad.items():
         mt = int(item.fields["mission_type"])
         steps.append(mission_step(ph, f"malformed {label}: count 1",
@@ -543,7 +564,7 @@ def in_air(ctx: Context) -> Script:
     ph = IN_AIR
     x, y = ctx.offset_e7(30.0, 0.0)
     lat, lon = ctx.offset(30.0, 0.0)
-    return Script("in_air", (
+    return Script("in_air", tuple(s for s in (
         wait(ph, "wait above 18 m", "alt_above", 18.0, timeout_s=60.0),
         wait(ph, "settle 3 s", "seconds", 3.0),
         state(ph),
@@ -568,7 +589,7 @@ def in_air(ctx: Context) -> Script:
         guided_mode(ctx, ph, "set mode hold/guided in the air"),
         reposition_int(ctx, ph, "reposition back over home", FRAME_GLOBAL_INT, 0.0, 20.0),
         wait(ph, "fly 5 s", "seconds", 5.0),
-    ))
+    ) if keeps(ctx, s)))
 
 
 def returning(ctx: Context) -> Script:
