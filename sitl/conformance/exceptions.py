@@ -23,6 +23,10 @@ class Allowed:
 
 
 EXCEPTIONS: tuple[Allowed, ...] = (
+    Allowed("ardupilot", "mission_protocol", "mission: request item 0",
+            "measurement noise: ArduCopter answers seq 0 with home as its EKF set it (x, y off by 1e-7 deg, z by "
+            "centimetres from the --home it was started at); the simulator must answer home too, but not to the "
+            "centimetre"),
     Allowed("*", "climbing", "state in climbing",
             "timing-dependent: the landed state a few metres up the climb (TAKEOFF or IN_AIR) depends on the "
             "instant of the sample and on the real vehicle's take-off detector"),
