@@ -249,6 +249,8 @@ def version_record(v: dict[str, Any]) -> dict[str, Any]:
                                    f"-{kinds.get(sw & 0xFF, sw & 0xFF)}"),
         "flight_custom_version": custom.rstrip(b"\0").decode("ascii", "replace"),
         "flight_custom_version_hex": custom.hex(),
+        # PX4 puts its git hash here least significant byte first: 0000006f3b3ee702 is 02e73e3b6f...
+        "flight_custom_version_reversed_hex": custom[::-1].hex(),
         "capabilities": int(v.get("capabilities", 0)),
         "board_version": int(v.get("board_version", 0)),
         "vendor_id": int(v.get("vendor_id", 0)),
