@@ -171,9 +171,10 @@ def _short(value: Any) -> str:
 
 def describe_request(req: dict[str, Any]) -> str:
     """The request in one line: the message type and the fields that vary between steps."""
-    skip = {"target_system", "target_component", "confirmation", "current", "autocontinue", "opaque_id"}
-    return " ".join([str(req.get("type", req.get("wait", "")))]
-                    + [f"{k}={v}" for k, v in req.items() if k not in skip and k != "type"])
+    skip = {"target_system", "target_component", "confirmation", "current", "autocontinue", "opaque_id", "message",
+            "wait"}
+    head = req.get("message", req.get("wait", ""))
+    return " ".join([str(head)] + [f"{k}={v}" for k, v in req.items() if k not in skip])
 
 
 def format_report(result: ReplayResult, show_excepted: bool = True) -> str:

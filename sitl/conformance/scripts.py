@@ -679,9 +679,10 @@ def scripts_for(ctx: Context) -> tuple[Script, ...]:
 
 
 def request_record(step: Step) -> dict[str, object]:
-    """The request as the fixture keeps it (JSON: NaN and infinities as strings)."""
+    """The request as the fixture keeps it (JSON: NaN and infinities as strings). The message type
+    is "message": MISSION_ACK has a field of its own called "type"."""
     if step.send is not None:
-        return {"type": step.send.type, **{k: json_value(v) for k, v in step.send.fields.items()}}
+        return {"message": step.send.type, **{k: json_value(v) for k, v in step.send.fields.items()}}
     if step.wait is not None:
         return {"wait": step.wait.kind, "value": step.wait.value}
     return {}
