@@ -17,8 +17,10 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from sitl import mission_protocol as mp
 from sitl import streams, telemetry
 from sitl.commands import CommandRequest
+from sitl.fence import fence_from_items, rally_from_items
 from sitl.multicopter import Multicopter
 from sitl.params import PARAM_TYPE_INT32
 from sitl.personality import Personality
@@ -29,6 +31,8 @@ AUTOPILOT_COMPONENT = mavlink.MAV_COMP_ID_AUTOPILOT1
 INT32_MAX = 2**31 - 1
 NO_INDEX = 65535  # PARAM_VALUE.param_index -1 on the wire (uint16)
 Peer = tuple  # (link, key): the link a message came in on and its per-link handle
+MISSION_MESSAGES = frozenset({"MISSION_COUNT", "MISSION_REQUEST_LIST", "MISSION_REQUEST", "MISSION_REQUEST_INT",
+                              "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_ACK", "MISSION_CLEAR_ALL"})
 
 
 def _float_of_int32(value: int) -> float:
@@ -72,6 +76,9 @@ class VehicleEndpoint:
         self.last_encode_error = ""
         self.received_count = 0
         self.sent_count = 0
+        self.missions = personality.new_mission_manager(vehicle)
+        self._mission_revision = self.missions.revision
+        self._mission_peers: dict[tuple[int, int], Peer] = {}
 
     @property
     def local_port(self) -> int | None:
@@ -182,6 +189,7 @@ class VehicleEndpoint:
         if packets:
             for link in self.links:
                 self.sent_count += link.broadcast_batch(packets)
+        self._mission_output(self.missions.tick(now))
 
     # ----- inbound handling ------------------------------------------------------------------
 
@@ -206,6 +214,8 @@ class VehicleEndpoint:
         elif kind == "PARAM_SET":
             if self._addressed_to_us(msg):
                 self._handle_param_set(msg, peer)
+        elif kind in MISSION_MESSAGES:
+            self._handle_mission(msg, peer)
         elif kind == "PING":
             # MAVSDK pings every few seconds; PX4 answers a broadcast ping (target 0/0).
             if self.personality.answers_ping and msg.target_system == 0 and msg.target_component == 0:
@@ -229,6 +239,69 @@ class VehicleEndpoint:
         self._reply(ack, peer)
         for mid in outcome.send_now:
             self._reply(self._build(mid), peer)
+
+    # ----- mission protocol (sitl.mission_protocol) ------------------------------------------
+
+    def _handle_mission(self, msg, peer: Peer) -> None:
+        kind = msg.get_type()
+        t = getattr(msg, "mission_type", 0)
+        message: mp.Message
+        if kind == "MISSION_COUNT":
+            message = mp.Count(msg.count, t)
+        elif kind == "MISSION_REQUEST_LIST":
+            message = mp.RequestList(t)
+        elif kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
+            message = mp.Request(msg.seq, t, is_int=kind == "MISSION_REQUEST_INT")
+        elif kind in ("MISSION_ITEM", "MISSION_ITEM_INT"):
+            message = mp.Item(msg.seq, msg.frame, msg.command, t, msg.current, msg.autocontinue, msg.param1,
+                              msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z,
+                              is_int=kind == "MISSION_ITEM_INT")
+        elif kind == "MISSION_ACK":
+            message = mp.Ack(msg.type, t)
+        else:
+            message = mp.ClearAll(t)
+        sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        self._mission_peers[sender] = peer
+        target = (getattr(msg, "target_system", 0), getattr(msg, "target_component", 0))
+        self._mission_output(self.missions.handle(message, sender, target, self.clock()))
+
+    def _mission_output(self, outputs: list[mp.Output]) -> None:
+        for out in outputs:
+            if isinstance(out, mp.Say):
+                self.vehicle.say(out.severity, out.text)
+                continue
+            peer = self._mission_peers.get(out.to)
+            packet = self._encode_mission(out)
+            if peer is not None:
+                self._reply(packet, peer)
+            else:
+                self._broadcast(packet)
+        if self.missions.revision != self._mission_revision:
+            self._mission_revision = self.missions.revision
+            self.vehicle.fence = fence_from_items(mp.fence_items(self.missions.items(mp.FENCE)))
+            rally = self.missions.items(mp.RALLY)
+            self.vehicle.rally_points = rally_from_items(mp.fence_items(rally))
+            if "RALLY_TOTAL" in self.vehicle.params:
+                self.vehicle.params.set("RALLY_TOTAL", len(rally))  # AP_Rally::append / truncate keep it
+
+    def _encode_mission(self, out: mp.Send):
+        m, (sysid, compid) = out.message, out.to
+        if isinstance(m, mp.Count):
+            return self.mav.mission_count_encode(sysid, compid, m.count, m.mission_type)
+        if isinstance(m, mp.Request):
+            encode = self.mav.mission_request_int_encode if m.is_int else self.mav.mission_request_encode
+            return encode(sysid, compid, m.seq, m.mission_type)
+        if isinstance(m, mp.Ack):
+            return self.mav.mission_ack_encode(sysid, compid, m.result, m.mission_type)
+        if isinstance(m, mp.Item):
+            if m.is_int:
+                x, y = (int(v) if math.isfinite(v) else 0 for v in (m.x, m.y))
+                return self.mav.mission_item_int_encode(sysid, compid, m.seq, m.frame, m.command, m.current,
+                                                        m.autocontinue, m.param1, m.param2, m.param3, m.param4,
+                                                        x, y, m.z, m.mission_type)
+            return self.mav.mission_item_encode(sysid, compid, m.seq, m.frame, m.command, m.current, m.autocontinue,
+                                                m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z, m.mission_type)
+        return None
 
     # ----- parameters ------------------------------------------------------------------------
 

@@ -17,6 +17,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from sitl.battery import Battery, Px4SihBattery
+from sitl.fence import Fence, RallyPoint
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.kinematics import approach_1d, approach_2d
 from sitl.params import ParamTable
@@ -91,6 +92,10 @@ class Multicopter:
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=64)
         self.console_lines: deque[str] = deque(maxlen=64)  # what the autopilot's console prints
         self.pending_broadcasts: set[int] = set()  # message ids the adapter sends to every link now
+        # What the mission protocol accepted as MAV_MISSION_TYPE_FENCE / _RALLY (sitl.fence): stored for a
+        # geofence check to enforce; nothing reads it in flight yet.
+        self.fence = Fence()
+        self.rally_points: tuple[RallyPoint, ...] = ()
 
     # ----- derived state -------------------------------------------------------------------
 

@@ -16,6 +16,7 @@ from sitl import streams
 from sitl.commands import CommandOutcome, CommandRequest
 from sitl.config import VehicleConfig
 from sitl.geo import LocalFrame
+from sitl.mission_protocol import MissionManager
 from sitl.multicopter import Multicopter
 from sitl.params import ParamTable
 from sitl.telemetry import Builder
@@ -48,7 +49,10 @@ class Personality(Protocol[VehicleT]):
                        now: float) -> CommandOutcome: ...
 
     def handle_message(self, vehicle: VehicleT, schedule: streams.StreamSchedule, msg: Any, now: float) -> None:
-        """Messages other than commands and parameters (SET_MODE, REQUEST_DATA_STREAM, ...)."""
+        """Messages other than commands, parameters and the mission protocol (SET_MODE, ...)."""
+
+    def new_mission_manager(self, vehicle: VehicleT) -> MissionManager:
+        """The mission protocol's state machine (:mod:`sitl.mission_protocol`) for one vehicle."""
 
 
 def personality(name: str) -> Personality[Any]:

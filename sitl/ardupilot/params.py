@@ -57,6 +57,37 @@ DEFINITIONS: Definitions = {
     "BATT_FS_CRT_ACT": (0, PARAM_TYPE_INT8, 0, 7),
 }
 
+# libraries/AC_Fence/AC_Fence.cpp ``AC_Fence::var_info`` at 4.7-dev (90700977c5), as a Copter
+# build shows them (group "FENCE_", ArduCopter/Parameters.cpp). RET_RALLY and RET_ALT are
+# AP_GROUPINFO_FRAME(..., AP_PARAM_FRAME_PLANE): hidden on a Copter (AP_Param::check_frame_type),
+# so they do not exist here. FENCE_TOTAL still exists (the legacy FENCE_POINT protocol's count).
+FENCE_DEFINITIONS: Definitions = {
+    "FENCE_ENABLE": (0, PARAM_TYPE_INT8, 0, 1),
+    # bitmask 1 max altitude, 2 circle around home, 4 inclusion/exclusion polygons and circles, 8 min altitude;
+    # AC_FENCE_TYPE_DEFAULT for Copter: ALT_MAX | CIRCLE | POLYGON
+    "FENCE_TYPE": (7, PARAM_TYPE_INT8, 0, 15),
+    # 0 report only, 1 RTL or Land (Action::RTL_AND_LAND, default), 2 always Land, 3 SmartRTL or RTL or Land,
+    # 4 Brake or Land, 5 SmartRTL or Land (AP_Enum<Action>: an int8)
+    "FENCE_ACTION": (1, PARAM_TYPE_INT8, 0, 5),
+    "FENCE_ALT_MAX": (100.0, PARAM_TYPE_REAL32, 10.0, 1000.0),  # m
+    "FENCE_RADIUS": (300.0, PARAM_TYPE_REAL32, 30.0, 10000.0),  # m, circle around home
+    "FENCE_MARGIN": (2.0, PARAM_TYPE_REAL32, 1.0, 10.0),  # m
+    "FENCE_TOTAL": (0, PARAM_TYPE_INT8, 1, 20),
+    "FENCE_ALT_MIN": (-10.0, PARAM_TYPE_REAL32, -100.0, 100.0),  # m
+    "FENCE_AUTOENABLE": (0, PARAM_TYPE_INT8, 0, 3),  # AutoEnable::ALWAYS_DISABLED
+    "FENCE_OPTIONS": (0, PARAM_TYPE_INT16, 0, 7),  # bitmask; AC_FENCE_OPTIONS_DEFAULT 0 outside Plane
+    "FENCE_NTF_FREQ": (1.0, PARAM_TYPE_REAL32, 0.0, 10.0),  # Hz
+}
+
+# libraries/AP_Rally/AP_Rally.cpp (Copter defaults); RALLY_TOTAL follows the rally upload.
+RALLY_DEFINITIONS: Definitions = {
+    "RALLY_TOTAL": (0, PARAM_TYPE_INT8, 0, 255),
+    "RALLY_LIMIT_KM": (0.3, PARAM_TYPE_REAL32, 0.0, 10000.0),
+    "RALLY_INCL_HOME": (1, PARAM_TYPE_INT8, 0, 1),
+}
+DEFINITIONS.update(FENCE_DEFINITIONS)
+DEFINITIONS.update(RALLY_DEFINITIONS)
+
 
 OPTION_PARAMS = {
     "cruise_speed": "WP_SPD", "climb_rate": "WP_SPD_UP", "descent_rate": "WP_SPD_DN",

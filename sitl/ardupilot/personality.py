@@ -20,6 +20,7 @@ from sitl.ardupilot.vehicle import ArduCopter
 from sitl.commands import CommandOutcome, CommandRequest
 from sitl.config import VehicleConfig
 from sitl.geo import LocalFrame
+from sitl.mission_protocol import ArduPilotMissionManager
 from sitl.params import ParamTable
 from sitl.streams import StreamSchedule
 
@@ -61,6 +62,16 @@ class _ArduPilot:
             if msg.target_system in (0, vehicle.system_id):
                 commands.set_position_target_global_int(vehicle, msg.lat_int / 1e7, msg.lon_int / 1e7, msg.alt,
                                                         msg.coordinate_frame, msg.type_mask)
+
+
+    def new_mission_manager(self, vehicle: ArduCopter) -> ArduPilotMissionManager:
+        def home() -> tuple[float, float, float] | None:
+            if not vehicle.home_set:
+                return None
+            h = vehicle.home
+            return h.lat, h.lon, h.alt
+
+        return ArduPilotMissionManager(vehicle.system_id, home)
 
 
 ARDUPILOT = _ArduPilot()

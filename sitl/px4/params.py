@@ -34,6 +34,19 @@ DEFINITIONS: Definitions = {
     "SYS_AUTOSTART": (4001, PARAM_TYPE_INT32, 0, 9_999_999),
 }
 
+# src/modules/navigator/geofence_params.c at PX4 main of 2026-03-02 (02e73e3b6f): all five
+# parameters it defines, with their stock defaults, types and documented ranges. The simulator
+# stores the uploaded fence (vehicle.fence) but does not enforce it yet.
+GEOFENCE_DEFINITIONS: Definitions = {
+    # 0 none, 1 warning, 2 Hold, 3 Return, 4 terminate, 5 Land
+    "GF_ACTION": (2, PARAM_TYPE_INT32, 0, 5),
+    "GF_SOURCE": (0, PARAM_TYPE_INT32, 0, 1),  # 0 global position, 1 GPS
+    "GF_MAX_HOR_DIST": (0.0, PARAM_TYPE_REAL32, 0.0, 10000.0),  # m from home; 0 disabled
+    "GF_MAX_VER_DIST": (0.0, PARAM_TYPE_REAL32, 0.0, 10000.0),  # m above home; 0 disabled
+    "GF_PREDICT": (0, PARAM_TYPE_INT32, 0, 1),  # boolean, experimental
+}
+DEFINITIONS.update(GEOFENCE_DEFINITIONS)
+
 # PX4's battery simulator (battery_simulator_params.yaml): full-to-empty seconds and floor.
 SIH_BATTERY_DEFINITIONS: Definitions = {
     "SIM_BAT_DRAIN": (60.0, PARAM_TYPE_REAL32, 1.0, 86400.0),

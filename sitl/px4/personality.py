@@ -10,6 +10,7 @@ from sitl import streams
 from sitl.commands import CommandOutcome, CommandRequest
 from sitl.config import VehicleConfig
 from sitl.geo import LocalFrame
+from sitl.mission_protocol import Px4MissionManager
 from sitl.params import ParamTable
 from sitl.px4 import commands, params, telemetry
 from sitl.px4.streams import INTERVALS
@@ -42,6 +43,9 @@ class _Px4:
 
     def handle_message(self, vehicle: Px4Vehicle, schedule: streams.StreamSchedule, msg: Any, now: float) -> None:
         return None  # SET_MODE and friends: not modelled for PX4 (MAVSDK uses DO_SET_MODE)
+
+    def new_mission_manager(self, vehicle: Px4Vehicle) -> Px4MissionManager:
+        return Px4MissionManager(vehicle.system_id)
 
 
 PX4 = _Px4()
