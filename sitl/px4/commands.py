@@ -51,6 +51,8 @@ from sitl.px4.modes import mode_from_px4
 from sitl.px4.streams import INTERVALS as PX4_INTERVALS
 from sitl.px4.vehicle import Px4Vehicle
 
+MAV_DO_REPOSITION_FLAGS_CHANGE_MODE = 1
+
 # Messages the endpoint can produce on request (REQUEST_MESSAGE).
 REQUESTABLE = set(PX4_INTERVALS) | {streams.NAMED_VALUE_FLOAT}
 
@@ -92,6 +94,13 @@ def _dispatch(v: Px4Vehicle, schedule: streams.StreamSchedule, c: CommandRequest
     if cmd == MAV_CMD_NAV_TAKEOFF:
         return CommandOutcome(v.takeoff(c.alt if _finite(c.alt) else None))
     if cmd == MAV_CMD_DO_REPOSITION:
+        # Commander.cpp VEHICLE_CMD_DO_REPOSITION (since bec0d83cf4, 2023): only a mode switch
+        # request is accepted: param2 must be MAV_DO_REPOSITION_FLAGS_CHANGE_MODE (1) and nothing
+        # else, "avoids erroneous (unexpected) position setpoints"; otherwise UNSUPPORTED. (The
+        # Navigator would still apply the point to an armed vehicle already in Hold; not modelled.)
+        flags = int(c.p2) if _finite(c.p2) and 0 <= c.p2 < 2**32 else -1
+        if flags != MAV_DO_REPOSITION_FLAGS_CHANGE_MODE:
+            return CommandOutcome(Result.UNSUPPORTED)
         here = v.position
         lat = c.lat if _finite(c.lat) else here.lat
         lon = c.lon if _finite(c.lon) else here.lon

@@ -3,8 +3,20 @@
 Rules follow PX4 where the companion depends on them:
 
 - arm only on the ground (a vehicle falling after a forced disarm cannot re-arm);
-- disarm refused in the air unless forced (PX4's 21196 magic number);
-- take-off, reposition (goto) and RTL need an armed vehicle; goto and RTL need it airborne;
+- disarm refused in the air unless forced (PX4's 21196 magic number) with
+  MAV_RESULT_TEMPORARILY_REJECTED and "Disarming denied: not landed" (CRITICAL):
+  ``Commander::disarm`` returns TRANSITION_DENIED when not landed, which the
+  COMPONENT_ARM_DISARM handler acks TEMPORARILY_REJECTED (src/modules/commander/Commander.cpp);
+- NAV_TAKEOFF while disarmed on the ground is ACCEPTED: Commander only switches the user's mode
+  intention to AUTO_TAKEOFF and the Navigator stores the take-off setpoint (navigator_main.cpp,
+  VEHICLE_CMD_NAV_TAKEOFF: the altitude, and lat/lon of where the vehicle stands when NaN), but
+  "Do not execute any state machine while we are disarmed": nothing moves. Arming in that mode
+  then climbs straight up to it (Takeoff::set_takeoff_position reads the stored setpoint; PX4's
+  own ``commander takeoff`` is NAV_TAKEOFF followed by arming);
+- DO_REPOSITION while disarmed is ACCEPTED too (Commander switches to AUTO_LOITER = Hold) but
+  the Navigator drops the setpoint ("only update the reposition setpoint if armed", PR #19776):
+  the vehicle stays where it is, also after arming. Armed on the ground it is accepted and the
+  vehicle holds (a take-off towards it is not modelled); RTL needs the vehicle airborne;
 - Hold after take-off; Hold brakes to a stop (no snap back); a reposition flies in Hold;
 - RTL climbs to RTL_RETURN_ALT (if lower), returns, lands;
 - after landing the vehicle disarms itself after COM_DISARM_LAND seconds, and an armed vehicle
@@ -21,7 +33,7 @@ import math
 from sitl.battery import Battery, Px4SihBattery
 from sitl.config import VehicleConfig
 from sitl.geo import GeoPoint, LocalFrame
-from sitl.multicopter import LandedState, Limits, Multicopter, Result
+from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
 from sitl.px4 import params as px4_params
 from sitl.px4.modes import FlightMode
 
@@ -49,6 +61,7 @@ class Px4Vehicle(Multicopter):
         self._rtl_phase = ""
         self._on_ground_armed_s = 0.0
         self._failsafe_level = 0  # 0 none, 1 critical handled, 2 emergency handled
+        self._takeoff_up: float | None = None  # a take-off accepted while disarmed: its target height
 
     # ----- commands (each returns a Result, like a COMMAND_ACK) ----------------------------
 
@@ -62,16 +75,21 @@ class Px4Vehicle(Multicopter):
         if self.battery.fraction < self.params["BAT_CRIT_THR"]:
             return Result.DENIED
         self.armed = True
-        self.mode = FlightMode.HOLD
         self._target = None
         self._on_ground_armed_s = 0.0
+        if self.mode is FlightMode.TAKEOFF and self._takeoff_up is not None:
+            self._target = (self.east, self.north, self._takeoff_up)  # Takeoff::on_activation: climb now
+        else:
+            self.mode = FlightMode.HOLD
+        self._takeoff_up = None
         return Result.ACCEPTED
 
     def disarm(self, force: bool = False) -> Result:
         if not self.armed:
             return Result.ACCEPTED
         if self.in_air and not force:
-            return Result.DENIED
+            self.say(Severity.CRITICAL, "Disarming denied: not landed")
+            return Result.TEMPORARILY_REJECTED
         self.armed = False
         self._target = None
         if self.in_air:
@@ -79,8 +97,9 @@ class Px4Vehicle(Multicopter):
         return Result.ACCEPTED
 
     def takeoff(self, altitude_amsl: float | None = None) -> Result:
-        """Climb to ``altitude_amsl``, or MIS_TAKEOFF_ALT above home when None (NaN param7)."""
-        if not self.armed or self.killed or self._falling:
+        """Climb to ``altitude_amsl``, or MIS_TAKEOFF_ALT above home when None (NaN param7);
+        disarmed on the ground: accepted, climbs once armed (module docstring)."""
+        if self.killed or self._falling or (not self.armed and self.in_air):
             return Result.DENIED
         if altitude_amsl is None:
             rel = self.params["MIS_TAKEOFF_ALT"]
@@ -91,22 +110,32 @@ class Px4Vehicle(Multicopter):
         if not 0.5 <= rel <= 500.0:
             return Result.DENIED
         self.mode = FlightMode.TAKEOFF
-        self._target = (self.east, self.north, self.home_enu[2] + rel)
         self._goto_speed = None
+        if not self.armed:
+            self._takeoff_up = self.home_enu[2] + rel  # stored by the Navigator, flown after arming
+            return Result.ACCEPTED
+        self._target = (self.east, self.north, self.home_enu[2] + rel)
         return Result.ACCEPTED
 
     def goto(self, lat: float, lon: float, alt_amsl: float, speed: float | None = None,
              yaw_rad: float | None = None) -> Result:
-        """PX4 DO_REPOSITION: fly to a point in Hold mode."""
-        if not self.armed or not self.in_air or self.killed or self._falling:
+        """PX4 DO_REPOSITION: fly to a point in Hold mode. Disarmed or on the ground: Hold, no
+        move (module docstring). An impossible point (latitude beyond 90, ...) is accepted too,
+        as PX4 acks it (the ack is Commander's mode switch); the simulator then just holds."""
+        if self.killed or self._falling:
             return Result.DENIED
+        self._takeoff_up = None
+        if not self.armed or not self.in_air:
+            self.mode = FlightMode.HOLD
+            self._target = None
+            return Result.ACCEPTED
         if not (math.isfinite(lat) and math.isfinite(lon) and -90 <= lat <= 90 and -180 <= lon <= 180):
-            return Result.DENIED
+            return self.hold()
         if not math.isfinite(alt_amsl):
             alt_amsl = self.position.alt  # NaN altitude: keep the current one
         east, north, up = self.frame.to_enu(GeoPoint(lat, lon, alt_amsl))
         if math.hypot(east - self.east, north - self.north) > 100_000 or not -10 <= up - self.home_enu[2] <= 2000:
-            return Result.DENIED
+            return self.hold()
         self.mode = FlightMode.HOLD
         self._target = (east, north, max(up, self.home_enu[2] + 0.5))
         self._goto_speed = speed if speed is not None and speed > 0 else None
@@ -118,6 +147,7 @@ class Px4Vehicle(Multicopter):
         if self.killed:
             return Result.DENIED
         self.mode = FlightMode.HOLD
+        self._takeoff_up = None
         self._target = self._stopping_point(self.params["MPC_ACC_HOR"]) if self.in_air else None
         return Result.ACCEPTED
 

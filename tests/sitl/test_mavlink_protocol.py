@@ -84,14 +84,19 @@ def test_unsupported_and_denied_commands(client):
     assert client.command_long(31999).result == mavlink.MAV_RESULT_UNSUPPORTED
     assert client.command_long(mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1).result == mavlink.MAV_RESULT_UNSUPPORTED
     assert client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 7).result == mavlink.MAV_RESULT_DENIED
-    assert client.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7).result == mavlink.MAV_RESULT_DENIED
+    # take-off while disarmed: PX4 accepts (Commander's AUTO_TAKEOFF intention; the fixture agrees), then Hold
+    assert client.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7).result == mavlink.MAV_RESULT_ACCEPTED
+    assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 3).result == mavlink.MAV_RESULT_ACCEPTED
     # custom-mode flag missing / unknown mode
     assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 0, 4, 3).result == mavlink.MAV_RESULT_DENIED
     assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == mavlink.MAV_RESULT_DENIED
-    # reposition while landed
+    # reposition while landed and disarmed: accepted (Hold), nothing moves; without the mode flag: unsupported
     ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, -1, 1, 0, math.nan,
                              470001000, 80000000, 420.0)
-    assert ack.result == mavlink.MAV_RESULT_DENIED
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, -1, 0, 0, math.nan,
+                             470001000, 80000000, 420.0)
+    assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
     # commands for another system are ignored, as PX4 does
     client.mav.command_long_send(7, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
     with pytest.raises(TimeoutError):
@@ -108,7 +113,8 @@ def test_flight_with_command_long_and_int(client):
     assert client.recv("EXTENDED_SYS_STATE", 3, lambda m: True).landed_state in (
         mavlink.MAV_LANDED_STATE_IN_AIR, mavlink.MAV_LANDED_STATE_TAKEOFF)
     assert client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
-    assert client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0).result == mavlink.MAV_RESULT_DENIED
+    disarm = client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+    assert disarm.result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED  # Commander::disarm: not landed
     # reposition 50 m north, 25 m above the 400 m home (AMSL: the only frame PX4 main accepts), yaw 90 deg
     ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, -1, 1, 0,
                              math.pi / 2, 470004500, 80000000, 425.0)

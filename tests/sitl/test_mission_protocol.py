@@ -344,3 +344,52 @@ def test_geofence_parameter_defaults():
                 "FENCE_NTF_FREQ": (1.0, 9), "RALLY_TOTAL": (0, 2)}
     assert {n: (ap[n], ap.get(n).param_type) for n in expected} == expected
     assert "FENCE_RET_RALLY" not in ap and "FENCE_RET_ALT" not in ap  # Plane-only frames
+
+
+# ----- command answers the conformance fixtures recorded (sitl/conformance/fixtures, branch conformance) --
+
+def px4_command(v, command: int, **kw):
+    from sitl import streams
+    from sitl.commands import CommandRequest
+    from sitl.px4 import commands
+    from sitl.px4.streams import INTERVALS
+
+    return commands.handle_command(v, streams.StreamSchedule(INTERVALS, 0.0), CommandRequest(command, **kw), 0.0).result
+
+
+def test_px4_take_off_and_reposition_while_disarmed_are_accepted():
+    from sitl.config import VehicleConfig
+    from sitl.geo import GeoPoint, LocalFrame
+    from sitl.multicopter import Result
+    from sitl.px4.vehicle import Px4Vehicle
+
+    v = Px4Vehicle(1, LocalFrame(GeoPoint(LAT, LON, 400.0)), VehicleConfig())
+    assert px4_command(v, 22) is Result.ACCEPTED  # fixture: "take-off while disarmed" ACCEPTED
+    assert px4_command(v, 192, p1=-1, p2=1, lat=LAT + 0.001, lon=LON, alt=420, frame=5, is_int=True) is Result.ACCEPTED
+    assert px4_command(v, 192, p1=-1, p2=0, lat=LAT + 0.001, lon=LON, alt=420, frame=5, is_int=True) is (
+        Result.UNSUPPORTED)  # Commander: no mode-switch flag
+    assert px4_command(v, 192, p1=-1, p2=3, lat=LAT, lon=LON, alt=420, frame=5, is_int=True) is Result.UNSUPPORTED
+    assert v.target is None and not v.armed
+
+
+def test_ardupilot_reposition_on_the_ground_is_accepted():
+    """The brief said FAILED; the recorded ArduCopter 4.7.0-dev answered ACCEPTED in frames 5, 6
+    and 0 while disarmed on the ground (GCS_MAVLINK_Copter::handle_command_int_do_reposition has no
+    armed check), so the simulator keeps ACCEPTED."""
+    from sitl import streams
+    from sitl.ardupilot import commands
+    from sitl.ardupilot.vehicle import ArduCopter
+    from sitl.commands import CommandRequest
+    from sitl.config import VehicleConfig
+    from sitl.geo import GeoPoint, LocalFrame
+    from sitl.multicopter import Result
+
+    v = ArduCopter(1, LocalFrame(GeoPoint(LAT, LON, 400.0)), VehicleConfig(autopilot="ardupilot", gps_fix_s=0,
+                                                                            ekf_ready_s=0))
+    v.step(0.1)
+    schedule = streams.StreamSchedule({}, 0.0)
+    for frame, alt in ((5, 420.0), (6, 20.0), (0, 420.0)):
+        req = CommandRequest(192, -1, 1, 0, math.nan, LAT + 0.001, LON, alt, frame=frame, is_int=True)
+        assert commands.handle_command(v, schedule, req, 0.0).result is Result.ACCEPTED
+    assert not v.armed and not v.in_air
+    assert v.disarm() is Result.ACCEPTED

@@ -66,7 +66,6 @@ def test_starts_disarmed_on_ground_at_home_with_offset():
 
 def test_takeoff_climbs_to_mis_takeoff_alt_and_holds():
     v = Vehicle(1, FRAME, fast_config())
-    assert v.takeoff() is Result.DENIED  # must arm first
     v.arm()
     assert v.takeoff() is Result.ACCEPTED
     assert v.mode is FlightMode.TAKEOFF
@@ -84,13 +83,40 @@ def test_takeoff_with_explicit_amsl_altitude():
     assert v.takeoff(HOME.alt + 10_000) is Result.DENIED
 
 
-def test_goto_denied_while_landed_or_disarmed():
+def test_takeoff_while_disarmed_is_accepted_and_climbs_once_armed():
+    """PX4: Commander switches to AUTO_TAKEOFF, the Navigator keeps the setpoint, nothing moves
+    until armed; then the vehicle climbs straight up where it stands."""
+    v = Vehicle(1, FRAME, fast_config(), start_east=5.0)
+    assert v.takeoff(HOME.alt + 15.0) is Result.ACCEPTED
+    assert v.mode is FlightMode.TAKEOFF and not v.armed
+    run(v, 2)
+    assert not v.in_air and v.up == 0.0
+    assert v.arm() is Result.ACCEPTED and v.mode is FlightMode.TAKEOFF
+    run(v, 30, until=lambda x: x.mode is FlightMode.HOLD)
+    assert v.relative_alt == pytest.approx(15.0, abs=0.15)
+    assert (v.east, v.north) == (pytest.approx(5.0, abs=0.01), pytest.approx(0.0, abs=0.01))
+
+
+def test_reposition_on_the_ground_is_accepted_but_nothing_moves():
+    """PX4: Commander accepts the switch to Hold, the Navigator ignores the point unless armed
+    (PR #19776): arming afterwards does not fly there."""
     v = Vehicle(1, FRAME, fast_config())
     target = FRAME.to_geo(0, 100, 10)
-    assert v.goto(target.lat, target.lon, target.alt) is Result.DENIED
+    assert v.goto(target.lat, target.lon, target.alt) is Result.ACCEPTED
+    assert v.mode is FlightMode.HOLD and v.target is None
     v.arm()
-    assert v.goto(target.lat, target.lon, target.alt) is Result.DENIED  # armed but landed
+    run(v, 2)
+    assert not v.in_air and (v.east, v.north) == (0.0, 0.0)
+    assert v.goto(target.lat, target.lon, target.alt) is Result.ACCEPTED  # armed but landed: holds
+    run(v, 2)
+    assert not v.in_air and (v.east, v.north) == (0.0, 0.0)
     assert v.return_to_launch() is Result.DENIED
+
+
+def test_reposition_to_an_impossible_point_in_the_air_is_accepted_and_holds():
+    v = airborne(fast_config())
+    assert v.goto(95.0, 8.0, HOME.alt + 10) is Result.ACCEPTED
+    assert v.mode is FlightMode.HOLD
 
 
 @pytest.mark.parametrize("speed,accel", [(5.0, 3.0), (20.0, 10.0), (50.0, 20.0)])
@@ -134,7 +160,8 @@ def test_arming_rules():
     v.takeoff()
     run(v, 1)
     assert v.in_air
-    assert v.disarm() is Result.DENIED  # not in flight
+    assert v.disarm() is Result.TEMPORARILY_REJECTED  # not in flight (Commander::disarm: not landed)
+    assert v.statustexts[-1] == (2, "Disarming denied: not landed")
     assert v.disarm(force=True) is Result.ACCEPTED  # the 21196 kill: motors stop
     assert v.arm() is Result.DENIED  # falling: cannot re-arm in the air
     run(v, 10, until=lambda x: not x.in_air)
