@@ -671,7 +671,7 @@ class ArduPilotMissionManager:
                 return INVALID_SEQUENCE, None
             if seq == 0:
                 home = self.home() or (0.0, 0.0, 0.0)
-                return ACCEPTED, Item(0, FRAME_GLOBAL_INT, 16, MISSION, autocontinue=1, x=_e7(home[0]),
+                return ACCEPTED, Item(0, FRAME_GLOBAL, 16, MISSION, autocontinue=1, x=_e7(home[0]),
                                       y=_e7(home[1]), z=home[2])
             return ACCEPTED, replace(store[seq], seq=seq, current=0)
         if seq >= len(store):
@@ -768,12 +768,16 @@ class ArduPilotMissionManager:
         result = _ap_check_mission_item(item) if t == MISSION else _ap_check_rally_item(item)
         if result != ACCEPTED:
             return result
+        # AP_Mission keeps a Location, whose altitude frame comes back in the float frames:
+        # mission_cmd_to_mavlink_int writes GLOBAL (0), GLOBAL_RELATIVE_ALT (3) or
+        # GLOBAL_TERRAIN_ALT (10) whatever INT frame the item went up in (recorded from real
+        # ArduCopter 4.7.0-dev: an item sent in frame 6 reads back in frame 3).
+        frame = {5: 0, 6: 3, 11: 10}.get(item.frame, item.frame)
         if t == RALLY:
-            frame = {5: 0, 6: 3, 11: 10}.get(item.frame, item.frame)
             stored = Item(item.seq, frame, MAV_CMD_NAV_RALLY_POINT, RALLY, autocontinue=0, x=item.x, y=item.y,
                           z=float(math.trunc(item.z)))
         else:
-            stored = replace(item, current=0)
+            stored = replace(item, current=0, frame=frame)
         store = list(self.stores[t])
         if item.seq < count:
             if not (t == MISSION and item.seq == 0):  # "Writing index zero is not allowed, it must be home"

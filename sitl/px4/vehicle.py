@@ -152,8 +152,14 @@ class Px4Vehicle(Multicopter):
         return Result.ACCEPTED
 
     def land(self) -> Result:
-        if not self.armed or self.killed:
+        if self.killed:
             return Result.DENIED
+        if not self.armed:
+            # Disarmed on the ground PX4 accepts LAND: Commander switches its navigation state
+            # (Commander::handle_command, VEHICLE_CMD_NAV_LAND) and nothing moves. Recorded from
+            # real PX4 SIH (main 02e73e3b6f): ACCEPTED before arming and after landing. The
+            # simulator keeps its mode: a later arm starts from it, as after any set-mode.
+            return Result.ACCEPTED
         if not self.in_air:
             # Already down (or a take-off not yet started): cancel it; PX4 then disarms shortly.
             self.mode = FlightMode.LAND
@@ -164,7 +170,13 @@ class Px4Vehicle(Multicopter):
         return Result.ACCEPTED
 
     def return_to_launch(self) -> Result:
-        if not self.armed or not self.in_air or self.killed or self._falling:
+        if self.killed or self._falling:
+            return Result.DENIED
+        if not self.armed and not self.in_air:
+            # As LAND above: ACCEPTED on the ground disarmed (main_state_transition to AUTO_RTL
+            # needs a home and a position, not arming); recorded from real PX4 SIH.
+            return Result.ACCEPTED
+        if not self.armed or not self.in_air:
             return Result.DENIED
         self.mode = FlightMode.RTL
         self._rtl_phase = "climb"
