@@ -252,6 +252,10 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "ctl":
         return _ctl(argv[1:])
+    if argv and argv[0] == "conformance":  # record a real autopilot's answers, or replay them (sitl/conformance/)
+        from sitl.conformance.__main__ import main as conformance
+
+        return conformance(argv[1:], prog="swarmot-sitl conformance")
     args = build_run_parser().parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _early_stop)
     try:

@@ -1,14 +1,32 @@
-"""``python3 -m sitl.conformance record URL --autopilot px4 --out FILE`` / ``... replay FIXTURE``."""
+"""``swarmot-sitl conformance record URL --autopilot px4 --out FILE`` / ``... replay FIXTURE``
+(also ``python3 -m sitl.conformance``)."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python3 -m sitl.conformance",
+def main(argv: list[str] | None = None, prog: str = "python3 -m sitl.conformance") -> int:
+    try:
+        return _main(argv, prog)
+    except KeyError as exc:
+        print(f"{prog}: error: not a conformance fixture (it has no {exc.args[0]!r})", file=sys.stderr)
+        return 2
+    except json.JSONDecodeError as exc:
+        print(f"{prog}: error: the fixture is not JSON ({exc})", file=sys.stderr)
+        return 2
+    except (OSError, ValueError, TimeoutError) as exc:  # a missing file, a bad value, a vehicle that never answers
+        where = f"{exc.filename}: " if isinstance(exc, OSError) and exc.filename else ""
+        print(f"{prog}: error: {where}{exc.strerror if isinstance(exc, OSError) and exc.strerror else exc}",
+              file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None, prog: str) -> int:
+    p = argparse.ArgumentParser(prog=prog,
                                 description="Record a real autopilot's answers to the conformance scripts, or "
                                             "replay them against swarmot-sitl.")
     sub = p.add_subparsers(dest="cmd", required=True)

@@ -34,7 +34,7 @@ def record(url: str, autopilot: str, out: Path, recorded_from: str, simulator_op
     session = Session(url, sysid)
     try:
         if not session.wait_heartbeat(120.0):
-            raise SystemExit(f"no HEARTBEAT from system {sysid} on {url}")
+            raise TimeoutError(f"no HEARTBEAT from system {sysid} on {url} within 120 s")
         version = session.autopilot_version()
         exchanges, aborted = session.run_scripts(scripts_for(ctx), only)
     finally:
