@@ -106,3 +106,17 @@ def test_fixture_matches_the_scripts(path):
         assert wanted.get((e["script"], e["step"])) == e["request"], (e["script"], e["step"])
         real_answer(e)  # the raw messages normalize
     assert {e["phase"] for e in fixture["exchanges"]} == set(PHASES)
+
+
+def test_a_missing_malformed_or_foreign_fixture_is_one_line_and_exit_2(tmp_path, capsys):
+    from sitl.cli import main
+
+    not_json = tmp_path / "garbage.json"
+    not_json.write_text("garbage")
+    foreign = tmp_path / "foreign.json"
+    foreign.write_text('{"x": 1}')
+    for path, words in ((tmp_path / "missing.json", "No such file"), (not_json, "not JSON"),
+                        (foreign, "not a conformance fixture")):
+        assert main(["conformance", "replay", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("swarmot-sitl conformance: error:") and words in err and err.count("\n") == 1
