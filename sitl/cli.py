@@ -67,7 +67,7 @@ def _check_params(autopilot: str, config, pairs: list[tuple[str, float]]) -> Non
         p = table.get(name)
         if p is None:
             raise ValueError(f"--param {name}: no such {autopilot} parameter; known: {', '.join(table.names())}")
-        if not table.set(name, number):
+        if not table.set(name, number) or (table.store_any and not table.in_range(name, number)):
             raise ValueError(f"--param {name}: value must be within {p.minimum:g}..{p.maximum:g}")
 
 

@@ -58,8 +58,12 @@ class CommandRequest:
 
 @dataclass
 class CommandOutcome:
+    """``ack`` False: no COMMAND_ACK at all (PX4's Commander leaves a command it cannot parse
+    unanswered, e.g. COMPONENT_ARM_DISARM with param1 2)."""
+
     result: Result
     send_now: list[int] = field(default_factory=list)
+    ack: bool = True
 
 
 def finite(*values: float) -> bool:

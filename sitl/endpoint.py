@@ -222,8 +222,10 @@ class VehicleEndpoint:
             req = CommandRequest(msg.command, msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.z,
                                  frame=msg.frame, is_int=True)
         outcome = self.personality.handle_command(self.vehicle, self.schedule, req, self.clock())
-        ack = self.mav.command_ack_encode(msg.command, int(outcome.result), 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
-        self._reply(ack, peer)
+        if outcome.ack:
+            ack = self.mav.command_ack_encode(msg.command, int(outcome.result), 0, 0, msg.get_srcSystem(),
+                                              msg.get_srcComponent())
+            self._reply(ack, peer)
         for mid in outcome.send_now:
             self._reply(self._build(mid), peer)
 

@@ -3,9 +3,12 @@
 Each personality hands in its own definitions (PX4 names in :mod:`sitl.px4.params`, ArduCopter
 4.7 names in :mod:`sitl.ardupilot.params`). The vehicle reads its limits from here on every
 step, so a PARAM_SET changes behaviour at once. The autopilots differ in what a PARAM_SET
-may store: PX4 refuses a value outside the parameter's range (``enforce_range``), ArduPilot
-stores any finite value (``AP_Param::set_float`` has no range check; the documented ranges
-are advice) and casts it to the parameter's integer width.
+may store: PX4 stores whatever it is sent, NaN and infinities included (``store_any``:
+MavlinkParametersManager::handle_message PARAM_SET calls ``param_set`` with the raw value and
+echoes it, no range check; recorded from real SITL: MPC_XY_CRUISE NaN, inf and 1e6 echoed as
+sent), ArduPilot stores any finite value (``AP_Param::set_float`` has no range check; the
+documented ranges are advice) and casts it to the parameter's integer width. ``enforce_range``
+(refuse a value outside the documented range) is what the command line checks ``--param`` by.
 """
 
 from __future__ import annotations
@@ -44,8 +47,9 @@ class ParamTable:
     """Ordered, typed parameters; :meth:`set` applies the autopilot's own acceptance rule."""
 
     def __init__(self, definitions: Definitions, overrides: dict[str, float] | None = None,
-                 enforce_range: bool = True) -> None:
-        self.enforce_range = enforce_range
+                 enforce_range: bool = True, store_any: bool = False) -> None:
+        self.enforce_range = enforce_range and not store_any
+        self.store_any = store_any
         self._params: dict[str, Param] = {
             name: Param(name, float(d[0]), d[1], d[2], d[3]) for name, d in definitions.items()
         }
@@ -76,16 +80,30 @@ class ParamTable:
     def by_index(self, index: int) -> Param | None:
         return self._params[self._names[index]] if 0 <= index < len(self._names) else None
 
+    def in_range(self, name: str, value: float) -> bool:
+        """Whether ``value`` is within the parameter's documented range."""
+        p = self._params.get(name)
+        return p is not None and p.minimum <= value <= p.maximum
+
     def set(self, name: str, value: float) -> bool:
-        """Set a parameter; False (and no change) if unknown, non-finite or refused."""
+        """Set a parameter; False (and no change) if unknown, or non-finite or out of range where
+        the autopilot refuses it."""
         param = self._params.get(name)
-        if param is None or isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if param is None or isinstance(value, bool) or not isinstance(value, (int, float)):
             return False
+        if not math.isfinite(value):
+            if not (self.store_any and not param.is_integer):
+                return False
+            param.value = float(value)
+            return True
         if self.enforce_range and not param.minimum <= value <= param.maximum:
             return False
         if param.is_integer:
             low, high = INTEGER_RANGES[param.param_type]
             # PX4 rounds an integer it accepted; ArduPilot's float -> intN cast truncates toward zero.
-            value = float(round(value)) if self.enforce_range else float(max(low, min(high, math.trunc(value))))
+            if self.enforce_range or self.store_any:
+                value = float(max(low, min(high, round(value))))
+            else:
+                value = float(max(low, min(high, math.trunc(value))))
         param.value = float(value)
         return True

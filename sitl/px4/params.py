@@ -2,10 +2,23 @@
 
 Names follow PX4 so that MAVSDK calls that read or write them (``set_takeoff_altitude``
 writes MIS_TAKEOFF_ALT, ``set_return_to_launch_altitude`` writes RTL_RETURN_ALT) work
-unchanged. PX4 refuses a PARAM_SET outside a parameter's range and echoes the old value.
+unchanged. Defaults are a stock multicopter's: the parameter's PARAM_DEFINE unless the
+multicopter defaults override it (ROMFS/px4fmu_common/init.d/rc.mc_defaults: RTL_RETURN_ALT 30,
+NAV_ACC_RAD 2; recorded from real SIH SITL: RTL_RETURN_ALT 30).
+
+PX4 stores whatever a PARAM_SET sends, out of range, NaN or infinite, and echoes it
+(``MavlinkParametersManager::handle_message`` in src/modules/mavlink/mavlink_parameters.cpp:
+``param_set(param, &(set.param_value)); send_param(param);``, no range check). A module may
+correct a value on its next parameter update: MulticopterPositionControl::parameters_update
+(src/modules/mc_pos_control/MulticopterPositionControl.cpp) constrains MPC_XY_CRUISE to
+MPC_XY_VEL_MAX, commits it and says "Cruise speed has been constrained by max speed" (recorded:
+MPC_XY_CRUISE set to 1e6 is echoed 1e6 and reads back 12); see :func:`constrain`. The flight
+code reads the values through :func:`usable`, so a NaN stored never becomes a NaN setpoint.
 """
 
 from __future__ import annotations
+
+import math
 
 from sitl.config import VehicleConfig
 from sitl.params import PARAM_TYPE_INT32, PARAM_TYPE_REAL32, Definitions, ParamTable
@@ -20,7 +33,7 @@ DEFINITIONS: Definitions = {
     "MPC_LAND_SPEED": (0.7, PARAM_TYPE_REAL32, 0.1, 100.0),  # m/s final descent
     "MPC_ACC_HOR": (3.0, PARAM_TYPE_REAL32, 0.1, 200.0),  # m/s^2
     "MPC_ACC_UP_MAX": (4.0, PARAM_TYPE_REAL32, 0.1, 200.0),  # m/s^2 vertical
-    "RTL_RETURN_ALT": (60.0, PARAM_TYPE_REAL32, 0.0, 500.0),  # m above home
+    "RTL_RETURN_ALT": (30.0, PARAM_TYPE_REAL32, 0.0, 500.0),  # m above home (rc.mc_defaults; PARAM_DEFINE 60)
     "NAV_ACC_RAD": (2.0, PARAM_TYPE_REAL32, 0.05, 200.0),  # m acceptance radius
     "COM_DISARM_LAND": (2.0, PARAM_TYPE_REAL32, -1.0, 20.0),  # s; <0 never
     "COM_DISARM_PRFLT": (10.0, PARAM_TYPE_REAL32, -1.0, 100.0),  # s; <0 never
@@ -66,4 +79,29 @@ def from_config(config: VehicleConfig) -> dict[str, float]:
 
 def new_table(config: VehicleConfig | None = None) -> ParamTable:
     config = config or VehicleConfig()
-    return ParamTable(definitions_for(config), from_config(config), enforce_range=True)
+    return ParamTable(definitions_for(config), from_config(config), store_any=True)
+
+
+# Parameters for which 0 is a meaningful value (the others must be > 0 to be flown).
+_ZERO_ALLOWED = {"RTL_RETURN_ALT", "MIS_TAKEOFF_ALT"}
+
+
+def usable(name: str, value: float) -> float:
+    """``value`` as the simulator flies it: the stock default when it is not finite or not
+    positive (PX4 would hand a NaN or negative speed to its controllers), capped at the
+    documented maximum."""
+    default, _, _, maximum = DEFINITIONS[name]
+    if not math.isfinite(value) or value < 0 or (value == 0 and name not in _ZERO_ALLOWED):
+        return float(default)
+    return min(value, maximum)
+
+
+def constrain(table: ParamTable) -> list[str]:
+    """What PX4's modules correct on their next parameter update; the STATUSTEXTs they send
+    (MAV_SEVERITY_CRITICAL). MulticopterPositionControl::parameters_update:
+    ``if (MPC_XY_CRUISE > MPC_XY_VEL_MAX) MPC_XY_CRUISE = MPC_XY_VEL_MAX`` (NaN compares false
+    and stays)."""
+    if table["MPC_XY_CRUISE"] > table["MPC_XY_VEL_MAX"]:
+        table.set("MPC_XY_CRUISE", table["MPC_XY_VEL_MAX"])
+        return ["Cruise speed has been constrained by max speed"]
+    return []

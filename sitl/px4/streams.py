@@ -22,3 +22,15 @@ INTERVALS: dict[int, float | None] = {
     streams.EXTENDED_SYS_STATE: 0.5,
     streams.AUTOPILOT_VERSION: None,
 }
+
+# Every message PX4 has a stream for: ``streams_list`` in src/modules/mavlink/mavlink_messages.cpp
+# (PX4-Autopilot main 02e73e3b6f, 2026-03-02; the id of each stream class from its
+# streams/<NAME>.hpp ``get_id_static``). ``get_stream_name`` finds only these, so
+# SET_MESSAGE_INTERVAL and REQUEST_MESSAGE know these ids and no others (COLLISION's stream
+# has no header in that tree, so it is compiled out).
+PX4_STREAM_IDS: frozenset[int] = frozenset({
+    0, 1, 2, 4, 8, 24, 25, 26, 29, 30, 31, 32, 33, 36, 49, 62, 65, 69, 74, 76, 83, 85, 87, 93, 105, 106, 111, 112,
+    115, 116, 124, 129, 132, 137, 141, 143, 147, 148, 149, 192, 225, 230, 231, 233, 235, 241, 242, 245, 246, 250,
+    251, 253, 254, 261, 263, 264, 265, 280, 281, 283, 284, 285, 286, 290, 291, 296, 300, 330, 331, 339, 350, 360,
+    361, 371, 372, 375, 380, 395, 397, 435, 436, 441, 10001, 10002, 12900, 12901, 12904, 12918, 12920,
+})

@@ -6,7 +6,14 @@ Rules follow PX4 where the companion depends on them:
 - disarm refused in the air unless forced (PX4's 21196 magic number);
 - take-off, reposition (goto) and RTL need an armed vehicle; goto and RTL need it airborne;
 - Hold after take-off; Hold brakes to a stop (no snap back); a reposition flies in Hold;
-- RTL climbs to RTL_RETURN_ALT (if lower), returns, lands;
+- RTL climbs to RTL_RETURN_ALT (if lower), returns, lands (RtlDirect, src/modules/navigator/
+  rtl_direct.cpp: CLIMBING, MOVE_TO_LOITER, LAND with RTL_LAND_DELAY 0). A return that starts
+  within RTL_MIN_DIST (10 m) of home flies MOVE_TO_LOITER with home's yaw, and
+  MissionBlock::is_mission_item_reached_or_completed waits until the heading is within
+  MIS_YAW_ERR (12 deg; the vehicle turns at MPC_YAWRAUTO_MAX, 60 deg/s) before LAND. The landed
+  state is LANDING only in LAND (EXTENDED_SYS_STATE.hpp: LANDING when the current setpoint is
+  SETPOINT_TYPE_LAND), IN_AIR before (recorded from real SITL: IN_AIR 2 s into a return that
+  started over home);
 - after landing the vehicle disarms itself after COM_DISARM_LAND seconds, and an armed vehicle
   that never takes off disarms after COM_DISARM_PRFLT seconds;
 - battery failsafe as PX4's COM_LOW_BAT_ACT (default 3): RTL once the charge falls below
@@ -21,9 +28,14 @@ import math
 from sitl.battery import Battery, Px4SihBattery
 from sitl.config import VehicleConfig
 from sitl.geo import GeoPoint, LocalFrame
-from sitl.multicopter import LandedState, Limits, Multicopter, Result
+from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
 from sitl.px4 import params as px4_params
 from sitl.px4.modes import FlightMode
+
+FLT_EPSILON = 1.1920929e-07
+RTL_MIN_DIST_M = 10.0  # RTL_MIN_DIST (navigator/rtl_params.c)
+YAWRAUTO_MAX_DEG_S = 60.0  # MPC_YAWRAUTO_MAX (mc_pos_control/multicopter_autonomous_params.c)
+MIS_YAW_ERR_DEG = 12.0  # MIS_YAW_ERR (navigator/mission_params.c)
 
 
 class Px4Vehicle(Multicopter):
@@ -46,6 +58,8 @@ class Px4Vehicle(Multicopter):
         self._rtl_phase = ""
         self._on_ground_armed_s = 0.0
         self._failsafe_level = 0  # 0 none, 1 critical handled, 2 emergency handled
+        self._rtl_close = False  # the return leg started within RTL_MIN_DIST of home
+        self._home_yaw = 0.0  # the heading at arming: home's yaw, RTL's final heading
 
     # ----- commands (each returns a Result, like a COMMAND_ACK) ----------------------------
 
@@ -114,7 +128,7 @@ class Px4Vehicle(Multicopter):
         if self.killed:
             return Result.DENIED
         self.mode = FlightMode.HOLD
-        self._target = self._stopping_point(self.params["MPC_ACC_HOR"]) if self.in_air else None
+        self._target = self._stopping_point(self._param("MPC_ACC_HOR")) if self.in_air else None
         return Result.ACCEPTED
 
     def land(self) -> Result:
@@ -148,28 +162,35 @@ class Px4Vehicle(Multicopter):
         return Result.UNSUPPORTED
 
     def set_speed(self, speed: float) -> Result:
-        """DO_CHANGE_SPEED: a new cruise speed (-1/0 mean 'default')."""
-        if not math.isfinite(speed):
-            return Result.DENIED
-        if speed <= 0:
-            self._goto_speed = None
-            return Result.ACCEPTED
-        return Result.ACCEPTED if self.params.set("MPC_XY_CRUISE", speed) else Result.DENIED
+        """DO_CHANGE_SPEED (Navigator::run, src/modules/navigator/navigator_main.cpp): param2 >
+        FLT_EPSILON sets the navigator's cruising speed, a runtime value (MPC_XY_CRUISE is not
+        written), infinity too (the position controller caps it at MPC_XY_VEL_MAX); anything else
+        (0, -1, negative, NaN) resets it to the default. Always ACCEPTED (recorded from real SITL:
+        NaN, inf and -5 ACCEPTED)."""
+        self._goto_speed = speed if speed > FLT_EPSILON else None  # NaN > x is False: a reset
+        return Result.ACCEPTED
 
     # ----- flight ----------------------------------------------------------------------------
 
+    def _param(self, name: str) -> float:
+        """A flight parameter as the flight code may use it: PX4 stores whatever a PARAM_SET
+        sends (NaN, inf, negative); the simulator flies a value that is not finite and positive
+        at the parameter's stock default rather than at NaN."""
+        return px4_params.usable(name, self.params[name])
+
     def _limits(self) -> Limits:
-        p = self.params
-        cruise = self._goto_speed or p["MPC_XY_CRUISE"]
-        cruise = min(cruise, max(p["MPC_XY_VEL_MAX"], p["MPC_XY_CRUISE"]))
-        descent = p["MPC_Z_VEL_MAX_DN"]
+        cruise_param = self._param("MPC_XY_CRUISE")
+        vel_max = self._param("MPC_XY_VEL_MAX")
+        cruise = min(self._goto_speed or cruise_param, max(vel_max, cruise_param))
+        descent = self._param("MPC_Z_VEL_MAX_DN")
         if self.mode is FlightMode.LAND or (self.mode is FlightMode.RTL and self._rtl_phase == "land"):
-            descent = p["MPC_LAND_SPEED"] if self.relative_alt < 3.0 else descent
-        return Limits(cruise, p["MPC_Z_VEL_MAX_UP"], descent, p["MPC_ACC_HOR"], p["MPC_ACC_UP_MAX"])
+            descent = self._param("MPC_LAND_SPEED") if self.relative_alt < 3.0 else descent
+        return Limits(cruise, self._param("MPC_Z_VEL_MAX_UP"), descent, self._param("MPC_ACC_HOR"),
+                      self._param("MPC_ACC_UP_MAX"))
 
     def _fly(self, dt: float) -> None:
         if self.mode is FlightMode.RTL:
-            self._advance_rtl()
+            self._advance_rtl(dt)
         target = self._target
         if target is None:
             return
@@ -182,20 +203,32 @@ class Px4Vehicle(Multicopter):
             self._touch_down()
             self._on_ground_armed_s = 0.0
 
-    def _advance_rtl(self) -> None:
+    def _advance_rtl(self, dt: float = 0.0) -> None:
         home_e, home_n, home_u = self.home_enu
-        return_up = max(self.up, home_u + self.params["RTL_RETURN_ALT"])
-        at_home = math.hypot(self.east - home_e, self.north - home_n) < 0.5
+        return_up = max(self.up, home_u + self._param("RTL_RETURN_ALT"))
+        distance = math.hypot(self.east - home_e, self.north - home_n)
+        at_home = distance < 0.5
         if self._rtl_phase == "climb":
             self._target = (self.east, self.north, return_up)
             if at_home or abs(self.up - return_up) < 0.2:
                 self._rtl_phase = "return"
+                self._rtl_close = distance < RTL_MIN_DIST_M
         if self._rtl_phase == "return":
             self._target = (home_e, home_n, self._target[2] if self._target else return_up)
             if at_home and self.horizontal_speed < 0.5:
-                self._rtl_phase = "land"
+                self._rtl_phase = "align" if self._rtl_close else "land"
+                self._yaw_target = None
+        if self._rtl_phase == "align" and self._turn_to(self._home_yaw, dt):
+            self._rtl_phase = "land"
         if self._rtl_phase == "land":
             self._target = (home_e, home_n, home_u)
+
+    def _turn_to(self, yaw: float, dt: float) -> bool:
+        """Yaw toward ``yaw`` at MPC_YAWRAUTO_MAX; True once within MIS_YAW_ERR of it."""
+        error = (yaw - self.yaw_rad + math.pi) % (2 * math.pi) - math.pi
+        step = math.radians(YAWRAUTO_MAX_DEG_S) * dt
+        self.yaw_rad = (self.yaw_rad + max(-step, min(step, error))) % (2 * math.pi)
+        return abs(error) <= step or abs(error) < math.radians(MIS_YAW_ERR_DEG)
 
     def _landed_after_fall(self) -> None:
         self.mode = FlightMode.HOLD
@@ -224,6 +257,10 @@ class Px4Vehicle(Multicopter):
                 self.land()
 
     def _after_step(self, dt: float) -> None:
+        for text in px4_params.constrain(self.params):
+            self.say(Severity.CRITICAL, text)
+        if not self.armed:
+            self._home_yaw = self.yaw_rad  # home (and its yaw) is set at arming
         self._battery_failsafe()
         if self.armed and not self.in_air:
             self._on_ground_armed_s += dt

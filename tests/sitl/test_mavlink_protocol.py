@@ -58,9 +58,9 @@ def test_request_message_and_set_interval(client):
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     ack = client.command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, 12345)
-    assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
+    assert ack.result == mavlink.MAV_RESULT_DENIED  # PX4 has no stream for it
     ack = client.command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, math.nan)
-    assert ack.result == mavlink.MAV_RESULT_DENIED
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED  # (uint16_t)roundf(NaN) is 0: HEARTBEAT
     # 50 Hz GLOBAL_POSITION_INT
     ack = client.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 20_000)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
@@ -77,17 +77,19 @@ def test_request_message_and_set_interval(client):
     with pytest.raises(TimeoutError):
         client.recv("GLOBAL_POSITION_INT", 0.5)
     ack = client.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 1000)
-    assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
+    assert ack.result == mavlink.MAV_RESULT_FAILED  # get_stream_name knows no such stream
 
 
 def test_unsupported_and_denied_commands(client):
     assert client.command_long(31999).result == mavlink.MAV_RESULT_UNSUPPORTED
     assert client.command_long(mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1).result == mavlink.MAV_RESULT_UNSUPPORTED
-    assert client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 7).result == mavlink.MAV_RESULT_DENIED
+    with pytest.raises(TimeoutError):  # an unknown arming action: Commander does not answer
+        client.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 7, timeout=0.5)
     assert client.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7).result == mavlink.MAV_RESULT_DENIED
-    # custom-mode flag missing / unknown mode
-    assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 0, 4, 3).result == mavlink.MAV_RESULT_DENIED
-    assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == mavlink.MAV_RESULT_DENIED
+    # custom-mode flag missing / unknown mode: the MAVLink receiver acks ACCEPTED, nothing changes
+    assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 0, 4, 3).result == mavlink.MAV_RESULT_ACCEPTED
+    assert client.command_long(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == mavlink.MAV_RESULT_ACCEPTED
+    assert client.recv("HEARTBEAT", 3).custom_mode == FlightMode.HOLD.custom_mode
     # reposition while landed
     ack = client.command_int(mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_FRAME_GLOBAL_INT, -1, 1, 0, math.nan,
                              470001000, 80000000, 420.0)
@@ -151,7 +153,9 @@ def test_parameter_protocol(client):
     assert echo.param_value == pytest.approx(33.0)
     client.mav.param_request_read_send(1, 1, b"MIS_TAKEOFF_ALT", -1)
     assert client.recv("PARAM_VALUE", 2, lambda m: m.param_id == "MIS_TAKEOFF_ALT").param_value == pytest.approx(33.0)
-    client.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", -5.0, mavlink.MAV_PARAM_TYPE_REAL32)  # out of range
+    client.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", -5.0, mavlink.MAV_PARAM_TYPE_REAL32)  # out of range: stored
+    assert client.recv("PARAM_VALUE", 2, lambda m: m.param_id == "MIS_TAKEOFF_ALT").param_value == pytest.approx(-5.0)
+    client.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", 33.0, mavlink.MAV_PARAM_TYPE_REAL32)
     assert client.recv("PARAM_VALUE", 2, lambda m: m.param_id == "MIS_TAKEOFF_ALT").param_value == pytest.approx(33.0)
     # ints are encoded bytewise, as PX4 does
     client.mav.param_request_read_send(1, 1, b"", seen["MAV_SYS_ID"].param_index)
