@@ -18,7 +18,7 @@ import signal
 import sys
 from pathlib import Path
 
-from sitl.config import AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES, PX4_UNUSED_PARAMS
+from sitl.config import ARDUPILOT_PARAMS, AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES, PX4_UNUSED_PARAMS
 from sitl.control import ACTIONS
 from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT
 from sitl.geo import GeoPoint, LocalFrame
@@ -117,7 +117,7 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--takeoff-alt", type=_bounded(float, 0.5, 500, "--takeoff-alt"), default=None,
                    help="PX4 MIS_TAKEOFF_ALT, m (ArduPilot takes the height with each take-off)" + stock)
     p.add_argument("--rtl-alt", type=_bounded(float, 0, 500, "--rtl-alt"), default=None,
-                   help="m above home (PX4 RTL_RETURN_ALT, ArduPilot RTL_ALT_M)" + stock)
+                   help="m above home (PX4 RTL_RETURN_ALT, ArduPilot RTL_ALT_M or RTL_ALT)" + stock)
     p.add_argument("--disarm-after-land", type=_bounded(float, -1, 20, "--disarm-after-land"), default=None,
                    help="PX4 COM_DISARM_LAND seconds, -1 never (ArduPilot disarms at touchdown)" + stock)
     p.add_argument("--battery-model", choices=BATTERY_MODELS, default="physics",
@@ -128,13 +128,18 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--px4-unused-params", choices=PX4_UNUSED_PARAMS, default="deny",
                    help="deny: MAV_RESULT_DENIED for a command setting a param it does not use (not NaN or 0), as "
                         "PX4 main since PR #27541 does; accept: ignore them, as PX4 before it")
+    p.add_argument("--ardupilot-params", choices=ARDUPILOT_PARAMS, default="4.7",
+                   help="ardupilot: parameter names of the build: 4.7 (SI: RTL_ALT_M, WP_SPD, LAND_SPD_MS, ...) or "
+                        "4.7-dev-2025-05 (a 4.7.0-dev of May 2025, before the SI renames: RTL_ALT cm, WPNAV_SPEED "
+                        "cm/s, LAND_SPEED cm/s, ...)")
     p.add_argument("--gps-fix-s", type=_bounded(float, 0, 600, "--gps-fix-s"), default=10.0,
                    help="ardupilot: seconds from boot to a 3D GPS fix")
     p.add_argument("--ekf-ready-s", type=_bounded(float, 0, 600, "--ekf-ready-s"), default=40.0,
                    help="ardupilot: seconds from boot until EKF3 uses GPS and home is set")
     p.add_argument("--battery-start", type=_bounded(float, 0, 100, "--battery-start"), default=100.0, help="percent")
     p.add_argument("--drain-multiplier", type=_bounded(float, 0, 100_000, "--drain-multiplier"), default=1.0)
-    p.add_argument("--capacity-mah", type=_bounded(float, 1, 1_000_000, "--capacity-mah"), default=5000.0)
+    p.add_argument("--capacity-mah", type=_bounded(float, 1, 1_000_000, "--capacity-mah"), default=None,
+                   help="battery capacity (default: ArduCopter's stock BATT_CAPACITY 3300; PX4 5000)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="set a parameter of the chosen autopilot at start, e.g. COM_LOW_BAT_ACT=0 or MAV1_POSITION=10 "
                         "(repeatable; wins over --speed etc.)")
@@ -192,10 +197,9 @@ def config_from_args(args: argparse.Namespace):
         takeoff_alt=args.takeoff_alt, rtl_return_alt=args.rtl_alt, disarm_after_land_s=args.disarm_after_land,
         battery_start_pct=args.battery_start, drain_multiplier=args.drain_multiplier,
         battery_model=args.battery_model, px4_command_int_frames=args.px4_command_int_frames,
-        px4_unused_params=args.px4_unused_params,
-        gps_fix_s=args.gps_fix_s, ekf_ready_s=args.ekf_ready_s,
+        px4_unused_params=args.px4_unused_params, ardupilot_params=args.ardupilot_params,
+        capacity_mah=args.capacity_mah, gps_fix_s=args.gps_fix_s, ekf_ready_s=args.ekf_ready_s,
     )
-    vehicle.battery.capacity_mah = args.capacity_mah
     vehicle.validate()
     _check_params(args.autopilot, vehicle, args.param)
     vehicle.extra_params = dict(args.param)

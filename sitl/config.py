@@ -8,7 +8,7 @@ parameter names and units (PX4 ``MPC_XY_CRUISE`` m/s, ArduCopter 4.7 ``WP_SPD`` 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from sitl.battery import BatteryConfig
 
@@ -16,6 +16,10 @@ AUTOPILOTS = ("px4", "ardupilot")
 BATTERY_MODELS = ("physics", "px4-sih")
 PX4_COMMAND_INT_FRAMES = ("any", "global-int")
 PX4_UNUSED_PARAMS = ("deny", "accept")
+# ArduCopter parameter naming: "4.7" the SI names of ArduCopter 4.7 (RTL_ALT_M, WP_SPD, ...);
+# "4.7-dev-2025-05" the names a 4.7.0-dev build of May 2025 still has (RTL_ALT cm, WPNAV_SPEED
+# cm/s, ...; before ArduPilot PRs #31970 and #32147), see sitl/ardupilot/params.py.
+ARDUPILOT_PARAMS = ("4.7", "4.7-dev-2025-05")
 
 
 @dataclass
@@ -39,6 +43,10 @@ class VehicleConfig:
     # "deny": PX4 main since PR #27541 (2026-06; v1.18 betas) denies a command that sets a param
     # it does not use (not NaN or 0); "accept": PX4 before it (sitl/px4/command_params.py).
     px4_unused_params: str = "deny"
+    ardupilot_params: str = "4.7"
+    # mAh of the pack; None: the autopilot's stock value (ArduCopter's BATT_CAPACITY default 3300,
+    # else BatteryConfig's 5000), unless ``battery.capacity_mah`` was changed
+    capacity_mah: float | None = None
     gps_fix_s: float = 10.0  # ArduPilot: seconds from boot to a 3D GPS fix
     ekf_ready_s: float = 40.0  # ArduPilot: seconds from boot until EKF3 uses GPS (home set)
     extra_params: dict[str, float] = field(default_factory=dict)
@@ -47,6 +55,15 @@ class VehicleConfig:
         """Map the physical settings that are set onto parameter names ({field: parameter});
         an autopilot's extras come after, and ``extra_params`` always last (they win)."""
         return {param: getattr(self, field) for field, param in names.items() if getattr(self, field) is not None}
+
+    def battery_for(self, stock_capacity_mah: float) -> BatteryConfig:
+        """The battery, its capacity resolved: ``capacity_mah``, else a ``battery.capacity_mah``
+        set by hand, else the autopilot's stock capacity."""
+        if self.capacity_mah is not None:
+            return replace(self.battery, capacity_mah=self.capacity_mah)
+        if self.battery.capacity_mah != BatteryConfig.capacity_mah:
+            return self.battery
+        return replace(self.battery, capacity_mah=stock_capacity_mah)
 
     def validate(self) -> None:
         if self.autopilot not in AUTOPILOTS:
@@ -59,5 +76,7 @@ class VehicleConfig:
             raise ValueError(f"PX4 COMMAND_INT frames must be one of {', '.join(PX4_COMMAND_INT_FRAMES)}")
         if self.px4_unused_params not in PX4_UNUSED_PARAMS:
             raise ValueError(f"PX4 unused params must be one of {', '.join(PX4_UNUSED_PARAMS)}")
+        if self.ardupilot_params not in ARDUPILOT_PARAMS:
+            raise ValueError(f"ArduPilot params must be one of {', '.join(ARDUPILOT_PARAMS)}")
         if not 0.0 <= self.gps_fix_s <= self.ekf_ready_s:
             raise ValueError("GPS fix time must be >= 0 and no later than the EKF-ready time")

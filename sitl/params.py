@@ -103,7 +103,7 @@ class ParamTable:
             # PX4 rounds an integer it accepted; ArduPilot's float -> intN cast truncates toward zero.
             if self.enforce_range or self.store_any:
                 value = float(max(low, min(high, round(value))))
-            else:
-                value = float(max(low, min(high, math.trunc(value))))
+            else:  # AP_Param::set_float: + 0.01 (away from zero), constrain, then the C cast
+                value = float(max(low, min(high, math.trunc(value + math.copysign(0.01, value)))))
         param.value = float(value)
         return True

@@ -77,9 +77,10 @@ class ArduCopter(Multicopter):
         config = config or VehicleConfig(autopilot="ardupilot")
         params = ap_params.new_table(config)
         params.set("MAV_SYSID", system_id)
-        battery = Battery.with_percent(config.battery_start_pct, config.battery)
+        battery = Battery.with_percent(config.battery_start_pct, config.battery_for(ap_params.STOCK_CAPACITY_MAH))
         battery.drain_multiplier = config.drain_multiplier
         super().__init__(system_id, frame, params, battery, start_east, start_north)
+        self.si = ap_params.SiView(params)  # RTL_ALT_M, WP_SPD, ... whatever the build calls them
         self.config = config
         self.mode = CopterMode.STABILIZE
         self._taking_off = False
@@ -312,11 +313,11 @@ class ArduCopter(Multicopter):
     # ----- flight ----------------------------------------------------------------------------
 
     def _accel_h(self) -> float:
-        return ap_params.positive(self.params["WP_ACC"], 2.5)
+        return ap_params.positive(self.si["WP_ACC"], 2.5)
 
     def _limits(self, descent: float | None = None, cruise: float | None = None) -> Limits:
         """WP_* limits; DO_CHANGE_SPEED overrides win, ``cruise`` replaces WP_SPD (RTL_SPEED_MS)."""
-        p = self.params
+        p = self.si
         return Limits(
             cruise=ap_params.positive(self._speed_xy or cruise or p["WP_SPD"], 10.0),
             up=ap_params.positive(self._speed_up or p["WP_SPD_UP"], 2.5),
@@ -326,7 +327,7 @@ class ArduCopter(Multicopter):
         )
 
     def _land_descent(self) -> float:
-        p = self.params
+        p = self.si
         if self.relative_alt > p["LAND_ALT_LOW_M"]:
             return ap_params.positive(p["LAND_SPD_HIGH_MS"], ap_params.positive(p["WP_SPD_DN"], 1.5))
         return ap_params.positive(p["LAND_SPD_MS"], 0.5)
@@ -346,7 +347,7 @@ class ArduCopter(Multicopter):
         if self.is_landing:
             limits = self._limits(descent=self._land_descent())
         elif self.mode is CopterMode.RTL and self._rtl_phase == "return":
-            limits = self._limits(cruise=self.params["RTL_SPEED_MS"] or None)
+            limits = self._limits(cruise=self.si["RTL_SPEED_MS"] or None)
         elif self.mode is CopterMode.BRAKE:
             base = self._limits()
             limits = Limits(0.0, base.up, base.down, BRAKE_DECEL, base.accel_v)
@@ -361,7 +362,7 @@ class ArduCopter(Multicopter):
 
     def _start_rtl(self) -> None:
         """ModeRTL::build_path / compute_return_target for a return to home."""
-        p = self.params
+        p = self.si
         stop = self._stopping_point(self._accel_h())
         curr = self.relative_alt
         min_alt = max(RTL_ALT_MIN_M, curr + max(0.0, p["RTL_CLIMB_MIN_M"]))
@@ -385,7 +386,7 @@ class ArduCopter(Multicopter):
         if self._rtl_phase == "loiter":
             self._rtl_loiter_left_s -= dt
             if self._rtl_loiter_left_s <= 0:
-                final = self.params["RTL_ALT_FINAL_M"]
+                final = self.si["RTL_ALT_FINAL_M"]
                 self._rtl_phase = "final" if final > 0 else "land"
                 self._target = (home_e, home_n, home_u + final if final > 0 else home_u)
 
@@ -399,7 +400,7 @@ class ArduCopter(Multicopter):
         self._battery_failsafe(dt)
         if self.armed and not self.in_air and not self._taking_off:
             self._on_ground_armed_s += dt
-            delay = self.params["DISARM_DELAY"]
+            delay = self.si["DISARM_DELAY"]
             if self.mode is CopterMode.LAND:
                 self._disarm()  # landed in LAND: the land detector disarms at once
             elif delay > 0 and self._on_ground_armed_s >= delay:
@@ -447,7 +448,7 @@ class ArduCopter(Multicopter):
                 self.say(Severity.CRITICAL, f"PreArm: {failure}")
 
     def _battery_failsafe(self, dt: float) -> None:
-        p, b = self.params, self.battery
+        p, b = self.si, self.battery
         if self.armed and self.in_air and b.empty and self.mode is not CopterMode.LAND:
             self._enter(CopterMode.LAND)
         remaining = b.charge_mah

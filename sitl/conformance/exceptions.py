@@ -27,6 +27,12 @@ EXCEPTIONS: tuple[Allowed, ...] = (
             "measurement noise: ArduCopter answers seq 0 with home as its EKF set it (x, y off by 1e-7 deg, z by "
             "centimetres from the --home it was started at); the simulator must answer home too, but not to the "
             "centimetre"),
+    Allowed("ardupilot", "returning", "state in returning",
+            "timing-dependent: ArduCopter flies each leg as a jerk-limited S-curve (AC_WPNav, WPNAV_JERK 1 m/s^3), "
+            "so the 20 m reposition back over home is still under way when RTL starts 5 s later and, 2 s in, RTL is "
+            "still in RETURN_HOME or LOITER_AT_HOME (IN_AIR; ModeRTL::is_landing is SubMode::LAND only); the "
+            "simulator's trapezoidal motion is home sooner and already lands (LANDING). The rule itself (LANDING "
+            "only in the LAND stage) is the simulator's too"),
     Allowed("*", "climbing", "state in climbing",
             "timing-dependent: the landed state a few metres up the climb (TAKEOFF or IN_AIR) depends on the "
             "instant of the sample and on the real vehicle's take-off detector"),

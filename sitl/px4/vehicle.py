@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 
-from sitl.battery import Battery, Px4SihBattery
+from sitl.battery import Battery, BatteryConfig, Px4SihBattery
 from sitl.config import VehicleConfig
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
@@ -46,10 +46,11 @@ class Px4Vehicle(Multicopter):
         config = config or VehicleConfig()
         params = px4_params.new_table(config)
         params.set("MAV_SYS_ID", system_id)
+        pack = config.battery_for(BatteryConfig.capacity_mah)
         if config.battery_model == "px4-sih":
-            battery = Px4SihBattery(params, config.battery, config.battery_start_pct)
+            battery = Px4SihBattery(params, pack, config.battery_start_pct)
         else:
-            battery = Battery.with_percent(config.battery_start_pct, config.battery)
+            battery = Battery.with_percent(config.battery_start_pct, pack)
         battery.drain_multiplier = config.drain_multiplier
         super().__init__(system_id, frame, params, battery, start_east, start_north)
         self.config = config

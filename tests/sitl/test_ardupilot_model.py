@@ -357,8 +357,8 @@ def test_land_descends_fast_then_slow_below_land_alt_low_and_disarms_at_touchdow
 
 
 def test_battery_failsafe_low_capacity_runs_the_configured_action_once():
-    v = flying(BATT_LOW_MAH=4000, BATT_FS_LOW_ACT=2, RTL_LOIT_TIME=0)
-    v.battery.set_percent(79.0)  # 3950 mAh left of 5000
+    v = flying(BATT_LOW_MAH=2600, BATT_FS_LOW_ACT=2, RTL_LOIT_TIME=0)
+    v.battery.set_percent(78.0)  # 2574 mAh left of the stock 3300
     run(v, 0.2)
     said = texts(v)
     assert any(t.startswith("Battery 1 is low ") and t.endswith(" mAh") for t in said), said
