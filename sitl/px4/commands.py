@@ -1,6 +1,9 @@
 """MAVLink command semantics for the simulated PX4 (pure: no pymavlink, no sockets).
 
-Unknown commands are UNSUPPORTED, malformed or out-of-range ones DENIED, as PX4 answers them.
+Unknown commands are UNSUPPORTED. Bad values get what PX4 answers, which is seldom a refusal:
+the MAVLink receiver and Commander cast float params to integers as C does (sitl/px4/c_casts.py)
+and the navigator passes most values on unchecked; see the functions at the end of this module,
+each with its source and what the real-SITL fixture (px4-sih-main-2026-03-02) recorded.
 
 Unused params (``px4_unused_params``, default "deny"): PX4 main since PR #27541 (2026-06,
 issue #27483; in the v1.18 betas) answers MAV_RESULT_DENIED to a COMMAND_LONG or COMMAND_INT
