@@ -171,3 +171,19 @@ def test_rtl_from_far_lands_without_turning():
     while v.landed_state is not LandedState.LANDING:
         v.step(0.05)
     assert math.hypot(v.east, v.north) < 0.5 and abs(math.degrees(v.yaw_rad) - 180.0) < 5.0
+
+
+@pytest.mark.parametrize("state", ["disarmed", "armed on the ground", "in the air"])
+def test_reposition_values_never_change_the_answer(state):
+    """Commander answers DO_REPOSITION by the vehicle's state, not by its values: every bad value
+    gets the answer a valid reposition gets in that state (on the ground that answer is
+    Commander's mode switch)."""
+    v = airborne() if state == "in the air" else vehicle()
+    if state == "armed on the ground":
+        v.arm()
+    good = FRAME.to_geo(0.0, 20.0, 20.0)
+    answers = {send(v, 192, -1.0, 1.0, 0.0, NAN, lat, lon, alt, frame=5, is_int=is_int).result
+               for lat, lon, alt, is_int in ((good.lat, good.lon, good.alt, True), (95.0, good.lon, good.alt, True),
+                                             (good.lat, good.lon, NAN, True), (good.lat, good.lon, INF, True),
+                                             (NAN, NAN, good.alt, False))}
+    assert len(answers) == 1
