@@ -336,7 +336,10 @@ def test_geofence_parameter_defaults():
     assert {n: px4[n] for n in ("GF_ACTION", "GF_SOURCE", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST", "GF_PREDICT")} == {
         "GF_ACTION": 2, "GF_SOURCE": 0, "GF_MAX_HOR_DIST": 0.0, "GF_MAX_VER_DIST": 0.0, "GF_PREDICT": 0}
     assert px4.get("GF_ACTION").param_type == 6 and px4.get("GF_MAX_HOR_DIST").param_type == 9
-    assert not px4.set("GF_ACTION", 6)  # PX4 refuses out of range
+    # PARAM_SET is stored as sent, range or not (mavlink_parameters.cpp checks none; recorded from
+    # real PX4 SIH: MPC_XY_CRUISE=1e6 echoed 1e6): the store keeps it, the flight code reads it through
+    # its documented range (see test_px4_recorded_answers.py)
+    assert px4.set("GF_ACTION", 6) and px4["GF_ACTION"] == 6
     ap = ap_params.new_table()
     expected = {"FENCE_ENABLE": (0, 2), "FENCE_TYPE": (7, 2), "FENCE_ACTION": (1, 2), "FENCE_ALT_MAX": (100.0, 9),
                 "FENCE_ALT_MIN": (-10.0, 9), "FENCE_RADIUS": (300.0, 9), "FENCE_MARGIN": (2.0, 9),
