@@ -222,6 +222,7 @@ def test_any_peer_that_talks_gets_telemetry(sim):
     try:
         client.heartbeat()
         assert client.recv("HEARTBEAT", 3).get_srcSystem() == 1
-        assert client.command_long(mavlink.MAV_CMD_NAV_LAND).result == mavlink.MAV_RESULT_DENIED  # disarmed
+        # disarmed on the ground PX4 accepts LAND (recorded from real PX4 SIH): the answer is what matters here
+        assert client.command_long(mavlink.MAV_CMD_NAV_LAND).result == mavlink.MAV_RESULT_ACCEPTED
     finally:
         client.close()

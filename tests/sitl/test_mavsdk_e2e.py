@@ -83,12 +83,22 @@ def test_denied_and_rejected_actions_surface_in_mavsdk(sim_factory):
             act, tel, param = ActionAsync(system), TelemetryAsync(system), ParamAsync(system)
             await wait_for(tel.subscribe_position(), lambda p: math.isfinite(p.latitude_deg), 5)
             errors = {}
+            # PX4 accepts both on the ground disarmed (recorded from real PX4 SIH: the conformance fixture)
             for name, call in [("takeoff_disarmed", act.takeoff()), ("rtl_landed", act.return_to_launch())]:
                 try:
                     await call
                     errors[name] = None
                 except ActionError as exc:
                     errors[name] = str(exc)
+            await act.hold()
+            await act.arm()
+            await act.takeoff()
+            await wait_for(tel.subscribe_position(), lambda p: p.relative_altitude_m > 5.0, 10)
+            try:  # in the air PX4 refuses to disarm: TEMPORARILY_REJECTED, "Disarming denied: not landed"
+                await act.disarm()
+                errors["disarm_in_air"] = None
+            except ActionError as exc:
+                errors["disarm_in_air"] = str(exc)
             cruise = await param.get_param_float("MPC_XY_CRUISE")
             await param.set_param_float("MPC_XY_CRUISE", 12.5)
             cruise_after = await param.get_param_float("MPC_XY_CRUISE")
@@ -96,8 +106,8 @@ def test_denied_and_rejected_actions_surface_in_mavsdk(sim_factory):
             return errors, cruise, cruise_after, sysid_param
 
     errors, cruise, cruise_after, sysid_param = asyncio.run(asyncio.wait_for(scenario(), 40))
-    for name, err in errors.items():
-        assert err is not None and "DENIED" in err.upper(), (name, err)
+    assert errors["takeoff_disarmed"] is None and errors["rtl_landed"] is None, errors
+    assert errors["disarm_in_air"] is not None, errors
     assert cruise == pytest.approx(40.0)
     assert cruise_after == pytest.approx(12.5)
     assert sysid_param == 1
