@@ -9,10 +9,12 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 from swarmot.errors import MissionError as MissionError  # defined there, imported from here too
 from swarmot.geo import GeoPoint, LocalFrame
+from swarmot.mission.fence import DEFAULT_FENCE_MARGIN_M, Geofence, derive_fence
 from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 # The allocation strategies, listed here only (the mission schema, `swarmot run`, `swarmot
@@ -185,11 +187,24 @@ class Mission:
     # mission spells a generated grid out slot by slot and still loads back equal).
     launch_layout: LaunchLayout = field(default_factory=LaunchLayout, compare=False)
     world: World = field(default_factory=World)
+    # The fence as given ([fence] zones, or a QGC plan's geoFence); None: derived (`geofence`).
+    fence: Geofence | None = None
+    fence_margin_m: float = DEFAULT_FENCE_MARGIN_M  # the margin of a derived fence
+    fence_floor_m: float | None = None  # the floor of a derived fence
     swarm: SwarmSettings = field(default_factory=SwarmSettings)
     source: str = "<mission>"
     # SHA-256 (hex) of the file's bytes as loaded ("" if not loaded from a file): the journal
     # records it so a companion never adopts a log written for another mission file.
     source_sha256: str = field(default="", compare=False)
+
+    @cached_property
+    def geofence(self) -> Geofence:
+        """Where the drones may fly: the fence given, or one derived from the waypoints and the
+        launch slots (`swarmot.mission.fence.derive_fence`); never none."""
+        if self.fence is not None:
+            return self.fence
+        points = [(w.east, w.north) for w in self.waypoints] + [self.slot(d.id) for d in self.drones]
+        return derive_fence(points, self.max_altitude_m, self.fence_margin_m, self.fence_floor_m)
 
     @property
     def frame(self) -> LocalFrame:

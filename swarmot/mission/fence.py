@@ -1,0 +1,191 @@
+"""The mission's geofence: where its drones may fly, as one region of the mission's local frame (pure).
+
+A fence is inclusion zones (polygons or circles: a drone must be inside at least one), exclusion
+zones (it must be inside none), the ceiling (`max_altitude_m` above home) and an optional floor.
+That is the model both autopilots hold on board (PX4 `Geofence::isInsidePolygonOrCircle`:
+inside some inclusion and outside every exclusion; ArduPilot `AC_PolyFence_loader` the same),
+so the region the companion checks against is the region it uploads.
+
+A mission without a `[fence]` gets one *derived* from its own geometry: the convex hull of its
+waypoints and launch slots, pushed out by `margin_m` (`derive_fence`). A derived fence is always
+said to be derived (`mission check`, `swarmot run` and the companion print it), never silently
+absent.
+
+Geometry is shapely's (a well-kept GEOS binding): allowed region = union(inclusions) minus
+union(exclusions); `outside_m` is the distance from a point to that region (0 inside).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+DEFAULT_FENCE_MARGIN_M = 20.0  # around a derived fence: braking, wind drift, a hover's wander
+MIN_FENCE_MARGIN_M = 5.0
+MAX_FENCE_MARGIN_M = 1000.0
+# PX4 stores at most 64 fence items (DM_KEY_FENCE_POINTS_MAX, dataman.h): one per polygon vertex,
+# one per circle. ArduPilot's storage holds more; the smaller bound is the mission's.
+MAX_FENCE_ITEMS = 64
+MAX_DERIVED_VERTICES = 24  # a derived polygon stays well inside MAX_FENCE_ITEMS
+CIRCLE_QUAD_SEGMENTS = 16  # a circle as shapely approximates it (inscribed 64-gon: 0.1 % short)
+PATH_STEP_M = 1.0  # a straight leg is checked every metre
+
+
+@dataclass(frozen=True)
+class FenceZone:
+    """One polygon (`points`, (east, north) metres from home, in order) or one circle
+    (`center` and `radius_m`), allowing (`inclusion`) or forbidding the area inside it."""
+
+    inclusion: bool
+    points: tuple[tuple[float, float], ...] = ()
+    center: tuple[float, float] | None = None
+    radius_m: float = 0.0
+
+    @property
+    def is_circle(self) -> bool:
+        return self.center is not None
+
+    @property
+    def item_count(self) -> int:
+        """Mission items it takes on the autopilot (MAV_CMD_NAV_FENCE_*: a vertex each, or one)."""
+        return 1 if self.is_circle else len(self.points)
+
+    def shape(self) -> BaseGeometry:
+        if self.center is not None:
+            return Point(self.center).buffer(self.radius_m, quad_segs=CIRCLE_QUAD_SEGMENTS)
+        return Polygon(self.points)
+
+    def describe(self) -> str:
+        kind = "inclusion" if self.inclusion else "exclusion"
+        if self.center is not None:
+            return f"{kind} circle r {self.radius_m:g} m at {self.center[0]:.0f} m E, {self.center[1]:.0f} m N"
+        return f"{kind} polygon of {len(self.points)} vertices"
+
+
+@dataclass(frozen=True)
+class Geofence:
+    """Where the drones may be: horizontal zones, and altitudes above home `floor_m`..`ceiling_m`.
+
+    `derived` fences were made by `derive_fence` (with `margin_m`); given ones came from the
+    mission file or a QGC plan's `geoFence`."""
+
+    zones: tuple[FenceZone, ...]
+    ceiling_m: float
+    floor_m: float | None = None
+    derived: bool = False
+    margin_m: float = DEFAULT_FENCE_MARGIN_M
+
+    @property
+    def inclusions(self) -> tuple[FenceZone, ...]:
+        return tuple(z for z in self.zones if z.inclusion)
+
+    @property
+    def exclusions(self) -> tuple[FenceZone, ...]:
+        return tuple(z for z in self.zones if not z.inclusion)
+
+    @property
+    def item_count(self) -> int:
+        return sum(z.item_count for z in self.zones)
+
+    @cached_property
+    def allowed(self) -> BaseGeometry:
+        """The horizontal region a drone may be in (prepared for fast repeated queries)."""
+        inside = shapely.union_all([z.shape() for z in self.inclusions])
+        if self.exclusions:
+            inside = inside.difference(shapely.union_all([z.shape() for z in self.exclusions]))
+        shapely.prepare(inside)
+        return inside
+
+    @cached_property
+    def convex(self) -> bool:
+        """Is the allowed region convex (then every straight leg between two inside points stays inside)?"""
+        region = self.allowed
+        hull = region.convex_hull
+        return bool(hull.area <= 0.0 or region.area / hull.area > 1.0 - 1e-9)
+
+    def outside_m(self, east: float, north: float) -> float:
+        """How far (metres, horizontally) the point is outside the allowed region; 0 inside."""
+        return float(shapely.distance(self.allowed, Point(east, north)))
+
+    def outside_many_m(self, east: Sequence[float] | np.ndarray, north: Sequence[float] | np.ndarray) -> np.ndarray:
+        """`outside_m` of many points at once (the audit's tracks)."""
+        points = shapely.points(np.asarray(east, dtype=float), np.asarray(north, dtype=float))
+        return np.asarray(shapely.distance(self.allowed, points), dtype=float)
+
+    def above_m(self, up: float) -> float:
+        """How far (metres) an altitude above home is above the ceiling or below the floor; 0 between."""
+        if up > self.ceiling_m:
+            return up - self.ceiling_m
+        if self.floor_m is not None and up < self.floor_m:
+            return self.floor_m - up
+        return 0.0
+
+    def leg_outside_m(self, start: tuple[float, float], end: tuple[float, float]) -> float:
+        """The farthest a straight leg from `start` to `end` goes outside (0: it stays inside)."""
+        length = math.dist(start, end)
+        if self.convex:  # the distance to a convex set is convex along a line: the ends bound it
+            return max(self.outside_m(*start), self.outside_m(*end))
+        steps = max(1, math.ceil(length / PATH_STEP_M))
+        s = np.linspace(0.0, 1.0, steps + 1)
+        east = start[0] + (end[0] - start[0]) * s
+        north = start[1] + (end[1] - start[1]) * s
+        return float(self.outside_many_m(east, north).max())
+
+    def describe(self) -> list[str]:
+        """Lines for summaries: what the fence is, its ceiling and floor, and how it was made."""
+        allowed = self.allowed
+        minx, miny, maxx, maxy = allowed.bounds
+        how = (f"derived: hull of the waypoints and launch slots + {self.margin_m:g} m margin"
+               if self.derived else "given")
+        floor = f", floor {self.floor_m:g} m" if self.floor_m is not None else ""
+        zones = "; ".join(z.describe() for z in self.zones)
+        return [f"{how}; {zones}; {self.item_count} autopilot item(s)",
+                f"allowed area {allowed.area / 1e4:.2f} ha, east {minx:.0f}..{maxx:.0f} m, "
+                f"north {miny:.0f}..{maxy:.0f} m; ceiling {self.ceiling_m:g} m above home{floor}"]
+
+
+def derive_fence(points: Iterable[tuple[float, float]], ceiling_m: float, margin_m: float = DEFAULT_FENCE_MARGIN_M,
+                 floor_m: float | None = None) -> Geofence:
+    """The convex hull of `points` pushed out by `margin_m` (a mitred offset: every point within
+    `margin_m` of the hull is inside), with at most `MAX_DERIVED_VERTICES` vertices."""
+    cloud = shapely.MultiPoint([tuple(p) for p in points])
+    hull: BaseGeometry = cloud.convex_hull
+    tolerance = 0.0
+    while isinstance(hull, Polygon) and len(hull.exterior.coords) - 1 > MAX_DERIVED_VERTICES // 2:
+        tolerance = max(1.0, 2.0 * tolerance)  # simplifying cuts corners by at most this: margin grows by it
+        hull = cloud.convex_hull.simplify(tolerance)
+    grown = hull.buffer(margin_m + tolerance, join_style="mitre", mitre_limit=2.0, quad_segs=2)
+    if not isinstance(grown, Polygon):  # cannot happen for a positive margin; keep mypy and us honest
+        raise ValueError("derived fence is not one polygon")
+    ring = list(grown.exterior.coords)[:-1]
+    if shapely.LinearRing(ring).is_ccw:  # clockwise seen from above, as QGC draws and stores them
+        ring.reverse()
+    vertices = tuple((round(e, 2) + 0.0, round(n, 2) + 0.0) for e, n in ring)
+    return Geofence((FenceZone(True, vertices),), ceiling_m, floor_m, derived=True, margin_m=margin_m)
+
+
+def zone_problems(zone: FenceZone) -> str | None:
+    """Why a zone cannot be a fence (None: it can): too few or repeated vertices, edges that cross."""
+    if zone.center is not None:
+        return None if zone.radius_m > 0 else "a circle needs a radius greater than 0"
+    if len(zone.points) < 3:
+        return f"a polygon needs at least 3 vertices, got {len(zone.points)}"
+    polygon = Polygon(zone.points)
+    if polygon.area <= 0.0:
+        return "the polygon has no area (its vertices lie on one line)"
+    if not polygon.is_valid:
+        reason = shapely.is_valid_reason(polygon)
+        return f"the polygon is not simple ({reason}): its edges cross or touch"
+    return None
+
+
+__all__ = [
+    "DEFAULT_FENCE_MARGIN_M", "MAX_FENCE_ITEMS", "FenceZone", "Geofence", "derive_fence", "zone_problems",
+]
