@@ -1,4 +1,4 @@
-"""`swarmot mission check|import|scenario`: validate, convert and inspect mission files.
+"""`swarmot mission check|import|export|scenario`: validate, convert and inspect mission files.
 
 A thin shell: parsing and validation live in `swarmot.mission`; this module only reads
 arguments, writes files and prints. Errors are `MissionError` (a `SwarmotError`), which
@@ -8,6 +8,7 @@ arguments, writes files and prints. Errors are `MissionError` (a `SwarmotError`)
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -24,8 +25,9 @@ from swarmot.mission import (
     plan_document,
     world_scenario_toml,
 )
+from swarmot.mission.containment import refuse_outside_fence
 from swarmot.mission.summary import slot_lines, summarize
-from swarmot.mission.writer import toml_document
+from swarmot.mission.writer import plan_json, toml_document
 from swarmot.swarm.keys import generate_key_file, key_warnings
 
 
@@ -51,6 +53,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     imp.add_argument("--force", action="store_true", help="overwrite an existing output file")
     imp.set_defaults(func=run, action=_import)
 
+    export = actions.add_parser("export", help="write a mission as a QGroundControl .plan (waypoints and geoFence)")
+    export.add_argument("file", type=Path, help="mission file")
+    export.add_argument("-o", "--output", type=Path, help="write OUT.plan instead of printing the JSON")
+    export.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    export.set_defaults(func=run, action=_export)
+
     scenario = actions.add_parser("scenario", help="write the simulator's world scenario TOML")
     scenario.add_argument("file", type=Path, help="mission file")
     scenario.add_argument("-o", "--output", type=Path, help="write here instead of printing")
@@ -73,6 +81,7 @@ def _parse_home(text: str) -> GeoPoint:
 
 def _check(args: argparse.Namespace) -> int:
     mission = load_mission(args.file, drone_count=args.drones)
+    refuse_outside_fence(mission)
     print(f"{args.file}: OK")
     for line in summarize(mission) + (slot_lines(mission) if args.slots else []):
         print(f"  {line}")
@@ -114,6 +123,21 @@ def _import(args: argparse.Namespace) -> int:
 def _import_header(plan: ImportedPlan, source: Path) -> str:
     return (f"# Imported from {source.name} ({plan.format}) by `swarmot mission import`.\n"
             f"# Skipped items: {plan.describe_skipped()}. Schema: missions/README.md\n\n")
+
+
+def _export(args: argparse.Namespace) -> int:
+    mission = load_mission(args.file)
+    output: Path | None = args.output
+    if output is not None and output.exists() and not args.force:
+        raise MissionError(f"{output}: already exists (use --force to overwrite)")
+    text = json.dumps(plan_json(mission), indent=4) + "\n"
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        output.write_text(text, encoding="utf-8")
+        print(f"wrote {output}: {len(mission.waypoints)} waypoints, fence {mission.geofence.describe()[0]}",
+              file=sys.stderr)
+    return 0
 
 
 def _scenario(args: argparse.Namespace) -> int:

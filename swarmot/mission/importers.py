@@ -41,6 +41,7 @@ PLAN_SUFFIXES = (".plan",)
 WPL_SUFFIXES = (".waypoints", ".txt")
 IMPORT_SUFFIXES = PLAN_SUFFIXES + WPL_SUFFIXES
 PLAN_FILE_VERSION = 1
+GEOFENCE_VERSION = 2  # GeoFenceController::_jsonCurrentVersion
 
 # MAV_FRAME values whose altitude is relative to home, or absolute (AMSL).
 RELATIVE_FRAMES = {3: "GLOBAL_RELATIVE_ALT", 6: "GLOBAL_RELATIVE_ALT_INT",
@@ -74,14 +75,25 @@ class ImportedWaypoint:
 
 
 @dataclass(frozen=True)
+class ImportedZone:
+    """A fence polygon (`points`, (lat, lon) in order) or circle (`center`, `radius_m`) of a plan."""
+
+    inclusion: bool
+    points: tuple[tuple[float, float], ...] = ()
+    center: tuple[float, float] | None = None
+    radius_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class ImportedPlan:
-    """What an importer found: home, the NAV_WAYPOINTs in order, and what it skipped."""
+    """What an importer found: home, the NAV_WAYPOINTs in order, what it skipped, the fence."""
 
     source: str
     format: str
     home: GeoPoint
     waypoints: tuple[ImportedWaypoint, ...]
     skipped: Counter[str] = field(default_factory=Counter)
+    fence: tuple[ImportedZone, ...] = ()
 
     def describe_skipped(self) -> str:
         """e.g. 'TAKEOFF (22) x1, RETURN_TO_LAUNCH (20) x1', or 'nothing'."""
@@ -164,7 +176,60 @@ def parse_qgc_plan(text: str, source: str, home: GeoPoint | None = None) -> Impo
     if not waypoints:
         raise _fail(source, "mission.items", "no NAV_WAYPOINT (16) items to survey "
                                              f"(skipped: {_counted(skipped)})")
-    return ImportedPlan(source, "QGroundControl plan", home, tuple(waypoints), skipped)
+    fence = _plan_fence(source, doc.get("geoFence"))
+    return ImportedPlan(source, "QGroundControl plan", home, tuple(waypoints), skipped, fence)
+
+
+def _plan_fence(source: str, value: Any) -> tuple[ImportedZone, ...]:
+    """A plan's `geoFence` (QGC GeoFenceController::save, version 2): `polygons` of
+    {"inclusion", "polygon": [[lat, lon], ...]} (QGCFencePolygon) and `circles` of
+    {"inclusion", "circle": {"center": [lat, lon], "radius"}} (QGCFenceCircle). A plan without
+    one, or with an empty one, has no fence: the mission then derives its own."""
+    if value is None:
+        return ()
+    if not isinstance(value, dict):
+        raise _fail(source, "geoFence", f"expected an object, got {shown(value)}")
+    if value.get("version") != GEOFENCE_VERSION or isinstance(value.get("version"), bool):
+        raise _fail(source, "geoFence.version", f"expected {GEOFENCE_VERSION} (QGroundControl's geofence "
+                                                f"format), got {shown(value.get('version'))}")
+    zones: list[ImportedZone] = []
+    for key in ("polygons", "circles"):
+        entries = value.get(key, [])
+        if not isinstance(entries, list):
+            raise _fail(source, f"geoFence.{key}", f"expected a list, got {shown(entries)}")
+        for n, entry in enumerate(entries):
+            where = f"geoFence.{key}[{n}]"
+            if not isinstance(entry, dict):
+                raise _fail(source, where, f"expected an object, got {shown(entry)}")
+            inclusion = entry.get("inclusion", True)
+            if not isinstance(inclusion, bool):
+                raise _fail(source, f"{where}.inclusion", f"expected true or false, got {shown(inclusion)}")
+            if key == "polygons":
+                vertices = entry.get("polygon")
+                if not isinstance(vertices, list) or len(vertices) < 3:
+                    raise _fail(source, f"{where}.polygon",
+                                f"expected 3 or more [lat, lon] vertices, got {shown(vertices)}")
+                points = tuple(_fence_coordinate(source, f"{where}.polygon[{k}]", v) for k, v in enumerate(vertices))
+                zones.append(ImportedZone(inclusion, points))
+            else:
+                circle = entry.get("circle")
+                if not isinstance(circle, dict):
+                    raise _fail(source, f"{where}.circle", f"expected {{center, radius}}, got {shown(circle)}")
+                center = _fence_coordinate(source, f"{where}.circle.center", circle.get("center"))
+                radius: Any = circle.get("radius")
+                if not _finite(radius) or radius <= 0:
+                    raise _fail(source, f"{where}.circle.radius",
+                                f"expected a radius in metres > 0, got {shown(radius)}")
+                zones.append(ImportedZone(inclusion, center=center, radius_m=float(radius)))
+    return tuple(zones)
+
+
+def _fence_coordinate(source: str, where: str, value: Any) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) not in (2, 3) or not all(_finite(v) for v in value):
+        raise _fail(source, where, f"expected [lat, lon], got {shown(value)}")
+    lat, lon = float(value[0]), float(value[1])
+    _check_lat_lon(source, where, lat, lon)
+    return (lat, lon)
 
 
 def _counted(skipped: Counter[str]) -> str:

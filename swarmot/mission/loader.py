@@ -26,6 +26,11 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
     [world]    [world.sensor] name ["CHEM"] <= 10 ASCII chars · rate_hz [2.0] 0 < x <= 50
                · model ["binary"] | "concentration"
                [[world.sources]] lat+lon or east+north · radius_m (required) > 0 · strength [1.0] > 0
+    [fence]    [[fence.polygons]] points = [[lat, lon], ..] or points_m = [[east, north], ..] (3+
+               vertices, simple) · inclusion [true]; [[fence.circles]] lat+lon or east+north · radius_m
+               (required) · inclusion [true]; at least one inclusion zone, <= 64 autopilot items.
+               No zones: derived, the hull of waypoints and slots + margin_m [20.0] 5..1000.
+               floor_m [unset] 0 <= x < altitude_m. The ceiling is max_altitude_m.
     [swarm]    address ["127.255.255.255"] (IPv4) · port [14900] · key_file [unset] (relative to the
                mission file; hex, >= 16 bytes) · heartbeat_s [1.0] · silence_timeout_s [5.0]
 
@@ -53,6 +58,15 @@ from typing import Any, NoReturn
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 from swarmot.mission.airspace import airspace_problems
+from swarmot.mission.fence import (
+    DEFAULT_FENCE_MARGIN_M,
+    MAX_FENCE_ITEMS,
+    MAX_FENCE_MARGIN_M,
+    MIN_FENCE_MARGIN_M,
+    FenceZone,
+    Geofence,
+    zone_problems,
+)
 from swarmot.mission.files import read_text_and_digest, shown
 from swarmot.mission.importers import IMPORT_SUFFIXES, parse_plan_text
 from swarmot.mission.model import (
@@ -204,6 +218,12 @@ class _Table:
         if choices and value not in choices:
             options = " or ".join(repr(c) for c in choices)
             self.fail(key, f"expected {options}, got {value!r}")
+        return value
+
+    def boolean(self, key: str, default: Any = _REQUIRED) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            self.fail(key, f"expected true or false, got {_describe(value)}")
         return value
 
     def table(self, key: str, *, required: bool = False) -> _Table:
@@ -434,6 +454,70 @@ def _parse_world(t: _Table, frame: LocalFrame) -> World:
     return World(sensor=sensor, sources=tuple(sources))
 
 
+def _fence_point(t: _Table, key: str, n: int, value: Any, frame: LocalFrame, geodetic: bool) -> tuple[float, float]:
+    """One polygon vertex, [lat, lon] or [east, north], as (east, north) from home."""
+    where = f"{key}[{n}]"
+    if (not isinstance(value, list) or len(value) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        t.fail(where, f"expected [{'lat, lon' if geodetic else 'east, north'}] (two numbers), got {_describe(value)}")
+    a, b = float(value[0]), float(value[1])
+    if not (math.isfinite(a) and math.isfinite(b)):
+        t.fail(where, f"expected finite numbers, got {_describe(value)}")
+    if geodetic:
+        if not (-90.0 <= a <= 90.0 and -180.0 <= b <= 180.0):
+            t.fail(where, f"expected a latitude within ±90 and a longitude within ±180, got {_describe(value)}")
+        east, north, _ = frame.to_enu(GeoPoint(a, b, frame.home.alt))
+    else:
+        east, north = a, b
+    _check_near_home(t, where, east, north, what="fence vertex")
+    return (east, north)
+
+
+def _parse_fence(t: _Table, frame: LocalFrame, ceiling_m: float, altitude_m: float) -> tuple[
+        Geofence | None, float, float | None]:
+    """The `[fence]` table: the fence given (None: derive one), the derived fence's margin, the floor."""
+    floor = t.number("floor_m", None, lo=0.0, hi=500.0)
+    if floor is not None and floor >= altitude_m:
+        t.fail("floor_m", f"the floor ({floor:g} m) must be below altitude_m ({altitude_m:g} m), "
+                          "where the drones cruise")
+    zones: list[FenceZone] = []
+    for p in t.tables("polygons"):
+        if p.has("points") == p.has("points_m"):
+            p.fail(None, "give the vertices as points = [[lat, lon], ...] or points_m = [[east, north], ...] "
+                         "(metres from home), one of the two")
+        key = "points" if p.has("points") else "points_m"
+        raw = p.raw(key)
+        if not isinstance(raw, list) or len(raw) > MAX_FENCE_ITEMS:
+            p.fail(key, f"expected an array of at most {MAX_FENCE_ITEMS} vertices, got {_describe(raw)}")
+        vertices = tuple(_fence_point(p, key, n, v, frame, key == "points") for n, v in enumerate(raw))
+        zone = FenceZone(bool(p.boolean("inclusion", True)), vertices)
+        if (problem := zone_problems(zone)) is not None:
+            p.fail(key, problem)
+        p.finish()
+        zones.append(zone)
+    for c in t.tables("circles"):
+        _, enu = _position(c, frame, 0.0)
+        zone = FenceZone(bool(c.boolean("inclusion", True)), center=(enu[0], enu[1]),
+                         radius_m=c.number("radius_m", lo=0.0, hi=MAX_DISTANCE_FROM_HOME_M, lo_open=True))
+        c.finish()
+        zones.append(zone)
+    if zones and t.has("margin_m"):
+        t.fail("margin_m", "applies only to a derived fence (no [[fence.polygons]] or [[fence.circles]]); "
+                           "a given fence is flown as drawn")
+    margin = t.number("margin_m", DEFAULT_FENCE_MARGIN_M, lo=MIN_FENCE_MARGIN_M, hi=MAX_FENCE_MARGIN_M)
+    t.finish()
+    if not zones:
+        return None, margin, floor
+    if not any(z.inclusion for z in zones):
+        t.fail(None, "a fence needs at least one inclusion polygon or circle (inclusion = true): exclusion zones "
+                     "alone do not say where the drones may fly")
+    items = sum(z.item_count for z in zones)
+    if items > MAX_FENCE_ITEMS:
+        t.fail(None, f"the fence takes {items} autopilot items (a vertex each, a circle one); PX4 stores at most "
+                     f"{MAX_FENCE_ITEMS}: use fewer vertices")
+    return Geofence(tuple(zones), ceiling_m, floor), margin, floor
+
+
 def _read_key(t: _Table, key_file: Path) -> bytes:
     try:
         text = key_file.read_text(encoding="ascii").strip()
@@ -516,13 +600,15 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
                            "needs its own first waypoint (drone k flies to waypoint k)")
     launch, launch_layout = _parse_launch(top.table("launch"), frame, drones, min_separation)
     world = _parse_world(top.table("world"), frame)
+    fence, margin, floor = _parse_fence(top.table("fence"), frame, max_altitude, altitude_m)
     swarm = _parse_swarm(top.table("swarm"), base_dir)
     top.finish()
     mission = Mission(
         name=name, id=mission_id, home=home, drones=drones, waypoints=waypoints,
         altitude_m=altitude_m, altitude_step_m=altitude_step, cruise_speed_m_s=cruise, acceptance_radius_m=acceptance,
         dwell_s=dwell, strategy=strategy, min_separation_m=min_separation, max_altitude_m=max_altitude,
-        launch=launch, launch_layout=launch_layout, world=world, swarm=swarm, source=source,
+        launch=launch, launch_layout=launch_layout, world=world, fence=fence, fence_margin_m=margin,
+        fence_floor_m=floor, swarm=swarm, source=source,
     )
     problems = airspace_problems(mission)
     if problems:

@@ -80,6 +80,7 @@ def summarize(mission: Mission) -> list[str]:
         launch_line(mission),
         f"airspace   min separation {mission.min_separation_m:g} m (3-D, airborne), "
         f"ceiling {mission.max_altitude_m:g} m above home; {_layers(mission)}",
+        *(("fence      " if k == 0 else " " * 11) + line for k, line in enumerate(mission.geofence.describe())),
         f"world      sensor {world.sensor.name} ({world.sensor.model}, {world.sensor.rate_hz:g} Hz), "
         f"{len(world.sources)} chemical source(s); waypoints inside a source: "
         f"{_ids([w.id for w in hits]) or 'none'}",

@@ -48,7 +48,60 @@ def plan_document(plan: ImportedPlan, *, name: str, drone_count: int = 3,
     }
     if key_file is not None:
         doc["swarm"]["key_file"] = key_file
+    polygons = [{"points": [list(p) for p in z.points], "inclusion": z.inclusion}
+                for z in plan.fence if z.center is None]
+    circles = [{"lat": z.center[0], "lon": z.center[1], "radius_m": z.radius_m, "inclusion": z.inclusion}
+               for z in plan.fence if z.center is not None]
+    if plan.fence:
+        doc["fence"] = {k: v for k, v in (("polygons", polygons), ("circles", circles)) if v}
     return doc
+
+
+def fence_document(mission: Mission) -> dict[str, Any]:
+    """The `[fence]` table that loads back to the mission's fence (zones in metres from home, so
+    they load back bit for bit), or, for a derived fence, its margin."""
+    fence = mission.fence
+    if fence is None:
+        doc: dict[str, Any] = {"margin_m": mission.fence_margin_m}
+        floor = mission.fence_floor_m
+    else:
+        doc = {"polygons": [{"points_m": [list(p) for p in z.points], "inclusion": z.inclusion}
+                            for z in fence.zones if z.center is None],
+               "circles": [{"east": z.center[0], "north": z.center[1], "radius_m": z.radius_m,
+                            "inclusion": z.inclusion} for z in fence.zones if z.center is not None]}
+        floor = fence.floor_m
+    if floor is not None:
+        doc["floor_m"] = floor
+    return doc
+
+
+def plan_json(mission: Mission) -> dict[str, Any]:
+    """A QGroundControl plan (file version 1) of the mission: its waypoints as NAV_WAYPOINTs at
+    the cruise altitude above home (frame 3), home as the planned home, the fence as `geoFence`
+    (version 2, as GeoFenceController::save writes it; a derived fence is written as drawn)."""
+    items = [{"type": "SimpleItem", "autoContinue": True, "command": 16, "doJumpId": n, "frame": 3,
+              "params": [0, 0, 0, None, w.geo.lat, w.geo.lon, mission.altitude_m],
+              "AMSLAltAboveTerrain": None, "Altitude": mission.altitude_m, "AltitudeMode": 1}
+             for n, w in enumerate(mission.waypoints, 1)]
+    frame = mission.frame
+    polygons, circles = [], []
+    for z in mission.geofence.zones:
+        if z.center is None:
+            polygons.append({"inclusion": z.inclusion, "version": 1,
+                             "polygon": [[frame.to_geo(e, n).lat, frame.to_geo(e, n).lon] for e, n in z.points]})
+        else:
+            c = frame.to_geo(*z.center)
+            circles.append({"inclusion": z.inclusion, "version": 1,
+                            "circle": {"center": [c.lat, c.lon], "radius": z.radius_m}})
+    home = mission.home
+    return {
+        "fileType": "Plan", "version": 1, "groundStation": "swarmot",
+        "geoFence": {"version": 2, "polygons": polygons, "circles": circles},
+        "mission": {"version": 2, "firmwareType": 12, "vehicleType": 2, "globalPlanAltitudeMode": 1,
+                    "cruiseSpeed": mission.cruise_speed_m_s, "hoverSpeed": mission.cruise_speed_m_s,
+                    "plannedHomePosition": [home.lat, home.lon, home.alt], "items": items},
+        "rallyPoints": {"version": 2, "points": []},
+    }
 
 
 def mission_document(mission: Mission, base_dir: Path | None = None) -> dict[str, Any]:
@@ -99,6 +152,7 @@ def mission_document(mission: Mission, base_dir: Path | None = None) -> dict[str
             "sources": [{"lat": s.geo.lat, "lon": s.geo.lon, "radius_m": s.radius_m,
                          "strength": s.strength} for s in world.sources],
         },
+        "fence": fence_document(mission),
         "swarm": swarm,
     }
 

@@ -38,6 +38,7 @@ from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
+from swarmot.mission.containment import refuse_outside_fence
 from swarmot.mission.summary import waypoints_in_sources
 from swarmot.ports import NoFreePorts, pick_ports
 from swarmot.processes import Child, ProcessError, stop_all
@@ -582,6 +583,7 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     """Fly the mission with each strategy; returns the exit code (0 complete, 1 incomplete,
     130 interrupted). User errors raise ValueError / RunError with one-line messages."""
     mission = load_mission(options.mission_path)
+    refuse_outside_fence(mission)
     key_file = options.key_file or mission.swarm.key_file
     if key_file is None:
         raise RunError(f"{mission.source}: swarm.key_file is not set; give --key FILE "
@@ -599,6 +601,7 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     printer = ProgressPrinter(options.stream, tty=options.tty)
     printer.event(f"swarmot run: mission {mission.name!r} ({mission.source}), {len(mission.drones)} drones x "
                   f"{len(mission.waypoints)} waypoints, strategies {', '.join(options.strategies)}; output {out}")
+    printer.event(f"fence: {'; '.join(mission.geofence.describe())}")
     runs: list[results.StrategyRun] = []
     fatal: str | None = None
     with Interrupts() as interrupts:
