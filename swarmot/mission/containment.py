@@ -13,8 +13,6 @@ inside; otherwise every leg is checked (vectorised: one shapely call for all of 
 
 from __future__ import annotations
 
-import shapely
-
 from swarmot.mission.airspace import altitude_plan
 from swarmot.mission.model import Mission, MissionError
 
@@ -52,6 +50,8 @@ def fence_problems(mission: Mission) -> list[str]:
 def _leg_problems(mission: Mission) -> list[str]:
     """The straight legs (waypoint to waypoint, slot to waypoint and back) that leave a
     non-convex fence, each with how far out it goes."""
+    import shapely
+
     fence = mission.geofence
     points = {f"waypoints[{w.id}]": (w.east, w.north) for w in mission.waypoints}
     slots = {f"drone {d.id}'s slot": mission.slot(d.id) for d in mission.drones}

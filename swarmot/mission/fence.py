@@ -12,7 +12,8 @@ said to be derived (`mission check`, `swarmot run` and the companion print it), 
 absent.
 
 Geometry is shapely's (a well-kept GEOS binding): allowed region = union(inclusions) minus
-union(exclusions); `outside_m` is the distance from a point to that region (0 inside).
+union(exclusions); `outside_m` is the distance from a point to that region (0 inside). It is
+imported where it is used, so that loading a mission file costs no GEOS start-up.
 """
 
 from __future__ import annotations
@@ -21,11 +22,11 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import numpy as np
-import shapely
-from shapely.geometry import Point, Polygon
-from shapely.geometry.base import BaseGeometry
+if TYPE_CHECKING:  # shapely (and numpy under it) load on first use: `swarmot mission --help` stays instant
+    import numpy as np
+    from shapely.geometry.base import BaseGeometry
 
 DEFAULT_FENCE_MARGIN_M = 20.0  # around a derived fence: braking, wind drift, a hover's wander
 MIN_FENCE_MARGIN_M = 5.0
@@ -58,6 +59,8 @@ class FenceZone:
         return 1 if self.is_circle else len(self.points)
 
     def shape(self) -> BaseGeometry:
+        from shapely.geometry import Point, Polygon
+
         if self.center is not None:
             return Point(self.center).buffer(self.radius_m, quad_segs=CIRCLE_QUAD_SEGMENTS)
         return Polygon(self.points)
@@ -97,6 +100,8 @@ class Geofence:
     @cached_property
     def allowed(self) -> BaseGeometry:
         """The horizontal region a drone may be in (prepared for fast repeated queries)."""
+        import shapely
+
         inside = shapely.union_all([z.shape() for z in self.inclusions])
         if self.exclusions:
             inside = inside.difference(shapely.union_all([z.shape() for z in self.exclusions]))
@@ -112,10 +117,16 @@ class Geofence:
 
     def outside_m(self, east: float, north: float) -> float:
         """How far (metres, horizontally) the point is outside the allowed region; 0 inside."""
+        import shapely
+        from shapely.geometry import Point
+
         return float(shapely.distance(self.allowed, Point(east, north)))
 
     def outside_many_m(self, east: Sequence[float] | np.ndarray, north: Sequence[float] | np.ndarray) -> np.ndarray:
         """`outside_m` of many points at once (the audit's tracks)."""
+        import numpy as np
+        import shapely
+
         points = shapely.points(np.asarray(east, dtype=float), np.asarray(north, dtype=float))
         return np.asarray(shapely.distance(self.allowed, points), dtype=float)
 
@@ -132,6 +143,8 @@ class Geofence:
         length = math.dist(start, end)
         if self.convex:  # the distance to a convex set is convex along a line: the ends bound it
             return max(self.outside_m(*start), self.outside_m(*end))
+        import numpy as np
+
         steps = max(1, math.ceil(length / PATH_STEP_M))
         s = np.linspace(0.0, 1.0, steps + 1)
         east = start[0] + (end[0] - start[0]) * s
@@ -155,6 +168,9 @@ def derive_fence(points: Iterable[tuple[float, float]], ceiling_m: float, margin
                  floor_m: float | None = None) -> Geofence:
     """The convex hull of `points` pushed out by `margin_m` (a mitred offset: every point within
     `margin_m` of the hull is inside), with at most `MAX_DERIVED_VERTICES` vertices."""
+    import shapely
+    from shapely.geometry import Polygon
+
     cloud = shapely.MultiPoint([tuple(p) for p in points])
     hull: BaseGeometry = cloud.convex_hull
     tolerance = 0.0
@@ -173,6 +189,9 @@ def derive_fence(points: Iterable[tuple[float, float]], ceiling_m: float, margin
 
 def zone_problems(zone: FenceZone) -> str | None:
     """Why a zone cannot be a fence (None: it can): too few or repeated vertices, edges that cross."""
+    import shapely
+    from shapely.geometry import Polygon
+
     if zone.center is not None:
         return None if zone.radius_m > 0 else "a circle needs a radius greater than 0"
     if len(zone.points) < 3:
