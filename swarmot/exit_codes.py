@@ -25,6 +25,7 @@ class ExitCode(IntEnum):
     NOT_READY = 7
     REFUSED = 8
     BATTERY = 9
+    FENCE = 10
     INTERRUPTED = 130  # SIGINT / SIGTERM (128 + SIGINT, the shell's convention)
     READER_GONE = 141  # 128 + SIGPIPE, what a shell reports: stdout's reader went away (`| head`)
 
@@ -45,6 +46,8 @@ COMPANION: dict[ExitCode, str] = {
     ExitCode.REFUSED: "the autopilot kept refusing a command (take-off, goto, return, land); the drone was "
                       "landed or returned first where it still could be",
     ExitCode.BATTERY: "repeated low-battery dropouts in a short time: the drone stays landed",
+    ExitCode.FENCE: "the geofence: the autopilot would not take it (upload or read-back failed: no take-off), or "
+                    "the vehicle left it (it returned and landed, and stays down)",
     ExitCode.INTERRUPTED: "stopped by SIGINT / SIGTERM",
 }
 
@@ -60,9 +63,9 @@ RUN: dict[ExitCode, str] = {
 # The exits a companion decides itself, on the ground and saying why; any other non-zero
 # status is a crash.
 DECIDED = (ExitCode.HOMED_ELSEWHERE, ExitCode.CANNOT_REPORT, ExitCode.NOT_READY, ExitCode.REFUSED,
-           ExitCode.BATTERY)
+           ExitCode.BATTERY, ExitCode.FENCE)
 # Exits after which the peers must still hear the companion's last reports (it lingers).
-LINGERING = (ExitCode.OK, ExitCode.NOT_READY, ExitCode.REFUSED, ExitCode.BATTERY)
+LINGERING = (ExitCode.OK, ExitCode.NOT_READY, ExitCode.REFUSED, ExitCode.BATTERY, ExitCode.FENCE)
 
 
 def describe(table: dict[ExitCode, str], width: int = 100) -> str:

@@ -61,6 +61,11 @@ class LogKind(StrEnum):
     COMMAND_GIVEN_UP = "command_given_up"
     VEHICLE_LINK = "vehicle_link"
     VEHICLE_UNREACHABLE = "vehicle_unreachable"
+    # the geofence (`fence_guard.py`)
+    FENCE_OUTSIDE = "fence_outside"  # waypoints of the mission outside its fence: never flown
+    FENCE_HELD = "fence_held"  # the autopilot holds the fence (uploaded and read back)
+    FENCE_REFUSED = "fence_refused"  # a goto outside the fence, not sent
+    FENCE_BREACH = "fence_breach"  # the vehicle is outside: it leaves the swarm and returns
     # separation (`separation.py`)
     SEPARATION = "separation"
     COLUMN_WAIT = "column_wait"
@@ -72,6 +77,6 @@ REPORT_KINDS = (LogKind.REPORT_SENT, LogKind.REPORT_RECEIVED)
 # command leaves (what it said or did is on disk before anyone can know of it).
 OWN_RECORDS = frozenset({LogKind.REPORT_SENT, LogKind.READING, LogKind.COMMAND, LogKind.DROPOUT, LogKind.FINISHED,
                          LogKind.REJOIN, LogKind.CANNOT_REPORT, LogKind.PREFLIGHT_FAILED, LogKind.COMMAND_GIVEN_UP,
-                         LogKind.GROUNDED})
+                         LogKind.GROUNDED, LogKind.FENCE_REFUSED, LogKind.FENCE_BREACH})
 
 __all__ = ["OWN_RECORDS", "REPORT_KINDS", "LogKind"]

@@ -214,3 +214,26 @@ _REFUSALS = {"COMMAND_DENIED", "COMMAND_DENIED_LANDED_STATE_UNKNOWN", "COMMAND_D
 def action_refused(result_name: str) -> bool:
     """MAVSDK reports an ACK result it has no name for (e.g. UNSUPPORTED_MAV_FRAME) as UNKNOWN."""
     return result_name.upper() in _REFUSALS
+
+
+# The fence's breach action and ceiling, per autopilot, as (name, value, is_integer), set in this
+# order after the fence items and read back. PX4: GF_ACTION 3 = Return (geofence_params.c;
+# stock 2 = Hold), GF_MAX_VER_DIST = the ceiling above home. ArduCopter: FENCE_TYPE 5 = max
+# altitude (1) + polygons and circles (4), not the stock circle around home (2, FENCE_RADIUS,
+# which would cut a large survey); FENCE_ACTION 1 = RTL or land (AC_Fence.h); FENCE_ALT_MAX the
+# ceiling (its range starts at 10 m); FENCE_ENABLE 1 last, so the checks start on a complete fence.
+ARDUPILOT_FENCE_TYPE = 1 | 4
+PX4_GF_ACTION_RETURN = 3
+ARDUPILOT_FENCE_ACTION_RTL = 1
+
+
+def fence_params(autopilot: str, ceiling_m: float) -> list[tuple[str, float, bool]]:
+    """The parameters that make the autopilot hold the uploaded fence and return on a breach
+    (empty: an autopilot we know no fence parameters of; the fence items are still uploaded)."""
+    if autopilot == PX4:
+        return [("GF_ACTION", PX4_GF_ACTION_RETURN, True), ("GF_MAX_VER_DIST", ceiling_m, False)]
+    if autopilot == ARDUPILOT:
+        return [("FENCE_TYPE", ARDUPILOT_FENCE_TYPE, True), ("FENCE_ACTION", ARDUPILOT_FENCE_ACTION_RTL, True),
+                ("FENCE_ALT_MAX", ceiling_m, False), ("FENCE_ENABLE", 1, True)]
+    return []
+

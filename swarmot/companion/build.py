@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.planner import Planner
-from swarmot.companion.settings import core_settings
+from swarmot.companion.settings import core_settings, inside_waypoints
 from swarmot.mission import Mission
 from swarmot.swarm import SwarmNode
 
@@ -23,11 +23,12 @@ def build_core(mission: Mission, drone_id: int, node: SwarmNode, *, strategy: st
                              preflight_timeout_s=preflight_timeout_s, separation=separation,
                              sim_speed_up=sim_speed_up)
     rank = sorted(d.id for d in mission.drones).index(drone_id)
-    waypoint_ids = sorted(w.id for w in mission.waypoints)
-    planner = Planner({w.id: (w.east, w.north) for w in mission.waypoints},
-                      {w.id: w.importance for w in mission.waypoints}, home=(0.0, 0.0))
+    inside = set(inside_waypoints(mission))  # outside the fence: never flown, by any drone
+    flown = [w for w in mission.waypoints if w.id in inside]
+    planner = Planner({w.id: (w.east, w.north) for w in flown}, {w.id: w.importance for w in flown}, home=(0.0, 0.0))
     if strategy == "greedy":
         first_hop = settings.greedy_route[0] if settings.greedy_route else None
-    else:
-        first_hop = waypoint_ids[rank] if rank < len(waypoint_ids) else None
-    return CompanionCore(drone_id, node, planner, mission.frame, first_hop, settings)
+    else:  # the k-th drone's first hop is the k-th waypoint, unless that one lies outside
+        first_hop = rank + 1 if rank < len(mission.waypoints) and (rank + 1) in inside else None
+    outside = tuple(w.id for w in mission.waypoints if w.id not in inside)
+    return CompanionCore(drone_id, node, planner, mission.frame, first_hop, settings, outside_fence=outside)

@@ -77,8 +77,10 @@ from swarmot.companion.events import (
     SetReturnAltitude,
     Takeoff,
     Telemetry,
+    UploadFence,
     VehicleCommand,
 )
+from swarmot.companion.fence_guard import FenceGuard, Refusal, upload_command
 from swarmot.companion.held import HeldWaypoints
 from swarmot.companion.link import LinkWatch
 from swarmot.companion.phases import (
@@ -133,6 +135,7 @@ class CompanionCore:
         frame: LocalFrame,
         first_hop: int | None,
         settings: CoreSettings = CoreSettings(),
+        outside_fence: tuple[int, ...] = (),
     ) -> None:
         self.drone = drone
         self.node = node
@@ -171,12 +174,23 @@ class CompanionCore:
         # GPS, HomePosition.cpp) and reports relative altitude against the moving home: a real
         # SIH flight saw 53.7-57.3 m, layers 2.5 m off and hovers split by 1-2 m jumps.
         self._ground_amsl: float | None = None
+        # the geofence (`fence_guard.py`): checked before every goto, held by the autopilot
+        self.guard = FenceGuard(settings.fence) if settings.fence is not None else None
+        self.outside_fence = outside_fence  # the mission's waypoints outside it: not in the planner
+        self._fence_sent = False
+        self._fence_held = False
+        self._refused: set[int] = set()  # waypoints a goto was refused for (outside): never chosen again
+        self._breached = False
 
     # --- inputs -----------------------------------------------------------------------------
 
     def on_start(self, now: float) -> list[Action]:
         """Announce ourselves (JOIN) unless the replicated state already knows us as active."""
         out: list[Action] = [Record(LogKind.START, {"drone": self.drone, "phase": self.phase.value})]
+        if self.outside_fence:
+            out.append(Record(LogKind.FENCE_OUTSIDE, {"waypoints": list(self.outside_fence)},
+                              say=f"waypoint(s) {', '.join(map(str, self.outside_fence))} lie outside the fence: "
+                                  "no drone flies to them"))
         if self.node.state.fact_count():  # restarted from a log: catch up before deciding
             self.view.catch_up(now)
             out.append(Record(LogKind.CATCHING_UP, {"facts": self.node.state.fact_count()}))
@@ -222,8 +236,13 @@ class CompanionCore:
     def on_command_done(self, done: CommandDone, now: float) -> list[Action]:
         out: list[Action] = [Record(LogKind.COMMAND_RESULT, {
             "command": _describe(done.command), "ok": done.ok, "detail": done.detail, "refused": done.refused})]
-        if self.commands.answered(done, now) and not done.ok:
+        answered = self.commands.answered(done, now)
+        if answered and not done.ok:
             out += self._command_failed(done, now)
+        elif answered and isinstance(done.command, UploadFence):
+            self._fence_held = True
+            out.append(Record(LogKind.FENCE_HELD, {"detail": done.detail}, say=f"{self.autopilot} holds the fence: "
+                              f"{done.detail}" if done.detail else ""))
         return out + self._advance(now)
 
     def on_reading(self, value: float, now: float) -> list[Action]:
@@ -329,6 +348,10 @@ class CompanionCore:
         retry = self.commands.take_retry()
         if retry is not None and self._still_wanted(retry, t):
             return self._send(retry, now) + self._flush(now)
+        if self.guard is not None and not self._breached and self.phase in AIRBORNE and t.in_air:
+            breach = self.guard.breach(*self._here(t))
+            if breach is not None:
+                return self._left_fence(breach, t, now) + self._flush(now)
         out = self._STEPS[self.phase](self, t, now)
         out += self.view.take_notes()
         if self._decision_note is not None:
@@ -361,6 +384,10 @@ class CompanionCore:
             if not self._return_altitude_set:
                 self._return_altitude_set = True  # best effort: a refusal is logged, not fatal
                 out += self._send(SetReturnAltitude(self.settings.altitude_m), now)
+            elif self.settings.fence is not None and not self._fence_held:
+                if not self._fence_sent:  # on board before arming; a failure is retried, then final
+                    self._fence_sent = True
+                    out += self._send(upload_command(self.settings.fence, self.frame), now)
             elif (blocker := self._column_blocker(t, now)) is not None:
                 out += self._column_record(blocker, "take-off")
             else:
@@ -488,6 +515,13 @@ class CompanionCore:
     def _give_up(self, cmd: VehicleCommand, text: str, now: float) -> list[Action]:
         """The clear decision after a command keeps failing: never a silent hover."""
         out: list[Action] = []
+        if isinstance(cmd, UploadFence):
+            decision = "not taking off without the fence on board"
+            self._enter(Trigger.END, now)
+            return [Record(LogKind.COMMAND_GIVEN_UP, {"command": "UploadFence", "decision": decision, "reason": text},
+                           say=f"{text}: {decision}"),
+                    Record(LogKind.PREFLIGHT_FAILED, {"reason": f"{text}; {decision}"}),
+                    *self._leave_before_flight(now), Exit(ExitCode.FENCE, f"{text}; {decision}")]
         if isinstance(cmd, Land):
             decision = "nothing left to command: the vehicle is under its own control"
             self._enter(Trigger.END, now)
@@ -522,6 +556,8 @@ class CompanionCore:
             return self.phase is Phase.TAKEOFF
         if isinstance(cmd, (ReturnToLaunch, Land)):
             return self.phase is Phase.RETURNING and (t.in_air or t.armed)
+        if isinstance(cmd, UploadFence):
+            return self.phase is Phase.PREFLIGHT and not self._fence_held
         return False
 
     def _resume(self, t: Telemetry, now: float) -> list[Action]:
@@ -577,7 +613,7 @@ class CompanionCore:
         """This drone's next waypoint; None: nothing left for it; WAIT: not yet (held back, or
         the allocator not certified and `decide_timeout_s` not over)."""
         state = self.node.state
-        held = self._held_now(now)
+        held = self._held_now(now) | frozenset(self._refused)
         free = tuple(w for w in state.free_waypoints(self.planner.waypoint_ids) if w not in held)
         if not free:
             if held and not self._mission_complete():
@@ -819,12 +855,60 @@ class CompanionCore:
         MAV_FRAME_GLOBAL_INT, which every autopilot takes, is AMSL)."""
         t = self.telemetry
         east, north = self._goal(waypoint)
+        here = self._here(t)[:2] if t is not None else None
         if not manoeuvre.go and t is not None:
             east, north = self._stopping_point(t)
+            if self.guard is not None and here is not None and self.guard.refusal(here, (east, north), 0.0):
+                east, north = here  # braking would carry it out: hold where it is
+        if self.guard is not None:
+            refusal = self.guard.refusal(here, (east, north), manoeuvre.altitude_m)
+            if refusal is not None:
+                return self._fence_refused(waypoint, (east, north, manoeuvre.altitude_m), refusal, now)
         geo = self.frame.to_geo(east, north, manoeuvre.altitude_m)
         alt = self._ground_amsl + manoeuvre.altitude_m if self._ground_amsl is not None else geo.alt
         self.keeping.manoeuvre, self.keeping.manoeuvre_at = manoeuvre, now
         return self._send(Goto(waypoint, geo.lat, geo.lon, alt, self.settings.cruise_speed_m_s), now)
+
+    # --- the geofence -----------------------------------------------------------------------
+
+    def _fence_refused(self, waypoint: int, point: tuple[float, float, float], refusal: Refusal,
+                       now: float) -> list[Action]:
+        """A goto outside the fence is never sent: the waypoint is given up for good (the next
+        one is chosen), the way home is replaced by a landing where the vehicle is."""
+        what = "its launch slot" if waypoint == HOME_TARGET else f"waypoint {waypoint}"
+        fields = {"target": waypoint, "east": round(point[0], 2), "north": round(point[1], 2),
+                  "up": round(point[2], 2), "outside_m": round(refusal.outside_m, 2),
+                  "beyond_altitude_m": round(refusal.beyond_altitude_m, 2)}
+        if waypoint == HOME_TARGET:
+            self.keeping.homing = False
+            self.keeping.landing = True
+            return [Record(LogKind.FENCE_REFUSED, fields, say=f"refusing to fly to {what}: {refusal.describe()}; "
+                                                             "landing where it is"), *self._send(Land(), now)]
+        self._refused.add(waypoint)
+        out: list[Action] = [Record(LogKind.FENCE_REFUSED, fields, say=f"refusing to fly to {what}: "
+                                                                      f"{refusal.describe()}; choosing another")]
+        if self.target == waypoint:
+            self.target = None
+        self._deciding_since = now
+        if self.phase is Phase.FLYING:
+            out += self._enter(Trigger.TARGET_LOST, now)
+        return out
+
+    def _left_fence(self, breach: Refusal, t: Telemetry, now: float) -> list[Action]:
+        """The vehicle is outside (wind, or a command it took from elsewhere): it leaves the swarm
+        and returns with the autopilot's own return (which the autopilot's fence action starts
+        too), then stays down: exit `FENCE` once landed."""
+        self._breached = True
+        east, north, up = self._here(t)
+        text = f"the vehicle is {breach.describe()} at {east:.0f} m E, {north:.0f} m N, {up:.0f} m up"
+        out: list[Action] = [Record(LogKind.FENCE_BREACH, {
+            "east": round(east, 2), "north": round(north, 2), "up": round(up, 2),
+            "outside_m": round(breach.outside_m, 2), "beyond_altitude_m": round(breach.beyond_altitude_m, 2),
+            "target": self.target},
+            say=f"{text}: leaving the swarm and returning")]
+        if self._fatal is None:
+            self._fatal = Exit(ExitCode.FENCE, f"{text}; it returned and stays down")
+        return out + self._drop_out(now, DropCause.FAULT)
 
     # --- separation -------------------------------------------------------------------------
 
@@ -994,7 +1078,7 @@ TAKEOFF_SLACK_M = 1.5  # well inside a layer's half spacing (separation + 1 m)
 SETTLE_CLIMB_M_S = 0.2
 CLEARANCE_PERIOD_S = 0.2  # how often the manoeuvre is chosen again (a drone moves ~2 m meanwhile)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",
-                  "Land": "landing", "SetReturnAltitude": "the return altitude"}
+                  "Land": "landing", "SetReturnAltitude": "the return altitude", "UploadFence": "the fence"}
 
 
 def _describe(command: VehicleCommand) -> dict[str, Any]:

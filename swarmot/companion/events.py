@@ -85,11 +85,22 @@ class SetReturnAltitude:
 
 
 @dataclass(frozen=True)
+class UploadFence:
+    """Before arming: the mission's fence and ceiling on board, breach action "return", read back
+    to confirm (so the vehicle holds the line itself if its companion dies). `polygons` are
+    (inclusion, ((lat, lon), ...)); `circles` (inclusion, lat, lon, radius_m); `ceiling_m` above home."""
+
+    polygons: tuple[tuple[bool, tuple[tuple[float, float], ...]], ...]
+    circles: tuple[tuple[bool, float, float, float], ...]
+    ceiling_m: float
+
+
+@dataclass(frozen=True)
 class Land:
     """Land where the vehicle is (when it refuses to take off or to return)."""
 
 
-VehicleCommand = Arm | Takeoff | Goto | ReturnToLaunch | SetReturnAltitude | Land
+VehicleCommand = Arm | Takeoff | Goto | ReturnToLaunch | SetReturnAltitude | UploadFence | Land
 
 
 @dataclass(frozen=True)

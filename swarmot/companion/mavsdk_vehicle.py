@@ -37,8 +37,10 @@ from swarmot.companion.events import (
     SetReturnAltitude,
     Takeoff,
     Telemetry,
+    UploadFence,
     VehicleCommand,
 )
+from swarmot.companion.fence_guard import read_back_problem
 from swarmot.companion.vehicle import VehicleUnreachable
 from swarmot.geo import GeoPoint
 
@@ -116,6 +118,7 @@ class MavsdkVehicle:
         self._action: Any = None
         self._telemetry: Any = None
         self._param: Any = None
+        self._geofence: Any = None
         self._direct: Any = None
         self._latest = _Latest()
         self._tasks: list[asyncio.Task] = []
@@ -306,6 +309,8 @@ class MavsdkVehicle:
             await act.land()
         elif isinstance(command, SetReturnAltitude):
             return await self._set_return_altitude(command.altitude_m)
+        elif isinstance(command, UploadFence):
+            return await self._upload_fence(command)
         else:  # pragma: no cover - the core only issues the commands above
             raise TypeError(f"unknown command {command!r}")
         return None
@@ -321,6 +326,57 @@ class MavsdkVehicle:
         name, value = legacy
         await self._param.set_param_int(name, value)
         return f"{name} = {value}"
+
+    async def _upload_fence(self, command: UploadFence) -> str:
+        """The fence through MAVSDK's geofence plugin (the mission protocol, MAV_MISSION_TYPE_FENCE),
+        read back and compared; then the breach action and ceiling (`ap.fence_params`), each read
+        back. Any difference is a refusal naming what the autopilot answered."""
+        from mavsdk.asyncio.plugins.geofence import GeofenceAsync
+        from mavsdk.plugins.geofence import Circle, FenceType, GeofenceData, Point, Polygon
+
+        if self._geofence is None:
+            self._geofence = GeofenceAsync(self._system)
+
+        def kind(inclusion: bool) -> Any:
+            return FenceType.INCLUSION if inclusion else FenceType.EXCLUSION
+
+        data = GeofenceData([Polygon([Point(lat, lon) for lat, lon in vertices], kind(inclusion))
+                             for inclusion, vertices in command.polygons],
+                            [Circle(Point(lat, lon), radius, kind(inclusion))
+                             for inclusion, lat, lon, radius in command.circles])
+        try:
+            await self._geofence.upload_geofence(data)
+        except Exception as exc:  # noqa: BLE001 - GeofenceError carries the autopilot's answer
+            raise CommandRefused(f"fence upload: {_short(exc)}") from None
+        try:
+            back = await self._geofence.download_geofence()
+        except Exception as exc:  # noqa: BLE001
+            raise CommandRefused(f"fence read-back: {_short(exc)}") from None
+        polygons = [(p.fence_type == FenceType.INCLUSION, [(v.latitude_deg, v.longitude_deg) for v in p.points])
+                    for p in back.polygons]
+        circles = [(c.fence_type == FenceType.INCLUSION, c.point.latitude_deg, c.point.longitude_deg, c.radius)
+                   for c in back.circles]
+        problem = read_back_problem(command, polygons, circles)
+        if problem is not None:
+            raise CommandRefused(f"fence read back differs: {problem}")
+        set_values = []
+        for name, value, integer in ap.fence_params(self.autopilot, command.ceiling_m):
+            try:
+                if integer:
+                    await self._param.set_param_int(name, int(value))
+                    got: float = await self._param.get_param_int(name)
+                else:
+                    await self._param.set_param_float(name, float(value))
+                    got = await self._param.get_param_float(name)
+            except Exception as exc:  # noqa: BLE001 - ParamError names the answer (e.g. WRONG_TYPE)
+                raise CommandRefused(f"fence parameter {name} = {value:g}: {_short(exc)}") from None
+            if abs(got - value) > 1e-3 * max(1.0, abs(value)):
+                raise CommandRefused(f"fence parameter {name} reads back {got:g} after setting {value:g}")
+            set_values.append(f"{name} {value:g}")
+        vertices = sum(len(v) for _, v in command.polygons)
+        return (f"{len(command.polygons)} polygon(s) of {vertices} vertices and {len(command.circles)} circle(s) "
+                f"read back" + (f"; {', '.join(set_values)}" if set_values else
+                                f"; no fence parameters known for {self.autopilot}: its own breach action applies"))
 
     async def _command(self, kind: str, fields: dict[str, Any], what: str) -> None:
         """COMMAND_LONG / COMMAND_INT through MavlinkDirect; MAVSDK retries and waits for the ACK."""

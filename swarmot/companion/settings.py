@@ -17,6 +17,7 @@ from swarmot.allocation.greedy import greedy_routes
 from swarmot.companion.separation import SeparationRules
 from swarmot.mission import Mission
 from swarmot.mission.airspace import VERTICAL_MARGIN_M, altitude_plan
+from swarmot.mission.fence import Geofence
 from swarmot.mission.model import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
     DEFAULT_ALTITUDE_M,
@@ -44,6 +45,7 @@ class CoreSettings:
     passing_altitude_m: float | None = None  # this drone's passing band above its layer
     peer_cruise_m: dict[int, float] = field(default_factory=dict)  # every drone's layer
     launch_slot: tuple[float, float] | None = None  # east, north of this drone's slot
+    fence: Geofence | None = None  # the mission's (`fence_guard.py`); None: no fence is checked or uploaded
     max_slot_offset_m: float | None = None  # a vehicle homed farther from its slot won't fly
     position_period_s: float = 0.5
     # the companion's own
@@ -75,6 +77,16 @@ class CoreSettings:
         return self.dropout_percent if self.reserve_percent is None else self.reserve_percent
 
 
+def inside_waypoints(mission: Mission) -> list[int]:
+    """The ids of the waypoints inside the mission's fence, in order: the only ones a companion
+    flies to (`mission check` refuses a mission with others; an imported one may have them)."""
+    from swarmot.companion.fence_guard import COMMAND_TOLERANCE_M
+
+    fence = mission.geofence
+    return [w.id for w in sorted(mission.waypoints, key=lambda w: w.id)
+            if fence.outside_m(w.east, w.north) <= COMMAND_TOLERANCE_M]
+
+
 def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_STRATEGY,
                   speed_m_s: float | None = None, preflight_timeout_s: float | None = None,
                   separation: bool = True, sim_speed_up: float = 1.0) -> CoreSettings:
@@ -88,7 +100,7 @@ def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_ST
     rank = drone_ids.index(drone_id)
     route: tuple[int, ...] = ()
     if strategy == "greedy":
-        waypoint_ids = sorted(w.id for w in mission.waypoints)
+        waypoint_ids = inside_waypoints(mission)
         positions = {w.id: (w.east, w.north) for w in mission.waypoints}
         routes = greedy_routes([(0.0, 0.0)] * len(drone_ids), [positions[w] for w in waypoint_ids])
         route = tuple(waypoint_ids[j] for j in routes[rank])
@@ -112,8 +124,9 @@ def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_ST
         reserve_percent=drone.reserve_percent,
         strategy=strategy,
         greedy_route=route,
+        fence=mission.geofence,
         **extra,
     )
 
 
-__all__ = ["CoreSettings", "core_settings"]
+__all__ = ["CoreSettings", "core_settings", "inside_waypoints"]

@@ -7,6 +7,7 @@ over MAVLink.
 from __future__ import annotations
 
 from sitl.px4.vehicle import Px4Vehicle
+from swarmot.companion.autopilots import PX4, fence_params
 from swarmot.companion.events import (
     Arm,
     CommandDone,
@@ -16,6 +17,7 @@ from swarmot.companion.events import (
     SetReturnAltitude,
     Takeoff,
     Telemetry,
+    UploadFence,
     VehicleCommand,
 )
 from swarmot.geo import GeoPoint
@@ -37,9 +39,26 @@ def execute_on(vehicle: Px4Vehicle, command: VehicleCommand) -> CommandDone:
     elif isinstance(command, SetReturnAltitude):
         ok = vehicle.params.set("RTL_RETURN_ALT", command.altitude_m)
         return CommandDone(command, bool(ok), "" if ok else "parameter refused")
+    elif isinstance(command, UploadFence):
+        return _upload_fence(vehicle, command)
     else:  # pragma: no cover - the core only issues the commands above
         return CommandDone(command, False, f"unsupported {command!r}")
     return CommandDone(command, int(result) == 0, "" if int(result) == 0 else f"result {int(result)}")
+
+
+def _upload_fence(vehicle: Px4Vehicle, command: UploadFence) -> CommandDone:
+    """What the MAVLink shell does through MAVSDK: the fence stored (as the mission protocol would
+    store it), then the breach action and the ceiling (`autopilots.fence_params`), all at once."""
+    from sitl.fence import Circle, Fence, LatLon, Polygon
+
+    vehicle.fence = Fence(
+        tuple(Polygon(tuple(LatLon(lat, lon) for lat, lon in vertices), inclusion)
+              for inclusion, vertices in command.polygons),
+        tuple(Circle(LatLon(lat, lon), radius, inclusion) for inclusion, lat, lon, radius in command.circles))
+    for name, value, _ in fence_params(PX4, command.ceiling_m):
+        if not vehicle.params.set(name, value):
+            return CommandDone(command, False, f"parameter {name} refused", refused=True)
+    return CommandDone(command, True, "")
 
 
 def telemetry_of(vehicle: Px4Vehicle) -> Telemetry:
