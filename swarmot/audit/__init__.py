@@ -3,10 +3,12 @@
 Ground truth (the simulator's true tracks: `truth` for take-off, touch-down and path lengths,
 `hovers` for stops), the companions' durable logs (`latency`: how long reports took to reach
 each peer) and the two together (`visits`: which waypoint was visited more than once); `separation`: how close two
-airborne drones came and how high any flew, from ground truth alone. The runner's results, the drill's
+airborne drones came and how high any flew, from ground truth alone; `fence`: every geofence breach and
+what the autopilot did about it. The runner's results, the drill's
 checks, the in-memory fleet and the benchmarks all judge a flight with these same functions.
 """
 
+from swarmot.audit.fence import FENCE_TOLERANCE_M, Breach, FenceVerdict, fence_breaches, fence_verdict
 from swarmot.audit.hovers import HOVER_SLACK_M, HOVER_SPEED_M_S, hover_visits, min_visit_s
 from swarmot.audit.latency import Delivery, LatencySummary, LatencyTracker, deliveries, summarize
 from swarmot.audit.separation import (
@@ -21,7 +23,8 @@ from swarmot.audit.separation import (
 from swarmot.audit.visits import repeated_waypoints
 
 __all__ = [
-    "HOVER_SLACK_M", "HOVER_SPEED_M_S", "Approach", "Delivery", "LatencySummary", "LatencyTracker", "Peak",
-    "SeparationVerdict", "closest_approach", "deliveries", "highest_altitude", "hover_visits", "min_visit_s",
-    "pairs_within", "repeated_waypoints", "separation_verdict", "summarize",
+    "FENCE_TOLERANCE_M", "HOVER_SLACK_M", "HOVER_SPEED_M_S", "Approach", "Breach", "Delivery", "FenceVerdict",
+    "LatencySummary", "LatencyTracker", "Peak", "SeparationVerdict", "closest_approach", "deliveries",
+    "fence_breaches", "fence_verdict", "highest_altitude", "hover_visits", "min_visit_s", "pairs_within",
+    "repeated_waypoints", "separation_verdict", "summarize",
 ]
