@@ -40,6 +40,8 @@ import numpy as np
 
 FENCE_TOLERANCE_M = 0.5  # this far past the fence line is no breach: record rounding and GPS jitter at the edge
 
+SUMMARY_BREACHES = 3  # breaches the one-line summary spells out (worst first); results.json lists all
+
 Track = Sequence[Mapping[str, Any]]
 Tracks = Mapping[int, Track]
 
@@ -190,7 +192,9 @@ class FenceVerdict:
         """"fence: derived, 1 zone(s), no breach" or "fence: 2 breaches — <each breach>; ..."."""
         if self.ok:
             return f"fence: {'derived' if self.derived else 'given'}, {self.zone_count} zone(s), no breach"
-        return f"fence: {_count(self.count, 'breach')} — " + "; ".join(b.describe() for b in self.breaches)
+        shown = "; ".join(b.describe() for b in self.breaches[:SUMMARY_BREACHES])
+        more = self.count - SUMMARY_BREACHES
+        return f"fence: {_count(self.count, 'breach')} — {shown}" + (f"; {more} more" if more > 0 else "")
 
     def to_dict(self) -> dict[str, Any]:
         return {"ok": self.ok, "breach_count": self.count, "worst_m": round(self.worst_m, 3),

@@ -18,6 +18,11 @@ airborne drones came and the highest any drone flew. A strategy whose drones cam
 the mission's `min_separation_m` or flew above its `max_altitude_m` is not complete, whatever
 else it achieved; `incomplete_because` lists every reason a strategy is not complete.
 
+The geofence (`swarmot.audit.fence`, from the same tracks, against `mission.geofence`): each
+strategy's `"fence"` holds the fence itself (zones in the mission's ENU metres and in lat/lon,
+ceiling, floor, whether it was derived) and every breach with what the autopilot did; a
+strategy with any breach is not complete either.
+
 Times: the simulator's truth clock starts when it printed "ready" (`sim_start`, unix seconds,
 measured by the runner); mission start is the first take-off of any drone, mission end the last
 touch-down. Visit and chemical-find times are seconds since mission start.
@@ -32,10 +37,13 @@ from typing import Any
 
 from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize
+from swarmot.audit.fence import FenceVerdict, fence_verdict
 from swarmot.audit.separation import SeparationVerdict
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.companion.log_schema import first_arrivals
 from swarmot.exit_codes import DECIDED, ExitCode
+from swarmot.geo import LocalFrame
+from swarmot.mission.fence import Geofence
 from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
 
@@ -152,6 +160,33 @@ def separation_of(mission: Mission, run: StrategyRun) -> SeparationVerdict:
     return separation_verdict({d.drone: d.truth for d in run.drones.values()}, min_separation, ceiling)
 
 
+def fence_of(mission: Mission, run: StrategyRun) -> FenceVerdict:
+    """The strategy's geofence verdict: every breach of `mission.geofence`, from its tracks alone."""
+    return fence_verdict({d.drone: d.truth for d in run.drones.values()}, mission.geofence)
+
+
+def _geo(frame: LocalFrame, east: float, north: float) -> list[float]:
+    g = frame.to_geo(east, north)
+    return [round(g.lat, 8), round(g.lon, 8)]
+
+
+def fence_document(geofence: Geofence, frame: LocalFrame) -> dict[str, Any]:
+    """The fence as results.json holds it: each zone in ENU metres from home and in lat/lon."""
+    zones: list[dict[str, Any]] = []
+    for z in geofence.zones:
+        zone: dict[str, Any] = {"inclusion": z.inclusion}
+        if z.center is not None:
+            zone |= {"shape": "circle", "center": [round(z.center[0], 3), round(z.center[1], 3)],
+                     "center_geo": _geo(frame, *z.center), "radius_m": z.radius_m}
+        else:
+            zone |= {"shape": "polygon", "points": [[round(e, 3), round(n, 3)] for e, n in z.points],
+                     "points_geo": [_geo(frame, e, n) for e, n in z.points]}
+        zones.append(zone)
+    return {"derived": geofence.derived, "margin_m": geofence.margin_m if geofence.derived else None,
+            "ceiling_m": geofence.ceiling_m, "floor_m": geofence.floor_m, "zones": zones,
+            "description": geofence.describe()}
+
+
 def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     """The results.json section of one strategy."""
     threshold = find_threshold(mission)
@@ -218,6 +253,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     crashed = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.crashed]
     repeated = repeated_visits(mission, run, visits)
     separation = separation_of(mission, run)
+    fence = fence_of(mission, run)
     unclean = [f"{d.drone}" + (f" (exit {d.exit_code})" if d.exit_code is not None else "")
                for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.exit_code != 0 and not d.crashed]
     because = ([f"waypoints not visited: {', '.join(map(str, unvisited))}"] if unvisited else []) \
@@ -226,7 +262,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         + ([f"companions did not exit cleanly: {', '.join(map(str, unclean))}"] if unclean else []) \
         + ([f"waypoints visited more than once: {', '.join(str(r['waypoint']) for r in repeated)}"]
            if repeated else []) \
-        + [f"error: {e}" for e in run.errors] + separation.reasons()
+        + [f"error: {e}" for e in run.errors] + separation.reasons() + fence.reasons()
     complete = not because
     latency = summarize(deliveries({d.drone: d.log_events for d in run.drones.values()}))
     return {
@@ -249,6 +285,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         "unvisited": unvisited,
         "visited_more_than_once": repeated,
         "separation": separation.as_dict(),
+        "fence": {**fence_document(mission.geofence, mission.frame), **fence.to_dict()},
         "report_latency": latency.as_dict(),
         "chemical_finds": finds,
         "find_threshold": round(threshold, 4),
@@ -366,6 +403,11 @@ def table_one(results: Mapping[str, Any]) -> str:
         sep = strategies[s].get("separation")
         if sep:
             lines.append(f"  {title.get(s, s):<7}{sep['summary']}")
+    fences = [(s, strategies[s]["fence"]) for s in order if strategies[s].get("fence")]
+    if fences:
+        lines.append(f"Geofence ({results.get('tracks', 'simulator ground truth')}; "
+                     "seconds on the tracks' clock):")
+        lines.extend(f"  {title.get(s, s):<7}{f['summary']}" for s, f in fences)
     lines.append("Chemical found (seconds after first take-off):")
     chem = results.get("mission", {}).get("waypoints", [])
     names = {w["id"]: w["name"] for w in chem}
@@ -404,6 +446,11 @@ def table_one(results: Mapping[str, Any]) -> str:
         for peak in sep.get("altitude_breaches", []):
             lines.append(f"{title.get(s, s)}: CEILING BROKEN: UAV {peak['drone']} at {peak['up']:.1f} m "
                          f"(at {peak['t']:.1f} s, ceiling {sep['max_altitude_m']:g} m)")
+        for b in (st.get("fence") or {}).get("breaches", [])[:10]:
+            lines.append(f"{title.get(s, s)}: FENCE BROKEN: {b['summary']}")
+        if len((st.get("fence") or {}).get("breaches", [])) > 10:
+            lines.append(f"{title.get(s, s)}: FENCE BROKEN: {len(st['fence']['breaches']) - 10} more breaches "
+                         "(results.json)")
         for err in st["errors"]:
             lines.append(f"{title.get(s, s)}: {err}")
     return "\n".join(lines)

@@ -227,3 +227,35 @@ def test_one_arrival_reader_for_runner_drill_and_audit():
     assert first_arrivals(log, 2) == []
     assert arrivals_from_logs({1: log}) == [(1, 3, 5.0)]
     assert results.visits_from_log(1, log) == [Visit(1, 3, 5.0, 1.5, "log")]
+
+
+def test_results_json_holds_the_fence_and_a_run_without_breach_is_complete(mission):
+    doc = results.results_document(mission, [_run("ot", mission, {1: [1, 3], 2: [2]})])
+    fence = json.loads(json.dumps(doc))["strategies"]["ot"]["fence"]
+    assert fence["derived"] is True and fence["margin_m"] == mission.geofence.margin_m
+    assert fence["ceiling_m"] == mission.max_altitude_m and fence["floor_m"] is None
+    [zone] = fence["zones"]
+    assert zone["inclusion"] and zone["shape"] == "polygon" and len(zone["points"]) == len(zone["points_geo"]) >= 3
+    lat, lon = zone["points_geo"][0]
+    east, north, _ = mission.frame.to_enu(type(mission.home)(lat, lon, mission.home.alt))
+    assert (east, north) == pytest.approx(tuple(zone["points"][0]), abs=0.01)
+    assert fence["ok"] and fence["breaches"] == [] and fence["broken"] == []
+    assert doc["strategies"]["ot"]["complete"]
+    assert "  OT     fence: derived, 1 zone(s), no breach" in results.table_one(doc)
+
+
+def test_a_fence_breach_makes_the_run_incomplete_and_is_printed(mission):
+    run = _run("ot", mission, {1: [1, 3], 2: [2]})
+    far = mission.geofence.allowed.bounds[2] + 30.0  # 30 m east of the fence's easternmost point
+    truth = run.drones[2].truth
+    k = len(truth) // 2
+    truth[k:k] = [dict(truth[k], t=truth[k]["t"] - 0.5, east=far, north=0.0, mode="RTL")]
+    s = results.strategy_summary(mission, run)
+    assert not s["complete"]
+    assert s["incomplete_because"][-1].startswith("fence broken by 1 breach of 1 drone (worst: drone 2, ")
+    [b] = s["fence"]["breaches"]
+    assert b["drone"] == 2 and b["kinds"] == ["horizontal"] and b["east"] == pytest.approx(far)
+    assert b["autopilot"]["mode_at_start"] == "RTL" and b["autopilot"]["response_mode"] == "HOLD"
+    assert b["autopilot"]["landed_from_launch_m"] == pytest.approx(0.0, abs=0.01)
+    table = results.table_one(results.results_document(mission, [run]))
+    assert "OT     fence: 1 breach — drone 2 " in table and "OT: FENCE BROKEN: drone 2 " in table
