@@ -5,7 +5,9 @@ there is no simulator to ask where they really were, so Table I and the maps com
 each vehicle reported on its link, recorded by its companion (`swarmot companion --tlog`).
 The records have the simulator truth's shape (`sitl.truth`), so `report` and `maps` take
 either: {"t", "east", "north", "up", "lat", "lon", "alt", "mode", "armed", "in_air",
-"battery_pct"}, t in seconds since `t0_unix`, east/north/up metres in the mission's frame.
+"battery_pct"}, t in seconds since `t0_unix`, east/north/up metres in the mission's frame;
+"mode" is the HEARTBEAT's custom_mode number and "mode_name" its name (the fence audit reports
+what the autopilot switched to after a breach).
 
 "up" is above the vehicle's home as it was on the ground, from the AMSL altitude: PX4
 re-estimates its home altitude for two minutes after take-off and reports relative altitude
@@ -15,6 +17,11 @@ Read with pymavlink: GLOBAL_POSITION_INT (position; altitudes), HEARTBEAT (armed
 custom mode), EXTENDED_SYS_STATE (landed state; without it, armed and above 0.5 m counts as in
 the air), BATTERY_STATUS or SYS_STATUS (remaining %). A position of exactly 0, 0 is
 ArduPilot's "no fix yet" and is skipped. Unreadable or missing files give an empty track.
+
+Mode names are pymavlink's (`mavutil.mode_string_v10`): PX4 from custom_mode's main and sub
+mode (`interpret_px4_mode`: "MISSION", "LOITER", "RTL", "LAND", ...), ArduPilot from the
+number by vehicle type (`mode_mapping_acm` for a copter: 4 "GUIDED", 6 "RTL", 9 "LAND", ...),
+so PX4's RTL and ArduCopter's RTL both read "RTL".
 """
 
 from __future__ import annotations
@@ -39,7 +46,8 @@ def track_from_tlog(path: Path, frame: LocalFrame, t0_unix: float) -> list[dict[
         log = mavutil.mavlink_connection(str(path))
     except (OSError, ValueError):
         return []
-    state: dict[str, Any] = {"armed": False, "mode": None, "landed_state": None, "battery_pct": None}
+    state: dict[str, Any] = {"armed": False, "mode": None, "mode_name": None, "landed_state": None,
+                             "battery_pct": None}
     out: list[dict[str, Any]] = []
     try:
         while True:
@@ -54,12 +62,23 @@ def track_from_tlog(path: Path, frame: LocalFrame, t0_unix: float) -> list[dict[
     return out
 
 
+def mode_name(heartbeat) -> str | None:
+    """The flight mode a HEARTBEAT names, as pymavlink spells it (None: it cannot tell)."""
+    from pymavlink import mavutil
+
+    try:
+        return str(mavutil.mode_string_v10(heartbeat))
+    except (AttributeError, KeyError, TypeError, ValueError):
+        return None
+
+
 def _apply(state: dict[str, Any], msg, out: list[dict[str, Any]], frame: LocalFrame, t0: float) -> None:
     kind = msg.get_type()
     if kind == "HEARTBEAT":
         if msg.get_srcComponent() == 1:  # the autopilot, not a camera or a gimbal
             state["armed"] = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
             state["mode"] = int(msg.custom_mode)
+            state["mode_name"] = mode_name(msg)
     elif kind == "EXTENDED_SYS_STATE":
         state["landed_state"] = int(msg.landed_state)
     elif kind == "BATTERY_STATUS":
@@ -81,4 +100,5 @@ def _apply(state: dict[str, Any], msg, out: list[dict[str, Any]], frame: LocalFr
         up = alt - state["ground_amsl"]
         out.append({"t": round(msg._timestamp - t0, 3), "east": round(east, 3), "north": round(north, 3),
                     "up": round(up, 3), "lat": lat, "lon": lon, "alt": alt, "mode": state["mode"],
-                    "armed": state["armed"], "in_air": bool(in_air), "battery_pct": state["battery_pct"]})
+                    "mode_name": state["mode_name"], "armed": state["armed"], "in_air": bool(in_air),
+                    "battery_pct": state["battery_pct"]})

@@ -40,7 +40,7 @@ def test_a_tlog_becomes_a_track_in_the_mission_frame(tmp_path):
     assert [r["in_air"] for r in track] == [False, True, True, False]
     assert [round(r["east"]) for r in track] == [0, 0, 30, 40]
     assert track[2]["up"] == 10.0 and track[2]["armed"] and track[2]["battery_pct"] == 87.0
-    assert track[0]["t"] == 1.2 and track[0]["mode"] == 4
+    assert track[0]["t"] == 1.2 and track[0]["mode"] == 4 and track[0]["mode_name"] == "GUIDED"
     from sitl.truth import flown_distance
 
     assert round(flown_distance(track)) == 40
@@ -84,3 +84,45 @@ def test_vehicle_urls_are_checked_before_anything_flies(tmp_path, small_mission)
         check_vehicles(mission, RunOptions(small_mission, vehicles=("udpin://:1",)))
     with pytest.raises(RunError, match="--speed-up scales our simulator"):
         check_vehicles(mission, RunOptions(small_mission, vehicles=("udpin://:1", "udpin://:2"), speed_up=2.0))
+
+
+@pytest.mark.parametrize(("autopilot", "base_mode", "custom_mode", "name"), [
+    (3, 1, 6, "RTL"), (3, 1, 9, "LAND"),  # ArduCopter: mode numbers (mode_mapping_acm)
+    (12, 29, (4 << 16) | (5 << 24), "RTL"), (12, 29, (4 << 16) | (4 << 24), "MISSION"),  # PX4: main 4 AUTO, sub
+])
+def test_tlog_tracks_name_the_autopilots_mode(tmp_path, autopilot, base_mode, custom_mode, name):
+    path = tmp_path / "vehicle_1.tlog"
+    w = TlogWriter(path)
+    _write(w, "HEARTBEAT", 100.5, type=2, autopilot=autopilot, base_mode=base_mode | 128, custom_mode=custom_mode,
+           system_status=4, mavlink_version=3)
+    g = FRAME.to_geo(0.0, 0.0, 10.0)
+    _write(w, "GLOBAL_POSITION_INT", 101.0, time_boot_ms=1, lat=round(g.lat * 1e7), lon=round(g.lon * 1e7),
+           alt=round(g.alt * 1000), relative_alt=10_000, vx=0, vy=0, vz=0, hdg=0)
+    w.close()
+    [record] = track_from_tlog(path, FRAME, 100.0)
+    assert record["mode"] == custom_mode and record["mode_name"] == name
+
+
+def test_the_fence_audit_reads_a_tlog_track_and_its_mode_names(tmp_path):
+    # ArduCopter in GUIDED flies 30 m past a 100 m square's edge, switches to RTL 0.5 s later, lands at home
+    from swarmot.audit.fence import fence_breaches
+    from swarmot.mission.fence import FenceZone, Geofence
+
+    fence = Geofence((FenceZone(True, ((-100.0, -100.0), (-100.0, 100.0), (100.0, 100.0), (100.0, -100.0))),), 60.0)
+    path = tmp_path / "vehicle_5.tlog"
+    w = TlogWriter(path)
+    steps = [(0, 0, 1, 4), (0, 10, 2, 4), (90, 10, 2, 4), (130, 10, 2, 4), (130, 10, 2, 6), (60, 10, 2, 6),
+             (0, 0, 1, 6)]
+    for k, (east, up, landed, mode) in enumerate(steps):
+        g = FRAME.to_geo(float(east), 0.0, float(up))
+        t = 101.0 + 0.5 * k
+        _write(w, "HEARTBEAT", t, type=2, autopilot=3, base_mode=1 | 128, custom_mode=mode, system_status=4,
+               mavlink_version=3)
+        _write(w, "EXTENDED_SYS_STATE", t + 0.1, vtol_state=0, landed_state=landed)
+        _write(w, "GLOBAL_POSITION_INT", t + 0.2, time_boot_ms=k, lat=round(g.lat * 1e7), lon=round(g.lon * 1e7),
+               alt=round(g.alt * 1000), relative_alt=round(up * 1000), vx=0, vy=0, vz=0, hdg=0)
+    w.close()
+    [b] = fence_breaches({5: track_from_tlog(path, FRAME, 100.0)}, fence)
+    assert b.drone == 5 and b.outside_m == pytest.approx(30.0, abs=0.1)
+    assert b.mode_at_start == "GUIDED" and b.response_mode == "RTL" and b.response_delay_s == pytest.approx(0.5)
+    assert b.landed_from_launch_m == pytest.approx(0.0, abs=0.1) and b.autopilot_flag is None
