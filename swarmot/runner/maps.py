@@ -7,6 +7,11 @@ Given each strategy's separation verdict (`swarmot.audit.separation`, as in resu
 strategy's panel also marks where the closest approach happened and between which pair, and in
 red every pair that came closer than the separation and every drone above the ceiling, so a
 broken rule is seen where it happened.
+
+Given each strategy's fence (results.json's `"fence"`, `swarmot.runner.results`), every panel
+shows it: inclusion zones as a dashed outline, exclusion zones hatched light red; and a
+strategy's panel marks each breach in red at its farthest point with the drone's id and how far
+out it was. The panels' extent includes the whole fence.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.patches import Circle, Polygon
 
 NO_CHEMICAL = "tab:blue"
 CHEMICAL = "tab:orange"
@@ -37,6 +43,9 @@ def drone_style(k: int, n: int) -> tuple[Any, str]:
 TITLES = {"ot": "Optimal transport (dynamic ADMM)", "greedy": "Greedy allocation"}
 BROKEN = "red"
 MAX_LABELLED = 8  # violations labelled with their pair; the rest are marked only
+FENCE = "dimgray"
+EXCLUDED = (1.0, 0.0, 0.0, 0.12)  # light red: where no drone may fly
+MAX_BREACHES_LABELLED = 8  # the worst breaches labelled with drone and distance; the rest are marked only
 
 
 def _waypoints(ax, waypoints: Sequence[Mapping[str, Any]], chemical: set[int], labels: bool = True) -> None:
@@ -86,13 +95,50 @@ def _separation(ax, sep: Mapping[str, Any]) -> None:
                          f"{len(sep.get('altitude_breaches') or [])} above {sep.get('max_altitude_m', 0):g} m")
 
 
+def _fence(ax, fence: Mapping[str, Any]) -> None:
+    """The fence's zones: inclusions dashed, exclusions hatched light red (patches widen the axes' extent)."""
+    first = {True: True, False: True}
+    for z in fence.get("zones") or []:
+        inclusion = bool(z.get("inclusion", True))
+        style: dict[str, Any] = ({"fill": False, "linestyle": "--", "edgecolor": FENCE, "linewidth": 1.3}
+                                 if inclusion else
+                                 {"facecolor": EXCLUDED, "edgecolor": "red", "hatch": "//", "linewidth": 0.8})
+        zorder = 1.0 if inclusion else 2.5  # a no-fly zone over the paths (it is translucent): seen where crossed
+        label = None
+        if first[inclusion]:
+            how = "derived" if fence.get("derived") else "given"
+            label = f"fence ({how})" if inclusion else "no-fly zone"
+            first[inclusion] = False
+        if z.get("shape") == "circle":
+            patch: Any = Circle(tuple(z["center"]), float(z["radius_m"]), zorder=zorder, label=label, **style)
+        else:
+            patch = Polygon([tuple(p) for p in z["points"]], closed=True, zorder=zorder, label=label, **style)
+        ax.add_patch(patch)
+
+
+def _breaches(ax, fence: Mapping[str, Any]) -> None:
+    """Each breach in red at its farthest point: the drone's id and how far past the fence."""
+    breaches = list(fence.get("breaches") or [])
+    for k, b in enumerate(breaches):
+        ax.scatter([b["east"]], [b["north"]], marker="X", s=80, color=BROKEN, edgecolors="black", linewidths=0.6,
+                   zorder=8, label=f"fence breaches: {len(breaches)}" if k == 0 else None)
+        if k < MAX_BREACHES_LABELLED:
+            far = (f"{b['outside_m']:.1f} m out" if b["outside_m"] > 0 else
+                   f"+{max(b['above_ceiling_m'], b['below_floor_m']):.1f} m " +
+                   ("up" if b["above_ceiling_m"] > 0 else "down"))
+            ax.annotate(f"UAV {b['drone']} {far}", (b["east"], b["north"]), textcoords="offset points",
+                        xytext=(7, 5), fontsize=7, color=BROKEN, fontweight="bold", zorder=8)
+
+
 def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
               panels: Mapping[str, Mapping[int, Sequence[tuple[float, float]]]],
               chemical: Sequence[int] = (), sources: Sequence[Mapping[str, float]] = (),
               distances: Mapping[str, Mapping[int, float]] | None = None, title: str = "",
-              separation: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
+              separation: Mapping[str, Mapping[str, Any]] | None = None,
+              fence: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
     """Write a PNG: waypoint map, then one panel per strategy of drone paths (east, north);
-    `separation`: each strategy's verdict (`SeparationVerdict.as_dict()`) to mark on its panel."""
+    `separation`: each strategy's verdict (`SeparationVerdict.as_dict()`) to mark on its panel;
+    `fence`: each strategy's results.json `"fence"` (zones on every panel, its breaches on its own)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     chem = set(chemical)
@@ -104,6 +150,9 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
     for s in sources:
         ax0.add_patch(plt.Circle((s["east"], s["north"]), s["radius_m"], color=CHEMICAL, alpha=0.15, zorder=1))
     _waypoints(ax0, waypoints, chem)
+    any_fence = next((f for f in (fence or {}).values() if f), None)
+    if any_fence:
+        _fence(ax0, any_fence)
     ax0.scatter([], [], color=NO_CHEMICAL, label="no chemical")
     ax0.scatter([], [], color=CHEMICAL, label="chemical")
     ax0.legend(loc="lower right", fontsize=8)
@@ -111,6 +160,9 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
     for k, (strategy, paths) in enumerate(panels.items(), start=1):
         ax = axes[0][k]
         _waypoints(ax, waypoints, chem)
+        own_fence = (fence or {}).get(strategy) or any_fence
+        if own_fence:
+            _fence(ax, own_fence)
         for i, drone in enumerate(sorted(paths)):
             pts = list(paths[drone])
             colour, style = drone_style(i, len(paths))
@@ -124,6 +176,8 @@ def draw_maps(path: str | Path, waypoints: Sequence[Mapping[str, Any]],
                 ax.plot([], [], color=colour, label=label + " (no track)")
         if separation and separation.get(strategy):
             _separation(ax, separation[strategy])
+        if fence and fence.get(strategy):
+            _breaches(ax, fence[strategy])
         if len(paths) <= 4:
             ax.legend(loc="lower right", fontsize=8)
         else:  # below the panel, so it hides no path

@@ -570,7 +570,8 @@ def write_outputs(mission: Mission, runs: list[results.StrategyRun], out: Path, 
             draw_maps(out / "maps.png", doc["mission"]["waypoints"], panels, sorted(chemical), sources, distances,
                       title=f"{mission.name}: flown paths ("
                             + ("vehicle telemetry" if vehicles else "simulator ground truth") + ")",
-                      separation={s: v["separation"] for s, v in doc["strategies"].items() if "separation" in v})
+                      separation={s: v["separation"] for s, v in doc["strategies"].items() if "separation" in v},
+                      fence={s: v["fence"] for s, v in doc["strategies"].items() if "fence" in v})
             doc["files"] = {"maps": "maps.png"}
         except Exception as exc:  # a drawing problem must not lose the results
             doc["files"] = {"maps_error": str(exc)}
