@@ -43,6 +43,7 @@ def test_default_mission_both_strategies(tmp_path):
         assert {f["waypoint"] for f in s["chemical_finds"]} == chemical
         assert all(f["t_s"] > 0 for f in s["chemical_finds"])
         assert s["mission_time_s"] > 0
+        assert s["fence"]["ok"] and s["fence"]["breaches"] == [] and s["fence"]["zones"]  # real flights stay inside
         for d in ("1", "2", "3"):
             drone = s["drones"][d]
             assert drone["exit_code"] == 0 and drone["landed"]
@@ -63,6 +64,7 @@ def test_default_mission_both_strategies(tmp_path):
     assert ratio is not None and 0 < ratio < 1.0  # OT flies less than greedy between waypoints
     assert "Table I" in r.stdout and "OT/greedy:" in r.stdout and "paper: 346 m / 426 m = 0.81" in r.stdout
     assert (out / "table1.txt").read_text().strip() in r.stdout
+    assert "fence: " in r.stdout and "no breach" in r.stdout
     png = (out / "maps.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
     assert processes_mentioning(str(out)) == []
