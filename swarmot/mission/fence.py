@@ -177,7 +177,10 @@ def derive_fence(points: Iterable[tuple[float, float]], ceiling_m: float, margin
     while isinstance(hull, Polygon) and len(hull.exterior.coords) - 1 > MAX_DERIVED_VERTICES // 2:
         tolerance = max(1.0, 2.0 * tolerance)  # simplifying cuts corners by at most this: margin grows by it
         hull = cloud.convex_hull.simplify(tolerance)
-    grown = hull.buffer(margin_m + tolerance, join_style="mitre", mitre_limit=2.0, quad_segs=2)
+    reach = margin_m + tolerance + 0.02  # + the vertices' rounding to centimetres, outward
+    if not isinstance(hull, Polygon):  # one point or a line: round caps, as an octagon drawn around the circle
+        reach /= math.cos(math.pi / 8)
+    grown = hull.buffer(reach, join_style="mitre", mitre_limit=2.0, quad_segs=2)
     if not isinstance(grown, Polygon):  # cannot happen for a positive margin; keep mypy and us honest
         raise ValueError("derived fence is not one polygon")
     ring = list(grown.exterior.coords)[:-1]
@@ -197,11 +200,11 @@ def zone_problems(zone: FenceZone) -> str | None:
     if len(zone.points) < 3:
         return f"a polygon needs at least 3 vertices, got {len(zone.points)}"
     polygon = Polygon(zone.points)
-    if polygon.area <= 0.0:
-        return "the polygon has no area (its vertices lie on one line)"
     if not polygon.is_valid:
         reason = shapely.is_valid_reason(polygon)
         return f"the polygon is not simple ({reason}): its edges cross or touch"
+    if polygon.area <= 0.0:
+        return "the polygon has no area (its vertices lie on one line)"
     return None
 
 
