@@ -125,10 +125,11 @@ PLAN = {
                      [41.3920, -73.9585], [41.3920, -73.9555], [41.3900, -73.9555], [41.3900, -73.9585]]},
                      {"inclusion": False, "version": 1, "polygon": [
                          [41.3915, -73.9563], [41.3915, -73.9560], [41.3912, -73.9560]]}],
-                 "circles": [{"inclusion": True, "version": 1, "circle": {"center": [41.3905, -73.9570], "radius": 40}}]},
+                 "circles": [{"inclusion": True, "version": 1,
+                              "circle": {"center": [41.3905, -73.9570], "radius": 40}}]},
     "mission": {"version": 2, "firmwareType": 12, "plannedHomePosition": [41.3905, -73.957, 55], "items": [
-        {"type": "SimpleItem", "command": 16, "frame": 3, "params": [0, 0, 0, None, 41.3908 + k * 0.0002, -73.9572, 20]}
-        for k in range(5)]},
+        {"type": "SimpleItem", "command": 16, "frame": 3,
+         "params": [0, 0, 0, None, 41.3908 + k * 0.0002, -73.9572, 20]} for k in range(5)]},
     "rallyPoints": {"version": 2, "points": []},
 }
 
