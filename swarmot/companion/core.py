@@ -338,6 +338,10 @@ class CompanionCore:
 
     def _advance(self, now: float) -> list[Action]:
         t = self.telemetry
+        if t is not None and self.guard is not None and not self._breached and self.phase in AIRBORNE and t.in_air:
+            breach = self.guard.breach(*self._here(t))  # before anything waits on a command: it cannot wait
+            if breach is not None:
+                return self._left_fence(breach, t, now) + self._flush(now)
         if t is None or self.commands.blocked(now) or self.phase is Phase.DONE:
             return self._flush(now) if t is not None else []
         if not self._resumed:
@@ -348,10 +352,6 @@ class CompanionCore:
         retry = self.commands.take_retry()
         if retry is not None and self._still_wanted(retry, t):
             return self._send(retry, now) + self._flush(now)
-        if self.guard is not None and not self._breached and self.phase in AIRBORNE and t.in_air:
-            breach = self.guard.breach(*self._here(t))
-            if breach is not None:
-                return self._left_fence(breach, t, now) + self._flush(now)
         out = self._STEPS[self.phase](self, t, now)
         out += self.view.take_notes()
         if self._decision_note is not None:
