@@ -66,6 +66,7 @@ class LogKind(StrEnum):
     FENCE_HELD = "fence_held"  # the autopilot holds the fence (uploaded and read back)
     FENCE_REFUSED = "fence_refused"  # a goto outside the fence, not sent
     FENCE_BREACH = "fence_breach"  # the vehicle is outside: it leaves the swarm and returns
+    REHEARSAL = "rehearsal"  # a fault this companion was told to play (--stray-waypoint)
     # separation (`separation.py`)
     SEPARATION = "separation"
     COLUMN_WAIT = "column_wait"

@@ -65,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sim-speed-up", type=bounded_float(1.0, 20.0), default=1.0, metavar="X",
                    help="the simulator flies X times faster than life (what `swarmot run --speed-up` passes): "
                         "separation predicts braking, climbs and descents X times faster (default 1)")
+    p.add_argument("--stray-waypoint", metavar="WP:EAST:NORTH",
+                   help="rehearsal: this companion's copy of waypoint WP lies at EAST, NORTH metres from home "
+                        "(a corrupt import or a bug after the mission check); its fence guard must refuse it")
     p.add_argument("--tlog", type=Path, metavar="FILE",
                    help="record the vehicle's telemetry (position, state, battery, messages) as a .tlog")
     p.set_defaults(func=run)
@@ -127,5 +130,25 @@ def run(args: argparse.Namespace) -> int:
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
         tlog_path=args.tlog, separation=not args.no_separation, sim_speed_up=args.sim_speed_up,
+        stray_waypoint=_stray(args.stray_waypoint, mission),
     )
     return asyncio.run(Companion(opts).run())
+
+
+def _stray(spec: str | None, mission) -> tuple[int, float, float] | None:
+    """`--stray-waypoint WP:EAST:NORTH`: a waypoint of the mission and a finite point within 10 km."""
+    if spec is None:
+        return None
+    parts = spec.split(":")
+    try:
+        waypoint, east, north = int(parts[0]), float(parts[1]), float(parts[2])
+        if len(parts) != 3:
+            raise ValueError
+    except (ValueError, IndexError):
+        raise CliError(f"--stray-waypoint: expected WP:EAST:NORTH (e.g. 4:0:300), got {spec!r}") from None
+    if waypoint not in {w.id for w in mission.waypoints}:
+        raise CliError(f"--stray-waypoint: no waypoint {waypoint} in mission {mission.name!r} "
+                       f"(waypoints 1..{len(mission.waypoints)})")
+    if not all(abs(v) <= 10_000.0 for v in (east, north)):  # also refuses nan and inf
+        raise CliError(f"--stray-waypoint: {spec!r} is not within 10 km of home")
+    return waypoint, east, north

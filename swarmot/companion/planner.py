@@ -78,6 +78,13 @@ class Planner:
     def position(self, waypoint: int) -> Point:
         return self._positions[waypoint]
 
+    def misplace(self, waypoint: int, position: Point) -> None:
+        """Rehearsal only (`swarmot companion --stray-waypoint`): this copy of `waypoint` moves,
+        as a corrupt import or a bug after the mission check would move it, so that the fence
+        guard is seen refusing the goto. Nothing else ever changes a position."""
+        self._positions[waypoint] = position
+        self._network = None
+
     def reference(self, state: MissionState, drone: int) -> Point:
         status = state.status(drone)
         if status is not None and status.kind is StatusKind.HEADING and status.waypoint in self._positions:

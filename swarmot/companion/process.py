@@ -74,6 +74,7 @@ class CompanionOptions:
     tlog_path: Path | None = None  # record the vehicle's telemetry here (.tlog)
     separation: bool = True  # False: no layers, slots or shared positions (to measure their cost)
     sim_speed_up: float = 1.0  # our simulator flies this many times faster than life (swarmot run --speed-up)
+    stray_waypoint: tuple[int, float, float] | None = None  # rehearsal: (waypoint, east, north) of a corrupt copy
 
 
 def _resolve(waiter: asyncio.Future) -> None:
@@ -127,6 +128,10 @@ class Companion:
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
                                               speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,
                                               separation=opts.separation, sim_speed_up=opts.sim_speed_up)
+        if opts.stray_waypoint is not None:  # rehearsal: a corrupt copy, after every check (`Planner.misplace`)
+            waypoint, east, north = opts.stray_waypoint
+            self.core.planner.misplace(waypoint, (east, north))
+            self.journal.write(LogKind.REHEARSAL, {"stray_waypoint": waypoint, "east": east, "north": north})
         self.driver = CoreDriver(self.core, _ProcessEffects(self), Cadence())
         self.vehicle: Vehicle = (vehicle if vehicle is not None
                                  else MavsdkVehicle(opts.connect, tlog_path=opts.tlog_path))

@@ -51,7 +51,7 @@ from swarmot.runner.rescue import rescue_if_airborne
 from swarmot.runner.results import TABLE_ORDER
 from swarmot.runner.settings import STRICT_PX4, FlightSettings, flight_settings, mission_timeout
 from swarmot.runner.tracks import track_from_tlog
-from swarmot.runner.vehicle_faults import Fault, FaultSchedule
+from swarmot.runner.vehicle_faults import Fault, FaultSchedule, stray_point
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 from swarmot.swarm.keys import load_key
 from swarmot.swarm.reports import DropCause
@@ -243,6 +243,12 @@ class StrategyFlight:
                     "--flight", format_flight_id(self.flight_id)]
             if self.options.swarm_faults:
                 argv += ["--faults", self.options.swarm_faults]
+            if any(f.kind == "stray" and f.drone == drone for f in self.options.faults):
+                wp, east, north = stray_point(self.mission, drone)
+                argv += ["--stray-waypoint", f"{wp}:{east!r}:{north!r}"]
+                self.result.faults.append({"t_s": 0.0, "fault": Fault("stray", drone).describe(), "kind": "stray",
+                                           "drone": drone, "ok": True,
+                                           "detail": f"waypoint {wp} at {east:g} m E, {north:g} m N"})
             if not self.options.separation:
                 argv += ["--no-separation"]
             if self.fs.factor > 1 and not self.vehicles:  # our simulator's vehicles, sped up

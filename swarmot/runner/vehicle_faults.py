@@ -6,6 +6,8 @@ Specs (repeat `--fault` for several), times in seconds after the companions star
     swap:2              once vehicle 2 has landed and disarmed after a battery fault, swap it
     link:1:5@30         vehicle 1's MAVLink link is cut for 5 s at t = 30 s
     kill:3@25           companion 3 is SIGKILLed at t = 25 s and restarted from its log
+    stray:2             companion 2's copy of its first waypoint lies 30 m outside the fence (a corrupt
+                        import or a bug after the mission check): its guard must refuse the goto
 
 Radio faults apply to every companion's swarm transport: `--swarm-faults drop=0.3,dup=0.1,
 delay=0.05:0.2` (the companion's own `--faults` option). The simulator side goes through its
@@ -14,11 +16,15 @@ control socket (`sitl.control`), exactly as the root-only network drill does per
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import Any
 
-KINDS = ("battery", "swap", "link", "kill")
+from swarmot.mission.model import Mission
+
+KINDS = ("battery", "swap", "link", "kill", "stray")
+STRAY_BEYOND_M = 30.0  # how far outside the fence a stray copy of a waypoint lies
 _SPEC = re.compile(r"^(?P<kind>[a-z]+):(?P<drone>\d+)(?::(?P<value>[0-9.]+))?(?:@(?P<at>[0-9.]+))?$")
 
 
@@ -36,6 +42,8 @@ class Fault:
             return f"UAV {self.drone} MAVLink link cut for {self.value:g} s"
         if self.kind == "kill":
             return f"companion {self.drone} SIGKILLed and restarted"
+        if self.kind == "stray":
+            return f"companion {self.drone}'s copy of its first waypoint {STRAY_BEYOND_M:g} m outside the fence"
         return f"UAV {self.drone} battery swapped"
 
     def control_request(self) -> tuple[str, dict[str, Any]] | None:
@@ -55,7 +63,7 @@ def parse_fault(text: str, drones: set[int] | None = None) -> Fault:
     m = _SPEC.match(text.strip())
     if m is None or m["kind"] not in KINDS:
         raise ValueError(f"--fault {text!r}: expected battery:DRONE:PERCENT@T, swap:DRONE, "
-                         "link:DRONE:SECONDS@T or kill:DRONE@T")
+                         "link:DRONE:SECONDS@T, kill:DRONE@T or stray:DRONE")
     kind, drone = m["kind"], int(m["drone"])
     value = float(m["value"]) if m["value"] else None
     at = float(m["at"]) if m["at"] else None
@@ -68,6 +76,8 @@ def parse_fault(text: str, drones: set[int] | None = None) -> Fault:
         raise ValueError(f"--fault {text!r}: link needs seconds (0..120] and a time, e.g. link:1:5@30")
     if kind == "kill" and (value is not None or at is None):
         raise ValueError(f"--fault {text!r}: kill takes only a time, e.g. kill:3@25")
+    if kind == "stray" and (value is not None or at is not None):
+        raise ValueError(f"--fault {text!r}: stray takes no value or time (the companion starts with it)")
     if kind == "swap" and (value is not None or at is not None):
         raise ValueError(f"--fault {text!r}: swap takes no value or time (it waits for the landing)")
     return Fault(kind, drone, value, at)
@@ -98,3 +108,18 @@ class FaultSchedule:
     @property
     def swaps_pending(self) -> set[int]:
         return set(self._swaps)
+
+
+def stray_point(mission: Mission, drone: int) -> tuple[int, float, float]:
+    """`stray:DRONE`'s waypoint (DRONE's first hop, §V-A: the k-th drone's is waypoint k) and a
+    point `STRAY_BEYOND_M` outside the fence on the line from home through it."""
+    rank = sorted(d.id for d in mission.drones).index(drone)
+    waypoint = mission.waypoints[rank]
+    fence = mission.geofence
+    length = math.hypot(waypoint.east, waypoint.north) or 1.0
+    ue, un = (waypoint.east / length, waypoint.north / length) if length > 1.0 else (0.0, 1.0)
+    d = length
+    while fence.outside_m(ue * d, un * d) < STRAY_BEYOND_M and d < 20_000.0:
+        d += 1.0
+    return waypoint.id, round(ue * d, 2), round(un * d, 2)
+
