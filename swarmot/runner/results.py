@@ -31,7 +31,7 @@ touch-down. Visit and chemical-find times are seconds since mission start.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +43,7 @@ from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, t
 from swarmot.companion.log_schema import first_arrivals
 from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.geo import LocalFrame
+from swarmot.log_kinds import LogKind
 from swarmot.mission.fence import Geofence
 from swarmot.mission.model import STRATEGIES, Mission
 from swarmot.mission.summary import waypoints_in_sources
@@ -165,6 +166,24 @@ def fence_of(mission: Mission, run: StrategyRun) -> FenceVerdict:
     return fence_verdict({d.drone: d.truth for d in run.drones.values()}, mission.geofence)
 
 
+FENCE_LOG_KINDS = (LogKind.FENCE_HELD, LogKind.FENCE_REFUSED, LogKind.FENCE_BREACH, LogKind.FENCE_OUTSIDE)
+
+
+def fence_words(run: StrategyRun, since: Callable[[float], float | None]) -> dict[str, list[dict[str, Any]]]:
+    """What the companions said of the fence in their logs: who holds it on board (the
+    autopilot's read-back), every goto they refused, every breach they noticed (their own
+    telemetry; the audit's breaches are ground truth), waypoints they left out."""
+    out: dict[str, list[dict[str, Any]]] = {k.value: [] for k in FENCE_LOG_KINDS}
+    for d in sorted(run.drones.values(), key=lambda d: d.drone):
+        for e in d.log_events:
+            if e.get("kind") in out:
+                fields = {k: v for k, v in e.items() if k not in ("kind", "t")}
+                t = e.get("t")
+                out[e["kind"]].append({"drone": d.drone, "t_s": since(t) if isinstance(t, (int, float)) else None,
+                                       **fields})
+    return out
+
+
 def _geo(frame: LocalFrame, east: float, north: float) -> list[float]:
     g = frame.to_geo(east, north)
     return [round(g.lat, 8), round(g.lon, 8)]
@@ -285,7 +304,8 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         "unvisited": unvisited,
         "visited_more_than_once": repeated,
         "separation": separation.as_dict(),
-        "fence": {**fence_document(mission.geofence, mission.frame), **fence.to_dict()},
+        "fence": {**fence_document(mission.geofence, mission.frame), **fence.to_dict(),
+                  "companions": fence_words(run, since)},
         "report_latency": latency.as_dict(),
         "chemical_finds": finds,
         "find_threshold": round(threshold, 4),
