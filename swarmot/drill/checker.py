@@ -35,10 +35,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from swarmot.audit import hover_visits, min_visit_s
+from swarmot.audit.fence import fence_verdict
 from swarmot.companion.log_schema import arrivals
 from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
 from swarmot.drill.drill_scenarios import Scenario, resolved
 from swarmot.drill.nft import attack_comment, measured_loss
+from swarmot.exit_codes import ExitCode
 from swarmot.log_kinds import LogKind
 from swarmot.swarm import reading_to_raw
 
@@ -53,6 +55,7 @@ class MissionFacts:
     drones: tuple[int, ...]
     dwell_s: float = 0.5
     acceptance_radius_m: float = 1.5
+    fence: Any = None  # the mission's `Geofence` (None: no fence check)
 
 
 @dataclass
@@ -133,16 +136,25 @@ def check(run: RunData) -> Verdict:
     notes: list[str] = []
     wps = sorted(m.waypoints)
 
-    # Exit: every companion's last boot ended with mission complete.
+    # Exit: every companion's last boot ended with mission complete (but one the scenario kills
+    # for good, and one whose vehicle it pushes out of the fence: that one exits FENCE).
+    e = sc.expect
+    dead = resolved(e.companion_dead) if e.companion_dead is not None else None
+    pushed = resolved(e.fence_return) if e.fence_return is not None else None
     bad_exit = {}
     for d in m.drones:
+        if d == dead:
+            continue
         rec = exit_record(run.logs.get(d, []))
         code = run.exit_codes.get(d, rec.get("code") if rec else None)
-        if rec is None or rec.get("code") != 0 or code != 0:
+        wanted = ExitCode.FENCE if d == pushed else ExitCode.OK
+        if rec is None or rec.get("code") != wanted or code != wanted:
             bad_exit[d] = (f"process {code}, log "
                            + (f"exit {rec.get('code')} ({rec.get('reason')})" if rec else "no exit record"))
     checks.append(Check("mission complete", not bad_exit,
-                        "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items()) or "every companion exit 0"))
+                        "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items()) or "every companion exit 0"
+                        + (f" (drone {pushed}: exit {int(ExitCode.FENCE)}, fence)" if pushed and pushed != dead else "")
+                        + (f" (drone {dead}: killed)" if dead else "")))
 
     # Visits from the companions' own reports.
     sent = {d: arrivals(run.logs.get(d, [])) for d in m.drones}
@@ -164,7 +176,7 @@ def check(run: RunData) -> Verdict:
 
     # Final states of the survivors (every companion whose last boot wrote one).
     finals = {d: f for d in m.drones if (f := final_state(run.logs.get(d, []))) is not None}
-    missing_final = [d for d in m.drones if d not in finals]
+    missing_final = [d for d in m.drones if d not in finals and d != dead]
     problems = []
     for d, f in finals.items():
         visited = sorted(f.get("visited", []))
@@ -261,7 +273,8 @@ def check(run: RunData) -> Verdict:
                             + (f"{100 * loss:.1f} % of {received} (tolerance ±{100 * tol:.1f} %)"
                                if loss is not None else "nothing")))
 
-    e = sc.expect
+    if m.fence is not None and run.truth:
+        checks.append(_check_fence(run, pushed))
     if e.dropout_rejoin is not None:
         checks.append(_check_rejoin(run, resolved(e.dropout_rejoin), notes))
     if e.restarted is not None:
@@ -303,6 +316,31 @@ def check(run: RunData) -> Verdict:
         "arrivals_by_drone": {str(d): [a.waypoint for a in sent[d]] for d in m.drones},
     }
     return Verdict(sc.name, checks, metrics, notes)
+
+
+RETURN_MODES = ("RTL", "AUTO_RTL", "SMART_RTL", "RETURN")  # the simulator's and pymavlink's names of a return
+LANDED_AT_LAUNCH_M = 5.0  # a return ends on the launch point (RTL lands at home: the vehicle's own slot)
+
+
+def _check_fence(run: RunData, pushed: int | None) -> Check:
+    """From ground truth: nobody left the fence, but the drone the scenario pushes out, whose
+    autopilot must then have switched to its return and landed it on its launch point."""
+    verdict = fence_verdict(run.truth, run.mission.fence)
+    others = [b for b in verdict.breaches if b.drone != pushed]
+    if pushed is None:
+        return Check("fence held", not others, verdict.summary())
+    own = sorted((b for b in verdict.breaches if b.drone == pushed), key=lambda b: b.start_t)
+    problems = [f"drone {b.drone} also left the fence ({b.describe()})" for b in others]
+    if not own:
+        problems.append(f"drone {pushed} was never outside the fence (the gust did not push it out)")
+    else:
+        first = own[0]
+        if first.response_mode not in RETURN_MODES:
+            problems.append(f"drone {pushed}: the autopilot did not return ({first.response_mode})")
+        if first.landed_from_launch_m is None or first.landed_from_launch_m > LANDED_AT_LAUNCH_M:
+            problems.append(f"drone {pushed} did not land on its launch point ({first.landed_from_launch_m})")
+    detail = "; ".join(problems) or "; ".join(b.describe() for b in own)
+    return Check("fence: the autopilot returned the vehicle", not problems, detail)
 
 
 def _check_rejoin(run: RunData, d: int, notes: list[str]) -> Check:

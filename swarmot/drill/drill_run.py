@@ -166,7 +166,7 @@ class ScenarioRun:
         m = self.mission
         facts = MissionFacts(
             waypoints={w.id: (w.enu[0], w.enu[1]) for w in m.waypoints}, drones=self.drones,
-            dwell_s=self.settings.dwell_s, acceptance_radius_m=m.acceptance_radius_m)
+            dwell_s=self.settings.dwell_s, acceptance_radius_m=m.acceptance_radius_m, fence=m.geofence)
         attacker = None
         manifest = self.out / "attacker.json"
         if manifest.exists():

@@ -138,6 +138,8 @@ class Expect:
     restarted: int | str | None = None  # this drone's companion booted twice and resumed
     link_cut: int | str | None = None  # this drone's companion saw its vehicle link lost/restored
     attacker: bool = False  # attacker accounting: every hostile packet rejected
+    fence_return: int | str | None = None  # this drone's vehicle is pushed out: its autopilot returns it
+    companion_dead: int | str | None = None  # this companion is killed and stays dead (no exit, no final state)
 
 
 @dataclass(frozen=True)
@@ -174,12 +176,19 @@ class Scenario:
         steps = tuple(replace(s, when=fix(s.when), do=fix(s.do)) for s in self.steps)
         e = self.expect
         expect = replace(e, dropout_rejoin=pick(e.dropout_rejoin), restarted=pick(e.restarted),
-                         link_cut=pick(e.link_cut))
+                         link_cut=pick(e.link_cut), fence_return=pick(e.fence_return),
+                         companion_dead=pick(e.companion_dead))
         return replace(self, steps=steps, expect=expect)
 
 
+# A gust the position controller cannot hold (`sitl.control` "wind"): north, as strong as a
+# cruise and long enough to carry a drone from the middle of the default field out through the
+# north edge of its fence (160 m north) wherever it is; then the autopilot's return flies it back.
+GUST = (("east", 0.0), ("north", 12.0), ("seconds", 15.0))
+
+
 def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
-    """The five drills (`all`), by name, in order. `dropout_percent`: the mission's threshold."""
+    """The seven drills (`all`), by name, in order. `dropout_percent`: the mission's threshold."""
     failed = max(dropout_percent - 10.0, 1.0)
     return {s.name: s for s in (
         Scenario(
@@ -219,10 +228,25 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
             attack=AttackPlan(),
             expect=Expect(attacker=True),
         ),
+        Scenario(
+            "fence-kill", "a companion is SIGKILLed while its drone flies out to its first waypoint and a gust "
+                          "pushes the vehicle out through the fence: its autopilot alone turns it back and lands it",
+            steps=(
+                Step(InPhase("last", "flying"), KillCompanion("last")),
+                Step(After(0.5), Control("last", "wind", GUST)),
+            ),
+            expect=Expect(fence_return="last", companion_dead="last"),
+        ),
+        Scenario(
+            "wind", "a gust pushes a drone out through the fence after its first arrival: the autopilot returns "
+                    "it, its companion leaves the swarm (exit 10) and the others finish",
+            steps=(Step(Arrivals("second", 1), Control("second", "wind", GUST)),),
+            expect=Expect(fence_return="second"),
+        ),
     )}
 
 
-SCENARIO_NAMES = ("loss", "battery", "crash", "link", "attack")
+SCENARIO_NAMES = ("loss", "battery", "crash", "link", "attack", "fence-kill", "wind")
 
 
 def extra_scenarios() -> dict[str, Scenario]:

@@ -356,3 +356,70 @@ def test_a_report_applied_twice_in_one_boot_fails_but_not_across_a_restart():
     assert failed(check(run)) == {"no report applied twice"}
     run.logs[1].insert(-3, {"t": T0 + 24, "kind": LogKind.BOOT, "drone": 1, "recovered_reports": 3})
     assert check(run).ok
+
+
+# --- the fence ----------------------------------------------------------------------------------
+
+def _fenced(run, pushed: int | None = None, returned: bool = True, lands_at: tuple[float, float] = (0.0, 0.0)):
+    """The run inside a fence 100 m north; `pushed`'s track goes out to 120 m north after its route."""
+    from dataclasses import replace as dc_replace
+
+    from swarmot.mission.fence import FenceZone, Geofence
+
+    fence = Geofence((FenceZone(True, ((-100.0, 100.0), (100.0, 100.0), (100.0, -20.0), (-100.0, -20.0))),), 60.0)
+    run.mission = dc_replace(run.mission, fence=fence)
+    if pushed is not None:
+        truth = run.truth[pushed]
+        landed = [r for r in truth if not r["in_air"]][-5:]
+        flying = [r for r in truth if r not in landed]
+        t = flying[-1]["t"]
+        out = []
+        for k in range(1, 31):  # 3 s out to 120 m north, then home in RTL
+            north = 30 + 3 * k if k <= 30 else 120
+            out.append({**flying[-1], "t": round(t + 0.1 * k, 3), "east": 0.0, "north": float(north),
+                        "mode": "RTL" if returned and north > 104 else "HOLD"})
+        for k in range(1, 13):
+            out.append({**flying[-1], "t": round(t + 3.0 + 0.1 * k, 3), "east": lands_at[0],
+                        "north": 120.0 - 10 * k if 120 - 10 * k > lands_at[1] else lands_at[1],
+                        "mode": "RTL" if returned else "HOLD"})
+        end = out[-1]["t"]
+        run.truth[pushed] = flying + out + [{**r, "t": round(end + 0.1 * (i + 1), 3), "east": lands_at[0],
+                                             "north": lands_at[1]} for i, r in enumerate(landed)]
+    return run
+
+
+def test_every_scenario_checks_that_nobody_left_the_fence():
+    v = check(_fenced(good_run()))
+    assert v.ok and any(c.name == "fence held" and c.ok for c in v.checks)
+    v = check(_fenced(good_run(), pushed=2))
+    assert "fence held" in failed(v)
+
+
+def test_a_pushed_drone_must_be_returned_by_its_autopilot_and_land_at_its_launch_point():
+    sc = scenario(expect=Expect(fence_return=2, companion_dead=2))
+    run = _fenced(good_run(sc), pushed=2)
+    run.exit_codes[2] = -9  # killed
+    run.logs[2] = [r for r in run.logs[2] if r["kind"] not in (LogKind.FINAL_STATE, LogKind.EXIT)]
+    v = check(run)
+    chk = next(c for c in v.checks if c.name.startswith("fence: the autopilot"))
+    assert chk.ok and "autopilot RTL" in chk.detail, chk
+    assert v.ok, v.failures()
+    stays = _fenced(good_run(sc), pushed=2, returned=False)
+    stays.exit_codes[2] = -9
+    assert "fence: the autopilot returned the vehicle" in failed(check(stays))
+    far = _fenced(good_run(sc), pushed=2, lands_at=(0.0, 40.0))
+    far.exit_codes[2] = -9
+    assert "fence: the autopilot returned the vehicle" in failed(check(far))
+    never = _fenced(good_run(sc))
+    never.exit_codes[2] = -9
+    assert "fence: the autopilot returned the vehicle" in failed(check(never))
+
+
+def test_a_pushed_drone_whose_companion_lives_must_exit_fence():
+    sc = scenario(expect=Expect(fence_return=2))
+    run = _fenced(good_run(sc), pushed=2)
+    assert "mission complete" in failed(check(run))  # it exited 0: it did not notice
+    run.exit_codes[2] = int(ExitCode.FENCE)
+    run.logs[2][-1] = {**run.logs[2][-1], "code": int(ExitCode.FENCE), "reason": "the vehicle is 20 m outside"}
+    v = check(run)
+    assert v.ok, v.failures()

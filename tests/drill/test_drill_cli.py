@@ -16,11 +16,11 @@ def run(capsys, *argv) -> tuple[int, str, str]:
     return code, out, err
 
 
-def test_list_names_the_five_scenarios(capsys):
+def test_list_names_the_seven_scenarios(capsys):
     code, out, _ = run(capsys, "--list")
     assert code == 0
     names = [line.split()[0] for line in out.splitlines()]
-    assert names == ["loss", "battery", "crash", "link", "attack", "crash-late"]
+    assert names == ["loss", "battery", "crash", "link", "attack", "fence-kill", "wind", "crash-late"]
     assert out.splitlines()[-1].endswith("[not in all]")
 
 

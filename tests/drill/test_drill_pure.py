@@ -216,9 +216,9 @@ def test_rate_limiter_bounds_the_rate():
 # --- scenarios -------------------------------------------------------------------------------------
 
 
-def test_five_scenarios_in_order():
+def test_seven_scenarios_in_order():
     table_ = scenarios()
-    assert tuple(table_) == SCENARIO_NAMES == ("loss", "battery", "crash", "link", "attack")
+    assert tuple(table_) == SCENARIO_NAMES == ("loss", "battery", "crash", "link", "attack", "fence-kill", "wind")
     assert table_["loss"].loss_percent == 30 and "delay" in table_["loss"].companion_faults
     assert table_["attack"].attack is not None and table_["attack"].attack.max_rate <= 2000
 
