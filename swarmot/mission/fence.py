@@ -1,18 +1,20 @@
 """The mission's geofence: where its drones may fly, as one region of the mission's local frame (pure).
 
-A fence is inclusion zones (polygons or circles: a drone must be inside at least one), exclusion
-zones (it must be inside none), the ceiling (`max_altitude_m` above home) and an optional floor.
-That is the model both autopilots hold on board (PX4 `Geofence::isInsidePolygonOrCircle`:
-inside some inclusion and outside every exclusion; ArduPilot `AC_PolyFence_loader` the same),
-so the region the companion checks against is the region it uploads.
+A fence is inclusion zones (polygons or circles: a drone must be inside every one of them),
+exclusion zones (it must be inside none), the ceiling (`max_altitude_m` above home) and an
+optional floor. That is the model both autopilots hold on board: PX4
+`Geofence::isInsidePolygonOrCircle` ANDs `checkPointAgainstPolygonCircle` over every polygon and
+circle (src/modules/navigator/geofence.cpp), ArduPilot `AC_PolyFence_loader::breached` requires
+every inclusion unless FENCE_OPTIONS asks for their union (which we do not set). So the region
+the companion checks against is the region it uploads.
 
 A mission without a `[fence]` gets one *derived* from its own geometry: the convex hull of its
 waypoints and launch slots, pushed out by `margin_m` (`derive_fence`). A derived fence is always
 said to be derived (`mission check`, `swarmot run` and the companion print it), never silently
 absent.
 
-Geometry is shapely's (a well-kept GEOS binding): allowed region = union(inclusions) minus
-union(exclusions); `outside_m` is the distance from a point to that region (0 inside). It is
+Geometry is shapely's (a well-kept GEOS binding): allowed region = intersection(inclusions)
+minus union(exclusions); `outside_m` is the distance from a point to that region (0 inside). It is
 imported where it is used, so that loading a mission file costs no GEOS start-up.
 """
 
@@ -102,7 +104,7 @@ class Geofence:
         """The horizontal region a drone may be in (prepared for fast repeated queries)."""
         import shapely
 
-        inside = shapely.union_all([z.shape() for z in self.inclusions])
+        inside = shapely.intersection_all([z.shape() for z in self.inclusions])
         if self.exclusions:
             inside = inside.difference(shapely.union_all([z.shape() for z in self.exclusions]))
         shapely.prepare(inside)

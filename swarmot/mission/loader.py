@@ -28,7 +28,8 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
                [[world.sources]] lat+lon or east+north · radius_m (required) > 0 · strength [1.0] > 0
     [fence]    [[fence.polygons]] points = [[lat, lon], ..] or points_m = [[east, north], ..] (3+
                vertices, simple) · inclusion [true]; [[fence.circles]] lat+lon or east+north · radius_m
-               (required) · inclusion [true]; at least one inclusion zone, <= 64 autopilot items.
+               (required) · inclusion [true]; at least one inclusion zone, <= 64 autopilot items;
+               allowed: inside every inclusion (as PX4 and ArduPilot judge it), outside every exclusion.
                No zones: derived, the hull of waypoints and slots + margin_m [20.0] 5..1000.
                floor_m [unset] 0 <= x < altitude_m. The ceiling is max_altitude_m.
     [swarm]    address ["127.255.255.255"] (IPv4) · port [14900] · key_file [unset] (relative to the
@@ -511,11 +512,15 @@ def _parse_fence(t: _Table, frame: LocalFrame, ceiling_m: float, altitude_m: flo
     if not any(z.inclusion for z in zones):
         t.fail(None, "a fence needs at least one inclusion polygon or circle (inclusion = true): exclusion zones "
                      "alone do not say where the drones may fly")
+    fence = Geofence(tuple(zones), ceiling_m, floor)
+    if fence.allowed.is_empty or fence.allowed.area <= 0.0:
+        t.fail(None, "the fence allows nowhere: the autopilots allow only where every inclusion zone overlaps "
+                     "(PX4 and ArduPilot intersect them), outside every exclusion zone")
     items = sum(z.item_count for z in zones)
     if items > MAX_FENCE_ITEMS:
         t.fail(None, f"the fence takes {items} autopilot items (a vertex each, a circle one); PX4 stores at most "
                      f"{MAX_FENCE_ITEMS}: use fewer vertices")
-    return Geofence(tuple(zones), ceiling_m, floor), margin, floor
+    return fence, margin, floor
 
 
 def _read_key(t: _Table, key_file: Path) -> bytes:

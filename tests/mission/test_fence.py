@@ -203,3 +203,13 @@ def test_mission_check_refuses_a_waypoint_outside_with_exit_2(tmp_path):
 
 def test_default_margin_is_documented_in_the_schema():
     assert f"margin_m [{DEFAULT_FENCE_MARGIN_M}]" in (ROOT / "swarmot/mission/loader.py").read_text(encoding="utf-8")
+
+
+def test_inclusion_zones_intersect_as_the_autopilots_judge_them():
+    two = SQUARE + "\n[[fence.circles]]\neast = 0.0\nnorth = 60.0\nradius_m = 100.0\n"
+    fence = _mission(_with_fence(two)).geofence
+    assert fence.outside_m(-75.0, 155.0) > 0.0  # inside the square, outside the circle: outside
+    assert fence.outside_m(0.0, 60.0) == 0.0
+    apart = SQUARE + "\n[[fence.circles]]\neast = 500.0\nnorth = 500.0\nradius_m = 50.0\n"
+    with pytest.raises(MissionError, match="allows nowhere"):
+        _mission(_with_fence(apart))
