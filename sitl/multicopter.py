@@ -2,8 +2,9 @@
 
 What is the same whatever autopilot flies it: a point mass in the fleet's local ENU frame
 (metres from the fleet home) with speed- and acceleration-limited motion
-(:mod:`sitl.kinematics`), a battery, faults (a kill, a forced disarm in the air: it falls),
-and an outbox of STATUSTEXTs the MAVLink adapter sends. Each personality subclasses it with
+(:mod:`sitl.kinematics`), a battery, faults (a kill, a forced disarm in the air: it falls; a
+gust the position controller cannot hold, :meth:`Multicopter.set_wind`), and an outbox of
+STATUSTEXTs the MAVLink adapter sends. Each personality subclasses it with
 its flight stack: modes, arming rules, where to fly next (:meth:`Multicopter._fly`) and what
 happens by itself (:meth:`Multicopter._after_step`): :class:`sitl.px4.vehicle.Px4Vehicle`,
 :class:`sitl.ardupilot.vehicle.ArduCopter`.
@@ -23,6 +24,8 @@ from sitl.kinematics import approach_1d, approach_2d
 from sitl.params import ParamTable
 
 GRAVITY = 9.81
+MAX_WIND_M_S = 30.0  # the wind fault's bound on its horizontal speed
+MAX_WIND_S = 120.0
 FORCE_ARM_DISARM_MAGIC = 21196.0  # COMPONENT_ARM_DISARM param2: both PX4 and ArduPilot force with it
 
 
@@ -52,6 +55,7 @@ class Severity(enum.IntEnum):
 
     CRITICAL = 2
     WARNING = 4
+    NOTICE = 5
     INFO = 6
 
 
@@ -92,10 +96,12 @@ class Multicopter:
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=64)
         self.console_lines: deque[str] = deque(maxlen=64)  # what the autopilot's console prints
         self.pending_broadcasts: set[int] = set()  # message ids the adapter sends to every link now
-        # What the mission protocol accepted as MAV_MISSION_TYPE_FENCE / _RALLY (sitl.fence): stored for a
-        # geofence check to enforce; nothing reads it in flight yet.
+        # What the mission protocol accepted as MAV_MISSION_TYPE_FENCE / _RALLY (sitl.fence); each
+        # personality enforces the fence its own way (sitl.fence_check).
         self.fence = Fence()
         self.rally_points: tuple[RallyPoint, ...] = ()
+        self.wind_east = self.wind_north = 0.0  # m/s of displacement the controller cannot hold
+        self.wind_left_s = 0.0
 
     # ----- derived state -------------------------------------------------------------------
 
@@ -137,6 +143,11 @@ class Multicopter:
     def falling(self) -> bool:
         return self._falling
 
+    @property
+    def fence_breached(self) -> bool:
+        """Whether the autopilot itself currently considers its geofence breached."""
+        return False
+
     def say(self, severity: int, text: str) -> None:
         """Queue a STATUSTEXT (the adapter sends it to every link)."""
         self.statustexts.append((int(severity), text))
@@ -155,6 +166,19 @@ class Multicopter:
         self._target = None
         if self.in_air:
             self._falling = True
+
+    def set_wind(self, east: float, north: float, seconds: float) -> None:
+        """A gust the position controller cannot hold: while airborne the vehicle is displaced at
+        (east, north) m/s on top of what it commands, for ``seconds``. Raises ValueError on
+        values out of bounds (finite, speed <= 30 m/s, 0 < seconds <= 120)."""
+        for name, value in (("east", east), ("north", north), ("seconds", seconds)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"'{name}' must be a finite number")
+        if math.hypot(east, north) > MAX_WIND_M_S:
+            raise ValueError(f"wind speed must be at most {MAX_WIND_M_S:g} m/s")
+        if not 0.0 < seconds <= MAX_WIND_S:
+            raise ValueError(f"'seconds' must be in (0, {MAX_WIND_S:g}]")
+        self.wind_east, self.wind_north, self.wind_left_s = float(east), float(north), float(seconds)
 
     def swap_battery(self) -> bool:
         """Recharge to 100 %, allowed only landed and disarmed."""
@@ -175,8 +199,19 @@ class Multicopter:
             self._fall(dt)
         elif self.armed:
             self._fly(dt)
+        self._blow(dt)
         self.battery.step(dt, self.armed, self.in_air, self.horizontal_speed, self.v_up)
         self._after_step(dt)
+
+    def _blow(self, dt: float) -> None:
+        """The wind fault: displace an airborne, powered vehicle; the gust ends after its time."""
+        if self.wind_left_s <= 0:
+            return
+        blown = min(dt, self.wind_left_s)
+        self.wind_left_s -= blown
+        if self.in_air and self.armed and not self._falling:
+            self.east += self.wind_east * blown
+            self.north += self.wind_north * blown
 
     def _fly(self, dt: float) -> None:
         raise NotImplementedError
