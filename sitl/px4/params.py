@@ -42,14 +42,16 @@ DEFINITIONS: Definitions = {
     "BAT_EMERGEN_THR": (0.05, PARAM_TYPE_REAL32, 0.0, 0.5),
     # 0 warn only, 2 land at critical, 3 return at critical and land at emergency (PX4 default)
     "COM_LOW_BAT_ACT": (3, PARAM_TYPE_INT32, 0, 3),
+    # s in Hold before a failsafe's RTL / Land (commander_params.c; FailsafeBase, failsafe/framework.cpp)
+    "COM_FAIL_ACT_T": (5.0, PARAM_TYPE_REAL32, 0.0, 25.0),
     "MAV_SYS_ID": (1, PARAM_TYPE_INT32, 1, 250),
     "MAV_TYPE": (2, PARAM_TYPE_INT32, 0, 100),
     "SYS_AUTOSTART": (4001, PARAM_TYPE_INT32, 0, 9_999_999),
 }
 
 # src/modules/navigator/geofence_params.c at PX4 main of 2026-03-02 (02e73e3b6f): all five
-# parameters it defines, with their stock defaults, types and documented ranges. The simulator
-# stores the uploaded fence (vehicle.fence) but does not enforce it yet.
+# parameters it defines, with their stock defaults, types and documented ranges. Px4Vehicle
+# enforces them with the uploaded fence (sitl/px4/vehicle.py, sitl/fence_check.py).
 GEOFENCE_DEFINITIONS: Definitions = {
     # 0 none, 1 warning, 2 Hold, 3 Return, 4 terminate, 5 Land
     "GF_ACTION": (2, PARAM_TYPE_INT32, 0, 5),

@@ -30,7 +30,28 @@ Rules follow PX4 where the companion depends on them:
   that never takes off disarms after COM_DISARM_PRFLT seconds;
 - battery failsafe as PX4's COM_LOW_BAT_ACT (default 3): RTL once the charge falls below
   BAT_CRIT_THR, LAND below BAT_EMERGEN_THR, each once per crossing so the companion can still
-  override; an empty battery always forces LAND.
+  override; an empty battery always forces LAND;
+- geofence (``_geofence_check``, ``_geofence_failsafe``): the Navigator tests the current position
+  every 0.2 s whenever GF_ACTION != 0, armed or not (``Navigator::geofence_breach_check``,
+  GEOFENCE_CHECK_INTERVAL_US; geometry in :func:`sitl.fence_check.px4_check`); a new violation is
+  reported CRITICAL "Geofence: approaching or outside geofence" / "Geofence: exceeding maximum
+  distance to Home" / "Geofence: exceeding maximum altitude above Home" (HealthAndArmingChecks/
+  checks/geofenceCheck.cpp, legacy mavlink_log on a changed report). Armed, Commander's failsafe
+  (commander/failsafe/failsafe.cpp ``Failsafe::fromGfActParam``, framework.cpp) carries out
+  GF_ACTION: 1 warning only (events, no STATUSTEXT); 2 Hold at once ("Failsafe activated"; the
+  Navigator repositions to the current position and latches the breach while it loiters); 3
+  Return and 5 Land after COM_FAIL_ACT_T (5 s) in Hold ("Failsafe activated: entering Hold for 5
+  seconds", then "Failsafe activated"); 4 flight termination (motors off, it falls; never
+  cleared). A mode change by the user (any accepted mode-changing command, a DO_REPOSITION too)
+  takes over during the delay and after (UserTakeoverAllowed Always / AlwaysModeSwitchOnly), and
+  the failsafe does not act again until the breach has cleared and recurs; disarming clears it;
+- DO_REPOSITION to a point outside the geofence (GF_ACTION 2..5): still ACCEPTED (Commander acks
+  and switches to Hold) but the Navigator drops the point with "Reposition is outside geofence"
+  (CRITICAL) (navigator_main.cpp ``geofence_allows_position``): a vehicle already in Hold keeps
+  flying to its previous setpoint, any other mode stops where it is;
+- arming while the geofence is violated (GF_ACTION != 0) is refused: TEMPORARILY_REJECTED with
+  "Arming denied: Resolve system health failures first" (``Commander::arm``: canArm fails on
+  GeofenceChecks' armingCheckFailure; the ARM_DISARM handler acks TRANSITION_DENIED so).
 """
 
 from __future__ import annotations
@@ -39,6 +60,7 @@ import math
 
 from sitl.battery import Battery, BatteryConfig, Px4SihBattery
 from sitl.config import VehicleConfig
+from sitl.fence_check import Px4GeofenceResult, px4_check
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
 from sitl.px4 import params as px4_params
@@ -48,6 +70,13 @@ FLT_EPSILON = 1.1920929e-07
 RTL_MIN_DIST_M = 10.0  # RTL_MIN_DIST (navigator/rtl_params.c)
 YAWRAUTO_MAX_DEG_S = 60.0  # MPC_YAWRAUTO_MAX (mc_pos_control/multicopter_autonomous_params.c)
 MIS_YAW_ERR_DEG = 12.0  # MIS_YAW_ERR (navigator/mission_params.c)
+GEOFENCE_CHECK_INTERVAL_S = 0.2  # GeofenceBreachAvoidance/geofence_breach_avoidance.h GEOFENCE_CHECK_INTERVAL_US
+GF_ACTION_NONE, GF_ACTION_WARN, GF_ACTION_HOLD, GF_ACTION_RTL, GF_ACTION_TERMINATE, GF_ACTION_LAND = range(6)
+GF_TEXTS = (  # geofenceCheck.cpp, in its order
+    ("max_dist_triggered", "Geofence: exceeding maximum distance to Home"),
+    ("max_alt_triggered", "Geofence: exceeding maximum altitude above Home"),
+    ("custom_fence_triggered", "Geofence: approaching or outside geofence"),
+)
 
 
 class Px4Vehicle(Multicopter):
@@ -77,6 +106,18 @@ class Px4Vehicle(Multicopter):
         self._takeoff_up: float | None = None  # a take-off accepted while disarmed: its target height
         self._rtl_close = False  # the return leg started within RTL_MIN_DIST of home
         self._home_yaw = 0.0  # the heading at arming: home's yaw, RTL's final heading
+        self.geofence_result = Px4GeofenceResult()  # the Navigator's last geofence_result
+        self._gf_next_check_s = 0.0
+        self._gf_hold_latched = False  # _time_loitering_after_gf_breach: flags only set while it loiters
+        self._gf_state_failure = False  # the failsafe has seen the breach (FailsafeBase ActionOptions)
+        self._gf_action = GF_ACTION_NONE  # the action the failsafe is carrying out or holding for
+        self._gf_delay_left_s = 0.0  # COM_FAIL_ACT_T Hold before the action
+        self._gf_takeover = False  # the user changed mode during the failsafe
+        self._failsafe_switching = False  # a mode change by a failsafe, not by the user
+
+    @property
+    def fence_breached(self) -> bool:
+        return self.geofence_result.breached
 
     # ----- commands (each returns a Result, like a COMMAND_ACK) ----------------------------
 
@@ -89,6 +130,9 @@ class Px4Vehicle(Multicopter):
             return Result.DENIED
         if self.battery.fraction < self.params["BAT_CRIT_THR"]:
             return Result.DENIED
+        if int(self.params["GF_ACTION"]) != GF_ACTION_NONE and self._geofence_test().breached:
+            self.say(Severity.CRITICAL, "Arming denied: Resolve system health failures first")
+            return Result.TEMPORARILY_REJECTED
         self.armed = True
         self._target = None
         self._on_ground_armed_s = 0.0
@@ -124,6 +168,7 @@ class Px4Vehicle(Multicopter):
             rel = altitude_amsl - self.home.alt
         if not 0.5 <= rel <= 500.0:
             return Result.DENIED
+        self._user_mode_change()
         self.mode = FlightMode.TAKEOFF
         self._goto_speed = None
         if not self.armed:
@@ -151,6 +196,14 @@ class Px4Vehicle(Multicopter):
         east, north, up = self.frame.to_enu(GeoPoint(lat, lon, alt_amsl))
         if math.hypot(east - self.east, north - self.north) > 100_000 or not -10 <= up - self.home_enu[2] <= 2000:
             return self.hold()
+        if not self.geofence_allows(lat, lon, alt_amsl):
+            self.say(Severity.CRITICAL, "Reposition is outside geofence")
+            if self.mode is FlightMode.HOLD:
+                self._user_mode_change()  # Commander's switch to Hold; the Loiter setpoint stays
+                return Result.ACCEPTED
+            return self.hold()
+        self._user_mode_change()
+        self._gf_hold_latched = False  # navigator_main.cpp: reset in every accepted reposition
         self.mode = FlightMode.HOLD
         self._target = (east, north, max(up, self.home_enu[2] + 0.5))
         self._goto_speed = speed if speed is not None and speed > 0 else None
@@ -161,6 +214,7 @@ class Px4Vehicle(Multicopter):
         """Switch to Hold: stop where we are (on the ground: just the mode)."""
         if self.killed:
             return Result.DENIED
+        self._user_mode_change()
         self.mode = FlightMode.HOLD
         self._takeoff_up = None
         self._target = self._stopping_point(self._param("MPC_ACC_HOR")) if self.in_air else None
@@ -180,6 +234,7 @@ class Px4Vehicle(Multicopter):
             self.mode = FlightMode.LAND
             self._target = None
             return Result.ACCEPTED
+        self._user_mode_change()
         self.mode = FlightMode.LAND
         self._target = (self.east, self.north, self.home_enu[2])
         return Result.ACCEPTED
@@ -193,6 +248,7 @@ class Px4Vehicle(Multicopter):
             return Result.ACCEPTED
         if not self.armed or not self.in_air:
             return Result.DENIED
+        self._user_mode_change()
         self.mode = FlightMode.RTL
         self._rtl_phase = "climb"
         return Result.ACCEPTED
@@ -287,7 +343,7 @@ class Px4Vehicle(Multicopter):
         if not (self.armed and self.in_air):
             return
         if self.battery.empty and self.mode is not FlightMode.LAND:
-            self.land()
+            self._failsafe_switch(self.land)
             return
         action = int(self.params["COM_LOW_BAT_ACT"])
         if action == 0:
@@ -295,13 +351,127 @@ class Px4Vehicle(Multicopter):
         if fraction < self.params["BAT_EMERGEN_THR"] and action == 3 and self._failsafe_level < 2:
             self._failsafe_level = 2
             if self.mode is not FlightMode.LAND:
-                self.land()
+                self._failsafe_switch(self.land)
         elif fraction < self.params["BAT_CRIT_THR"] and self._failsafe_level < 1:
             self._failsafe_level = 1
             if action == 3 and self.mode not in (FlightMode.RTL, FlightMode.LAND):
-                self.return_to_launch()
+                self._failsafe_switch(self.return_to_launch)
             elif action == 2 and self.mode is not FlightMode.LAND:
-                self.land()
+                self._failsafe_switch(self.land)
+
+    # ----- geofence ------------------------------------------------------------------------------
+
+    def _geofence_test(self, lat: float | None = None, lon: float | None = None,
+                       alt_amsl: float | None = None) -> Px4GeofenceResult:
+        """The three geofence flags for a point (default: where the vehicle is)."""
+        here = self.position
+        return px4_check(self.fence, self.frame, here.lat if lat is None else lat, here.lon if lon is None else lon,
+                         here.alt if alt_amsl is None else alt_amsl, self.home,
+                         self.params["GF_MAX_HOR_DIST"], self.params["GF_MAX_VER_DIST"])
+
+    def geofence_allows(self, lat: float, lon: float, alt_amsl: float) -> bool:
+        """``Navigator::geofence_allows_position``: GF_ACTION none or warning allows everything."""
+        if int(self.params["GF_ACTION"]) in (GF_ACTION_NONE, GF_ACTION_WARN):
+            return True
+        if not (math.isfinite(lat) and math.isfinite(lon) and math.isfinite(alt_amsl)):
+            return True
+        return not self._geofence_test(lat, lon, alt_amsl).breached
+
+    def _geofence_check(self) -> None:
+        """``Navigator::geofence_breach_check`` every 0.2 s while GF_ACTION != 0 (module docstring)."""
+        action = int(self.params["GF_ACTION"])
+        if action == GF_ACTION_NONE:
+            self.geofence_result = Px4GeofenceResult()
+            return
+        if self.time_s < self._gf_next_check_s:
+            return
+        self._gf_next_check_s = self.time_s + GEOFENCE_CHECK_INTERVAL_S
+        if self.mode is not FlightMode.HOLD:
+            self._gf_hold_latched = False
+        previous = self.geofence_result
+        result = self._geofence_test()
+        if self._gf_hold_latched:
+            result = Px4GeofenceResult(result.max_dist_triggered or previous.max_dist_triggered,
+                                       result.max_alt_triggered or previous.max_alt_triggered,
+                                       result.custom_fence_triggered or previous.custom_fence_triggered,
+                                       result.distance_outside_m)
+        self.geofence_result = result
+        for flag, text in GF_TEXTS:
+            if getattr(result, flag) and not getattr(previous, flag):
+                self.say(Severity.CRITICAL, text)
+        if result.breached and action == GF_ACTION_HOLD and self.armed and not previous.breached:
+            self._gf_hold_latched = True  # the Navigator's reposition to the current position
+
+    def _geofence_failsafe(self, dt: float) -> None:
+        """Commander's failsafe for ``geofence_breached`` (module docstring)."""
+        if not self.armed:
+            self._gf_state_failure = self._gf_takeover = False  # arming or disarming clears the actions
+            self._gf_action = GF_ACTION_NONE
+            self._gf_delay_left_s = 0.0
+            return
+        action = int(self.params["GF_ACTION"])
+        breached = self.geofence_result.breached and action != GF_ACTION_NONE
+        if not breached:
+            self._gf_state_failure = False
+            if self._gf_takeover:
+                self._gf_action = GF_ACTION_NONE
+                self._gf_takeover = False
+            return
+        if not self._gf_state_failure:
+            self._gf_state_failure = True
+            self._gf_takeover = False
+            self._gf_action = action
+            self._start_geofence_action(action)
+            return
+        if self._gf_delay_left_s > 0 and not self._gf_takeover:
+            self._gf_delay_left_s -= dt
+            if self._gf_delay_left_s <= 0:
+                self._gf_delay_left_s = 0.0
+                self._run_geofence_action(self._gf_action)
+
+    def _start_geofence_action(self, action: int) -> None:
+        if not self.in_air and action != GF_ACTION_TERMINATE:
+            return  # on the ground the modes do nothing (Hold / Return / Land need flight here)
+        delay = self._param_or_zero("COM_FAIL_ACT_T")
+        if action in (GF_ACTION_RTL, GF_ACTION_LAND) and delay > 0.1:
+            self._gf_delay_left_s = delay
+            self.say(Severity.CRITICAL, f"Failsafe activated: entering Hold for {int(delay + 0.5)} seconds")
+            if self.mode is not FlightMode.HOLD:
+                self._failsafe_switch(self.hold)
+            return
+        self._run_geofence_action(action)
+
+    def _run_geofence_action(self, action: int) -> None:
+        if action == GF_ACTION_WARN:
+            return  # "Failsafe warning:" is an event only
+        self.say(Severity.CRITICAL, "Failsafe activated")
+        if action == GF_ACTION_HOLD:
+            self._failsafe_switch(self.hold)
+        elif action == GF_ACTION_RTL:
+            self._failsafe_switch(self.return_to_launch)
+        elif action == GF_ACTION_LAND:
+            self._failsafe_switch(self.land)
+        elif action == GF_ACTION_TERMINATE:
+            self.disarm(force=True)  # flight termination: the motors stop, it falls
+
+    def _param_or_zero(self, name: str) -> float:
+        value = self.params[name]
+        return value if math.isfinite(value) else 0.0
+
+    def _failsafe_switch(self, switch) -> Result:
+        """A mode change made by a failsafe: not a user takeover."""
+        self._failsafe_switching = True
+        try:
+            return switch()
+        finally:
+            self._failsafe_switching = False
+
+    def _user_mode_change(self) -> None:
+        """A mode change asked for by the user: takes over a geofence failsafe (FailsafeBase::
+        getSelectedAction, user_intended_mode_updated)."""
+        if not self._failsafe_switching and self._gf_action != GF_ACTION_NONE and self._gf_action != GF_ACTION_WARN:
+            self._gf_takeover = True
+            self._gf_delay_left_s = 0.0
 
     def _after_step(self, dt: float) -> None:
         for text in px4_params.constrain(self.params):
@@ -309,6 +479,8 @@ class Px4Vehicle(Multicopter):
         if not self.armed:
             self._home_yaw = self.yaw_rad  # home (and its yaw) is set at arming
         self._battery_failsafe()
+        self._geofence_check()
+        self._geofence_failsafe(dt)
         if self.armed and not self.in_air:
             self._on_ground_armed_s += dt
             landed_after_flight = self.mode in (FlightMode.LAND, FlightMode.RTL)
