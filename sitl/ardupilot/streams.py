@@ -10,7 +10,8 @@ group's current rate, -1 stops, under 1 ms is 1 ms, over 60 s is 60 s, a message
 ArduPilot id is DENIED with "No ap_message for mavlink id (N)" in SITL, param3 other than 0 is
 DENIED). Groups, with the messages this simulator builds:
 
-- EXTENDED_STATUS (2): SYS_STATUS, GPS_RAW_INT
+- EXTENDED_STATUS (2): SYS_STATUS, GPS_RAW_INT, FENCE_STATUS (sent only while a fence is enabled,
+  GCS_Fence.cpp ``send_fence_status``)
 - POSITION (6): GLOBAL_POSITION_INT, LOCAL_POSITION_NED
 - EXTRA1 (10): ATTITUDE
 - EXTRA2 (11): VFR_HUD
@@ -34,7 +35,7 @@ from sitl.params import ParamTable
 MAV_DATA_STREAM_ALL = 0
 GROUPS: dict[int, tuple[str, tuple[int, ...]]] = {
     1: ("RAW_SENS", ()),
-    2: ("EXT_STAT", (streams.SYS_STATUS, streams.GPS_RAW_INT)),
+    2: ("EXT_STAT", (streams.SYS_STATUS, streams.GPS_RAW_INT, streams.FENCE_STATUS)),
     3: ("RC_CHAN", ()),
     4: ("RAW_CTRL", ()),
     6: ("POSITION", (streams.GLOBAL_POSITION_INT, streams.LOCAL_POSITION_NED)),

@@ -22,7 +22,7 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl import streams, telemetry
+from sitl import fence_check, streams, telemetry
 from sitl.ardupilot.modes import CopterMode
 from sitl.ardupilot.vehicle import ArduCopter
 from sitl.telemetry import Builder, TelemetryContext
@@ -117,6 +117,24 @@ def _ekf_status_report(c: TelemetryContext[ArduCopter]):
     return c.mav.ekf_status_report_encode(flags, 0.02, 0.02, 0.01, 0.03, 0.0, 0.0)
 
 
+def _fence_status(c: TelemetryContext[ArduCopter]):
+    """GCS_MAVLINK::send_fence_status (GCS_Fence.cpp): nothing while no fence is enabled; the
+    breach type is BOUNDARY over MAXALT over MINALT; breach_time is ms since boot."""
+    state = c.vehicle.fence_state
+    if not state.enabled_fences:
+        return None
+    breaches = state.breached
+    kind = mavlink.FENCE_BREACH_NONE
+    if breaches & fence_check.ALT_MIN:
+        kind = mavlink.FENCE_BREACH_MINALT
+    if breaches & fence_check.ALT_MAX:
+        kind = mavlink.FENCE_BREACH_MAXALT
+    if breaches & (fence_check.CIRCLE | fence_check.POLYGON):
+        kind = mavlink.FENCE_BREACH_BOUNDARY
+    return c.mav.fence_status_encode(int(breaches != 0), state.breach_count, kind,
+                                     int(state.breach_time_s * 1000) & 0xFFFFFFFF, mavlink.FENCE_MITIGATE_NONE)
+
+
 def _autopilot_version(c: TelemetryContext[ArduCopter]):
     return telemetry.autopilot_version(c, CAPABILITIES, ARDUCOPTER_SW_VERSION, 0x1209, 0x5740)
 
@@ -128,4 +146,5 @@ BUILDERS: dict[int, Builder[ArduCopter]] = {
     streams.HOME_POSITION: _home_position,
     streams.AUTOPILOT_VERSION: _autopilot_version,
     streams.EKF_STATUS_REPORT: _ekf_status_report,
+    streams.FENCE_STATUS: _fence_status,
 }

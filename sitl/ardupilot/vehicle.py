@@ -43,6 +43,28 @@ BATT_LOW_VOLT for BATT_LOW_TIMER s or remaining mAh below BATT_LOW_MAH, critical
 BATT_CRT_*; "Battery 1 is low 14.20V used 3900 mAh" (WARNING); the action BATT_FS_LOW_ACT /
 BATT_FS_CRT_ACT (default 0: none) runs once per level; on the ground it disarms instead.
 An empty pack always forces LAND (physics, not firmware).
+
+Geofence (AC_Fence, ArduCopter/fence.cpp; geometry and state in :class:`sitl.fence_check.ArduPilotFence`).
+FENCE_ENABLE 1 enables every FENCE_TYPE fence but the floor (``AC_Fence::update``; the floor
+enables itself above FENCE_ALT_MIN + FENCE_MARGIN, "Min Alt fence enabled (auto enable)"); bit 4
+counts only with a polygon or circle uploaded (``AC_Fence::present``). The check runs at 25 Hz,
+armed or not (``Copter::fence_checks_async``, 40 ms), so that the pre-arm check sees a breach:
+"PreArm: Vehicle breaching Polygon fence" (``AC_Fence::pre_arm_check``; also "Fences enabled, but
+none selected" with nothing to enforce). Armed, a new breach says "<fences> breached" (NOTICE,
+``print_fence_message``; not once landed) and ``Copter::fence_check`` acts on FENCE_ACTION: 0
+report only; landed: disarm; more than 100 m outside (AC_FENCE_GIVE_UP_DISTANCE): LAND; 1 RTL
+(LAND if RTL is refused), 2 LAND, 3 SmartRTL → RTL → LAND, 4 BRAKE → LAND, 5 SmartRTL → LAND
+(SmartRTL is not simulated: its fallback is taken), mode reason FENCE_BREACHED; already in that
+mode, nothing changes. A mode change while breached (the fence's own too) starts a manual
+recovery: "Manual recovery started" (INFO) and no new breach is acted on for 10 s
+(``AC_Fence::manual_recovery_start``). A polygon breach is acted on once until the vehicle is
+back inside ("Fence breach cleared", NOTICE); the circle and the altitude fences re-trigger 20 m
+further out / up (backup fences). A GUIDED destination outside an enabled fence
+(``ModeGuided::set_destination`` → ``AC_Fence::check_destination_within_fence``) is refused:
+DO_REPOSITION answers MAV_RESULT_FAILED before any mode change, with no text
+(``handle_command_int_do_reposition``); SET_POSITION_TARGET_GLOBAL_INT is ignored. A destination
+inside is accepted even while breached. FENCE_STATUS (162) goes out at a new breach and in the
+EXTENDED_STATUS stream while a fence is enabled (GCS_Fence.cpp ``send_fence_status``).
 """
 
 from __future__ import annotations
@@ -53,9 +75,10 @@ from sitl.ardupilot import params as ap_params
 from sitl.ardupilot.modes import COPTER_MODE_NAMES, CopterMode
 from sitl.battery import Battery
 from sitl.config import VehicleConfig
+from sitl.fence_check import GIVE_UP_DISTANCE_M, ArduPilotFence, ArduPilotFenceParams, fence_names
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
-from sitl.streams import HEARTBEAT, HOME_POSITION
+from sitl.streams import FENCE_STATUS, HEARTBEAT, HOME_POSITION
 
 AHRS_INIT_S = 2.0  # EKF3 tilt alignment in SITL
 PREARM_DISPLAY_PERIOD_S = 30.0  # AP_Arming.cpp PREARM_DISPLAY_PERIOD
@@ -67,6 +90,11 @@ FORCE_ARM_MAGICS = (2989.0, 21196.0)  # GCS.h magic_force_arm_value / magic_forc
 FS_LAND_ACTIONS = (1, 4, 7)  # Land, SmartRTL-or-Land, Brake-or-Land (no SmartRTL path: land)
 FS_RTL_ACTIONS = (2, 3, 6)  # RTL, SmartRTL-or-RTL, DO_LAND_START-or-RTL (no mission: RTL)
 FS_TERMINATE = 5
+FENCE_CHECK_INTERVAL_S = 0.04  # Copter::fence_checks_async: 25 Hz
+FENCE_STATUS_MIN_INTERVAL_S = 1.0  # AC_Fence::record_breach: the breach message at most once a second
+# AC_Fence::Action (FENCE_ACTION)
+FENCE_REPORT_ONLY, FENCE_RTL_AND_LAND, FENCE_ALWAYS_LAND = 0, 1, 2
+FENCE_SMART_RTL, FENCE_BRAKE, FENCE_SMART_RTL_OR_LAND = 3, 4, 5
 
 
 class ArduCopter(Multicopter):
@@ -101,6 +129,20 @@ class ArduCopter(Multicopter):
         self._batt_level = 0  # 0 none, 1 low, 2 critical (highest reached)
         self._low_volt_since: float | None = None
         self._crit_volt_since: float | None = None
+        self.fence_state = ArduPilotFence()
+        self._next_fence_check_s = 0.0
+        self._last_breach_notify_s = -math.inf
+        self.mode_reason = "UNKNOWN"  # ModeReason of the last mode change (Copter::set_mode)
+
+    @property
+    def fence_breached(self) -> bool:
+        return self.fence_state.breached != 0
+
+    def fence_params(self) -> ArduPilotFenceParams:
+        p = self.params
+        return ArduPilotFenceParams(int(p["FENCE_ENABLE"]), int(p["FENCE_TYPE"]), int(p["FENCE_ACTION"]),
+                                    p["FENCE_ALT_MAX"], p["FENCE_ALT_MIN"], p["FENCE_RADIUS"], p["FENCE_MARGIN"],
+                                    int(p["FENCE_OPTIONS"]))
 
     # ----- readiness -------------------------------------------------------------------------
 
@@ -142,6 +184,12 @@ class ArduCopter(Multicopter):
                 return "Need Position Estimate"
         if not forced and self._batt_level > 0:
             return "Battery failsafe"
+        if not forced:
+            fence_params = self.fence_params()
+            self.fence_state.update(fence_params)
+            fence_failure = self.fence_state.pre_arm_failure(fence_params, self.fence, self.position_ok)
+            if fence_failure is not None:
+                return fence_failure
         if arming and not forced and not self.mode.allows_arming:
             return f"{self.mode.name} mode not armable"
         return None
@@ -187,7 +235,7 @@ class ArduCopter(Multicopter):
         self._taking_off = False
         self.say(Severity.INFO, "Disarming motors")
 
-    def set_mode(self, number: int) -> Result:
+    def set_mode(self, number: int, reason: str = "GCS_COMMAND") -> Result:
         """DO_SET_MODE / SET_MODE with a copter mode number (Copter::set_mode)."""
         name = COPTER_MODE_NAMES.get(number)
         if name is None:
@@ -204,16 +252,21 @@ class ArduCopter(Multicopter):
             return self._mode_change_failed(mode, "requires position")
         if self.armed and mode is CopterMode.AUTO:
             return self._mode_change_failed(mode, "init failed")  # ModeAuto::init: no mission
-        self._enter(mode)
+        self._enter(mode, reason)
         return Result.ACCEPTED
 
     def _mode_change_failed(self, mode: CopterMode, reason: str) -> Result:
         self.say(Severity.WARNING, f"Mode change to {mode.name} failed: {reason}")
         return Result.FAILED
 
-    def _enter(self, mode: CopterMode) -> None:
+    def _enter(self, mode: CopterMode, reason: str = "GCS_COMMAND") -> None:
         self.mode = mode
+        self.mode_reason = reason
         self.pending_broadcasts.add(HEARTBEAT)  # set_mode sends MSG_HEARTBEAT at once
+        if int(self.params["FENCE_ACTION"]) != FENCE_REPORT_ONLY:
+            recovery = self.fence_state.manual_recovery_start(self.time_s)  # Copter::set_mode
+            if recovery is not None:
+                self.say(Severity.INFO, recovery)
         self._speed_xy = self._speed_up = self._speed_down = None
         self._taking_off = False
         self._yaw_target = None
@@ -251,6 +304,8 @@ class ArduCopter(Multicopter):
             return Result.DENIED
         if lat == 0.0 and lon == 0.0:
             return Result.DENIED  # Location::sanitize would replace it: "not sane"
+        if not self.destination_within_fence(lat, lon, alt_up):
+            return Result.FAILED  # set_destination is tried before the mode change: no text
         if self.mode is not CopterMode.GUIDED and self.set_mode(CopterMode.GUIDED) is not Result.ACCEPTED:
             return Result.FAILED
         self._set_destination(lat, lon, alt_up)
@@ -258,10 +313,19 @@ class ArduCopter(Multicopter):
 
     def position_target(self, lat: float, lon: float, alt_up: float) -> bool:
         """SET_POSITION_TARGET_GLOBAL_INT, position only: honoured in GUIDED only."""
-        if self.mode is not CopterMode.GUIDED:
+        if self.mode is not CopterMode.GUIDED or not self.destination_within_fence(lat, lon, alt_up):
             return False
         self._set_destination(lat, lon, alt_up)
         return True
+
+    def destination_within_fence(self, lat: float, lon: float, alt_up: float) -> bool:
+        """``AC_Fence::check_destination_within_fence`` for a GUIDED destination."""
+        fence_params = self.fence_params()
+        self.fence_state.update(fence_params)
+        east, north, _ = self.frame.to_enu(GeoPoint(lat, lon, self.frame.home.alt))
+        home_distance = math.hypot(east - self.home_enu[0], north - self.home_enu[1])
+        return self.fence_state.destination_ok(fence_params, self.fence, self.frame, alt_up - self.home_enu[2],
+                                               home_distance, lat, lon)
 
     def guided_stop(self) -> None:
         """ModeGuided::init: stop and hold where the vehicle can."""
@@ -400,6 +464,7 @@ class ArduCopter(Multicopter):
     def _after_step(self, dt: float) -> None:
         self._announce_readiness()
         self._battery_failsafe(dt)
+        self._fence_check()
         if self.armed and not self.in_air and not self._taking_off:
             self._on_ground_armed_s += dt
             delay = self.si["DISARM_DELAY"]
@@ -422,6 +487,49 @@ class ArduCopter(Multicopter):
             self.landed_state = LandedState.TAKEOFF
         else:
             self.landed_state = LandedState.IN_AIR
+
+    def _fence_check(self) -> None:
+        """``Copter::fence_checks_async`` + ``Copter::fence_check`` at 25 Hz (module docstring)."""
+        if self.time_s < self._next_fence_check_s or not self.home_set:
+            return  # no home: AHRS has no position relative to it, nothing to check against
+        self._next_fence_check_s = self.time_s + FENCE_CHECK_INTERVAL_S
+        fence_params = self.fence_params()
+        state = self.fence_state
+        state.update(fence_params)
+        before = state.breached
+        here = self.position
+        home_distance = math.hypot(self.east - self.home_enu[0], self.north - self.home_enu[1])
+        landing_or_landed = self.is_landing or not self.in_air or not self.armed
+        new, texts = state.check(fence_params, self.fence, self.frame, self.time_s, self.relative_alt, home_distance,
+                                 here.lat, here.lon, landing_or_landed)
+        for text in texts:
+            self.say(Severity.NOTICE, text)
+        if not new and before and not state.breached and self.in_air:
+            self.say(Severity.NOTICE, "Fence breach cleared")
+        if new and not before and self.time_s - self._last_breach_notify_s > FENCE_STATUS_MIN_INTERVAL_S:
+            self._last_breach_notify_s = self.time_s
+            self.pending_broadcasts.add(FENCE_STATUS)
+        if not self.armed or not new:
+            return
+        if self.in_air:
+            self.say(Severity.NOTICE, f"{fence_names(new)} breached")
+        action = fence_params.action
+        if action == FENCE_REPORT_ONLY:
+            return
+        if not self.in_air:
+            self._disarm()  # AP_Arming::Method::FENCEBREACH: landed
+        elif state.breach_distance_of(new) > GIVE_UP_DISTANCE_M:
+            self._fence_mode(CopterMode.LAND)
+        elif action == FENCE_ALWAYS_LAND or action == FENCE_SMART_RTL_OR_LAND:
+            self._fence_mode(CopterMode.LAND)  # (SmartRTL first: not simulated)
+        elif action == FENCE_BRAKE:
+            self._fence_mode(CopterMode.BRAKE) or self._fence_mode(CopterMode.LAND)
+        else:  # RTL_AND_LAND, SMART_RTL (SmartRTL not simulated) and anything else: RTL, else LAND
+            self._fence_mode(CopterMode.RTL) or self._fence_mode(CopterMode.LAND)
+
+    def _fence_mode(self, mode: CopterMode) -> bool:
+        """``set_mode(mode, ModeReason::FENCE_BREACHED)``; True if the vehicle is now in it."""
+        return self.set_mode(mode.value, reason="FENCE_BREACHED") is Result.ACCEPTED
 
     def _announce_readiness(self) -> None:
         if not self._announced["ahrs"] and self.ahrs_ready:
@@ -452,7 +560,7 @@ class ArduCopter(Multicopter):
     def _battery_failsafe(self, dt: float) -> None:
         p, b = self.si, self.battery
         if self.armed and self.in_air and b.empty and self.mode is not CopterMode.LAND:
-            self._enter(CopterMode.LAND)
+            self._enter(CopterMode.LAND, "BATTERY_FAILSAFE")
         remaining = b.charge_mah
         volts = b.voltage_v
         low_volt = p["BATT_LOW_VOLT"] > 0 and volts < p["BATT_LOW_VOLT"]
@@ -480,9 +588,9 @@ class ArduCopter(Multicopter):
         if not self.in_air:
             self._disarm()  # should_disarm_on_failsafe: on the ground just disarm
         elif action in FS_LAND_ACTIONS and self.mode is not CopterMode.LAND:
-            self._enter(CopterMode.LAND)
+            self._enter(CopterMode.LAND, "BATTERY_FAILSAFE")
         elif action in FS_RTL_ACTIONS and self.mode not in (CopterMode.RTL, CopterMode.LAND):
-            self._enter(CopterMode.RTL)
+            self._enter(CopterMode.RTL, "BATTERY_FAILSAFE")
         elif action == FS_TERMINATE:
             self._disarm()
             self._falling = True
