@@ -3,6 +3,7 @@
     swarmot-sitl --vehicles 5 --speed 12 --truth-dir runs/truth --control-port 14600
     swarmot-sitl --autopilot ardupilot --vehicles 3          # TCP 5760, 5770, 5780
     swarmot-sitl ctl --port 14600 --vehicle 2 battery 15
+    swarmot-sitl ctl --port 14600 --vehicle 2 wind --east 8 --north 0 --seconds 20
 
 Runs until SIGINT/SIGTERM, then flushes truth and tlog files and exits 0. Bad arguments give
 one error line and exit 2, never a traceback.
@@ -166,6 +167,9 @@ def build_ctl_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=ACTIONS)
     p.add_argument("value", nargs="?", type=_bounded(float, 0, 1_000_000, "value"),
                    help="percent / seconds / multiplier")
+    p.add_argument("--east", type=float, default=None, help="wind: m/s toward east (negative: west)")
+    p.add_argument("--north", type=float, default=None, help="wind: m/s toward north (negative: south)")
+    p.add_argument("--seconds", type=float, default=None, help="wind: how long the gust blows (0, 120]")
     return p
 
 
@@ -180,6 +184,11 @@ def _ctl(argv: list[str]) -> int:
             print(f"swarmot-sitl ctl: error: {args.action} needs a value ({key})", file=sys.stderr)
             return 2
         kwargs[key] = args.value
+    if args.action == "wind":
+        if args.seconds is None or (args.east is None and args.north is None):
+            print("swarmot-sitl ctl: error: wind needs --seconds and --east and/or --north", file=sys.stderr)
+            return 2
+        kwargs.update(east=args.east or 0.0, north=args.north or 0.0, seconds=args.seconds)
     try:
         reply = send_command(args.port, args.vehicle, args.action, timeout=args.timeout, **kwargs)
     except (TimeoutError, OSError) as exc:

@@ -11,6 +11,8 @@ Client (what the mission runner and the fault drill call)::
     send_command(P, 3, "kill")                     # vehicle 3 falls and never talks again
     send_command(P, 2, "battery_swap")             # 100 %; only landed and disarmed
     send_command(P, 2, "drain", multiplier=20)     # battery drains 20x faster
+    send_command(P, 2, "wind", east=8, north=0, seconds=20)  # a gust the vehicle cannot hold: pushed
+                                                   # 8 m/s east on top of what it flies, 20 s, airborne
     send_command(P, 2, "status")                   # state snapshot, changes nothing
     send_command(P, None, "list")                  # vehicle ids hosted by this process
 
@@ -31,7 +33,7 @@ import socket
 from collections.abc import Callable
 from typing import Any, cast
 
-ACTIONS = ("status", "battery", "link_cut", "kill", "battery_swap", "drain", "list", "ping")
+ACTIONS = ("status", "battery", "link_cut", "kill", "battery_swap", "drain", "wind", "list", "ping")
 MAX_REQUEST_BYTES = 4096
 
 
@@ -89,6 +91,8 @@ def handle_request(raw: bytes, fleet) -> dict:
             "battery_swap": lambda: (None if vehicle.swap_battery()
                                      else "battery swap needs the vehicle landed and disarmed"),
             "drain": lambda: _drain(vehicle, _number(request, "multiplier")),
+            "wind": lambda: vehicle.set_wind(_number(request, "east"), _number(request, "north"),
+                                             _number(request, "seconds")),
         }
         error = apply[action]()
     except ValueError as exc:

@@ -4,11 +4,14 @@ One file per vehicle (``vehicle_<id>.jsonl`` in ``--truth-dir``), one record per
 as written so a crashed or killed run still leaves its track::
 
     {"t": 12.3, "east": .., "north": .., "up": .., "lat": .., "lon": .., "alt": ..,
-     "mode": "HOLD", "armed": true, "in_air": true, "battery_pct": 87.5, "killed": false}
+     "mode": "HOLD", "armed": true, "in_air": true, "battery_pct": 87.5, "killed": false,
+     "fence_breach": false}
 
 ``t`` is seconds since the simulator started; east/north/up are metres in the fleet's ENU
 frame (origin ``--home``). :func:`flown_distance` measures a mission independently of the
-companion's own telemetry.
+companion's own telemetry. ``fence_breach`` is whether the autopilot itself considers its
+geofence breached right now (PX4: the Navigator's last geofence_result; ArduCopter: AC_Fence's
+breached fences), so the evidence can show what the autopilot saw next to ``mode``.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ def truth_record(vehicle: Multicopter, t: float) -> dict:
         "in_air": vehicle.in_air,
         "battery_pct": round(vehicle.battery.percent, 2),
         "killed": vehicle.killed,
+        "fence_breach": vehicle.fence_breached,
     }
 
 
