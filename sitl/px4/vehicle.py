@@ -411,18 +411,19 @@ class Px4Vehicle(Multicopter):
             return
         action = int(self.params["GF_ACTION"])
         breached = self.geofence_result.breached and action != GF_ACTION_NONE
-        if not breached:
-            self._gf_state_failure = False
-            if self._gf_takeover:
-                self._gf_action = GF_ACTION_NONE
-                self._gf_takeover = False
-            return
-        if not self._gf_state_failure:
+        if breached and not self._gf_state_failure:
             self._gf_state_failure = True
             self._gf_takeover = False
             self._gf_action = action
             self._start_geofence_action(action)
             return
+        if not breached:
+            self._gf_state_failure = False
+            if self._gf_takeover:  # cleared and the user has the vehicle: the action is removed
+                self._gf_action = GF_ACTION_NONE
+                self._gf_takeover = False
+        # The delay runs on once the breach clears: the action stays until a mode change or
+        # disarm (ClearCondition::OnModeChangeOrDisarm), so the return still comes.
         if self._gf_delay_left_s > 0 and not self._gf_takeover:
             self._gf_delay_left_s -= dt
             if self._gf_delay_left_s <= 0:

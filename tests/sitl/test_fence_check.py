@@ -385,3 +385,13 @@ def test_ardupilot_exclusion_zone_breach_lands_when_far_outside():
     far.east = 200.0  # teleported 170 m outside: more than AC_FENCE_GIVE_UP_DISTANCE
     run(far, 0.1)
     assert far.mode is CopterMode.LAND
+
+
+def test_px4_the_delayed_return_comes_even_if_the_breach_clears_in_the_hold():
+    v = px4_airborne(GF_ACTION=3)
+    v.set_wind(15, 0, 30)
+    run(v, 10, until=lambda x: x.fence_breached)
+    v.wind_left_s = 0
+    run(v, 3, until=lambda x: not x.fence_breached)
+    assert v.mode is FlightMode.HOLD
+    run(v, 5, until=lambda x: x.mode is FlightMode.RTL)
