@@ -1,4 +1,4 @@
-"""The geofence and rally points a vehicle holds (pure, typed): what a later geofence check enforces.
+"""The geofence and rally points a vehicle holds (pure, typed): what the geofence check enforces.
 
 The mission protocol (:mod:`sitl.mission_protocol`) stores the items a GCS uploaded as
 MAV_MISSION_TYPE_FENCE and MAV_MISSION_TYPE_RALLY; :func:`fence_from_items` and
@@ -13,7 +13,8 @@ MAV_MISSION_TYPE_FENCE and MAV_MISSION_TYPE_RALLY; :func:`fence_from_items` and
 - the return point: MAV_CMD_NAV_FENCE_RETURN_POINT (5000);
 - rally points: MAV_CMD_NAV_RALLY_POINT (5100) with an altitude in the item's frame.
 
-Enforcement is not here (and not yet anywhere in the simulator): this is the data a check reads.
+Enforcement is not here: :mod:`sitl.fence_check` judges a point against it as each autopilot does,
+and each personality's vehicle acts on a breach.
 """
 
 from __future__ import annotations
