@@ -395,3 +395,10 @@ def test_px4_the_delayed_return_comes_even_if_the_breach_clears_in_the_hold():
     run(v, 3, until=lambda x: not x.fence_breached)
     assert v.mode is FlightMode.HOLD
     run(v, 5, until=lambda x: x.mode is FlightMode.RTL)
+
+
+def test_ctl_wind_needs_seconds_and_a_direction(capsys):
+    from sitl.cli import main
+
+    assert main(["ctl", "--port", "9", "--vehicle", "1", "wind", "--east", "5"]) == 2
+    assert "wind needs --seconds" in capsys.readouterr().err
