@@ -52,6 +52,8 @@ Rules follow PX4 where the companion depends on them:
 - arming while the geofence is violated (GF_ACTION != 0) is refused: TEMPORARILY_REJECTED with
   "Arming denied: Resolve system health failures first" (``Commander::arm``: canArm fails on
   GeofenceChecks' armingCheckFailure; the ARM_DISARM handler acks TRANSITION_DENIED so).
+  The "Failsafe activated...", "Reposition is outside geofence" and "Arming denied: ..." texts end
+  with a tab, as PX4 sends them (EVENT_TAB); the "Geofence: ..." ones do not.
 """
 
 from __future__ import annotations
@@ -71,6 +73,11 @@ RTL_MIN_DIST_M = 10.0  # RTL_MIN_DIST (navigator/rtl_params.c)
 YAWRAUTO_MAX_DEG_S = 60.0  # MPC_YAWRAUTO_MAX (mc_pos_control/multicopter_autonomous_params.c)
 MIS_YAW_ERR_DEG = 12.0  # MIS_YAW_ERR (navigator/mission_params.c)
 GEOFENCE_CHECK_INTERVAL_S = 0.2  # GeofenceBreachAvoidance/geofence_breach_avoidance.h GEOFENCE_CHECK_INTERVAL_US
+# PX4 ends a mavlink_log text that also goes out as an event with a tab ("Failsafe activated\t",
+# failsafe/framework.cpp); the STATUSTEXT stream sends the text as it is (mavlink/streams/STATUSTEXT.hpp),
+# so the tab is on the wire (QGroundControl drops such texts when it speaks events). The geofenceCheck.cpp
+# texts have none.
+EVENT_TAB = "\t"
 GF_ACTION_NONE, GF_ACTION_WARN, GF_ACTION_HOLD, GF_ACTION_RTL, GF_ACTION_TERMINATE, GF_ACTION_LAND = range(6)
 GF_TEXTS = (  # geofenceCheck.cpp, in its order
     ("max_dist_triggered", "Geofence: exceeding maximum distance to Home"),
@@ -131,7 +138,7 @@ class Px4Vehicle(Multicopter):
         if self.battery.fraction < self.params["BAT_CRIT_THR"]:
             return Result.DENIED
         if int(self.params["GF_ACTION"]) != GF_ACTION_NONE and self._geofence_test().breached:
-            self.say(Severity.CRITICAL, "Arming denied: Resolve system health failures first")
+            self.say(Severity.CRITICAL, "Arming denied: Resolve system health failures first" + EVENT_TAB)
             return Result.TEMPORARILY_REJECTED
         self.armed = True
         self._target = None
@@ -197,7 +204,7 @@ class Px4Vehicle(Multicopter):
         if math.hypot(east - self.east, north - self.north) > 100_000 or not -10 <= up - self.home_enu[2] <= 2000:
             return self.hold()
         if not self.geofence_allows(lat, lon, alt_amsl):
-            self.say(Severity.CRITICAL, "Reposition is outside geofence")
+            self.say(Severity.CRITICAL, "Reposition is outside geofence" + EVENT_TAB)
             if self.mode is FlightMode.HOLD:
                 self._user_mode_change()  # Commander's switch to Hold; the Loiter setpoint stays
                 return Result.ACCEPTED
@@ -436,7 +443,7 @@ class Px4Vehicle(Multicopter):
         delay = self._param_or_zero("COM_FAIL_ACT_T")
         if action in (GF_ACTION_RTL, GF_ACTION_LAND) and delay > 0.1:
             self._gf_delay_left_s = delay
-            self.say(Severity.CRITICAL, f"Failsafe activated: entering Hold for {int(delay + 0.5)} seconds")
+            self.say(Severity.CRITICAL, f"Failsafe activated: entering Hold for {int(delay + 0.5)} seconds{EVENT_TAB}")
             if self.mode is not FlightMode.HOLD:
                 self._failsafe_switch(self.hold)
             return
@@ -445,7 +452,7 @@ class Px4Vehicle(Multicopter):
     def _run_geofence_action(self, action: int) -> None:
         if action == GF_ACTION_WARN:
             return  # "Failsafe warning:" is an event only
-        self.say(Severity.CRITICAL, "Failsafe activated")
+        self.say(Severity.CRITICAL, "Failsafe activated" + EVENT_TAB)
         if action == GF_ACTION_HOLD:
             self._failsafe_switch(self.hold)
         elif action == GF_ACTION_RTL:

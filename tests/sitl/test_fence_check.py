@@ -204,9 +204,9 @@ def test_px4_wind_out_of_the_fence_holds_then_returns_gf_action_3():
     assert 45 < v.east < 52 and truth_record(v, t)["fence_breach"] is True
     seen = texts(v)
     assert seen[0] == "Geofence: approaching or outside geofence"
-    assert "Failsafe activated: entering Hold for 5 seconds" in seen and v.mode is FlightMode.HOLD
+    assert "Failsafe activated: entering Hold for 5 seconds\t" in seen and v.mode is FlightMode.HOLD
     run(v, 5.2, until=lambda x: x.mode is FlightMode.RTL)
-    assert "Failsafe activated" in texts(v)
+    assert "Failsafe activated\t" in texts(v)
     v.wind_left_s = 0
     run(v, 120, until=lambda x: not x.armed)
     assert math.hypot(v.east, v.north) < 1 and not v.fence_breached
@@ -217,7 +217,7 @@ def test_px4_default_gf_action_is_hold_and_gf_action_0_does_nothing():
     assert v.params["GF_ACTION"] == 2
     v.set_wind(12, 0, 10)
     run(v, 12, until=lambda x: x.fence_breached)
-    assert texts(v) == ["Geofence: approaching or outside geofence", "Failsafe activated"]
+    assert texts(v) == ["Geofence: approaching or outside geofence", "Failsafe activated\t"]
     assert v.mode is FlightMode.HOLD
     v = px4_airborne(GF_ACTION=0)
     v.set_wind(12, 0, 10)
@@ -229,7 +229,7 @@ def test_px4_reposition_outside_the_fence_is_acked_but_dropped():
     v = px4_airborne(GF_ACTION=3)
     out = geo(100, 0, 10)
     assert v.goto(out.lat, out.lon, out.alt) is Result.ACCEPTED
-    assert texts(v) == ["Reposition is outside geofence"] and v.mode is FlightMode.HOLD
+    assert texts(v) == ["Reposition is outside geofence\t"] and v.mode is FlightMode.HOLD
     run(v, 10)
     assert abs(v.east) < 1
     inside = geo(30, 0, 10)
@@ -258,7 +258,7 @@ def test_px4_altitude_ceiling_and_arming_refused_outside():
     v = px4_airborne(GF_ACTION=5, GF_MAX_VER_DIST=20)
     top = geo(0, 0, 25)
     assert v.goto(top.lat, top.lon, top.alt) is Result.ACCEPTED
-    assert texts(v) == ["Reposition is outside geofence"]
+    assert texts(v) == ["Reposition is outside geofence\t"]
     v.set_mode(FlightMode.TAKEOFF)
     v._target = (0.0, 0.0, 30.0)  # fly up as if the user climbed
     run(v, 15, until=lambda x: x.fence_breached)
@@ -268,7 +268,7 @@ def test_px4_altitude_ceiling_and_arming_refused_outside():
     g.east = 80.0  # on the ground outside the polygon
     run(g, 0.5)
     assert g.arm() is Result.TEMPORARILY_REJECTED
-    assert texts(g)[-1] == "Arming denied: Resolve system health failures first"
+    assert texts(g)[-1] == "Arming denied: Resolve system health failures first\t"
 
 
 def test_px4_exclusion_zone_and_termination():
@@ -276,7 +276,7 @@ def test_px4_exclusion_zone_and_termination():
     v.fence = Fence(polygons=(square(50), square(10, inclusion=False, east=30)))
     v.set_wind(10, 0, 5)
     run(v, 5, until=lambda x: x.falling)
-    assert 18 < v.east < 25 and texts(v) == ["Geofence: approaching or outside geofence", "Failsafe activated"]
+    assert 18 < v.east < 25 and texts(v) == ["Geofence: approaching or outside geofence", "Failsafe activated\t"]
 
 
 # ----- ArduCopter enforcement ------------------------------------------------------------------------
@@ -402,3 +402,23 @@ def test_ctl_wind_needs_seconds_and_a_direction(capsys):
 
     assert main(["ctl", "--port", "9", "--vehicle", "1", "wind", "--east", "5"]) == 2
     assert "wind needs --seconds" in capsys.readouterr().err
+
+
+def test_ardupilot_fence_status_only_while_a_fence_is_enabled():
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from sitl import telemetry
+    from sitl.ardupilot import telemetry as ap_telemetry
+    from sitl.scenario import Scenario
+
+    v = ardu_flying()
+    ctx = telemetry.TelemetryContext(mavlink.MAVLink(None, 1, 1), v, 0.0, Scenario(), ap_telemetry.BUILDERS)
+    msg = telemetry.build(streams.FENCE_STATUS, ctx)
+    assert (msg.breach_status, msg.breach_count, msg.breach_type) == (0, 0, mavlink.FENCE_BREACH_NONE)
+    v.set_wind(15, 0, 10)
+    run(v, 10, until=lambda x: x.fence_breached)
+    msg = telemetry.build(streams.FENCE_STATUS, ctx)
+    assert (msg.breach_status, msg.breach_count, msg.breach_type) == (1, 1, mavlink.FENCE_BREACH_BOUNDARY)
+    off = ardu(FENCE_ENABLE=0)
+    ctx.vehicle = off
+    assert telemetry.build(streams.FENCE_STATUS, ctx) is None

@@ -155,9 +155,9 @@ def test_mavsdk_geofence_is_enforced_goto_refused_wind_out_returns(sim_factory, 
         assert "Polygon fence breached" in out["texts"]
     else:
         assert out["goto"] == "accepted"  # Commander acks; the Navigator drops the point
-        assert "Reposition is outside geofence" in out["texts"]
+        assert "Reposition is outside geofence\t" in out["texts"]  # PX4 sends the tab (EVENT_TAB)
         assert "Geofence: approaching or outside geofence" in out["texts"]
-        assert "Failsafe activated: entering Hold for 5 seconds" in out["texts"]
+        assert "Failsafe activated: entering Hold for 5 seconds\t" in out["texts"]
     assert abs(out["after_goto"][0]) < 3.0  # the refused goto did not fly
     assert out["truth"]["fence_breach"] is True
     assert out["mode"] == FlightMode.RETURN_TO_LAUNCH
