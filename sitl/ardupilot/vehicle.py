@@ -75,7 +75,7 @@ from sitl.ardupilot import params as ap_params
 from sitl.ardupilot.modes import COPTER_MODE_NAMES, CopterMode
 from sitl.battery import Battery
 from sitl.config import VehicleConfig
-from sitl.fence_check import GIVE_UP_DISTANCE_M, ArduPilotFence, ArduPilotFenceParams, fence_names
+from sitl.fence_check import ALT_MAX, GIVE_UP_DISTANCE_M, ArduPilotFence, ArduPilotFenceParams, fence_names
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
 from sitl.streams import FENCE_STATUS, HEARTBEAT, HOME_POSITION
@@ -427,7 +427,9 @@ class ArduCopter(Multicopter):
             self._disarm()  # ModeLand / ModeRTL::land_run: disarm when the land detector fires
 
     def _start_rtl(self) -> None:
-        """ModeRTL::build_path / compute_return_target for a return to home."""
+        """ModeRTL::build_path / compute_return_target for a return to home; with the ceiling
+        fence enabled the return altitude is at most FENCE_ALT_MAX - FENCE_MARGIN
+        (``AC_Fence::get_safe_alt_max``), but never below the current altitude."""
         p = self.si
         stop = self._stopping_point(self._accel_h())
         curr = self.relative_alt
@@ -436,6 +438,9 @@ class ArduCopter(Multicopter):
         if p["RTL_CONE_SLOPE"] >= RTL_MIN_CONE_SLOPE:
             dist = math.hypot(stop[0] - self.home_enu[0], stop[1] - self.home_enu[1])
             target = min(target, max(dist * p["RTL_CONE_SLOPE"], min_alt))
+        fence_params = self.fence_params()
+        if self.fence_state.active(fence_params, self.fence) & ALT_MAX:
+            target = min(target, fence_params.alt_max - fence_params.margin)  # not above the ceiling's safe alt
         self._rtl_return_up = self.home_enu[2] + max(target, curr)
         self._rtl_phase = "climb" if self.in_air else "land"
         self._target = (stop[0], stop[1], self._rtl_return_up)

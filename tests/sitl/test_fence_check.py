@@ -422,3 +422,11 @@ def test_ardupilot_fence_status_only_while_a_fence_is_enabled():
     off = ardu(FENCE_ENABLE=0)
     ctx.vehicle = off
     assert telemetry.build(streams.FENCE_STATUS, ctx) is None
+
+
+def test_ardupilot_rtl_stays_under_an_enabled_ceiling():
+    v = ardu_flying(FENCE_TYPE=5, FENCE_ALT_MAX=12, RTL_ALT_M=30)
+    v.set_wind(15, 0, 30)
+    run(v, 10, until=lambda x: x.mode is CopterMode.RTL)
+    v.wind_left_s = 0
+    assert v._rtl_return_up == pytest.approx(10.0, abs=0.3)  # 12 - FENCE_MARGIN 2, not below the current 10
