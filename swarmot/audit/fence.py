@@ -19,7 +19,7 @@ point is the farthest record.
 
 **What the autopilot did**: the mode of the record before the breach and at its start, then
 the first record from the breach's start on whose mode differs (`response_mode`, with its delay
-after the start; PX4 may switch as it predicts the breach, so `mode_before` shows a switch just
+after the start; the start's own mode, delay 0, if it differs from the record before's; PX4 may switch as it predicts the breach, so `mode_before` shows a switch just
 before); whether the drone landed after the breach started (its first record on the ground
 after it) and how far that was from its launch point (its first record); and whether the
 autopilot's own `fence_breach` flag was raised from the breach's start until it landed (None:
@@ -289,7 +289,11 @@ def _breach(drone: int, recs: Sequence[Mapping[str, Any]], start: int, stop: int
         far = start + int(np.argmax(np.maximum(a, b)))
     t0 = float(recs[start]["t"])
     at_start = mode_of(recs[start])
-    response = next((r for r in recs[start:] if mode_of(r) != at_start), None)
+    before = mode_of(recs[start - 1]) if start > 0 else None
+    if before is not None and before != at_start:  # it switched on the breach's first record (ArduCopter: at once)
+        response: Mapping[str, Any] | None = recs[start]
+    else:
+        response = next((r for r in recs[start:] if mode_of(r) != at_start), None)
     landing = next((r for r in recs[start:] if not r.get("in_air")), None)
     flags_until = recs.index(landing) if landing is not None else len(recs)
     flags = [r["fence_breach"] for r in recs[start:max(flags_until, stop)] if "fence_breach" in r]
@@ -297,7 +301,7 @@ def _breach(drone: int, recs: Sequence[Mapping[str, Any]], start: int, stop: int
         drone=drone, start_t=t0, end_t=float(recs[stop]["t"]) if stop < len(recs) else None,
         outside_m=float(h.max()), east=float(recs[far]["east"]), north=float(recs[far]["north"]),
         farthest_t=float(recs[far]["t"]), above_ceiling_m=float(a.max()), below_floor_m=float(b.max()),
-        mode_before=mode_of(recs[start - 1]) if start > 0 else None, mode_at_start=at_start,
+        mode_before=before, mode_at_start=at_start,
         response_mode=None if response is None else mode_of(response),
         response_delay_s=None if response is None else float(response["t"]) - t0,
         landed_t=None if landing is None else float(landing["t"]),

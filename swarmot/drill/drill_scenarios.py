@@ -181,10 +181,11 @@ class Scenario:
         return replace(self, steps=steps, expect=expect)
 
 
-# A gust the position controller cannot hold (`sitl.control` "wind"): north, as strong as a
-# cruise and long enough to carry a drone from the middle of the default field out through the
-# north edge of its fence (160 m north) wherever it is; then the autopilot's return flies it back.
-GUST = (("east", 0.0), ("north", 12.0), ("seconds", 15.0))
+# A gust the position controller cannot hold (`sitl.control` "wind"): the simulator's vehicle
+# flies against it at up to its cruise speed (the drill's 20 m/s), so a 30 m/s gust drifts it
+# north at 10 m/s: in 20 s from anywhere on the default field out through the north edge of
+# its fence (160 m north). Once the gust ends, the autopilot's return flies it back.
+GUST = (("east", 0.0), ("north", 30.0), ("seconds", 20.0))
 
 
 def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
