@@ -19,9 +19,9 @@ point is the farthest record.
 
 **What the autopilot did**: the mode of the record before the breach and at its start, then
 the first record from the breach's start on whose mode differs (`response_mode`, with its delay
-after the start; the start's own mode, delay 0, if it differs from the record before's; PX4 may switch as it predicts the breach, so `mode_before` shows a switch just
-before); whether the drone landed after the breach started (its first record on the ground
-after it) and how far that was from its launch point (its first record); and whether the
+after the start; the start's own mode, delay 0, if it differs from the record before's: ArduCopter
+switches at once); whether the drone landed after the breach started (its first record on the
+ground after it) and how far that was from its launch point (its first record); and whether the
 autopilot's own `fence_breach` flag was raised from the breach's start until it landed (None:
 the records do not carry the flag).
 

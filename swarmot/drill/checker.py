@@ -152,9 +152,12 @@ def check(run: RunData) -> Verdict:
             bad_exit[d] = (f"process {code}, log "
                            + (f"exit {rec.get('code')} ({rec.get('reason')})" if rec else "no exit record"))
     checks.append(Check("mission complete", not bad_exit,
-                        "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items()) or "every companion exit 0"
-                        + (f" (drone {pushed}: exit {int(ExitCode.FENCE)}, fence)" if pushed and pushed != dead else "")
-                        + (f" (drone {dead}: killed)" if dead else "")))
+                        "; ".join(f"drone {d}: {why}" for d, why in bad_exit.items())
+                        or ("every companion exit 0" if pushed is None and dead is None else
+                            "every other companion exit 0"
+                            + (f"; drone {pushed} exit {int(ExitCode.FENCE)} (left the fence)"
+                               if pushed is not None and pushed != dead else "")
+                            + (f"; drone {dead} killed" if dead is not None else ""))))
 
     # Visits from the companions' own reports.
     sent = {d: arrivals(run.logs.get(d, [])) for d in m.drones}

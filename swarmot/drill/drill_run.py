@@ -267,8 +267,11 @@ class ScenarioRun:
                     self._event(step_i, step, "timeout", detail=f"{_describe(step.when)} not seen "
                                 f"within {step.timeout_s:g} s")
                     step_i = len(steps)
+            # done when every companion is, unless a step still waits to start one or for a vehicle
+            # (a vehicle whose companion is dead may still be flying home on its own)
             if all(p.poll() is not None for p in self.companions.values()) \
-                    and not any(isinstance(s.do, StartCompanion) for s in steps[step_i:]):
+                    and not any(isinstance(s.do, StartCompanion) or isinstance(s.when, LandedDisarmed)
+                                for s in steps[step_i:]):
                 break
             time.sleep(POLL_S)
         for i, step in enumerate(steps[step_i:], start=step_i):

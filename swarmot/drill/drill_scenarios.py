@@ -235,6 +235,8 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
             steps=(
                 Step(InPhase("last", "flying"), KillCompanion("last")),
                 Step(After(0.5), Control("last", "wind", GUST)),
+                # the drill waits for the vehicle to be down ("status" changes nothing)
+                Step(LandedDisarmed("last"), Control("last", "status"), timeout_s=150.0),
             ),
             expect=Expect(fence_return="last", companion_dead="last"),
         ),

@@ -1,9 +1,10 @@
 """The fence held by the autopilot itself, end to end: three companions fly the default mission
 (whose fence each uploads before arming) against our simulator's PX4 and ArduCopter; the first
 companion seen flying towards the fence's north edge (to a waypoint 100 m or more north; the
-edge is at 160 m) is SIGKILLed, and once its vehicle is out there a gust (30 m/s for 6 s, which
-the 20 m/s position controller cannot hold) pushes it out through the fence. With nobody left to command it, the autopilot turns it back (PX4: Hold for
-COM_FAIL_ACT_T, then Return; ArduCopter: RTL at once) and lands it on its slot, while the other
+edge is at 160 m) is SIGKILLed, and once its vehicle is out there a gust (30 m/s for 6 s,
+which the 20 m/s position controller cannot hold) pushes it out through the fence. With nobody
+left to command it, the autopilot turns it back (PX4: Hold for COM_FAIL_ACT_T, then Return;
+ArduCopter: RTL at once) and lands it on its slot, while the other
 two companions finish the survey. Ground truth decides, through the runner's own fence audit."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The drill for real: network namespaces, veth, bridge, nft, and all five scenarios.
+"""The drill for real: network namespaces, veth, bridge, nft, and all seven scenarios.
 
 These tests need root, iproute2 and nftables. CI (environment variable CI set, as `.ci/run`
 runs) has them and must run them: there a missing privilege or tool FAILS the test, so a CI that
@@ -160,6 +160,8 @@ def _check(scenario: dict, name: str) -> dict:
     ("crash", "restart after SIGKILL"),
     ("link", "vehicle link lost and restored"),
     ("attack", "hostile packets rejected"),
+    ("fence-kill", "fence: the autopilot returned the vehicle"),
+    ("wind", "fence: the autopilot returned the vehicle"),
 ])
 def test_scenario_completes_the_mission_with_nothing_lost(drill, name, special):
     s = drill["by"].get(name)
