@@ -279,7 +279,7 @@ class VehicleEndpoint:
                 self._broadcast(packet)
         if self.missions.revision != self._mission_revision:
             self._mission_revision = self.missions.revision
-            self.vehicle.fence = fence_from_items(mp.fence_items(self.missions.items(mp.FENCE)))
+            self.vehicle.store_fence(fence_from_items(mp.fence_items(self.missions.items(mp.FENCE))))
             rally = self.missions.items(mp.RALLY)
             self.vehicle.rally_points = rally_from_items(mp.fence_items(rally))
             if "RALLY_TOTAL" in self.vehicle.params:

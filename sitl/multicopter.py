@@ -148,6 +148,10 @@ class Multicopter:
         """Whether the autopilot itself currently considers its geofence breached."""
         return False
 
+    def store_fence(self, fence: Fence) -> None:
+        """A completed fence upload: what the autopilot will check (PX4 drops some items, below)."""
+        self.fence = fence
+
     def say(self, severity: int, text: str) -> None:
         """Queue a STATUSTEXT (the adapter sends it to every link)."""
         self.statustexts.append((int(severity), text))

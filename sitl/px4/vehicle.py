@@ -62,7 +62,8 @@ import math
 
 from sitl.battery import Battery, BatteryConfig, Px4SihBattery
 from sitl.config import VehicleConfig
-from sitl.fence_check import Px4GeofenceResult, px4_check
+from sitl.fence import Fence
+from sitl.fence_check import Px4GeofenceResult, px4_check, px4_inside_polygons_and_circles
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.multicopter import LandedState, Limits, Multicopter, Result, Severity
 from sitl.px4 import params as px4_params
@@ -125,6 +126,26 @@ class Px4Vehicle(Multicopter):
     @property
     def fence_breached(self) -> bool:
         return self.geofence_result.breached
+
+    def store_fence(self, fence: Fence) -> None:
+        """``Geofence::_updateFence``: each polygon or circle that does not pass for home
+        (``checkHomeRequirementsForGeofence``) or, flying with GF_ACTION != 0, for the current
+        position (``checkCurrentPositionRequirementsForGeofence``) is discarded with a CRITICAL
+        text; the mission protocol still stores (and reads back) every item."""
+        flying = int(self.params["GF_ACTION"]) != GF_ACTION_NONE and self.in_air
+        home, here = self.home, self.position
+
+        def usable(single: Fence) -> bool:
+            if not px4_inside_polygons_and_circles(single, self.frame, home.lat, home.lon):
+                self.say(Severity.CRITICAL, "Geofence invalid, doesn't contain Home position\t")
+                return False
+            if flying and not px4_inside_polygons_and_circles(single, self.frame, here.lat, here.lon):
+                self.say(Severity.CRITICAL, "Geofence invalid, doesn't contain current vehicle position\t")
+                return False
+            return True
+
+        self.fence = Fence(tuple(p for p in fence.polygons if usable(Fence(polygons=(p,)))),
+                           tuple(c for c in fence.circles if usable(Fence(circles=(c,)))), fence.return_point)
 
     # ----- commands (each returns a Result, like a COMMAND_ACK) ----------------------------
 

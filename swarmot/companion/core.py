@@ -80,7 +80,7 @@ from swarmot.companion.events import (
     UploadFence,
     VehicleCommand,
 )
-from swarmot.companion.fence_guard import FenceGuard, Refusal, upload_command
+from swarmot.companion.fence_guard import COMMAND_TOLERANCE_M, FenceGuard, Refusal, upload_command
 from swarmot.companion.held import HeldWaypoints
 from swarmot.companion.link import LinkWatch
 from swarmot.companion.phases import (
@@ -378,6 +378,8 @@ class CompanionCore:
             out += self._refuse_to_fly(reason, now)
         elif (off_slot := self._off_slot(t)) is not None:
             out += self._refuse_to_fly(off_slot, now)
+        elif (outside := self._home_outside_fence(t)) is not None:
+            out += self._refuse_to_fly(outside, now, ExitCode.FENCE)
         elif not missing:
             if (ready := self.preflight.ready(now)) is not None:
                 out.append(ready)
@@ -766,10 +768,23 @@ class CompanionCore:
         there = self.planner.position(self.target)
         return math.hypot(there[0] - here[0], there[1] - here[1]) <= self.settings.acceptance_radius_m
 
-    def _refuse_to_fly(self, reason: str, now: float) -> list[Action]:
+    def _refuse_to_fly(self, reason: str, now: float, code: ExitCode = ExitCode.HOMED_ELSEWHERE) -> list[Action]:
         self._enter(Trigger.END, now)
         return [Record(LogKind.PREFLIGHT_FAILED, {"reason": reason}), *self._leave_before_flight(now),
-                Exit(ExitCode.HOMED_ELSEWHERE, reason)]
+                Exit(code, reason)]
+
+    def _home_outside_fence(self, t: Telemetry) -> str | None:
+        """Why the vehicle's home makes the fence useless (None: it is inside). PX4 discards every
+        fence item that does not contain home (Geofence::checkHomeRequirementsForGeofence:
+        "Geofence invalid, doesn't contain Home position"), and a take-off outside is a breach."""
+        if self.guard is None or t.home is None:
+            return None
+        east, north, _ = self.frame.to_enu(t.home)
+        outside = self.guard.fence.outside_m(east, north)
+        if outside <= COMMAND_TOLERANCE_M:
+            return None
+        return (f"vehicle home ({east:.0f} m E, {north:.0f} m N of the mission home) is {outside:.1f} m outside "
+                "the fence: the autopilot would not hold a fence that leaves out its home; refusing to fly")
 
     def _leave_before_flight(self, now: float) -> list[Action]:
         """A drone that will not fly says so at once: its peers must not plan with it (they

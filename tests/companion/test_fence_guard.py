@@ -4,6 +4,7 @@ vehicle found outside leaves the swarm and returns; waypoints outside are never 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -199,3 +200,14 @@ def test_bundled_cores_carry_their_mission_fence(name):
     node = SwarmNode(1, mission=mission.id, key=mission.swarm.key, sequence=SequenceSource(boot_ms=0))
     core = build_core(mission, 1, node)
     assert core.settings.fence == mission.geofence and core.outside_fence == ()
+
+
+def test_a_vehicle_homed_outside_the_fence_does_not_fly():
+    core = fenced_core()
+    core.on_start(0.0)
+    away = at(0, -30, alt=0, in_air=False, armed=False)  # the fence's south edge is at -20 m
+    away = replace(away, home=FRAME.to_geo(0.0, -30.0, 0.0))
+    a = core.on_telemetry(away, 0.1)
+    (x,) = [e for e in a if isinstance(e, Exit)]
+    assert x.code == ExitCode.FENCE and "10.0 m outside the fence" in x.reason
+    assert not commands(a)

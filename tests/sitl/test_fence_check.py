@@ -430,3 +430,21 @@ def test_ardupilot_rtl_stays_under_an_enabled_ceiling():
     run(v, 10, until=lambda x: x.mode is CopterMode.RTL)
     v.wind_left_s = 0
     assert v._rtl_return_up == pytest.approx(10.0, abs=0.3)  # 12 - FENCE_MARGIN 2, not below the current 10
+
+
+def test_px4_discards_fence_items_without_home_or_the_flying_vehicle_as_it_loads_them():
+    """Geofence::_updateFence: seen on real PX4 SIH (main 02e73e3b6f) when a fence 400 m east of a
+    hovering vehicle was uploaded: both texts, the upload read back intact, nothing enforced."""
+    v = px4(GF_ACTION=3)
+    v.store_fence(Fence(polygons=(square(50), square(20, east=300.0)), circles=(Circle(ll(0, 0), 30.0, True),)))
+    assert texts(v) == ["Geofence invalid, doesn't contain Home position\t"]
+    assert v.fence.polygons == (square(50),) and len(v.fence.circles) == 1
+    v = px4_airborne(GF_ACTION=3)
+    v.east, v.north = 40.0, 0.0  # inside the square, outside a new square around home
+    v.store_fence(Fence(polygons=(square(50), square(30))))
+    assert texts(v) == ["Geofence invalid, doesn't contain current vehicle position\t"]
+    assert v.fence.polygons == (square(50),)
+    v = px4_airborne(GF_ACTION=0)  # no action: the position check is off
+    v.east, v.north = 40.0, 0.0
+    v.store_fence(Fence(polygons=(square(30),)))
+    assert texts(v) == [] and v.fence.polygons == (square(30),)
