@@ -100,6 +100,8 @@ def _set_mavlink_timeout(mavsdk, timeout_s: float) -> float | None:
     return timeout_s
 
 
+PARAM_ATTEMPTS = 3  # a parameter set is tried this often before the fence upload fails
+
 class MavsdkVehicle:
     """One autopilot over one MAVSDK instance (one per companion process, as on a real drone)."""
 
@@ -361,15 +363,7 @@ class MavsdkVehicle:
             raise CommandRefused(f"fence read back differs: {problem}")
         set_values = []
         for name, value, integer in ap.fence_params(self.autopilot, command.ceiling_m):
-            try:
-                if integer:
-                    await self._param.set_param_int(name, int(value))
-                    got: float = await self._param.get_param_int(name)
-                else:
-                    await self._param.set_param_float(name, float(value))
-                    got = await self._param.get_param_float(name)
-            except Exception as exc:  # noqa: BLE001 - ParamError names the answer (e.g. WRONG_TYPE)
-                raise CommandRefused(f"fence parameter {name} = {value:g}: {_short(exc)}") from None
+            got = await self._set_and_read(name, value, integer)
             if abs(got - value) > 1e-3 * max(1.0, abs(value)):
                 raise CommandRefused(f"fence parameter {name} reads back {got:g} after setting {value:g}")
             set_values.append(f"{name} {value:g}")
@@ -377,6 +371,31 @@ class MavsdkVehicle:
         return (f"{len(command.polygons)} polygon(s) of {vertices} vertices and {len(command.circles)} circle(s) "
                 f"read back" + (f"; {', '.join(set_values)}" if set_values else
                                 f"; no fence parameters known for {self.autopilot}: its own breach action applies"))
+
+    async def _set_and_read(self, name: str, value: float, integer: bool) -> float:
+        """Set a parameter and read it back (three tries). A parameter that already holds the
+        value counts as set: stock ArduCopter SITL (4.7.0-dev) answers a set of FENCE_ACTION to
+        its default 1, on a fresh boot, so that MAVSDK 4.1 reports WRONG_TYPE ("Comparison type
+        mismatch between int8_t and float") every time, while a read gives 1."""
+        for attempt in range(PARAM_ATTEMPTS):
+            try:
+                if integer:
+                    await self._param.set_param_int(name, int(value))
+                    return float(await self._param.get_param_int(name))
+                await self._param.set_param_float(name, float(value))
+                return float(await self._param.get_param_float(name))
+            except Exception as exc:  # noqa: BLE001 - ParamError names the answer (e.g. WRONG_TYPE)
+                try:
+                    held = float(await (self._param.get_param_int(name) if integer
+                                        else self._param.get_param_float(name)))
+                except Exception:  # noqa: BLE001 - the set's own error is the one to report
+                    held = math.nan
+                if abs(held - value) <= 1e-3 * max(1.0, abs(value)):
+                    return held
+                if attempt == PARAM_ATTEMPTS - 1:
+                    raise CommandRefused(f"fence parameter {name} = {value:g}: {_short(exc)}") from None
+                await asyncio.sleep(0.5)
+        raise AssertionError("unreachable")
 
     async def _command(self, kind: str, fields: dict[str, Any], what: str) -> None:
         """COMMAND_LONG / COMMAND_INT through MavlinkDirect; MAVSDK retries and waits for the ACK."""
