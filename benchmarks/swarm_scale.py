@@ -44,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from sitl.truth import flown_distance  # noqa: E402
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize  # noqa: E402
+from swarmot.audit.fence import fence_verdict  # noqa: E402
 from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
 from swarmot.log_kinds import LogKind  # noqa: E402
@@ -108,6 +109,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
                                                           min_s=min_visit_s(mission.dwell_s))]
     arrivals = arrivals_from_logs(logs)
     separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
+    fence = fence_verdict(truths, mission.geofence)
     cpu, sent, lifetime = [], [], []
     for records in logs.values():
         final: dict[str, Any] = next((r for r in reversed(records) if r.get("kind") == LogKind.FINAL_STATE), {})
@@ -139,6 +141,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
         "closest_approach_m": None if (c := separation.closest) is None else round(c.distance_m, 2),
         "highest_m": None if (h := separation.highest) is None else round(h.up, 2),
         "separation": separation.as_dict(),
+        "fence_breaches": fence.count,
         "flown_km": round(sum(flown_distance(t) for t in truths.values()) / 1000, 2),
     }
 
@@ -149,9 +152,9 @@ def _fmt(value: Any, spec: str = "") -> str:
 
 def print_table(rows: list[dict[str, Any]]) -> None:
     print("| run | drones x waypoints | loss | separation | datagrams / drone / s | bytes / drone / s "
-          "| CPU per companion | latency p50 / p99 | visited twice (reports / truth) | closest | highest | visited "
-          "| flown | mission time | complete |")
-    print("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+          "| CPU per companion | latency p50 / p99 | visited twice (reports / truth) | closest | highest "
+          "| fence breaches | visited | flown | mission time | complete |")
+    print("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for r in rows:
         lat = r["latency"]
         cpu = r.get("cpu_per_companion")
@@ -162,6 +165,7 @@ def print_table(rows: list[dict[str, Any]]) -> None:
               f"| {_fmt(lat.get('p50_s'), '.3f')} / {_fmt(lat.get('p99_s'), '.3f')} s "
               f"| {len(r['visited_twice_reports'])} / {len(r['visited_twice_truth'])} "
               f"| {_fmt(r.get('closest_approach_m'), '.1f')} m | {_fmt(r.get('highest_m'), '.1f')} m "
+              f"| {_fmt(r.get('fence_breaches'))} "
               f"| {r['visited']}/{r['waypoints']} | {_fmt(r.get('flown_km'), '.1f')} km "
               f"| {_fmt(r.get('mission_time_s'), '.0f')} s "
               f"| {'yes' if r['complete'] else 'NO'} |")

@@ -43,6 +43,7 @@ from swarmot.audit import (
     separation_verdict,
     summarize,
 )
+from swarmot.audit.fence import FenceVerdict, fence_verdict
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver
@@ -114,6 +115,7 @@ class FleetResult:
     latency: dict[str, Any]
     timed_out: bool
     separation: SeparationVerdict  # from the ground truth: closest approach, highest drone, both rules
+    fence: FenceVerdict  # from the ground truth: every breach of the mission's fence
 
     @property
     def complete(self) -> bool:
@@ -122,7 +124,7 @@ class FleetResult:
         return (not self.timed_out and len(self.visited) == self.waypoints and not self.repeated_by_reports
                 and not self.repeated_by_truth and all(t.exit is not None and t.exit.code == 0
                                                        for t in self.tracks.values())
-                and self.separation.ok)
+                and self.separation.ok and self.fence.ok)
 
     def per_drone_rate(self, attr: str) -> float:
         total = sum(getattr(t, attr) for t in self.tracks.values())
@@ -143,6 +145,8 @@ class FleetResult:
             "closest_approach_m": None if (c := self.separation.closest) is None else round(c.distance_m, 2),
             "highest_m": None if (h := self.separation.highest) is None else round(h.up, 2),
             "separation": self.separation.as_dict(),
+            "fence_breaches": self.fence.count,
+            "fence": self.fence.to_dict(),
         }
 
 
@@ -326,6 +330,7 @@ class VirtualFleet:
         latency = summarize(deliveries(logs)).as_dict()
         separation = separation_verdict({i: d.track.truth for i, d in self.drones.items()},
                                         m.min_separation_m, m.max_altitude_m)
+        fence = fence_verdict({i: d.track.truth for i, d in self.drones.items()}, m.geofence)
         return FleetResult(
             mission=m.name, drones=len(self.ids), waypoints=len(m.waypoints),
             duration_s=max(landed - takeoff, 0.0) if not timed_out else now,
@@ -333,7 +338,7 @@ class VirtualFleet:
             visited={w for _, w, _ in arrivals},
             repeated_by_reports=repeated_waypoints((d, w) for d, w, _ in arrivals),
             repeated_by_truth=repeated_waypoints(hovers),
-            latency=latency, timed_out=timed_out, separation=separation)
+            latency=latency, timed_out=timed_out, separation=separation, fence=fence)
 
 
 def fly(mission: Mission, **options: Any) -> FleetResult:

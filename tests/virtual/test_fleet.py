@@ -19,6 +19,7 @@ def assert_visited_once(result) -> None:
     assert result.visited == set(range(1, result.waypoints + 1))
     assert result.repeated_by_reports == {} and result.repeated_by_truth == {}
     assert not result.timed_out and result.complete
+    assert result.fence.ok and result.summary()["fence_breaches"] == 0  # ground truth inside the survey's fence
 
 
 def test_three_drones_survey_and_the_run_is_deterministic():
@@ -92,3 +93,18 @@ def test_the_default_mission_flies_on_px4s_sitl_battery_at_its_own_speed(battery
                    if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Dropout"
                    and r.get("cause") == DropCause.LOW_BATTERY]
     assert low_battery == []
+
+
+def test_a_breach_in_ground_truth_makes_the_fleet_incomplete():
+    mission = survey_mission(3, 12, seed=4)
+    result = fly(mission, seed=3)
+    assert result.complete and result.fence.zone_count == 1 and not result.fence.derived
+    from dataclasses import replace
+
+    from swarmot.audit.fence import fence_verdict
+
+    track = result.tracks[1]
+    airborne = next(i for i, r in enumerate(track.truth) if r["in_air"])
+    track.truth[airborne + 5] = {**track.truth[airborne + 5], "north": 10_000.0}
+    broken = replace(result, fence=fence_verdict({d: t.truth for d, t in result.tracks.items()}, mission.geofence))
+    assert broken.fence.count == 1 and not broken.complete
