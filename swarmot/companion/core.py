@@ -43,6 +43,12 @@ them; the phases and their transitions are the table in `phases.py`):
   later (e.g. by a peer's dropout).
 - restart: all of the above is derived from the replicated state plus the vehicle's telemetry,
   so a companion restarted from its log resumes where the swarm and its vehicle are.
+- the fence (`fence_guard.py`): before arming the fence goes on board (uploaded, read back,
+  breach action "return"; no take-off without it: exit 10, nor with the vehicle homed outside
+  it); no goto whose point or straight leg lies outside is ever sent (the waypoint is given up,
+  another chosen; a way home outside becomes a landing); a vehicle found outside leaves the swarm,
+  returns with the autopilot's own return and exits 10 once landed. Waypoints of the mission
+  outside the fence are not in the planner at all (`build.py`).
 - held waypoints: when a peer's claim on X is superseded (it heads elsewhere, drops out) with
   no ARRIVED for X, either it visited X and that report was lost, or it gave X up; the three
   integers cannot say which. X is held back from this drone's choices for `release_grace_s`
