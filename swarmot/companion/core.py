@@ -829,7 +829,7 @@ class CompanionCore:
             elif isinstance(ev, PositionHeard):
                 if self.traffic is not None and ev.sender != self.drone:
                     heading = self.held.claim_of(ev.sender)
-                    goal = self.planner.position(heading) if heading is not None else None
+                    goal = self.planner.position(heading) if heading is not None else self._homeward(ev.sender)
                     cruise = self.settings.peer_cruise_m.get(ev.sender, self.settings.altitude_m)
                     self.traffic.note(ev.sender, ev.position, now, cruise, goal)
             elif isinstance(ev, PeerSilent):
@@ -984,6 +984,16 @@ class CompanionCore:
             out.append(Record(LogKind.SEPARATION, {"go": chosen.go, "altitude_m": chosen.altitude_m,
                                              "giving_way_to": chosen.reason, "target": waypoint}))
         return out + self._command_manoeuvre(waypoint, chosen, now)
+
+    def _homeward(self, drone: int) -> tuple[float, float] | None:
+        """Where a peer that left the swarm is flying: home to its launch slot, which every drone
+        knows from the mission (None: it is in the swarm, or its slot is unknown). Predicted
+        keeping its velocity instead, a returning drone seemed to fly on past the slot it stops
+        over, and a neighbour held 4 m from it (a 10-drone flight with CPU stalls)."""
+        status = self.node.state.status(drone)
+        if status is None or status.active:
+            return None
+        return self.settings.peer_slots.get(drone)
 
     def _position_report(self, t: Telemetry) -> Position:
         if self.phase is Phase.TAKEOFF:

@@ -45,6 +45,7 @@ class CoreSettings:
     passing_altitude_m: float | None = None  # this drone's passing band above its layer
     peer_cruise_m: dict[int, float] = field(default_factory=dict)  # every drone's layer
     launch_slot: tuple[float, float] | None = None  # east, north of this drone's slot
+    peer_slots: dict[int, tuple[float, float]] = field(default_factory=dict)  # every drone's slot: where it returns
     fence: Geofence | None = None  # the mission's (`fence_guard.py`); None: no fence is checked or uploaded
     max_slot_offset_m: float | None = None  # a vehicle homed farther from its slot won't fly
     position_period_s: float = 0.5
@@ -114,6 +115,7 @@ def core_settings(mission: Mission, drone_id: int, *, strategy: str = DEFAULT_ST
             separation=SeparationRules(separation_m=sep).sped_up(sim_speed_up),
             passing_altitude_m=plan.passing_m(drone_id),
             peer_cruise_m={d.id: plan.cruise_m(d.id) for d in mission.drones}, launch_slot=mission.slot(drone_id),
+            peer_slots={d.id: mission.slot(d.id) for d in mission.drones},
             max_slot_offset_m=sep / 2 + 2 * VERTICAL_MARGIN_M)
     return CoreSettings(
         altitude_m=altitude,

@@ -309,6 +309,7 @@ def test_maps_mark_the_closest_approach_and_violations(tmp_path):
 
 
 def test_fleet_result_reports_separation():
+    from swarmot.audit.fence import FenceVerdict
     from swarmot.virtual.fleet import DroneTrack, FleetResult
 
     tracks = {1: DroneTrack(truth=straight(0.0, 0.2, 10, (0.0, 0.0, 10.0), (1.0, 0.0, 0.0))),
@@ -316,7 +317,7 @@ def test_fleet_result_reports_separation():
     verdict = separation_verdict({d: t.truth for d, t in tracks.items()}, 5.0, 120.0)
     result = FleetResult(mission="m", drones=2, waypoints=0, duration_s=2.0, tracks=tracks, visited=set(),
                          repeated_by_reports={}, repeated_by_truth={}, latency={}, timed_out=False,
-                         separation=verdict)
+                         separation=verdict, fence=FenceVerdict())
     assert not result.complete  # exits are missing too, and separation is broken
     summary = result.summary()
     assert summary["closest_approach_m"] == 3.0 and summary["highest_m"] == 10.0

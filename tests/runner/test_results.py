@@ -255,7 +255,9 @@ def test_a_fence_breach_makes_the_run_incomplete_and_is_printed(mission):
     assert s["incomplete_because"][-1].startswith("fence broken by 1 breach of 1 drone (worst: drone 2, ")
     [b] = s["fence"]["breaches"]
     assert b["drone"] == 2 and b["kinds"] == ["horizontal"] and b["east"] == pytest.approx(far)
-    assert b["autopilot"]["mode_at_start"] == "RTL" and b["autopilot"]["response_mode"] == "HOLD"
+    # the mode changed on the breach's first record: that is the response, at once
+    assert b["autopilot"]["mode_at_start"] == "RTL" and b["autopilot"]["response_mode"] == "RTL"
+    assert b["autopilot"]["response_delay_s"] == 0.0
     assert b["autopilot"]["landed_from_launch_m"] == pytest.approx(0.0, abs=0.01)
     table = results.table_one(results.results_document(mission, [run]))
     assert "OT     fence: 1 breach — drone 2 " in table and "OT: FENCE BROKEN: drone 2 " in table
