@@ -81,6 +81,8 @@ def _real_mission(drones: int, seed: int, folder: Path) -> Path:
 
 
 def real_row(drones: int, seed: int, keep: Path | None, code: Path = ROOT, separation: bool = True) -> dict[str, Any]:
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)  # --keep names a folder that may not exist yet
     folder = Path(tempfile.mkdtemp(prefix=f"swarm_scale_{drones}_", dir=keep))
     mission_path = _real_mission(drones, seed, folder)
     out = folder / "run"
