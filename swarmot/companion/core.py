@@ -86,7 +86,7 @@ from swarmot.companion.events import (
     UploadFence,
     VehicleCommand,
 )
-from swarmot.companion.fence_guard import COMMAND_TOLERANCE_M, FenceGuard, Refusal, upload_command
+from swarmot.companion.fence_guard import COMMAND_TOLERANCE_M, UPLOAD_RETRY_S, FenceGuard, Refusal, upload_command
 from swarmot.companion.held import HeldWaypoints
 from swarmot.companion.link import LinkWatch
 from swarmot.companion.phases import (
@@ -517,6 +517,8 @@ class CompanionCore:
             self.preflight.arm_refusal = f"arming refused ({answer})"  # the words come with the preflight bound
         if not wanted or attempt < limit:
             self.commands.retry = cmd if wanted else None
+            if isinstance(cmd, UploadFence):  # after the autopilot dropped the broken transfer
+                self.commands.retry_at = max(self.commands.retry_at, now + UPLOAD_RETRY_S)
             return [Record(LogKind.COMMAND_REFUSED, note, say=f"{text} [attempt {attempt} of {limit}]")]
         return [Record(LogKind.COMMAND_REFUSED, note), *self._give_up(cmd, f"{text}; {attempt} attempts", now)]
 

@@ -22,6 +22,12 @@ COMMAND_TOLERANCE_M = 0.01  # a commanded point on the line is inside (degree ro
 # A vehicle this far outside (our own position estimate) has breached: GPS noise is well under it
 # at the autopilots' fence margins (ArduPilot FENCE_MARGIN 2 m).
 BREACH_TOLERANCE_M = 1.0
+# A failed fence upload is tried again only once the autopilot has dropped the broken transfer:
+# PX4 after 5 s without a message (MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT), ArduPilot after 8 s
+# (upload_timeout_ms); a MISSION_COUNT before that is refused "WPM: REJ. CMD: Busy" (PX4
+# MavlinkMissionManager::handle_mission_count). Seen at 50 companions on one host: MAVSDK timed out
+# once, the two retries 1 s apart were refused busy, and two drones stayed on the ground.
+UPLOAD_RETRY_S = 9.0
 
 
 @dataclass(frozen=True)
@@ -104,4 +110,4 @@ def read_back_problem(sent: UploadFence, polygons: list[tuple[bool, list[tuple[f
     return None
 
 
-__all__ = ["BREACH_TOLERANCE_M", "FenceGuard", "Refusal", "read_back_problem", "upload_command"]
+__all__ = ["BREACH_TOLERANCE_M", "UPLOAD_RETRY_S", "FenceGuard", "Refusal", "read_back_problem", "upload_command"]

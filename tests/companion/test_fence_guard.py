@@ -26,7 +26,7 @@ from swarmot.companion.core import (
     Takeoff,
 )
 from swarmot.companion.events import UploadFence
-from swarmot.companion.fence_guard import FenceGuard, read_back_problem, upload_command
+from swarmot.companion.fence_guard import UPLOAD_RETRY_S, FenceGuard, read_back_problem, upload_command
 from swarmot.companion.planner import Planner
 from swarmot.companion.settings import CoreSettings
 from swarmot.exit_codes import ExitCode
@@ -122,7 +122,9 @@ def test_no_arming_until_the_fence_is_on_board_and_no_take_off_without_it():
     now = 0.2
     for _ in range(3):
         out += core.on_command_done(CommandDone(upload, False, "fence upload: Protocol error", refused=True), now)
-        now += 1.1
+        if core.phase is Phase.PREFLIGHT:  # not again before the autopilot dropped the broken transfer
+            assert not commands(core.on_telemetry(ground, now + UPLOAD_RETRY_S - 0.5))
+        now += UPLOAD_RETRY_S + 0.1
         out += core.on_telemetry(ground, now)
         assert Arm() not in commands(out)
         sent = commands(out)
