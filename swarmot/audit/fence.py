@@ -38,6 +38,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from swarmot.audit.separation import finite_number
+
 FENCE_TOLERANCE_M = 0.5  # this far past the fence line is no breach: record rounding and GPS jitter at the edge
 
 SUMMARY_BREACHES = 3  # breaches the one-line summary spells out (worst first); results.json lists all
@@ -210,19 +212,9 @@ def _count(n: int, word: str) -> str:
     return f"{n} {word}" + ("" if n == 1 else ("es" if word.endswith("ch") else "s"))
 
 
-def _number(value: Any) -> float | None:
-    if value is None or isinstance(value, bool):
-        return None
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
-
-
 def _clean(records: Track) -> list[Mapping[str, Any]]:
     """The records with a numeric t, east, north and up, in time order (stable)."""
-    good = [r for r in records if all(_number(r.get(k)) is not None for k in ("t", "east", "north", "up"))]
+    good = [r for r in records if all(finite_number(r.get(k)) is not None for k in ("t", "east", "north", "up"))]
     return sorted(good, key=lambda r: float(r["t"]))
 
 

@@ -169,8 +169,9 @@ class _Path:
     runs: list[tuple[float, float]]  # maximal time spans of consecutive counted segments
 
 
-def _number(value: Any) -> float | None:
-    if value is None:
+def finite_number(value: Any) -> float | None:
+    """A track record's coordinate as a finite float (None: missing, a boolean, not a number)."""
+    if value is None or isinstance(value, bool):
         return None
     try:
         x = float(value)
@@ -188,7 +189,7 @@ def _samples(records: Sequence[Mapping[str, Any]]) -> np.ndarray:
     except (KeyError, TypeError, ValueError):
         rows = []
         for r in records:
-            vals = [_number(r.get(k)) for k in ("t", "east", "north", "up")]
+            vals = [finite_number(r.get(k)) for k in ("t", "east", "north", "up")]
             if None not in vals:
                 rows.append((*vals, 1.0 if r.get("in_air") else 0.0))
         a = np.array(rows, dtype=float).reshape(-1, 5)
