@@ -168,8 +168,8 @@ class Geofence:
 
 def derive_fence(points: Iterable[tuple[float, float]], ceiling_m: float, margin_m: float = DEFAULT_FENCE_MARGIN_M,
                  floor_m: float | None = None) -> Geofence:
-    """The convex hull of `points` pushed out by `margin_m` (a mitred offset: every point within
-    `margin_m` of the hull is inside), with at most `MAX_DERIVED_VERTICES` vertices."""
+    """The convex hull of `points` pushed out by `margin_m` (every point within `margin_m` of the
+    hull is inside), with at most `MAX_DERIVED_VERTICES` vertices."""
     import shapely
     from shapely.geometry import Polygon
 
@@ -180,16 +180,57 @@ def derive_fence(points: Iterable[tuple[float, float]], ceiling_m: float, margin
         tolerance = max(1.0, 2.0 * tolerance)  # simplifying cuts corners by at most this: margin grows by it
         hull = cloud.convex_hull.simplify(tolerance)
     reach = margin_m + tolerance + 0.02  # + the vertices' rounding to centimetres, outward
-    if not isinstance(hull, Polygon):  # one point or a line: round caps, as an octagon drawn around the circle
-        reach /= math.cos(math.pi / 8)
-    grown = hull.buffer(reach, join_style="mitre", mitre_limit=2.0, quad_segs=2)
-    if not isinstance(grown, Polygon):  # cannot happen for a positive margin; keep mypy and us honest
-        raise ValueError("derived fence is not one polygon")
-    ring = list(grown.exterior.coords)[:-1]
+    if isinstance(hull, Polygon):
+        ring = _offset_convex_ring([(x, y) for x, y in hull.exterior.coords[:-1]], reach)
+    else:  # one point or a line: round caps, as an octagon drawn around the circle
+        grown = hull.buffer(reach / math.cos(math.pi / 8), quad_segs=2)
+        ring = [(x, y) for x, y in grown.exterior.coords[:-1]]
     if shapely.LinearRing(ring).is_ccw:  # clockwise seen from above, as QGC draws and stores them
         ring.reverse()
     vertices = tuple((round(e, 2) + 0.0, round(n, 2) + 0.0) for e, n in ring)
     return Geofence((FenceZone(True, vertices),), ceiling_m, floor_m, derived=True, margin_m=margin_m)
+
+
+MITRE_LIMIT = 2.0  # a corner sharper than 120 degrees is cut square, so a sliver of a mission stays near its hull
+
+
+def _offset_convex_ring(ring: Sequence[tuple[float, float]], reach: float) -> list[tuple[float, float]]:
+    """The convex polygon `ring` pushed out by `reach`: each edge moved out along its normal, each
+    corner mitred, or, where the mitre would reach further than `MITRE_LIMIT` times `reach`, cut by
+    the line tangent to the circle of `reach` round the corner (two vertices).
+
+    Written out because GEOS's mitre buffer bevels a corner past its limit with the chord between
+    the two moved edges, which passes nearer the corner than `reach`: at a near-collinear hull
+    (a sliver) the margin shrank to a fraction of itself.
+    """
+    if not _is_ccw(ring):
+        ring = list(reversed(ring))
+    count = len(ring)
+    out: list[tuple[float, float]] = []
+    for i in range(count):
+        (xa, ya), (xv, yv), (xb, yb) = ring[i - 1], ring[i], ring[(i + 1) % count]
+        t1, t2 = _unit(xv - xa, yv - ya), _unit(xb - xv, yb - yv)
+        n1, n2 = (t1[1], -t1[0]), (t2[1], -t2[0])  # outward normals of a counter-clockwise ring
+        cos_turn = n1[0] * n2[0] + n1[1] * n2[1]
+        if (1.0 + cos_turn) * MITRE_LIMIT**2 >= 2.0:  # mitre length reach·√(2 / (1 + cos)) within the limit
+            k = reach / (1.0 + cos_turn)
+            out.append((xv + k * (n1[0] + n2[0]), yv + k * (n1[1] + n2[1])))
+            continue
+        half = math.acos(max(-1.0, min(1.0, cos_turn))) / 2.0
+        run = reach * math.tan(half / 2.0)  # along each moved edge, from its foot to the tangent line
+        out.append((xv + reach * n1[0] + run * t1[0], yv + reach * n1[1] + run * t1[1]))
+        out.append((xv + reach * n2[0] - run * t2[0], yv + reach * n2[1] - run * t2[1]))
+    return out
+
+
+def _unit(dx: float, dy: float) -> tuple[float, float]:
+    length = math.hypot(dx, dy)
+    return dx / length, dy / length
+
+
+def _is_ccw(ring: Sequence[tuple[float, float]]) -> bool:
+    area2 = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(ring, [*ring[1:], ring[0]], strict=True))
+    return area2 > 0.0
 
 
 def zone_problems(zone: FenceZone) -> str | None:

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from swarmot.mission import MissionError, load_mission, mission_toml, parse_qgc_plan
@@ -62,6 +62,7 @@ def test_generated_surveys_carry_a_fence_around_field_and_grid(drones, waypoints
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.floats(-500, 500), st.floats(-500, 500)), min_size=1, max_size=60),
        st.floats(5.0, 60.0))
+@example([(0.0, 0.0), (0.0, 1.0), (1e-14, 100.1)], 11.0)  # a sliver: GEOS bevelled its corners onto the points
 def test_a_derived_fence_holds_every_point_with_its_margin(points, margin):
     fence = derive_fence(points, 120.0, margin)
     assert fence.item_count <= 24
