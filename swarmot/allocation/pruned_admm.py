@@ -45,7 +45,7 @@ from swarmot.allocation.admm import drone_proposal, waypoint_proposal
 from swarmot.allocation.certificate import Certificate, certify
 from swarmot.allocation.market import starting_prices
 from swarmot.allocation.methods import DEFAULT_ETA
-from swarmot.allocation.price_certificate import PriceCertifier, waypoint_prices
+from swarmot.allocation.price_certificate import REPAIR_PASSES, PriceCertifier, waypoint_prices
 from swarmot.allocation.problem import FloatArray, Problem
 from swarmot.allocation.projection import project_capped_simplex, row_sums, segment_sums, simplex_shifts
 from swarmot.allocation.pruning import EdgeLayout, exact_keep_count, kept_edges, utility_spread
@@ -57,6 +57,12 @@ WIDEN_FACTOR = 4
 WIDEN_AFTER = 60  # rounds without a certificate before a narrow table is widened anyway
 ALWAYS_CHECKED = 3  # rounds after a start or change that each end with a certificate check
 CHECK_EVERY = 2  # after those, every other round
+# Every this many rounds without a certificate, the check's price passes may run to Bellman-Ford's
+# full depth (one more than the drones): a chain of drones each nearly indifferent between its
+# waypoint and the next one's needs a pass per link, more than `REPAIR_PASSES`, and with tied
+# utilities the ADMM's own prices may never close the gap (seed 3003 of the narrow-table test:
+# an optimal rounding, unproven after 20,000 rounds). Rare enough to cost ~2 % of a stalled solve.
+DEEP_CHECK_EVERY = 50
 
 
 def check_due(rounds: int) -> bool:
@@ -231,8 +237,10 @@ class PrunedADMM:
         """Each waypoint's price: its own term of the dual bound."""
         return waypoint_prices(self.problem, self.layout, self.delta + state.alpha)
 
-    def certify(self, state: PrunedState, tolerance: float, always_bound: bool = False) -> Certificate:
-        """Round the plan and prove (or not) the result optimal over the full network."""
+    def certify(self, state: PrunedState, tolerance: float, always_bound: bool = False,
+                deep: bool = False) -> Certificate:
+        """Round the plan and prove (or not) the result optimal over the full network; `deep`:
+        with price passes to Bellman-Ford's full depth (`DEEP_CHECK_EVERY`)."""
         problem, layout = self.problem, self.layout
         if self.certifier is not None:
             self.dropped_edges_bind = False
@@ -243,7 +251,8 @@ class PrunedADMM:
                 assignment = greedy_assignment(problem, layout, state.plan)
             self.last_rounding = assignment
             prices = self.prices(state)
-            cert = self.certifier.certify(assignment, prices, tolerance, always_bound=always_bound)
+            passes = problem.shape[0] + 1 if deep else REPAIR_PASSES
+            cert = self.certifier.certify(assignment, prices, tolerance, passes=passes, always_bound=always_bound)
             # A rounding that had to leave the table (a required drone found no free kept
             # waypoint) says as much as a bound that a dropped edge beats.
             self.dropped_edges_bind = self.certifier.dropped_edges_bind or self._leaves_table(assignment)
@@ -254,7 +263,7 @@ class PrunedADMM:
             # already tell the drones apart.
             choice = best_response(problem, layout, self.certifier.kept_utility, prices)
             if choice is not None and not np.array_equal(choice, assignment):
-                other = self.certifier.certify(choice, prices, tolerance)
+                other = self.certifier.certify(choice, prices, tolerance, passes=passes)
                 self.dropped_edges_bind |= self.certifier.dropped_edges_bind
                 if other.certified:
                     return other

@@ -18,7 +18,7 @@ from swarmot.allocation.certificate import Certificate, certify
 from swarmot.allocation.cycle_cancelling import CycleCancelling
 from swarmot.allocation.dense_certifier import DenseCertifier
 from swarmot.allocation.problem import FloatArray, Problem
-from swarmot.allocation.pruned_admm import DEFAULT_KEEP, PrunedADMM, PrunedState, check_due
+from swarmot.allocation.pruned_admm import DEEP_CHECK_EVERY, DEFAULT_KEEP, PrunedADMM, PrunedState, check_due
 from swarmot.allocation.rounding import round_assignment
 
 
@@ -141,7 +141,8 @@ class PrunedADMMStepper:
         self.rounds_on_layout += 1
         rounding = None
         if check_due(self.rounds_on_layout):
-            self.certificate = solver.certify(self.state, self.tolerance)
+            deep = self.rounds_on_layout % DEEP_CHECK_EVERY == 0
+            self.certificate = solver.certify(self.state, self.tolerance, deep=deep)
             if certified(self):
                 return self.certificate
             rounding = solver.last_rounding

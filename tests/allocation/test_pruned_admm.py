@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from swarmot.allocation import make_problem, solve
@@ -242,6 +242,7 @@ def test_narrow_table_widens_when_the_optimum_needs_a_dropped_edge(cycles):
 
 @settings(max_examples=examples(60), deadline=None)
 @given(seeds, st.integers(1, 4))
+@example(3003, 2)  # tied utilities: an optimal rounding the 6 repair passes never proved (DEEP_CHECK_EVERY)
 def test_narrow_tables_still_end_certified_optimal(seed, keep):
     """Correlated rows (a common value per waypoint plus a drone's own): the optimum often
     needs edges a narrow table dropped. Widened as needed, the answer is the exact optimum."""
