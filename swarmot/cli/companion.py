@@ -18,12 +18,12 @@ from pathlib import Path
 
 from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
-from swarmot.errors import FlightIdError
+from swarmot.errors import FlightIdError, SwarmotError
 from swarmot.exit_codes import COMPANION, describe
 from swarmot.mission import load_mission
 from swarmot.mission.model import STRATEGIES
 from swarmot.swarm import FaultConfig, load_key
-from swarmot.swarm.flight import HOW_TO_GET_ONE, parse_flight_id
+from swarmot.swarm.flight import HOW_TO_GET_ONE, launch_problem, parse_flight_id
 
 MAX_CONNECT_TIMEOUT_S = 3600.0
 MAX_MISSION_TIME_S = 7 * 24 * 3600.0
@@ -122,10 +122,12 @@ def run(args: argparse.Namespace) -> int:
     key_file = args.key if args.key else mission.swarm.key_file
     key = load_key(args.key) if args.key else (mission.swarm.key or load_key(None))
     warn_about_key(mission, key, key_file, prefix=f"swarmot companion {args.id}")
+    log_path = args.log or Path(f"swarmot-drone-{args.id}.jsonl")
+    _check_launch(flight_id, log_path)
     opts = CompanionOptions(
         drone=args.id, connect=args.connect, mission=mission, swarm_address=address,
         swarm_port=port, key=key, flight_id=flight_id,
-        log_path=args.log or Path(f"swarmot-drone-{args.id}.jsonl"),
+        log_path=log_path,
         strategy=args.strategy or mission.strategy, speed_m_s=args.speed, faults=faults,
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
@@ -133,6 +135,26 @@ def run(args: argparse.Namespace) -> int:
         stray_waypoint=_stray(args.stray_waypoint, mission),
     )
     return asyncio.run(Companion(opts).run())
+
+
+def _check_launch(flight_id: bytes, log_path: Path) -> None:
+    """A companion with no log of this flight starts it only while its id is fresh (`swarm/flight.py`):
+    a flight id flown twice would let the first flight's captures apply to the second."""
+    import time
+
+    from swarmot.companion.journal import read_log
+    from swarmot.swarm.flight import format_flight_id
+    from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
+
+    try:
+        ours = format_flight_id(flight_id)
+        if log_path.is_file() and any(i is not None and i.flight == ours for i in read_log(log_path).identities):
+            return  # a restart in flight: it rejoins whatever the id's age
+    except (OSError, ValueError, SwarmotError):
+        pass  # unreadable: the companion's own log handling names the problem
+    problem = launch_problem(flight_id, int(time.time() * 1000), skew_s=FIELD_CLOCK_SKEW_S)
+    if problem is not None:
+        raise CliError(f"--flight: {problem}")
 
 
 def _stray(spec: str | None, mission) -> tuple[int, float, float] | None:

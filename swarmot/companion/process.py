@@ -31,7 +31,7 @@ from swarmot.exit_codes import LINGERING, ExitCode
 from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
-from swarmot.swarm.flight import flight_key, format_flight_id
+from swarmot.swarm.flight import flight_key, flight_started_ms, format_flight_id
 from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 from swarmot.swarm.radio import Radio, RadioOpener
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
@@ -124,6 +124,7 @@ class Companion:
             members=[d.id for d in mission.drones],
             waypoints=[w.id for w in mission.waypoints],
             wall_offset_s=time.time() - time.monotonic(),  # the event loop's clock is monotonic
+            flight_start_ms=flight_started_ms(opts.flight_id),  # versions bounded by time since (swarm/versions.py)
         )
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
                                               speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,

@@ -53,8 +53,11 @@ Hostile input
     Nothing received can raise: every datagram is verified (tag, mission, replay, freshness)
     and checked against the mission's drone and waypoint ids before it is applied; rejections
     are counted by reason. Status versions are capped (`reports.VERSION_MAX`), so a forged
-    status cannot make the victim's next one overflow; should a drone's counter ever be used
-    up, the node says so (`CannotReport`) instead of raising.
+    status cannot make the victim's next one overflow; and, given the flight's start
+    (`flight_start_ms`), bounded by time (`versions.py`): a status or heartbeat claiming a
+    version further than any drone can have counted since then is refused as "jump", so no
+    single packet uses up a drone's versions. Should a drone's counter ever be used up all the
+    same, the node says so (`CannotReport`) instead of raising.
 """
 
 from __future__ import annotations
@@ -90,6 +93,7 @@ from .reports import (
     reading_to_raw,
 )
 from .state import MissionState, StatusKind
+from .versions import version_limit
 
 __all__ = ["CannotReport", "Event", "NodeConfig", "PacketRejected", "PeerSilent", "ReportApplied",
            "ReservationLost", "SilenceRefuted", "SwarmNode"]
@@ -160,9 +164,12 @@ class SwarmNode:
         members: Collection[int] | None = None,
         waypoints: Collection[int] | None = None,
         wall_offset_s: float = 0.0,
+        flight_start_ms: int | None = None,
     ) -> None:
         """`members` / `waypoints`: the mission's drone and waypoint ids (None: any);
-        `wall_offset_s`: add to `now` to get the wall-clock seconds that sequence numbers carry."""
+        `wall_offset_s`: add to `now` to get the wall-clock seconds that sequence numbers carry;
+        `flight_start_ms`: when the flight started on that clock (`flight.flight_started_ms`),
+        None for no time bound on versions and no "stamped before the flight" check."""
         self.drone = drone
         self.mission = mission
         self.stats: Counter[str] = Counter()
@@ -173,6 +180,8 @@ class SwarmNode:
         self._waypoints = frozenset(waypoints) if waypoints is not None else None
         self._wall_offset = wall_offset_s
         skew = None if config.max_clock_skew_s is None else int(config.max_clock_skew_s * 1000)
+        self._skew_ms = skew or 0
+        self._flight_start_ms = flight_start_ms
         self._guard = ReplayGuard(window_ms=int(config.replay_window_s * 1000), skew_ms=skew)
         # After a restart, what peers sent before it stays used: a capture can't be replayed.
         # A journaled sequence from the future (a key holder's packet from just inside the
@@ -188,9 +197,11 @@ class SwarmNode:
                 continue
             self._guard.floor(sender, seq if skew is None else min(seq, now_seq))
         self.state = MissionState()
-        for report in reports:
-            if self._admissible(report, self.drone) is None:
+        for report in reports:  # a journal edited, or written before versions were bounded
+            if self._admissible(report, self.drone) is None and self._jump(report, sequence.epoch) is None:
                 self.state.apply(report)
+            else:
+                self.stats["journal_refused"] += 1
         own = self.state.status(drone)
         self._intent: StatusReport | None = own.to_report(drone) if own is not None else None
         self._lost_notified: int | None = None
@@ -331,9 +342,11 @@ class SwarmNode:
             return exc.reason
         if self._members is not None and packet.sender not in self._members:
             return Reason.SENDER
-        problem = self._admissible(packet.report, packet.sender)
+        problem = self._admissible(packet.report, packet.sender) or self._jump(packet.report, now_ms)
         if problem is not None:
             return problem
+        if self._flight_start_ms is not None and sequence_time_ms(packet.seq) < self._flight_start_ms - self._skew_ms:
+            return Reason.STALE  # made before this flight began: a capture of an earlier one
         verdict = self._guard.check(packet.sender, packet.seq,
                                     now_ms if self.config.max_clock_skew_s is not None else None)
         if verdict is not None:
@@ -350,6 +363,19 @@ class SwarmNode:
         if waypoint is not None and self._waypoints is not None and waypoint not in self._waypoints:
             return Reason.WAYPOINT
         return None
+
+    def _jump(self, report: Report, now_ms: int) -> Reason | None:
+        """JUMP if `report` claims a status version no drone can have counted to by `now_ms`."""
+        if self._flight_start_ms is None or not isinstance(report, (Join, Heading, Dropout, Heartbeat)):
+            return None
+        limit = version_limit(now_ms, self._flight_start_ms, self._skew_ms)
+        return Reason.JUMP if report.version > limit else None
+
+    def version_limit(self, now: float) -> int | None:
+        """The highest status version this node accepts now (None: only the cap)."""
+        if self._flight_start_ms is None:
+            return None
+        return version_limit(self._now_ms(now), self._flight_start_ms, self._skew_ms)
 
     def _note_arrival(self, packet: Packet, now: float, now_ms: int) -> float:
         """Remember the sender as alive; return how late this packet is beyond its fastest."""

@@ -25,7 +25,8 @@ What the three integers mean per kind is defined in `reports.py`::
 
 `decode` checks, in this order, and raises `PacketError` with `reason` set to the first
 failure: short, long, magic, version, kind, tag, mission, payload, replay / stale / future.
-(`SwarmNode` adds sender, drone and waypoint: ids the mission does not have.) Only what
+(`SwarmNode` adds sender, drone and waypoint: ids the mission does not have; and jump: a
+status version further than any drone can have counted since the flight started.) Only what
 the tag vouches for reaches the mission or replay checks, and the replay guard records a
 sequence only once everything else has passed.
 """
@@ -74,6 +75,7 @@ class Reason(str, enum.Enum):  # noqa: UP042 - a StrEnum would print differently
     SENDER = "sender"
     DRONE = "drone"
     WAYPOINT = "waypoint"
+    JUMP = "jump"  # a status version further than any drone can have counted (`versions.py`)
 
     def __str__(self) -> str:
         return self.value

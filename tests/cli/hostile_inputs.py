@@ -12,11 +12,13 @@ import json
 import re
 from pathlib import Path
 
+from swarmot.swarm.flight import format_flight_id, new_flight_id
+
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT = REPO / "missions" / "default.toml"
 DEMO_KEY = REPO / "missions" / "default.key"
 HUGE = "9" * 400  # an integer of 400 digits: fits TOML and JSON, overflows every float
-FLIGHT = "00112233445566778899aabbccddeeff"
+FLIGHT = format_flight_id(new_flight_id())  # fresh: a companion starts no flight whose id is old
 
 
 def _mission_text(**replace: str) -> str:

@@ -9,10 +9,11 @@ import time
 import pytest
 
 from swarmot.exit_codes import ExitCode
+from swarmot.swarm.flight import format_flight_id, new_flight_id
 
 from .companion_harness import REPO, fast_mission, free_ports
 
-FLIGHT = "0123456789abcdef0123456789abcdef"
+FLIGHT = format_flight_id(new_flight_id())  # fresh: a companion starts no flight whose id is old
 
 
 def companion(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:

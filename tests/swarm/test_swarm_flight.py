@@ -91,3 +91,32 @@ def test_flight_id_command_prints_a_fresh_id(capsys):
     assert main(["flight-id"]) == 0 and main(["flight-id"]) == 0
     first, second = capsys.readouterr().out.split()
     assert parse_flight_id(first) != parse_flight_id(second)
+
+
+def test_a_flight_id_carries_when_it_was_made():
+    """Issue #23, item 4: the id is bound to its launch time, so every node knows the flight's start."""
+    import time
+
+    from swarmot.swarm.flight import STAMP_BYTES, flight_started_ms
+
+    before = int(time.time() * 1000)
+    made = new_flight_id()
+    assert before <= flight_started_ms(made) <= int(time.time() * 1000)
+    assert flight_started_ms(new_flight_id(now_ms=1_800_000_000_123)) == 1_800_000_000_123
+    assert len({new_flight_id(now_ms=5)[STAMP_BYTES:] for _ in range(100)}) == 100  # 80 random bits each
+
+
+def test_a_companion_with_no_log_starts_only_a_fresh_flight():
+    from swarmot.swarm.flight import LAUNCH_WINDOW_S, launch_problem
+
+    now = 1_800_000_000_000
+    assert launch_problem(new_flight_id(now_ms=now - 60_000), now, skew_s=120.0) is None  # started by hand, later
+    assert launch_problem(new_flight_id(now_ms=now + 100_000), now, skew_s=120.0) is None  # a clock a little behind
+    old = launch_problem(new_flight_id(now_ms=now - int(LAUNCH_WINDOW_S * 1000) - 1000), now, skew_s=120.0)
+    assert old is not None and "60 min ago" in old and "swarmot flight-id" in old and "--log" in old
+    day = launch_problem(new_flight_id(now_ms=now - 86_400_000), now, skew_s=120.0)
+    assert day is not None and "24 h ago" in day
+    future = launch_problem(new_flight_id(now_ms=now + 200_000), now, skew_s=120.0)
+    assert future is not None and "in the future" in future
+    legacy = launch_problem(bytes.fromhex("0123456789abcdef0123456789abcdef"), now, skew_s=120.0)
+    assert legacy is not None and "days ago" in legacy  # a random id of before: its "stamp" is 2009
