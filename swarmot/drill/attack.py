@@ -23,6 +23,12 @@ namespaces' nft counters tell them apart (`nft.attack_port`):
   a file; the attacker still never has a key. Their content is marked like forged content, and
   their sequence numbers are fresh for this flight, so one that slipped through would be both
   applied (the checker finds its marks) and not refused as a replay.
+* **insider**: signed with this flight's real key (what a key holder, or a captured drone, can
+  send), each sub-kind aimed at one refusal (`INSIDER_KINDS`). "insider-version" is issue #23's
+  one-packet grounding: a DROPOUT (SILENT or another cause), JOIN or HEADING about any drone,
+  the receiver itself included, at `VERSION_MAX` or a marked version just below it, which used
+  to leave that drone no version to report with (exit 6); it must be refused as "jump" (the
+  versions' time bound, `swarm/versions.py`) and every drone must complete its mission.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ import random
 import struct
 
 from swarmot.companion.log_schema import ARRIVED
-from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, Report, encode
+from swarmot.swarm import Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Report, encode
 from swarmot.swarm.flight import flight_key
 from swarmot.swarm.packet import MAGIC, PACKET_SIZE, SENDER_OFFSET, WIRE_VERSION, claimed_sender, encode_fields
 from swarmot.swarm.replay import COUNTER_BITS, SEQ_MAX
@@ -44,6 +50,7 @@ sender_of = claimed_sender  # the claimed sender of a 38-byte datagram (0 for an
 # insider sub-kind -> the rejection reason every one of its packets must be counted under
 INSIDER_KINDS = {"insider-payload": "payload", "insider-future": "future", "insider-sender": "sender",
                  "insider-drone": "drone", "insider-waypoint": "waypoint"}
+INSIDER_KINDS["insider-version"] = "jump"  # a status version no drone can have counted to (issue #23, item 3)
 NON_MEMBER = 999  # a drone id no drill mission has (drills fly at most tens of drones)
 INSIDER_OUTSIDERS = (0, NON_MEMBER)  # the claimed senders of "insider-sender"
 
@@ -107,11 +114,25 @@ def insider_packet(rng: random.Random, *, key: bytes, mission: int, drones: list
         report = rng.choice(either)
     elif kind == "insider-drone":
         report = Arrived(NON_MEMBER, rng.choice(waypoints), marked_reading)
+    elif kind == "insider-version":
+        report = version_cap_report(rng, drones=drones, waypoints=waypoints, marked_version=marked_version)
     else:
         outside = max(waypoints) + 1 + rng.randrange(10_000)
         either = [Arrived(sender, outside, marked_reading), Heading(sender, outside, marked_version)]
         report = rng.choice(either)
     return kind, sender, encode(report, key=key, mission=mission, sender=sender, seq=seq)
+
+
+def version_cap_report(rng: random.Random, *, drones: list[int], waypoints: list[int],
+                       marked_version: int) -> Report:
+    """A status about any drone (a receiver's own id included) at the version cap or a marked
+    version below it: one such packet used to use up the drone's versions."""
+    victim = rng.choice(drones)
+    version = rng.choice([VERSION_MAX, marked_version])
+    cause = rng.choice([DropCause.SILENT, DropCause.SILENT, DropCause.LOW_BATTERY, DropCause.OPERATOR])
+    either: list[Report] = [Dropout(victim, version, cause), Join(victim, version),
+                            Heading(victim, rng.choice(waypoints), version)]
+    return rng.choice(either)
 
 
 def garbage_packet(rng: random.Random) -> bytes:

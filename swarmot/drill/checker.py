@@ -24,7 +24,8 @@ waypoint, a note saying so); two boots and a resume after a SIGKILL; vehicle lin
 restored; every hostile packet that nft counted into a drone namespace was rejected by that
 drone (replays as "replay" / "stale"; forged packets and an earlier flight's packets, which
 carry a valid mission key but another flight's, as "tag"; a key holder's packets each under the
-reason its sub-kind aims at: "payload", "future", "sender", "drone" or "waypoint").
+reason its sub-kind aims at: "payload", "future", "sender", "drone", "waypoint" or "jump" (a
+status version at the cap), and no drone was grounded by one (no `cannot_report` record).
 """
 
 from __future__ import annotations
@@ -421,6 +422,9 @@ def _check_attacker(run: RunData, finals: dict[int, dict]) -> tuple[Check, dict]
         if rej[TAG_REASON] + slack < forged + cross:
             problems.append(f"drone {d}: {forged} forged and {cross} earlier-flight packets arrived, only "
                             f"{rej[TAG_REASON]} failed the tag check")
+        grounded = [r for r in run.logs.get(d, []) if r.get("kind") == LogKind.CANNOT_REPORT]
+        if grounded:
+            problems.append(f"drone {d}: grounded by a forged status version ({grounded[0].get('reason', '?')})")
         for kind, arrived in insider.items():  # each reason is earned by that insider sub-kind alone
             reason = INSIDER_KINDS[kind]
             if rej[reason] + slack < arrived:

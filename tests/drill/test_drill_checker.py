@@ -295,7 +295,7 @@ def test_every_hostile_packet_rejected_passes():
     assert {k: accounting[k] for k in ("forged_in", "replay_in", "garbage_in", "crossflight_in", "rejected_replay",
                                        "rejected_tag", "rejected_other", "udp_errors")} == {
         "forged_in": 20, "replay_in": 8, "garbage_in": 50, "crossflight_in": 12, "rejected_replay": 8,
-        "rejected_tag": 52, "rejected_other": 82 + 20, "udp_errors": 0}
+        "rejected_tag": 52, "rejected_other": 82 + 4 * len(INSIDER_KINDS), "udp_errors": 0}
     assert accounting["insider_in"] == {kind: 4 for kind in INSIDER_KINDS}
     assert v.metrics["forged_sent"] == 30 and v.metrics["replayed_sent"] == 12
     assert v.metrics["crossflight_sent"] == 18 and v.metrics["insider_sent"] == 40
@@ -308,6 +308,18 @@ def test_an_insider_packet_not_refused_for_its_own_reason_fails(kind):
     v = check(_attack_run(insider_rejected={reason: 3}))
     assert failed(v) == {"hostile packets rejected"}
     assert f"4 {kind} packets arrived, only 3 rejected as {reason!r}" in v.failures()[0].detail
+
+
+def test_a_drone_grounded_by_a_forged_version_fails():
+    """The version-cap insider (issue #23): refused as "jump" is not enough if a drone still
+    logged that its versions were used up."""
+    run = _attack_run()
+    run.logs[2].append({"t": 9.0, "kind": LogKind.CANNOT_REPORT,
+                        "reason": "status version of drone 2 is at its limit 16777215"})
+    v = check(run)
+    assert "hostile packets rejected" in failed(v)
+    detail = next(c.detail for c in v.failures() if c.name == "hostile packets rejected")
+    assert "drone 2: grounded by a forged status version (status version of drone 2 is at its limit" in detail
 
 
 def test_a_replay_not_rejected_fails():

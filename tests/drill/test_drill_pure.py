@@ -53,8 +53,9 @@ def rules(**kw) -> NsRules:
 def test_ruleset_only_touches_the_swarm_port_on_the_drill_interface():
     text = ruleset(rules(loss_percent=30, attacker="10.231.1.254", drone_ids=(1, 2, 3)))
     body = [line.strip() for line in text.splitlines() if "udp dport" in line]
-    # forged, replay, garbage, earlier flight, insider (4 sub-kinds x 3 drones + 2 outsiders); peers in, loss
-    assert len(body) == 3 + 3 + 1 + 3 + 4 * 3 + 2 + 2
+    # forged, replay, garbage, earlier flight, insider (each sub-kind but "sender" x 3 drones, + 2
+    # outsiders); peers in, loss
+    assert len(body) == 3 + 3 + 1 + 3 + (len(INSIDER_KINDS) - 1) * 3 + 2 + 2
     assert all(line.startswith('iifname "eth0" udp dport 14900 ') for line in body)
     assert not any("lo" == w.strip('"') for line in body for w in line.split())
     loss = [line for line in body if "drop" in line]
@@ -143,7 +144,7 @@ def test_insider_packets_are_refused_by_a_node_for_exactly_the_reason_they_aim_a
     now_ms = 1_800_000_000_000
     rng = random.Random(4)
     receiver = SwarmNode(3, mission=1, key=KEY, sequence=SequenceSource(now_ms), members=(1, 2, 3),
-                         waypoints=range(1, 13), wall_offset_s=now_ms / 1000,
+                         waypoints=range(1, 13), wall_offset_s=now_ms / 1000, flight_start_ms=now_ms - 13_000,
                          config=NodeConfig(silence_timeout=None, max_clock_skew_s=FIELD_CLOCK_SKEW_S))
     seen = {kind: 0 for kind in INSIDER_KINDS}
     for k in range(2000):
@@ -153,9 +154,24 @@ def test_insider_packets_are_refused_by_a_node_for_exactly_the_reason_they_aim_a
         events = receiver.receive_datagram(data, k / 1000)
         assert [e.reason.value for e in events] == [INSIDER_KINDS[kind]], (kind, events)
         seen[kind] += 1
-    assert min(seen.values()) > 300
+    assert min(seen.values()) > 250
     assert receiver.state.fact_count() == 0 and receiver.rejections == Counter(
         {INSIDER_KINDS[k]: n for k, n in seen.items()})
+    for kind in ("join", "head_to", "drop_out"):  # and the version-cap statuses about itself grounded nothing
+        step = receiver.head_to(4, 2.1) if kind == "head_to" else getattr(receiver, kind)(2.1)
+        assert not any(type(e).__name__ == "CannotReport" for e in step), step
+
+
+def test_the_version_cap_insider_aims_at_every_status_kind_and_at_the_receiver_itself():
+    from swarmot.drill.attack import version_cap_report
+    from swarmot.swarm.reports import VERSION_MAX
+
+    rng = random.Random(5)
+    made = [version_cap_report(rng, drones=[1, 2, 3], waypoints=[1, 2], marked_version=15_000_001)
+            for _ in range(300)]
+    assert {type(r).__name__ for r in made} == {"Dropout", "Join", "Heading"}
+    assert {r.drone for r in made} == {1, 2, 3} and {r.version for r in made} == {VERSION_MAX, 15_000_001}
+    assert any(type(r).__name__ == "Dropout" and r.cause == 4 for r in made)  # SILENT, the issue's packet
 
 
 def test_garbage_never_decodes_and_never_claims_a_drone():
