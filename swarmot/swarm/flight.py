@@ -11,8 +11,9 @@ packet of the flight is signed with a per-flight key derived from the mission ke
     flight_key = HMAC-SHA256(mission_key, b"swarmot-flight-v1" || mission_id (u32) || flight_id)
 
 The 38-byte wire format does not change: a packet from any other flight (or any other mission
-with the same key) simply fails the tag check and is counted with reason "tag". With 128
-random bits, two flights share an id with probability 2**-64 after 2**32 flights.
+with the same key) simply fails the tag check and is counted with reason "tag". Two ids share
+their 80 random bits with probability 2**-40 after 2**20 flights, and then only matter if they
+were also made in the same millisecond.
 
 Why the mission id is mixed in as well: the header already carries it under the tag, so it adds
 nothing while flight ids are fresh; but a flight id reused by mistake (the same `--flight` text

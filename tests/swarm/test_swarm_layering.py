@@ -21,6 +21,8 @@ def test_only_transport_does_io():
             assert "socket" in io
         elif path.name == "virtual_radio.py":  # the radio's in-memory twin: timers, no sockets
             assert io == {"asyncio"}, io
+        elif path.name == "flight.py":  # `new_flight_id` stamps a new id with the clock (once per flight,
+            assert io == {"time"}, io     # called by shells); everything else there is passed the time
         else:
             assert not io, f"{path.name} imports {io}"
 
