@@ -29,7 +29,8 @@ MAX_CONNECT_TIMEOUT_S = 3600.0
 MAX_MISSION_TIME_S = 7 * 24 * 3600.0
 MAX_SPEED_M_S = 30.0  # the mission schema's cruise limit
 FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight, new for every flight "
-               f"({HOW_TO_GET_ONE})")
+               f"({HOW_TO_GET_ONE}); with no --log of that flight, a companion starts it only within an hour "
+               "of the id being made")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

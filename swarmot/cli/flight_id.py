@@ -1,8 +1,10 @@
-"""`swarmot flight-id`: print a fresh random flight id for `swarmot companion --flight`.
+"""`swarmot flight-id`: print a fresh flight id for `swarmot companion --flight`.
 
 Every drone of one flight must be started with the same flight id, and every new flight (a
 re-flight of the same mission included) with a new one: packets are signed with a key derived
-from the mission key and the flight id, so captures of any other flight are rejected.
+from the mission key and the flight id, so captures of any other flight are rejected. The id
+carries the time it was made: start every companion of the flight within an hour of it (one
+restarted with its --log of the flight rejoins at any time).
 """
 
 from __future__ import annotations

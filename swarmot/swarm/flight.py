@@ -4,9 +4,10 @@ The replay guard (`replay.py`) only knows the flight it is running in: a datagra
 during an earlier flight of the same mission, with the same key, is a genuine, correctly signed
 packet whose sequence numbers this flight's guards have never seen. Mission ids cannot tell the
 flights apart (they are chosen by people, and every imported mission gets id 1). So each flight
-gets a random 128-bit *flight id*, chosen once at launch and handed to every drone of that
-flight (`swarmot companion --flight HEX`; `swarmot run` makes a fresh one per flight), and every
-packet of the flight is signed with a per-flight key derived from the mission key:
+gets a 128-bit *flight id* (its launch time and 80 random bits), chosen once at launch and
+handed to every drone of that flight (`swarmot companion --flight HEX`; `swarmot run` makes a
+fresh one per flight), and every packet of the flight is signed with a per-flight key derived
+from the mission key:
 
     flight_key = HMAC-SHA256(mission_key, b"swarmot-flight-v1" || mission_id (u32) || flight_id)
 
