@@ -38,6 +38,7 @@ from typing import Any
 from sitl.truth import flown_distance
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize
 from swarmot.audit.fence import FenceVerdict, fence_verdict
+from swarmot.audit.flown import Claim, FlownVerdict, flown_verdict
 from swarmot.audit.separation import SeparationVerdict
 from swarmot.audit.truth import between_waypoints_distance, landed, takeoff_t, touchdown_t
 from swarmot.companion.log_schema import first_arrivals
@@ -161,6 +162,18 @@ def separation_of(mission: Mission, run: StrategyRun) -> SeparationVerdict:
     return separation_verdict({d.drone: d.truth for d in run.drones.values()}, min_separation, ceiling)
 
 
+def flown_of(mission: Mission, run: StrategyRun, reported: Iterable[Visit]) -> FlownVerdict:
+    """Which reported visits the reporter's own track backs (`swarmot.audit.flown`): report
+    times are unix seconds, tracks count from `sim_start` (unknown: the time is not checked)."""
+    def track_t(t: float) -> float | None:
+        return None if run.sim_start is None else t - run.sim_start
+
+    claims = [Claim(v.drone, v.waypoint, track_t(v.t)) for v in reported]
+    return flown_verdict(claims, {d.drone: d.truth for d in run.drones.values()},
+                         {w.id: (w.east, w.north) for w in mission.waypoints},
+                         radius_m=mission.acceptance_radius_m)
+
+
 def fence_of(mission: Mission, run: StrategyRun) -> FenceVerdict:
     """The strategy's geofence verdict: every breach of `mission.geofence`, from its tracks alone."""
     return fence_verdict({d.drone: d.truth for d in run.drones.values()}, mission.geofence)
@@ -210,7 +223,11 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     """The results.json section of one strategy."""
     threshold = find_threshold(mission)
     log_visits = [v for d in run.drones.values() for v in visits_from_log(d.drone, d.log_events)]
-    visits = merge_visits(run.visits, log_visits)
+    reported = merge_visits(run.visits, log_visits)
+    evidence = flown_of(mission, run, reported)
+    backed = {(c.drone, c.waypoint) for c in evidence.flown}
+    visits = [v for v in reported if (v.drone, v.waypoint) in backed]  # a visit counts when it was flown
+    by_key = {(v.drone, v.waypoint): v for v in reported}
     positions = {w.id: (w.east, w.north) for w in mission.waypoints}
     names = {w.id: w.name for w in mission.waypoints}
     tolerance = mission.acceptance_radius_m + 0.5
@@ -281,8 +298,13 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         + ([f"companions did not exit cleanly: {', '.join(map(str, unclean))}"] if unclean else []) \
         + ([f"waypoints visited more than once: {', '.join(str(r['waypoint']) for r in repeated)}"]
            if repeated else []) \
-        + [f"error: {e}" for e in run.errors] + separation.reasons() + fence.reasons()
+        + evidence.reasons() + [f"error: {e}" for e in run.errors] + separation.reasons() + fence.reasons()
     complete = not because
+    not_flown = [{"drone": u.claim.drone, "waypoint": u.claim.waypoint,
+                  "name": names.get(u.claim.waypoint, f"WP{u.claim.waypoint}"),
+                  "t_s": since(by_key[(u.claim.drone, u.claim.waypoint)].t),
+                  "reading": by_key[(u.claim.drone, u.claim.waypoint)].reading,
+                  "why": u.why, "closest_m": u.closest_m} for u in evidence.unflown]
     latency = summarize(deliveries({d.drone: d.log_events for d in run.drones.values()}))
     return {
         "strategy": run.strategy,
@@ -302,6 +324,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         "visit_order": [{"drone": v.drone, "waypoint": v.waypoint, "t_s": since(v.t), "reading": v.reading}
                         for v in visits],
         "unvisited": unvisited,
+        "reported_not_flown": not_flown,
         "visited_more_than_once": repeated,
         "separation": separation.as_dict(),
         "fence": {**fence_document(mission.geofence, mission.frame), **fence.to_dict(),
@@ -374,6 +397,13 @@ def _s(value: float | None) -> str:
     return "-" if value is None else f"{value:.1f} s"
 
 
+def _no_find(strategy: Mapping[str, Any], waypoint: int) -> str:
+    """Why a waypoint has no chemical find: "no reading" when every visit there took none
+    (`reading: null`: no sensor, or none in time), else "not found"."""
+    readings = [v.get("reading") for v in strategy.get("visit_order", []) if v.get("waypoint") == waypoint]
+    return "no reading" if readings and all(r is None for r in readings) else "not found"
+
+
 def table_one(results: Mapping[str, Any]) -> str:
     """The paper's Table I for this run's world, plus mission times and chemical finds."""
     strategies: Mapping[str, Any] = results.get("strategies", {})
@@ -439,7 +469,7 @@ def table_one(results: Mapping[str, Any]) -> str:
         cells = []
         for s in order:
             find = next((f for f in strategies[s]["chemical_finds"] if f["waypoint"] == wp), None)
-            cells.append(f"{title.get(s, s)} " + ("not found" if find is None
+            cells.append(f"{title.get(s, s)} " + (_no_find(strategies[s], wp) if find is None
                                                   else f"{_s(find['t_s'])} by UAV {find['drone']}"))
         lines.append(f"  {names.get(wp, f'WP{wp}'):<6} " + ";  ".join(cells))
     for s in order:
@@ -449,6 +479,10 @@ def table_one(results: Mapping[str, Any]) -> str:
             lines.append(f"{title.get(s, s)}: report latency p50 {latency['p50_s']:.3f} s, "
                          f"p99 {latency['p99_s']:.3f} s, "
                          f"max {latency['max_s']:.3f} s over {latency['deliveries']} deliveries")
+        for u in st.get("reported_not_flown", []):
+            closest = "" if u.get("closest_m") is None else f", its track came no closer than {u['closest_m']:g} m"
+            lines.append(f"{title.get(s, s)}: REPORTED, NOT FLOWN: {u['name']} by UAV {u['drone']} at "
+                         f"{_s(u['t_s'])} ({u['why']}{closest}): not counted as a visit")
         if st["unvisited"]:
             lines.append(f"{title.get(s, s)}: waypoints not visited: {', '.join(map(str, st['unvisited']))}")
         for rep in st.get("visited_more_than_once", []):
