@@ -25,9 +25,8 @@ from swarmot.audit.separation import (
 from swarmot.audit.visits import repeated_waypoints
 
 __all__ = [
-    "FENCE_TOLERANCE_M", "HOVER_SLACK_M", "HOVER_SPEED_M_S", "Approach", "Breach", "Claim", "Delivery",
-    "FenceVerdict", "FlownVerdict", "Unflown", "flown_verdict",
-    "LatencySummary", "LatencyTracker", "Peak", "SeparationVerdict", "closest_approach", "deliveries",
-    "fence_breaches", "fence_verdict", "highest_altitude", "hover_visits", "min_visit_s", "pairs_within",
-    "repeated_waypoints", "separation_verdict", "summarize",
+    "FENCE_TOLERANCE_M", "HOVER_SLACK_M", "HOVER_SPEED_M_S", "Approach", "Breach", "Claim", "Delivery", "FenceVerdict",
+    "FlownVerdict", "LatencySummary", "LatencyTracker", "Peak", "SeparationVerdict", "Unflown", "closest_approach",
+    "deliveries", "fence_breaches", "fence_verdict", "flown_verdict", "highest_altitude", "hover_visits",
+    "min_visit_s", "pairs_within", "repeated_waypoints", "separation_verdict", "summarize",
 ]

@@ -135,7 +135,8 @@ class StrategyFlight:
         self.companions: dict[int, Child] = {}
         self.listener: SwarmListener | None = None
         self.flight_id = new_flight_id()  # one per strategy flight: no packet of another run applies
-        self.observer = SwarmObserver.for_flight(key, self.flight_id, mission.id)
+        self.observer = SwarmObserver.for_flight(key, self.flight_id, mission.id, members=self.ids,
+                                                 waypoints=[w.id for w in mission.waypoints])
         self.status: dict[int, dict] = {}
         self.result = results.StrategyRun(strategy, {i: results.DroneRun(i) for i in self.ids})
         self.vehicles = dict(zip(self.ids, options.vehicles, strict=True)) if options.vehicles else {}

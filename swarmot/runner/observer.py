@@ -1,5 +1,8 @@
-"""A passive listener on the swarm channel: it decodes and verifies every report with the flight's
-key and keeps the same replicated `MissionState` the companions keep, but never sends.
+"""A passive listener on the swarm channel: it admits every datagram exactly as the companions
+do (`swarmot.swarm.admission`: the flight's key, the mission's drones and waypoints, the
+sequence window and clock skew, the payload) and keeps the same replicated `MissionState` the
+companions keep, but never sends. What the companions refuse is refused here too, counted by
+reason in `rejected`, so it never becomes a visit in results.json.
 
 `SwarmObserver` is the pure part (datagrams and times in, state and first-seen times out);
 `SwarmListener` is the thin socket shell around it (non-blocking, drained by `poll`).
@@ -9,10 +12,13 @@ from __future__ import annotations
 
 import socket
 from collections import Counter
+from collections.abc import Collection
 from dataclasses import dataclass
 
+from swarmot.swarm.admission import Admission
 from swarmot.swarm.flight import flight_key
-from swarmot.swarm.packet import Packet, PacketError, decode
+from swarmot.swarm.node import FIELD_CLOCK_SKEW_S, NodeConfig
+from swarmot.swarm.packet import Packet, Reason
 from swarmot.swarm.reports import NO_READING, Arrived, Dropout, Heading, Join, raw_to_reading
 from swarmot.swarm.state import MissionState
 from swarmot.swarm.transport import TransportConfig, open_socket
@@ -32,32 +38,42 @@ class ArrivalSeen:
         return raw_to_reading(self.raw_reading)
 
 
+# The companions' node config (`swarmot.companion.process`): the same sequence window and skew.
+LISTENER_CONFIG = NodeConfig(max_clock_skew_s=FIELD_CLOCK_SKEW_S)
+
+
 class SwarmObserver:
     """Pure: feed it datagrams with their receive time; read the mission as the swarm sees it."""
 
-    def __init__(self, key: bytes, mission_id: int) -> None:
-        """`key`: the key packets are signed with, the flight's (`for_flight`) for real flights."""
+    def __init__(self, key: bytes, mission_id: int, *, members: Collection[int] | None = None,
+                 waypoints: Collection[int] | None = None, config: NodeConfig | None = None) -> None:
+        """`key`: the key packets are signed with, the flight's (`for_flight`) for real flights;
+        `members` / `waypoints`: the mission's ids (None: any); `config`: the companions' node
+        config (default: theirs, `LISTENER_CONFIG`), whose replay window and clock skew apply."""
         self.key = key
         self.mission_id = mission_id
+        self.admission = Admission(mission=mission_id, key=key, config=config or LISTENER_CONFIG,
+                                   members=members, waypoints=waypoints)
         self.state = MissionState()
         self.arrivals: list[ArrivalSeen] = []  # in the order first seen
         self._arrival_index: dict[tuple[int, int], int] = {}
         self.last_heard: dict[int, float] = {}  # sender -> unix time of its last valid packet
         self.first_heading: dict[int, float] = {}  # drone -> first HEADING seen
-        self.rejected: Counter[str] = Counter()
+        self.rejected: Counter[str] = self.admission.rejections
         self.accepted = 0
 
     @classmethod
-    def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int) -> SwarmObserver:
+    def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int, *,
+                   members: Collection[int] | None = None,
+                   waypoints: Collection[int] | None = None) -> SwarmObserver:
         """An observer of one flight: packets of any other flight are rejected ("tag")."""
-        return cls(flight_key(mission_key, flight_id, mission_id=mission_id), mission_id)
+        return cls(flight_key(mission_key, flight_id, mission_id=mission_id), mission_id,
+                   members=members, waypoints=waypoints)
 
     def feed(self, data: bytes, t: float) -> Packet | None:
-        """Decode one datagram received at `t`; returns the packet, or None if rejected."""
-        try:
-            packet = decode(data, self.key, mission=self.mission_id)
-        except PacketError as exc:
-            self.rejected[exc.reason.value] += 1
+        """Admit one datagram received at unix time `t`; returns the packet, or None if refused."""
+        packet = self.admission.admit(data, int(t * 1000))
+        if isinstance(packet, Reason):
             return None
         self.accepted += 1
         self.last_heard[packet.sender] = t

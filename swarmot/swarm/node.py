@@ -52,7 +52,8 @@ Silence and refutation
 Hostile input
     Nothing received can raise: every datagram is verified (tag, mission, replay, freshness)
     and checked against the mission's drone and waypoint ids before it is applied; rejections
-    are counted by reason. Status versions are capped (`reports.VERSION_MAX`), so a forged
+    are counted by reason. Those checks are `admission.Admission`, the one owner the runner's
+    listener shares. Status versions are capped (`reports.VERSION_MAX`), so a forged
     status cannot make the victim's next one overflow; should a drone's counter ever be used
     up, the node says so (`CannotReport`) instead of raising.
 """
@@ -63,6 +64,7 @@ from collections import Counter, deque
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
 
+from .admission import Admission
 from .events import (
     CannotReport,
     Event,
@@ -73,8 +75,8 @@ from .events import (
     ReservationLost,
     SilenceRefuted,
 )
-from .packet import Packet, PacketError, Reason, claimed_sender, decode, encode
-from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
+from .packet import Packet, Reason, claimed_sender, encode
+from .replay import SequenceSource, sequence_time_ms
 from .reports import (
     VERSION_MAX,
     Arrived,
@@ -169,27 +171,15 @@ class SwarmNode:
         self.config = config
         self._key = key
         self._sequence = sequence
-        self._members = frozenset(members) if members is not None else None
-        self._waypoints = frozenset(waypoints) if waypoints is not None else None
         self._wall_offset = wall_offset_s
-        skew = None if config.max_clock_skew_s is None else int(config.max_clock_skew_s * 1000)
-        self._guard = ReplayGuard(window_ms=int(config.replay_window_s * 1000), skew_ms=skew)
-        # After a restart, what peers sent before it stays used: a capture can't be replayed.
-        # A journaled sequence from the future (a key holder's packet from just inside the
-        # skew, or from beyond it before that was refused) would mute its sender until our
-        # clock got there: the floor stops at our own clock, and one from beyond the skew is
-        # left out and counted. (A peer whose clock runs ahead may then have its packets of
-        # the last moments before our restart replayed to us once: facts are idempotent.)
-        now_seq = (sequence.epoch << COUNTER_BITS) | COUNTER_MASK
-        latest = None if skew is None else (sequence.epoch + skew) << COUNTER_BITS
-        for sender, seq in (peer_sequences or {}).items():
-            if latest is not None and seq > latest:
-                self.stats["future_floors"] += 1
-                continue
-            self._guard.floor(sender, seq if skew is None else min(seq, now_seq))
+        # What a received datagram must pass (shared with the runner's listener: `admission`).
+        self.admission = Admission(mission=mission, key=key, config=config, members=members, waypoints=waypoints)
+        future_floors = self.admission.restore(peer_sequences or {}, sequence.epoch)
+        if future_floors:
+            self.stats["future_floors"] += future_floors
         self.state = MissionState()
         for report in reports:
-            if self._admissible(report, self.drone) is None:
+            if self.admission.admissible(report, self.drone) is None:
                 self.state.apply(report)
         own = self.state.status(drone)
         self._intent: StatusReport | None = own.to_report(drone) if own is not None else None
@@ -210,7 +200,7 @@ class SwarmNode:
         self._last_orphan_push = -float("inf")
         self._digest_history: deque[tuple[float, int]] = deque()
         self._fastest: dict[int, _RecentMinimum] = {}  # per sender: its fastest recent delivery
-        self.rejections: Counter[str] = Counter()
+        self.rejections: Counter[str] = self.admission.rejections
         self._lag_s = 0.0
         # a per-drone delay in [0, heartbeat) so that holders do not all answer at once
         self._stagger = (drone * 0.6180339887) % 1.0 * config.heartbeat_interval
@@ -294,9 +284,8 @@ class SwarmNode:
             if claimed_sender(data) == self.drone:
                 self.stats["own_echo"] += 1  # our own broadcast looped back
                 continue
-            packet = self._verify(data, now_ms)
+            packet = self.admission.admit(data, now_ms)
             if isinstance(packet, Reason):
-                self.rejections[packet.value] += 1
                 events.append(PacketRejected(packet))
                 continue
             newest_lag = self._note_arrival(packet, now, now_ms)
@@ -319,37 +308,6 @@ class SwarmNode:
         for sender, want in wants:
             self._note_want(sender, want, now)
         return events
-
-    def _verify(self, data: bytes, now_ms: int) -> Packet | Reason:
-        """The packet if it is genuine, fresh and admissible, else why not. Its sequence is
-        recorded as used only then: a key holder's packet that is refused (a non-member, a
-        drone or waypoint the mission has not) must not use up a real sender's sequence
-        numbers, which are predictable, `(t_ms << 20) | 0`, and would then be refused as replays."""
-        try:
-            packet = decode(data, self._key, mission=self.mission)
-        except PacketError as exc:
-            return exc.reason
-        if self._members is not None and packet.sender not in self._members:
-            return Reason.SENDER
-        problem = self._admissible(packet.report, packet.sender)
-        if problem is not None:
-            return problem
-        verdict = self._guard.check(packet.sender, packet.seq,
-                                    now_ms if self.config.max_clock_skew_s is not None else None)
-        if verdict is not None:
-            return Reason(verdict)
-        self._guard.accept(packet.sender, packet.seq)
-        return packet
-
-    def _admissible(self, report: Report, sender: int) -> Reason | None:
-        """Why the mission cannot contain `report` (a drone or waypoint it does not have)."""
-        drone = report.origin if isinstance(report, Want) else getattr(report, "drone", sender)
-        if self._members is not None and drone not in self._members:
-            return Reason.DRONE
-        waypoint = getattr(report, "waypoint", None)
-        if waypoint is not None and self._waypoints is not None and waypoint not in self._waypoints:
-            return Reason.WAYPOINT
-        return None
 
     def _note_arrival(self, packet: Packet, now: float, now_ms: int) -> float:
         """Remember the sender as alive; return how late this packet is beyond its fastest."""
@@ -480,11 +438,11 @@ class SwarmNode:
 
     def peer_sequences(self) -> dict[int, int]:
         """Highest sequence accepted per sender: persist it, pass it back after a restart."""
-        return self._guard.senders()
+        return self.admission.guard.senders()
 
     def peer_sequence(self, sender: int) -> int | None:
         """Highest sequence number accepted from `sender` (None if never heard)."""
-        return self._guard.highest(sender)
+        return self.admission.guard.highest(sender)
 
     @property
     def last_sequence(self) -> int | None:

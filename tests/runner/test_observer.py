@@ -9,7 +9,19 @@ import pytest
 
 from swarmot.ports import pick_ports
 from swarmot.runner.observer import SwarmListener, SwarmObserver
-from swarmot.swarm import Arrived, DropCause, Dropout, Heading, Heartbeat, encode, reading_to_raw
+from swarmot.swarm import (
+    Arrived,
+    DropCause,
+    Dropout,
+    Heading,
+    Heartbeat,
+    NodeConfig,
+    SequenceSource,
+    SwarmNode,
+    encode,
+    reading_to_raw,
+)
+from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 
 KEY = bytes(range(32))
 MISSION = 7
@@ -47,6 +59,12 @@ def test_pure_observer_state_arrivals_and_rejections():
     assert obs.dropped() == (2,) and obs.targets() == {}
 
 
+def wall_packet(report, sender=None, key=KEY, mission=MISSION, seq=[0]):  # noqa: B006 - a counter kept across calls
+    """A packet whose sequence carries the wall clock, as a companion's does."""
+    seq[0] += 1
+    return packet(report, sender, seq=[(int(time.time() * 1000) << 20) + seq[0] - 1], key=key, mission=mission)
+
+
 def test_listener_receives_loopback_broadcast_from_several_senders():
     port = pick_ports([0])
     obs = SwarmObserver(KEY, MISSION)
@@ -61,9 +79,10 @@ def test_listener_receives_loopback_broadcast_from_several_senders():
             s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             s.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
             senders.append(s)
-            s.sendto(packet(Heading(drone, drone, 1)), ("127.255.255.255", port))
-            s.sendto(packet(Arrived(drone, 10 + drone, reading_to_raw(float(drone == 2)))), ("127.255.255.255", port))
-        s.sendto(packet(Arrived(3, 20, 0), key=b"x" * 32), ("127.255.255.255", port))
+            s.sendto(wall_packet(Heading(drone, drone, 1)), ("127.255.255.255", port))
+            s.sendto(wall_packet(Arrived(drone, 10 + drone, reading_to_raw(float(drone == 2)))),
+                     ("127.255.255.255", port))
+        s.sendto(wall_packet(Arrived(3, 20, 0), key=b"x" * 32), ("127.255.255.255", port))
         deadline = time.monotonic() + 3
         got = 0
         while got < 7 and time.monotonic() < deadline:
@@ -93,3 +112,34 @@ def test_listener_receives_loopback_broadcast_from_several_senders():
 def test_listener_reports_a_bad_address():
     with pytest.raises(ValueError):
         SwarmListener(SwarmObserver(KEY, MISSION), "not-an-address", 5000)
+
+
+def test_listener_refuses_what_the_companions_refuse_counted_by_reason():
+    """#23: a flood of signed reports for waypoints 0, 13, 99 and 2**31 - 1 became visits. The
+    listener admits with the node's own `Admission`: same verdicts, same counts, no visits."""
+    members, waypoints = [1, 2, 3], list(range(1, 13))
+    obs = SwarmObserver(KEY, MISSION, members=members, waypoints=waypoints)
+    node = SwarmNode(1, mission=MISSION, key=KEY, sequence=SequenceSource(boot_ms=0),
+                     config=NodeConfig(max_clock_skew_s=FIELD_CLOCK_SKEW_S), members=members, waypoints=waypoints)
+    now = 1_700_000_000.0
+    ms = int(now * 1000)
+
+    def at(report, sender, t_ms, k=0):
+        return encode(report, key=KEY, mission=MISSION, sender=sender, seq=(t_ms << 20) | k)
+
+    genuine = at(Arrived(2, 5, reading_to_raw(0.0)), 2, ms)
+    flood = [at(Arrived(2, w, reading_to_raw(0.0)), 2, ms, 1 + i) for i, w in enumerate((0, 13, 99, 2**31 - 1))]
+    others = [at(Arrived(2, 6, 0), 9, ms),  # a sender the mission has not
+              at(Arrived(9, 6, 0), 2, ms, 10),  # about a drone it has not
+              genuine,  # the same datagram again: a replay
+              at(Arrived(3, 7, 0), 3, ms - 600_000),  # made 10 minutes ago
+              at(Arrived(3, 8, 0), 3, ms + 600_000)]  # made 10 minutes ahead
+    batch = [genuine, *flood, *others]
+    for data in batch:
+        obs.feed(data, now)
+    node.receive_datagrams(batch, now)  # wall_offset 0: `now` is the wall clock
+    expected = {"waypoint": 4, "sender": 1, "drone": 1, "replay": 1, "stale": 1, "future": 1}
+    assert dict(obs.rejected) == expected
+    assert dict(node.rejections) == expected  # one owner: the companion refuses exactly these
+    assert [(a.drone, a.waypoint) for a in obs.arrivals] == [(2, 5)]
+    assert obs.visited() == {5} and obs.accepted == 1

@@ -1,0 +1,109 @@
+"""Admission of a datagram (pure): the one place that decides whether a received datagram is a
+packet of this flight that the mission can contain, and if not, why.
+
+Every receiver on the swarm channel uses it: each companion's `SwarmNode` and the runner's
+passive listener (`swarmot.runner.observer.SwarmObserver`), so the listener refuses exactly what
+the companions refuse and a flood of reports for waypoints 0, 13, 99 or 2**31 - 1 becomes a
+count of rejections there too, not visits. The checks, in order:
+
+1. `decode`: size, magic, version, kind, tag (the flight's key), mission id, payload;
+2. sender: a drone of the mission;
+3. content: the drone a report is about, and its waypoint, exist in the mission;
+4. replay guard: the sender's sequence window, and (with `max_clock_skew_s`) freshness.
+
+A sequence is recorded as used only once everything else passed: a key holder's packet that is
+refused (a non-member, a drone or waypoint the mission has not) must not use up a real sender's
+sequence numbers, which are predictable, `(t_ms << 20) | 0`, and would then be refused as
+replays. Further checks of what a received packet may claim (bounds on status versions, a
+per-drone signature) belong here, so both receivers apply them.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Collection, Mapping
+from typing import Protocol
+
+from .packet import Packet, PacketError, Reason, decode
+from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard
+from .reports import Report, Want
+
+
+class AdmissionConfig(Protocol):
+    """What admission reads of a node's config (`node.NodeConfig` has it)."""
+
+    @property
+    def max_clock_skew_s(self) -> float | None: ...
+
+    @property
+    def replay_window_s(self) -> float: ...
+
+
+class Admission:
+    """The checks a datagram passes before anything in it is believed; refusals counted by reason."""
+
+    def __init__(self, *, mission: int, key: bytes, config: AdmissionConfig,
+                 members: Collection[int] | None = None, waypoints: Collection[int] | None = None) -> None:
+        """`members` / `waypoints`: the mission's drone and waypoint ids (None: any)."""
+        self.mission = mission
+        self.config = config
+        self._key = key
+        self.members = frozenset(members) if members is not None else None
+        self.waypoints = frozenset(waypoints) if waypoints is not None else None
+        self._skew_ms = None if config.max_clock_skew_s is None else int(config.max_clock_skew_s * 1000)
+        self.guard = ReplayGuard(window_ms=int(config.replay_window_s * 1000), skew_ms=self._skew_ms)
+        self.rejections: Counter[str] = Counter()
+
+    def restore(self, peer_sequences: Mapping[int, int], epoch_ms: int) -> int:
+        """After a restart, what peers sent before it stays used: a capture can't be replayed.
+
+        A journaled sequence from the future (a key holder's packet from just inside the skew,
+        or from beyond it before that was refused) would mute its sender until our clock got
+        there: the floor stops at our own clock (`epoch_ms`), and one from beyond the skew is
+        left out. Returns how many were left out. (A peer whose clock runs ahead may then have
+        its packets of the last moments before our restart replayed to us once: facts are
+        idempotent.)
+        """
+        now_seq = (epoch_ms << COUNTER_BITS) | COUNTER_MASK
+        latest = None if self._skew_ms is None else (epoch_ms + self._skew_ms) << COUNTER_BITS
+        left_out = 0
+        for sender, seq in peer_sequences.items():
+            if latest is not None and seq > latest:
+                left_out += 1
+                continue
+            self.guard.floor(sender, seq if self._skew_ms is None else min(seq, now_seq))
+        return left_out
+
+    def admit(self, data: bytes, now_ms: int) -> Packet | Reason:
+        """The packet if it is genuine, fresh and admissible, else why not (and counted)."""
+        verdict = self._check(data, now_ms)
+        if isinstance(verdict, Reason):
+            self.rejections[verdict.value] += 1
+        return verdict
+
+    def _check(self, data: bytes, now_ms: int) -> Packet | Reason:
+        try:
+            packet = decode(data, self._key, mission=self.mission)
+        except PacketError as exc:
+            return exc.reason
+        if self.members is not None and packet.sender not in self.members:
+            return Reason.SENDER
+        problem = self.admissible(packet.report, packet.sender)
+        if problem is not None:
+            return problem
+        verdict = self.guard.check(packet.sender, packet.seq,
+                                   now_ms if self.config.max_clock_skew_s is not None else None)
+        if verdict is not None:
+            return Reason(verdict)
+        self.guard.accept(packet.sender, packet.seq)
+        return packet
+
+    def admissible(self, report: Report, sender: int) -> Reason | None:
+        """Why the mission cannot contain `report` (a drone or waypoint it does not have)."""
+        drone = report.origin if isinstance(report, Want) else getattr(report, "drone", sender)
+        if self.members is not None and drone not in self.members:
+            return Reason.DRONE
+        waypoint = getattr(report, "waypoint", None)
+        if waypoint is not None and self.waypoints is not None and waypoint not in self.waypoints:
+            return Reason.WAYPOINT
+        return None
