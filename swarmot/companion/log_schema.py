@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarmot.log_kinds import LogKind
-from swarmot.swarm.reports import NO_READING, READING_SCALE
+from swarmot.swarm.reports import NO_READING, READING_SCALE, DropCause
+from swarmot.swarm.state import NO_WAYPOINT, MissionState, StatusKind
 
 # The "report" field of an arrival record: the report's class name.
 ARRIVED = "Arrived"
@@ -94,6 +95,32 @@ def first_arrivals(records: Iterable[Mapping[str, Any]], drone: int) -> list[Arr
 def arrivals_from_logs(logs: Mapping[int, Iterable[Mapping[str, Any]]]) -> list[tuple[int, int, float]]:
     """(drone, waypoint, t) of each drone's first ARRIVED per waypoint, over several logs."""
     return [(drone, a.waypoint, a.t) for drone, records in logs.items() for a in first_arrivals(records, drone)]
+
+
+def final_state_fields(state: MissionState) -> dict[str, Any]:
+    """The replicated state as the `final_state` record holds it: plain JSON a tool reads.
+
+    `arrivals`: waypoint -> drone -> the raw reading as on the wire (x1000), `null` for none
+    (not the wire's INT32_MIN sentinel); `members`: drone -> `{"version", "status" ("joined",
+    "heading", "dropped"), "waypoint" (null unless heading), "cause" (a `DropCause` name, null
+    unless dropped)}`. Keys are strings (JSON objects).
+    """
+    return {
+        "visited": sorted(state.visited()),
+        "arrivals": {str(w): {str(d): None if raw == NO_READING else raw for d, raw in by.items()}
+                     for w, by in state.arrivals().items()},
+        "members": {str(d): {"version": s.version, "status": s.kind.name.lower(),
+                             "waypoint": None if s.waypoint == NO_WAYPOINT else s.waypoint,
+                             "cause": _cause_name(s.cause) if s.kind is StatusKind.DROPPED else None}
+                    for d, s in state.members().items()},
+    }
+
+
+def _cause_name(cause: int) -> str:
+    try:
+        return DropCause(cause).name
+    except ValueError:
+        return str(cause)
 
 
 def _int(value: Any) -> int | None:

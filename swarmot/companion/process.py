@@ -25,6 +25,7 @@ from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver
 from swarmot.companion.events import Exit, Record, Telemetry, VehicleCommand
 from swarmot.companion.journal import FlightIdentity, Journal, recover
+from swarmot.companion.log_schema import final_state_fields
 from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.exit_codes import LINGERING, ExitCode
@@ -241,9 +242,7 @@ class Companion:
             await asyncio.sleep(self.driver.cadence.tick_period_s)
         state = self.core.node.state
         self.journal.write(LogKind.FINAL_STATE, {
-            "visited": sorted(state.visited()),
-            "arrivals": {str(w): {str(d): raw for d, raw in by.items()} for w, by in state.arrivals().items()},
-            "members": {str(d): repr(s) for d, s in state.members().items()},
+            **final_state_fields(state),
             "rejections": dict(self.core.node.rejections),
             "allocator_iterations": self.core.planner.iterations,
             "cpu_s": round(_cpu_seconds(), 3),

@@ -42,7 +42,7 @@ from swarmot.drill.drill_scenarios import Scenario, resolved
 from swarmot.drill.nft import attack_comment, measured_loss
 from swarmot.exit_codes import ExitCode
 from swarmot.log_kinds import LogKind
-from swarmot.swarm import reading_to_raw
+from swarmot.swarm import NO_READING, reading_to_raw
 
 REPLAY_REASONS = ("replay", "stale")
 TAG_REASON = "tag"
@@ -208,6 +208,7 @@ def check(run: RunData) -> Verdict:
     for (d, w), raw in sorted(recorded.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         for s, f in finals.items():
             got = (f.get("arrivals") or {}).get(str(w), {}).get(str(d), "missing")
+            got = NO_READING if got is None else got  # final_state writes null for "no reading"
             if got != raw:
                 lost.append(f"drone {s} lacks wp {w} by {d} ({raw} vs {got})")
     checks.append(Check("no reading lost", not lost,

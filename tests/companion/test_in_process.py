@@ -28,7 +28,7 @@ from swarmot.log_kinds import LogKind
 from swarmot.mission import load_mission
 from swarmot.runner.bundled import resolve_mission
 from swarmot.runner.settings import flight_settings
-from swarmot.swarm import FaultConfig
+from swarmot.swarm import NO_READING, FaultConfig
 from swarmot.swarm.flight import new_flight_id
 from swarmot.swarm.virtual_radio import VirtualAirspace
 from swarmot.virtual import scenario_of, simulated_vehicle
@@ -152,4 +152,8 @@ def test_three_in_process_companions_fly_the_default_mission(tmp_path, radio):
         phases = [Phase.PREFLIGHT] + [Phase(r["phase"]) for r in logs[i] if r["kind"] == LogKind.STATE]
         assert all(allowed(a, b) for a, b in itertools.pairwise(phases)), phases
         assert phases[-1] is Phase.DONE
+        final = [r for r in logs[i] if r["kind"] == LogKind.FINAL_STATE][-1]  # plain JSON, no wire sentinel
+        assert all(raw is None or (isinstance(raw, int) and raw != NO_READING)
+                   for by in final["arrivals"].values() for raw in by.values()), final["arrivals"]
+        assert all(isinstance(m, dict) and m["status"] == "dropped" for m in final["members"].values())
     assert skipped > 60.0 > wall, (skipped, wall)  # minutes of mission time in seconds (~2 s idle here)

@@ -13,6 +13,7 @@ from collections import Counter
 import pytest
 
 from swarmot.log_kinds import LogKind
+from swarmot.swarm.reports import NO_READING
 
 from .runner_support import REPO, run_env
 
@@ -42,4 +43,6 @@ def test_rehearsed_faults_do_not_lose_the_mission(tmp_path):
     for d, recs in logs.items():
         final = [r for r in recs if r["kind"] == LogKind.FINAL_STATE][-1]
         for drone, waypoint, raw in sent:
-            assert final["arrivals"][str(waypoint)][str(drone)] == raw, (d, drone, waypoint)
+            # final_state holds plain JSON: null, not the wire's INT32_MIN, for "no reading"
+            assert final["arrivals"][str(waypoint)][str(drone)] == (None if raw == NO_READING else raw), \
+                (d, drone, waypoint)
