@@ -123,6 +123,25 @@ def _cause_name(cause: int) -> str:
         return str(cause)
 
 
+def reported_arrivals(logs: Mapping[int, Iterable[Mapping[str, Any]]]) -> dict[tuple[int, int], float]:
+    """(drone, waypoint) -> the earliest time any companion logged that ARRIVED, sent as its own
+    or received from a peer: what the swarm came to believe, a key holder's forgeries included
+    (`swarmot.audit.flown` then asks each reporter's track)."""
+    out: dict[tuple[int, int], float] = {}
+    for drone, records in logs.items():
+        for record in records:
+            if record.get("report") != ARRIVED or record.get("kind") not in (LogKind.REPORT_SENT,
+                                                                             LogKind.REPORT_RECEIVED):
+                continue
+            t, waypoint = _finite(record.get("t")), _int(record.get("waypoint"))
+            reporter = _int(record.get("drone", drone))
+            if t is None or waypoint is None or reporter is None:
+                continue
+            key = (reporter, waypoint)
+            out[key] = min(out.get(key, t), t)
+    return out
+
+
 def _int(value: Any) -> int | None:
     if isinstance(value, bool):
         return None

@@ -6,6 +6,7 @@ from swarmot.virtual.fleet import (
     DroneTrack,
     FleetOptions,
     FleetResult,
+    Injection,
     VirtualFleet,
     Window,
     fly,
@@ -13,5 +14,5 @@ from swarmot.virtual.fleet import (
     simulated_vehicle,
 )
 
-__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly", "scenario_of",
+__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "Injection", "VirtualFleet", "Window", "fly", "scenario_of",
            "simulated_vehicle"]

@@ -13,7 +13,14 @@ What it can do that the real processes cannot do on demand:
   queue and are handed over as one backlog afterwards), while its autopilot keeps flying. That is
   what an overloaded host does to a companion, and what turns into a stale view;
 - **partitions**: a drone's radio is cut both ways for a while;
-- radio loss, duplicates and delays of several seconds on every link.
+- radio loss, duplicates and delays of several seconds on every link;
+- **injections**: datagrams an insider puts on the radio at a given time (a forged ARRIVED
+  signed with the fleet's `KEY`), heard by every drone.
+
+A waypoint counts as visited only when the reporting drone's own true track flew it
+(`swarmot.audit.flown`, as the runner judges a run): the reports are what every core logged,
+sent or received, so a forged arrival the swarm believed is `reported_not_flown`, and the run is
+not complete.
 
 It measures what the scale benchmark reports: datagrams and bytes each drone sent, CPU spent in
 each core, report latency (from the cores' own log records, with `swarmot.audit`), waypoints
@@ -44,11 +51,12 @@ from swarmot.audit import (
     summarize,
 )
 from swarmot.audit.fence import FenceVerdict, fence_verdict
+from swarmot.audit.flown import Claim, Unflown, flown_verdict
 from swarmot.companion.build import build_core
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver
 from swarmot.companion.events import Exit, Record, VehicleCommand
-from swarmot.companion.log_schema import arrivals_from_logs
+from swarmot.companion.log_schema import arrivals_from_logs, reported_arrivals
 from swarmot.companion.sim_commands import execute_on, telemetry_of
 from swarmot.mission import Mission
 from swarmot.runner.settings import FlightSettings, flight_settings
@@ -70,6 +78,14 @@ class Window:
 
 
 @dataclass(frozen=True)
+class Injection:
+    """A datagram put on the radio at `t_s` (virtual seconds), heard by every drone: an insider's."""
+
+    t_s: float
+    data: bytes
+
+
+@dataclass(frozen=True)
 class FleetOptions:
     radio: FaultConfig = FaultConfig()
     jitter_s: float = 0.002  # every delivery is late by up to this much, so order varies
@@ -85,6 +101,7 @@ class FleetOptions:
     report_repeats: int = 3
     keep_separation: bool = True  # False: one altitude, no positions shared (what separation costs)
     truth_period_s: float = 0.2  # ground truth sampling (step_s: every physics step)
+    injections: tuple[Injection, ...] = ()
     seed: int = 0
 
 
@@ -116,12 +133,15 @@ class FleetResult:
     timed_out: bool
     separation: SeparationVerdict  # from the ground truth: closest approach, highest drone, both rules
     fence: FenceVerdict  # from the ground truth: every breach of the mission's fence
+    reported_not_flown: tuple[Unflown, ...] = ()  # ARRIVED the swarm believed that no track backs
 
     @property
     def complete(self) -> bool:
-        """Every waypoint visited once, every core exited cleanly, and no two drones closer
-        than the mission's separation or higher than its ceiling."""
-        return (not self.timed_out and len(self.visited) == self.waypoints and not self.repeated_by_reports
+        """Every waypoint visited once (and flown: no report without its track), every core
+        exited cleanly, and no two drones closer than the mission's separation or higher than
+        its ceiling."""
+        return (not self.timed_out and len(self.visited) == self.waypoints and not self.reported_not_flown
+                and not self.repeated_by_reports
                 and not self.repeated_by_truth and all(t.exit is not None and t.exit.code == 0
                                                        for t in self.tracks.values())
                 and self.separation.ok and self.fence.ok)
@@ -140,6 +160,8 @@ class FleetResult:
             "bytes_per_drone_s": round(self.per_drone_rate("sent_bytes"), 1),
             "cpu_per_companion": round(self.per_drone_rate("cpu_s"), 4),
             "latency": self.latency,
+            "reported_not_flown": [{"drone": u.claim.drone, "waypoint": u.claim.waypoint, "t_s": u.claim.t,
+                                    "why": u.why, "closest_m": u.closest_m} for u in self.reported_not_flown],
             "visited_twice_reports": {str(w): ds for w, ds in self.repeated_by_reports.items()},
             "visited_twice_truth": {str(w): ds for w, ds in self.repeated_by_truth.items()},
             "closest_approach_m": None if (c := self.separation.closest) is None else round(c.distance_m, 2),
@@ -236,6 +258,9 @@ class VirtualFleet:
         self.now = 0.0  # the virtual clock
         self._queue: list[tuple[float, int, int, bytes]] = []  # (due, order, receiver, data)
         self._order = itertools.count()
+        for injection in options.injections:
+            for receiver in self.ids:
+                heapq.heappush(self._queue, (injection.t_s, next(self._order), receiver, injection.data))
 
     # -- the radio ---------------------------------------------------------------------------
 
@@ -331,14 +356,18 @@ class VirtualFleet:
         separation = separation_verdict({i: d.track.truth for i, d in self.drones.items()},
                                         m.min_separation_m, m.max_altitude_m)
         fence = fence_verdict({i: d.track.truth for i, d in self.drones.items()}, m.geofence)
+        claims = [Claim(d, w, t) for (d, w), t in sorted(reported_arrivals(logs).items())]
+        evidence = flown_verdict(claims, {i: d.track.truth for i, d in self.drones.items()}, positions,
+                                 radius_m=m.acceptance_radius_m)
         return FleetResult(
             mission=m.name, drones=len(self.ids), waypoints=len(m.waypoints),
             duration_s=max(landed - takeoff, 0.0) if not timed_out else now,
             tracks={i: d.track for i, d in self.drones.items()},
-            visited={w for _, w, _ in arrivals},
+            visited={c.waypoint for c in evidence.flown},
             repeated_by_reports=repeated_waypoints((d, w) for d, w, _ in arrivals),
             repeated_by_truth=repeated_waypoints(hovers),
-            latency=latency, timed_out=timed_out, separation=separation, fence=fence)
+            latency=latency, timed_out=timed_out, separation=separation, fence=fence,
+            reported_not_flown=evidence.unflown)
 
 
 def fly(mission: Mission, **options: Any) -> FleetResult:
@@ -347,5 +376,5 @@ def fly(mission: Mission, **options: Any) -> FleetResult:
     return VirtualFleet(mission, strategy=strategy, options=FleetOptions(**options)).run()
 
 
-__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "VirtualFleet", "Window", "fly", "scenario_of",
+__all__ = ["DroneTrack", "FleetOptions", "FleetResult", "Injection", "VirtualFleet", "Window", "fly", "scenario_of",
            "simulated_vehicle"]

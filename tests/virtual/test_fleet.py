@@ -108,3 +108,35 @@ def test_a_breach_in_ground_truth_makes_the_fleet_incomplete():
     track.truth[airborne + 5] = {**track.truth[airborne + 5], "north": 10_000.0}
     broken = replace(result, fence=fence_verdict({d: t.truth for d, t in result.tracks.items()}, mission.geofence))
     assert broken.fence.count == 1 and not broken.complete
+
+
+def test_an_insiders_forged_arrival_is_reported_not_flown_and_the_run_is_not_complete():
+    """#23: a signed `Arrived(3, w)` from an insider holding the key, for waypoints drone 3
+    never flew to. The swarm believes it (the others skip those waypoints); the evidence does
+    not: the drone's own true track never came near, so they are reported, not flown."""
+    from swarmot.audit.flown import NOT_FLOWN
+    from swarmot.swarm import Arrived, encode, reading_to_raw
+    from swarmot.virtual import Injection
+    from swarmot.virtual.fleet import KEY
+
+    mission = survey_mission(3, 12, seed=4)
+    honest = fly(mission, seed=3)
+    assert honest.complete and honest.reported_not_flown == ()
+    flown_by_3 = {w for (d, w) in _own(honest) if d == 3}
+    forged = sorted(w.id for w in mission.waypoints if w.id not in flown_by_3)[-2:]  # two others flew
+    t_ms = 12_000  # at 12 s, while the survey is under way
+    injections = tuple(Injection(12.0, encode(Arrived(3, w, reading_to_raw(0.0)), key=KEY, mission=mission.id,
+                                              sender=3, seq=(t_ms << 20) | (0xFFFFF - k)))
+                       for k, w in enumerate(forged))
+    result = fly(mission, seed=3, injections=injections)
+    assert not result.complete
+    listed = [(u.claim.drone, u.claim.waypoint, u.why) for u in result.reported_not_flown]
+    assert listed == [(3, w, NOT_FLOWN) for w in forged], listed
+    assert all(u.claim.t is not None and 12.0 <= u.claim.t < 13.0 for u in result.reported_not_flown)
+    assert not set(forged) & result.visited  # nobody flew there: the swarm believed them visited
+    assert [r["waypoint"] for r in result.summary()["reported_not_flown"]] == forged
+
+
+def _own(result) -> set[tuple[int, int]]:
+    return {(d, r["waypoint"]) for d, t in result.tracks.items() for r in t.records
+            if r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Arrived"}
