@@ -261,3 +261,37 @@ def test_a_fence_breach_makes_the_run_incomplete_and_is_printed(mission):
     assert b["autopilot"]["landed_from_launch_m"] == pytest.approx(0.0, abs=0.01)
     table = results.table_one(results.results_document(mission, [run]))
     assert "OT     fence: 1 breach — drone 2 " in table and "OT: FENCE BROKEN: drone 2 " in table
+
+
+def test_a_forged_arrival_is_reported_not_flown_and_the_run_is_not_complete(mission):
+    """#23: a signed `Arrived(2, 3)` heard by the listener while drone 2's track never went near
+    WP3 (drone 1 flew WP1 only): not a visit, listed with drone, waypoint and time, and said."""
+    run = _run("ot", mission, {1: [1], 2: [2]})
+    run.visits.append(Visit(2, 3, run.sim_start + 12.0, 0.0))  # the forgery, 12 s into the truth clock
+    s = results.strategy_summary(mission, run)
+    assert not s["complete"]
+    assert [(u["drone"], u["waypoint"], u["why"]) for u in s["reported_not_flown"]] == [(2, 3, "not flown")]
+    assert s["reported_not_flown"][0]["t_s"] is not None and s["reported_not_flown"][0]["closest_m"] > 2.5
+    assert "reported, not flown: WP3 by drone 2" in s["incomplete_because"]
+    assert s["unvisited"] == [3] and [v["waypoint"] for v in s["drones"]["2"]["visited"]] == [2]
+    table = results.table_one(results.results_document(mission, [run]))
+    assert "REPORTED, NOT FLOWN: WP3 by UAV 2" in table
+    # the same visit, flown, counts
+    honest = _run("ot", mission, {1: [1], 2: [2, 3]})
+    assert results.strategy_summary(mission, honest)["complete"]
+
+
+def test_a_drone_without_a_track_has_its_visits_listed_as_no_track(mission):
+    run = _run("ot", mission, {1: [1, 3], 2: [2]})
+    run.drones[2].truth = []  # e.g. --vehicles and its tlog is missing
+    s = results.strategy_summary(mission, run)
+    assert not s["complete"] and [(u["drone"], u["why"]) for u in s["reported_not_flown"]] == [(2, "no track")]
+    assert "reported, no track: WP2 by drone 2" in s["incomplete_because"]
+
+
+def test_chemical_table_says_no_reading_when_the_visit_took_none(mission):
+    run = _run("ot", mission, {1: [1, 3], 2: [2]})
+    run.visits = [Visit(v.drone, v.waypoint, v.t, None if v.waypoint == 3 else v.reading) for v in run.visits]
+    table = results.table_one(results.results_document(mission, [run]))
+    row = next(line for line in table.splitlines() if line.strip().startswith("WP3"))
+    assert "no reading" in row and "not found" not in row
