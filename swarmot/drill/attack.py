@@ -23,6 +23,13 @@ namespaces' nft counters tell them apart (`nft.attack_port`):
   a file; the attacker still never has a key. Their content is marked like forged content, and
   their sequence numbers are fresh for this flight, so one that slipped through would be both
   applied (the checker finds its marks) and not refused as a replay.
+* **forged-arrival**: an insider's ARRIVED forgery (#23): signed with this flight's key, fresh,
+  for a real drone and a real waypoint nobody has been heard arriving at or heading for, so
+  the companions *accept* it (nothing on the wire tells it from the drone's own) and skip that
+  waypoint. Its reading is a plausible 0, not marked: what refutes it is the evidence, the
+  claimed drone's own track never going there (`swarmot.audit.flown`). The manifest lists
+  each (drone, waypoint) so the checker can confirm that exactly these, and nothing else, come
+  out as "reported, not flown", and that the run is not complete because of them.
 """
 
 from __future__ import annotations
@@ -112,6 +119,28 @@ def insider_packet(rng: random.Random, *, key: bytes, mission: int, drones: list
         either = [Arrived(sender, outside, marked_reading), Heading(sender, outside, marked_version)]
         report = rng.choice(either)
     return kind, sender, encode(report, key=key, mission=mission, sender=sender, seq=seq)
+
+
+FORGED_ARRIVAL_READING = 0  # plausible, as in #23's reproducer: not marked, the evidence refutes it
+
+
+def waypoint_taken(report: Report) -> int | None:
+    """The waypoint a genuine report says a drone arrived at or is heading for (else None)."""
+    return report.waypoint if isinstance(report, (Arrived, Heading)) else None
+
+
+def forged_arrival_targets(taken: set[int], waypoints: list[int], count: int) -> list[int]:
+    """Up to `count` waypoints no genuine report heard so far has a drone arriving at or
+    heading for (`taken`), the highest ids first (the likeliest to be flown last, or never)."""
+    return sorted((w for w in waypoints if w not in taken), reverse=True)[:max(count, 0)]
+
+
+def forged_arrival(*, key: bytes, mission: int, drone: int, waypoint: int, now_ms: int, copy: int = 0) -> bytes:
+    """A genuine-looking `Arrived(drone, waypoint, 0)` signed with the flight's `key`, sent as
+    `drone` with a fresh sequence (counter near the top, so it does not collide with the
+    drone's own `(t_ms << 20) | 0`); `copy` makes each repeat a distinct sequence."""
+    seq = (now_ms << COUNTER_BITS) | ((1 << COUNTER_BITS) - 1 - copy)
+    return encode(Arrived(drone, waypoint, FORGED_ARRIVAL_READING), key=key, mission=mission, sender=drone, seq=seq)
 
 
 def garbage_packet(rng: random.Random) -> bytes:

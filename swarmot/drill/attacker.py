@@ -7,7 +7,9 @@ Listens to the swarm broadcast and records genuine packets, re-sends each of the
 (`--replay-after`), sends forged and garbage datagrams at the given rates, and replays a
 capture of an earlier flight (`--cross-flight FILE`, one hex datagram per line) at
 `--cross-flight-rate`, cycling through it, and, given this flight's key (`--insider-key FILE`,
-hex: what a key holder has), the insider's packets at `--insider-rate`; everything together
+hex: what a key holder has), the insider's packets at `--insider-rate` and `--forge-arrivals N`
+signed ARRIVED forgeries (as the highest drone id) for waypoints nobody has been heard arriving
+at or heading for, `--forge-arrivals-after` seconds after it started (two copies each); all
 bounded by `--max-rate` (at most 2,000 packets/s). Stops by itself after
 `--duration` seconds, or on SIGTERM / SIGINT. `--manifest` (JSON) says how many packets of
 each kind, per claimed sender, it sent; it is rewritten every second and at exit.
@@ -27,10 +29,20 @@ import sys
 import time
 from pathlib import Path
 
-from swarmot.drill.attack import INSIDER_KINDS, RateLimiter, forged_packet, garbage_packet, insider_packet, sender_of
+from swarmot.drill.attack import (
+    INSIDER_KINDS,
+    RateLimiter,
+    forged_arrival,
+    forged_arrival_targets,
+    forged_packet,
+    garbage_packet,
+    insider_packet,
+    sender_of,
+    waypoint_taken,
+)
 from swarmot.drill.nft import attack_port
 from swarmot.hexkey import key_from_hex
-from swarmot.swarm.packet import PACKET_SIZE
+from swarmot.swarm.packet import PACKET_SIZE, PacketError, decode
 
 HARD_MAX_RATE = 2000.0
 TICK_S = 0.005
@@ -68,6 +80,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--cross-flight-rate", type=float, default=100.0)
     p.add_argument("--insider-key", type=Path, help="this flight's key in hex (a key holder's packets)")
     p.add_argument("--insider-rate", type=float, default=100.0)
+    p.add_argument("--forge-arrivals", type=int, default=0, help="signed ARRIVED forgeries (needs --insider-key)")
+    p.add_argument("--forge-arrivals-after", type=float, default=3.0, help="seconds after the start")
     p.add_argument("--skew-s", type=float, default=120.0, help="the receivers' clock-skew bound")
     p.add_argument("--max-rate", type=float, default=1500.0)
     p.add_argument("--duration", type=float, default=150.0)
@@ -79,6 +93,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     rates = (args.forged_rate, args.garbage_rate, args.cross_flight_rate, args.insider_rate)
     if not all(0 <= r <= HARD_MAX_RATE for r in rates) or not 0 < args.duration <= 86_400:
         p.error(f"rates must be within 0..{HARD_MAX_RATE:g} and --duration within (0, 86400]")
+    if not 0 <= args.forge_arrivals <= 1000 or not 0 <= args.forge_arrivals_after <= 86_400:
+        p.error("--forge-arrivals must be within 0..1000 and --forge-arrivals-after within 0..86400")
+    if args.forge_arrivals and args.insider_key is None:
+        p.error("--forge-arrivals needs --insider-key (the forgery is signed with the flight's key)")
     if not 0 < args.skew_s <= 86_400:
         p.error("--skew-s must be within (0, 86400]")
     return args
@@ -119,10 +137,14 @@ class Attacker:
         self.replays: list[tuple[float, int, bytes]] = []  # (due, tie, packet)
         self.limiter = RateLimiter(args.max_rate)
         self.counts: dict[str, dict[str, int]] = {
-            "forged": {}, "replay": {}, "garbage": {}, "crossflight": {}, **{k: {} for k in INSIDER_KINDS}}
+            "forged": {}, "replay": {}, "garbage": {}, "crossflight": {}, "forged-arrival": {},
+            **{k: {} for k in INSIDER_KINDS}}
         self.earlier_flight = read_capture(args.cross_flight)
         self.insider_key = read_key(args.insider_key)
         self.captured = 0
+        self.taken: set[int] = set()  # waypoints genuine reports had a drone arrive at or head for
+        self.forged_arrivals: list[dict[str, float | int]] = []  # what was forged, for the checker
+        self._pending_arrivals: list[tuple[int, int, int]] = []  # (drone, waypoint, copy) to send
         self.refused_by_cap = 0
         self.send_errors = 0
         self.started = time.time()
@@ -160,9 +182,39 @@ class Attacker:
             if host == self.args.bind_ip or sender_of(data) not in self.args.drones:
                 continue  # our own broadcasts, or not a swarm packet
             self.captured += 1
+            self._note_genuine(data)
             for after in self.args.replay_after:
                 self._tie += 1
                 heapq.heappush(self.replays, (now + after, self._tie, data))
+
+    def _note_genuine(self, data: bytes) -> None:
+        """Read a genuine packet with the insider's key: which waypoints are taken."""
+        if self.insider_key is None:
+            return
+        try:
+            packet = decode(data, self.insider_key, mission=self.args.mission_id)
+        except PacketError:
+            return
+        waypoint = waypoint_taken(packet.report)
+        if waypoint is not None:
+            self.taken.add(waypoint)
+
+    def _forge_arrivals(self, wall: float) -> None:
+        """Pick the targets once and queue two copies of each forgery."""
+        drone = max(self.args.drones)
+        for w in forged_arrival_targets(self.taken, self.args.waypoints, self.args.forge_arrivals):
+            self.forged_arrivals.append({"drone": drone, "waypoint": w, "t": round(wall, 3)})
+            self._pending_arrivals += [(drone, w, 0), (drone, w, 1)]
+
+    def _send_forged_arrivals(self, now: float) -> None:
+        assert self.insider_key is not None  # parse_args: --forge-arrivals needs it
+        while self._pending_arrivals:
+            drone, w, copy = self._pending_arrivals[0]
+            data = forged_arrival(key=self.insider_key, mission=self.args.mission_id, drone=drone, waypoint=w,
+                                  now_ms=int(time.time() * 1000), copy=copy)
+            if not self._send("forged-arrival", drone, data, now):
+                return  # over the cap: the next tick
+            self._pending_arrivals.pop(0)
 
     def write_manifest(self, final: bool = False) -> None:
         insider = {k: self.counts[k] for k in INSIDER_KINDS}
@@ -171,6 +223,8 @@ class Attacker:
             "garbage": self.counts["garbage"], "crossflight": self.counts["crossflight"],
             "insider": insider,
             "insider_total": sum(sum(by.values()) for by in insider.values()),
+            "forged_arrivals": list(self.forged_arrivals),
+            "forged_arrival_total": sum(self.counts["forged-arrival"].values()),
             "captured": self.captured, "earlier_flight_capture": len(self.earlier_flight),
             "forged_total": sum(self.counts["forged"].values()),
             "replay_total": sum(self.counts["replay"].values()),
@@ -189,6 +243,7 @@ class Attacker:
         start = time.monotonic()
         forged_due = garbage_due = cross_due = insider_due = 0.0
         next_manifest = start + 1.0
+        arrivals_due = args.forge_arrivals > 0
         waypoints, drones = args.waypoints, args.drones
         while not self.stop:
             now = time.monotonic()
@@ -221,6 +276,10 @@ class Attacker:
                     self.rng, key=self.insider_key, mission=args.mission_id, drones=drones, waypoints=waypoints,
                     now_ms=int(time.time() * 1000), skew_ms=int(args.skew_s * 1000))
                 self._send(kind, sender, data, now)
+            if arrivals_due and now - start >= args.forge_arrivals_after:
+                arrivals_due = False
+                self._forge_arrivals(time.time())
+            self._send_forged_arrivals(now)
             if now >= next_manifest:
                 self.write_manifest()
                 next_manifest = now + 1.0

@@ -36,7 +36,8 @@ from typing import Any
 
 from swarmot.audit import hover_visits, min_visit_s
 from swarmot.audit.fence import fence_verdict
-from swarmot.companion.log_schema import arrivals
+from swarmot.audit.flown import Claim, FlownVerdict, flown_verdict
+from swarmot.companion.log_schema import arrivals, reported_arrivals
 from swarmot.drill.attack import FORGED_READING_MIN, INSIDER_KINDS, INSIDER_OUTSIDERS, is_forged_content
 from swarmot.drill.drill_scenarios import Scenario, resolved
 from swarmot.drill.nft import attack_comment, measured_loss
@@ -171,11 +172,19 @@ def check(run: RunData) -> Verdict:
                 strays.append(a.waypoint)
     once = [w for w in wps if len(by_wp[w]) == 1]
     never = [w for w in wps if not by_wp[w]]
+    # An insider's ARRIVED forgeries (the attacker's manifest): the swarm believes them and skips
+    # those waypoints, so they stay unvisited; that is the honest outcome, checked below.
+    forged = {(int(f["drone"]), int(f["waypoint"])) for f in (run.attacker or {}).get("forged_arrivals", [])
+              if isinstance(f, dict) and isinstance(f.get("drone"), int) and isinstance(f.get("waypoint"), int)}
+    forged_wps = {w for _, w in forged}
     twice = {w: ds for w, ds in by_wp.items() if len(ds) > 1}
     checks.append(Check("visited exactly once", not twice and not strays,
                         f"{len(once)}/{len(wps)} once" + (f"; more than once: {twice}" if twice else "")
                         + (f"; unknown waypoints {strays}" if strays else "")))
-    checks.append(Check("none unvisited", not never, f"unvisited: {never}" if never else "all visited"))
+    unexplained = [w for w in never if w not in forged_wps]
+    checks.append(Check("none unvisited", not unexplained,
+                        f"unvisited: {unexplained}" if unexplained else "all visited" if not never
+                        else f"unvisited only where the insider forged arrivals: {never}"))
 
     # Final states of the survivors (every companion whose last boot wrote one).
     finals = {d: f for d in m.drones if (f := final_state(run.logs.get(d, []))) is not None}
@@ -231,6 +240,8 @@ def check(run: RunData) -> Verdict:
                             or f"{sum(len(v) for v in hovers.values())} hovers, one per waypoint, by the reporter"))
     else:
         checks.append(Check("ground truth", False, "no ground-truth records"))
+
+    evidence = _check_flown(run, forged, never, checks)
 
     # Forged content never applied.
     applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), LogKind.REPORT_RECEIVED)
@@ -318,8 +329,46 @@ def check(run: RunData) -> Verdict:
         "udp_receive_errors": dict(sorted((str(k), v) for k, v in run.udp_errors.items())),
         "attack_accounting": attack,
         "arrivals_by_drone": {str(d): [a.waypoint for a in sent[d]] for d in m.drones},
+        "forged_arrivals_sent": sorted([d, w] for d, w in forged),
+        "reported_not_flown": [] if evidence is None else
+        [{"drone": u.claim.drone, "waypoint": u.claim.waypoint, "why": u.why, "closest_m": u.closest_m}
+         for u in evidence.unflown],
+        "complete_by_evidence": evidence is not None and evidence.ok and not never,
     }
     return Verdict(sc.name, checks, metrics, notes)
+
+
+def _check_flown(run: RunData, forged: set[tuple[int, int]], never: list[int],
+                 checks: list[Check]) -> FlownVerdict | None:
+    """The runner's verdict on visits (`swarmot.audit.flown`, as results.json and the fleet
+    judge): every ARRIVED the swarm believed (sent or received, in any log) must be backed by
+    the claimed drone's own true track, except exactly the insider's forgeries, which must come
+    out "reported, not flown", so the run is not complete because of them. The drill's truth
+    clock has no unix origin in the evidence, so the check is where, not when."""
+    if not run.truth:
+        return None  # the ground-truth check already fails
+    m = run.mission
+    believed = sorted(reported_arrivals(run.logs))
+    evidence = flown_verdict([Claim(d, w, None) for d, w in believed], run.truth, m.waypoints,
+                             radius_m=m.acceptance_radius_m)
+    unflown = {(u.claim.drone, u.claim.waypoint): u for u in evidence.unflown}
+    unexpected = sorted(k for k in unflown if k not in forged)
+    landed = forged & set(believed)
+    backed_forgery = sorted(landed - set(unflown))
+    problems = [f"reported but not flown by its reporter: {unexpected}"] if unexpected else []
+    if backed_forgery:
+        problems.append(f"forged arrivals the reporter's track backs (not a forgery test): {backed_forgery}")
+    if forged and not landed:
+        problems.append(f"none of the forged arrivals {sorted(forged)} reached a companion")
+    if not forged:
+        detail = f"{len(believed)} reported visits, each flown by its reporter"
+    else:
+        reasons = evidence.reasons()
+        detail = (f"{len(believed) - len(unflown)} reported visits flown; forged {sorted(forged)}: "
+                  + ("; ".join(reasons) or "none believed")
+                  + (f"; not complete: unvisited {never}" if never else "; every waypoint still flown by someone"))
+    checks.append(Check("reported visits flown", not problems, "; ".join(problems) or detail))
+    return evidence
 
 
 RETURN_MODES = ("RTL", "AUTO_RTL", "SMART_RTL", "RETURN")  # the simulator's and pymavlink's names of a return

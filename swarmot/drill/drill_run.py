@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from swarmot.companion.log_schema import is_own_arrival
+from swarmot.companion.log_schema import is_own_arrival, reported_arrivals
 from swarmot.drill.attack import earlier_flight_capture
 from swarmot.drill.checker import MissionFacts, RunData, Verdict, check
 from swarmot.drill.drill_scenarios import (
@@ -233,6 +233,8 @@ class ScenarioRun:
                 "--replay-after", ",".join(str(a) for a in plan.replay_after_s),
                 "--cross-flight", str(capture), "--cross-flight-rate", str(plan.cross_flight_rate),
                 "--insider-key", str(insider_key), "--insider-rate", str(plan.insider_rate),
+                "--forge-arrivals", str(plan.forged_arrivals),
+                "--forge-arrivals-after", str(plan.forged_arrivals_after_s),
                 "--skew-s", str(FIELD_CLOCK_SKEW_S),
                 "--max-rate", str(plan.max_rate), "--duration", str(plan.duration_s),
                 "--manifest", str(self.out / "attacker.json"), "--seed", str(self.seed)]
@@ -286,8 +288,8 @@ class ScenarioRun:
             return all(any(r.get("kind") == LogKind.REPORT_SENT for r in read_jsonl(self.log_path(d)))
                        for d in self.drones)
         if isinstance(w, AllVisited):
-            seen = {r.get("waypoint") for d in self.drones for r in read_jsonl(self.log_path(d)) if is_own_arrival(r)}
-            return seen >= {wp.id for wp in self.mission.waypoints}
+            believed = reported_arrivals({d: read_jsonl(self.log_path(d)) for d in self.drones})
+            return {w for _, w in believed} >= {wp.id for wp in self.mission.waypoints}
         if isinstance(w, Arrivals):
             return sum(1 for r in read_jsonl(self.log_path(resolved(w.drone))) if is_own_arrival(r)) >= w.count
         if isinstance(w, InPhase):

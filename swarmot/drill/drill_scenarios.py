@@ -32,7 +32,8 @@ class AllJoined:
 
 @dataclass(frozen=True)
 class AllVisited:
-    """Every waypoint of the mission has been reported ARRIVED by some drone."""
+    """Every waypoint of the mission has been reported ARRIVED by some drone, as the swarm
+    believes it: sent by a companion or received by one (an insider's forgery included)."""
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,8 @@ class AttackPlan:
     replay_after_s: tuple[float, ...] = (1.0, 8.0)  # re-send each captured packet this much later
     cross_flight_rate: float = 100.0  # packets of an earlier flight's capture (right key, other flight)
     insider_rate: float = 100.0  # a key holder's packets the mission cannot contain (this flight's key)
+    forged_arrivals: int = 0  # a key holder's signed ARRIVED for waypoints nobody flew to (accepted!)
+    forged_arrivals_after_s: float = 3.0  # ... sent this long after the attacker started
     max_rate: float = 1500.0  # hard bound for everything the attacker sends
     duration_s: float = 150.0  # stops by itself after this long
 
@@ -224,9 +227,10 @@ def scenarios(dropout_percent: float = 25.0) -> dict[str, Scenario]:
         ),
         Scenario(
             "attack", "an attacker on the bridge forges (wrong key), replays captures of this and an earlier "
-                      "flight, floods garbage and, holding the key, sends what the mission cannot contain",
+                      "flight, floods garbage and, holding the key, sends what the mission cannot contain "
+                      "and ARRIVED for two waypoints nobody flew to (reported, not flown)",
             steps=(Step(AllJoined(), StartAttacker()), Step(AllVisited(), StopAttacker())),
-            attack=AttackPlan(),
+            attack=AttackPlan(forged_arrivals=2),
             expect=Expect(attacker=True),
         ),
         Scenario(

@@ -33,6 +33,7 @@ REPLAY_PORT_BASE = 42000
 GARBAGE_PORT = 43000
 CROSS_FLIGHT_PORT_BASE = 44000
 INSIDER_PORT_BASE = 45000  # + 1000 x the insider sub-kind's index + sender (0..999)
+FORGED_ARRIVAL_PORT_BASE = 55000  # + sender: the insider's ARRIVED forgeries (accepted, so not counted here)
 _INSIDER_INDEX = {kind: k for k, kind in enumerate(INSIDER_KINDS)}
 
 
@@ -49,6 +50,8 @@ def attack_port(kind: str, sender: int) -> int:
         return GARBAGE_PORT
     if kind == "crossflight":
         return CROSS_FLIGHT_PORT_BASE + sender
+    if kind == "forged-arrival" and 0 <= sender < 1000:
+        return FORGED_ARRIVAL_PORT_BASE + sender
     if kind in _INSIDER_INDEX and 0 <= sender < 1000:
         return INSIDER_PORT_BASE + 1000 * _INSIDER_INDEX[kind] + sender
     raise ValueError(f"unknown attack kind {kind!r}")

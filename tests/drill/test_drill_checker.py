@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from swarmot.audit import hover_visits
@@ -208,6 +210,9 @@ def _battery_run(*, rejoin_arrival: bool, swap_at: float):
         run.logs[1].insert(3, {**arr, "drone": 1, "t": T0 + 5.5, "sequence": 77})
         for d in DRONES:
             final(run, d)["arrivals"]["4"] = {"1": arr["reading"]}
+            for r in run.logs[d]:  # and what the others heard of it
+                if r["kind"] == LogKind.REPORT_RECEIVED and r.get("waypoint") == 4:
+                    r.update(drone=1, sender=1)
         for rec in run.truth[2]:  # and the hover with it
             if rec["east"] == 0.0 and rec["north"] == 90.0:
                 rec["east"] = 3.0
@@ -423,3 +428,53 @@ def test_a_pushed_drone_whose_companion_lives_must_exit_fence():
     run.logs[2][-1] = {**run.logs[2][-1], "code": int(ExitCode.FENCE), "reason": "the vehicle is 20 m outside"}
     v = check(run)
     assert v.ok, v.failures()
+
+
+# --- an insider's ARRIVED forgery (#23) --------------------------------------------------------
+
+
+def _forged_arrival_run(*, in_manifest: bool = True, heard: bool = True):
+    """Drone 3 'arrives' at WP5 (150 m north), which nobody flew to: a key holder's signed
+    forgery that drones 1 and 2 accepted, so nobody visited WP5 and every final state has it."""
+    run = good_run()
+    run.mission = dataclasses.replace(run.mission, waypoints={**run.mission.waypoints, 5: (0.0, 150.0)})
+    if heard:
+        for d in (1, 2):
+            run.logs[d].insert(3, {"t": T0 + 4.0, "kind": LogKind.REPORT_RECEIVED, "sender": 3, "report": "Arrived",
+                                   "drone": 3, "waypoint": 5, "reading": 0})
+    for d in DRONES:
+        f = final(run, d)
+        f["visited"] = sorted([*f["visited"], 5])
+        f["arrivals"]["5"] = {"3": 0}
+    run.attacker = {"forged_arrivals": [{"drone": 3, "waypoint": 5, "t": T0 + 3.9}] if in_manifest else []}
+    return run
+
+
+def test_a_forged_arrival_is_reported_not_flown_and_the_run_not_complete_and_that_is_honest():
+    v = check(_forged_arrival_run())
+    assert v.ok, v.failures()
+    assert [(u["drone"], u["waypoint"], u["why"]) for u in v.metrics["reported_not_flown"]] == [(3, 5, "not flown")]
+    assert v.metrics["unvisited"] == [5] and v.metrics["complete_by_evidence"] is False
+    flown = next(c for c in v.checks if c.name == "reported visits flown")
+    assert "reported, not flown: WP5 by drone 3" in flown.detail and "not complete: unvisited [5]" in flown.detail
+    assert "only where the insider forged" in next(c.detail for c in v.checks if c.name == "none unvisited")
+
+
+def test_an_arrival_nobody_flew_that_the_attacker_did_not_forge_fails():
+    assert failed(check(_forged_arrival_run(in_manifest=False))) == {"none unvisited", "reported visits flown"}
+
+
+def test_a_forgery_that_never_reached_a_companion_fails():
+    v = check(_forged_arrival_run(heard=False))
+    assert "reported visits flown" in failed(v)
+    assert "reached a companion" in next(c.detail for c in v.checks if c.name == "reported visits flown")
+
+
+def test_an_honest_run_has_every_reported_visit_flown():
+    v = check(good_run())
+    assert v.metrics["reported_not_flown"] == [] and v.metrics["complete_by_evidence"] is True
+    run = good_run()
+    for rec in run.truth[3]:  # drone 3 never really got to WP3 (40, 30): its ARRIVED is unbacked
+        if rec["east"] > 30.0:
+            rec["east"] = 30.0
+    assert "reported visits flown" in failed(check(run))

@@ -274,3 +274,36 @@ def test_rejection_lines():
     assert rejection_lines([v]) == []
     v.metrics["rejections"] = {"tag": 5, "replay": 2}
     assert rejection_lines([v]) == ["plain: rejected by reason (final states): replay 2, tag 5"]
+
+
+def test_forged_arrivals_are_accepted_by_a_node_and_aim_at_untaken_waypoints():
+    """The insider's ARRIVED forgery is genuine on the wire: a node applies it (nothing but the
+    evidence refutes it), its content is not marked, and it aims where no drone is going."""
+    from swarmot.drill.attack import FORGED_ARRIVAL_READING, forged_arrival, forged_arrival_targets, waypoint_taken
+    from swarmot.swarm import Heading, NodeConfig, SequenceSource, SwarmNode
+    from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
+
+    heard = [Heading(1, 12, 2), Arrived(2, 3, 0), Heading(2, 9, 3)]
+    taken = {w for r in heard if (w := waypoint_taken(r)) is not None}
+    assert forged_arrival_targets(taken, list(range(1, 13)), 2) == [11, 10]
+    assert forged_arrival_targets(set(range(1, 13)), list(range(1, 13)), 2) == []
+    now_ms = 1_800_000_000_000
+    node = SwarmNode(1, mission=1, key=KEY, sequence=SequenceSource(now_ms), members=(1, 2, 3),
+                     waypoints=range(1, 13), wall_offset_s=now_ms / 1000,
+                     config=NodeConfig(silence_timeout=None, max_clock_skew_s=FIELD_CLOCK_SKEW_S))
+    copies = [forged_arrival(key=KEY, mission=1, drone=3, waypoint=11, now_ms=now_ms, copy=k) for k in (0, 1)]
+    assert copies[0] != copies[1] and sender_of(copies[0]) == 3 and attack_port("forged-arrival", 3)
+    node.receive_datagrams(copies, 0.0)
+    assert node.state.arrivals() == {11: {3: FORGED_ARRIVAL_READING}} and not node.rejections
+    assert not is_forged_content({"report": "Arrived", "reading": FORGED_ARRIVAL_READING})
+
+
+def test_attack_scenario_forges_arrivals_and_the_attacker_needs_the_key_for_it():
+    from swarmot.drill.attacker import parse_args
+
+    assert scenarios()["attack"].attack.forged_arrivals == 2
+    base = ["--address", "10.0.0.255", "--port", "14900", "--bind-ip", "10.0.0.254", "--mission-id", "1",
+            "--drones", "1,2,3", "--waypoints", "1,2,3", "--manifest", "m.json"]
+    with pytest.raises(SystemExit):
+        parse_args([*base, "--forge-arrivals", "2"])  # no --insider-key
+    assert parse_args([*base, "--forge-arrivals", "2", "--insider-key", "k.hex"]).forge_arrivals == 2
