@@ -138,7 +138,8 @@ def forged_arrival_targets(taken: set[int], waypoints: list[int], count: int) ->
 def forged_arrival(*, key: bytes, mission: int, drone: int, waypoint: int, now_ms: int, copy: int = 0) -> bytes:
     """A genuine-looking `Arrived(drone, waypoint, 0)` signed with the flight's `key`, sent as
     `drone` with a fresh sequence (counter near the top, so it does not collide with the
-    drone's own `(t_ms << 20) | 0`); `copy` makes each repeat a distinct sequence."""
+    drone's own `(t_ms << 20) | 0`); `copy` (unique per datagram of the same millisecond, over
+    all forgeries) makes each a distinct sequence: the same one twice is refused as a replay."""
     seq = (now_ms << COUNTER_BITS) | ((1 << COUNTER_BITS) - 1 - copy)
     return encode(Arrived(drone, waypoint, FORGED_ARRIVAL_READING), key=key, mission=mission, sender=drone, seq=seq)
 

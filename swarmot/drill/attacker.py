@@ -203,8 +203,9 @@ class Attacker:
         """Pick the targets once and queue two copies of each forgery."""
         drone = max(self.args.drones)
         for w in forged_arrival_targets(self.taken, self.args.waypoints, self.args.forge_arrivals):
+            n = len(self.forged_arrivals)  # each copy of each forgery its own sequence: not a replay
             self.forged_arrivals.append({"drone": drone, "waypoint": w, "t": round(wall, 3)})
-            self._pending_arrivals += [(drone, w, 0), (drone, w, 1)]
+            self._pending_arrivals += [(drone, w, 2 * n), (drone, w, 2 * n + 1)]
 
     def _send_forged_arrivals(self, now: float) -> None:
         assert self.insider_key is not None  # parse_args: --forge-arrivals needs it

@@ -241,7 +241,7 @@ def check(run: RunData) -> Verdict:
     else:
         checks.append(Check("ground truth", False, "no ground-truth records"))
 
-    evidence = _check_flown(run, forged, never, checks)
+    evidence = _check_flown(run, forged, never, checks, notes)
 
     # Forged content never applied.
     applied = [(d, r) for d in m.drones for r in _kind(run.logs.get(d, []), LogKind.REPORT_RECEIVED)
@@ -339,7 +339,7 @@ def check(run: RunData) -> Verdict:
 
 
 def _check_flown(run: RunData, forged: set[tuple[int, int]], never: list[int],
-                 checks: list[Check]) -> FlownVerdict | None:
+                 checks: list[Check], notes: list[str]) -> FlownVerdict | None:
     """The runner's verdict on visits (`swarmot.audit.flown`, as results.json and the fleet
     judge): every ARRIVED the swarm believed (sent or received, in any log) must be backed by
     the claimed drone's own true track, except exactly the insider's forgeries, which must come
@@ -360,6 +360,8 @@ def _check_flown(run: RunData, forged: set[tuple[int, int]], never: list[int],
         problems.append(f"forged arrivals the reporter's track backs (not a forgery test): {backed_forgery}")
     if forged and not landed:
         problems.append(f"none of the forged arrivals {sorted(forged)} reached a companion")
+    elif forged - landed:
+        notes.append(f"forged arrivals no companion applied: {sorted(forged - landed)}")
     if not forged:
         detail = f"{len(believed)} reported visits, each flown by its reporter"
     else:
