@@ -16,7 +16,11 @@ Mission checks (every scenario):
   (in the air, within the acceptance radius, nearly still), and no waypoint was hovered at in
   two separate visits;
 * no forged content was ever applied (the attacker's marked readings / versions never appear
-  in a `report_received` record or a final state).
+  in a `report_received` record or a final state);
+* reported visits flown (`swarmot.audit.flown`): every ARRIVED the swarm believed is backed by
+  the claimed drone's own track, except exactly the insider's ARRIVED forgeries of the attack
+  scenario, which must come out "reported, not flown" (the waypoints they took away are the
+  only ones allowed to stay unvisited: the honest verdict is "not complete because of them").
 
 Scenario checks (`Expect`): measured loss close to the configured one; battery dropout then a
 JOIN and more ARRIVED reports after the swap (or, if the others had already taken every
