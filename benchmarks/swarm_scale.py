@@ -45,7 +45,8 @@ sys.path.insert(0, str(ROOT))
 from sitl.truth import flown_distance  # noqa: E402
 from swarmot.audit import deliveries, hover_visits, min_visit_s, repeated_waypoints, separation_verdict, summarize  # noqa: E402
 from swarmot.audit.fence import fence_verdict  # noqa: E402
-from swarmot.companion.log_schema import arrivals_from_logs  # noqa: E402
+from swarmot.audit.flown import Claim, flown_verdict  # noqa: E402
+from swarmot.companion.log_schema import arrivals_from_logs, reported_arrivals  # noqa: E402
 from swarmot.jsonl import read_jsonl  # noqa: E402
 from swarmot.log_kinds import LogKind  # noqa: E402
 from swarmot.mission import load_mission  # noqa: E402
@@ -110,6 +111,9 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
         hovers += [(d, w) for w, _, _ in hover_visits(truth, positions, radius_m=mission.acceptance_radius_m,
                                                           min_s=min_visit_s(mission.dwell_s))]
     arrivals = arrivals_from_logs(logs)
+    # a visit counts when its reporter's track flew it (where only: the logs' clock is unix time)
+    evidence = flown_verdict([Claim(d, w, None) for d, w in sorted(reported_arrivals(logs))], truths, positions,
+                             radius_m=mission.acceptance_radius_m)
     separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
     fence = fence_verdict(truths, mission.geofence)
     cpu, sent, lifetime = [], [], []
@@ -131,7 +135,8 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
         sent = [heard / len(ids) / span] if span else []
     return {
         "drones": len(ids), "waypoints": len(mission.waypoints),
-        "visited": len({w for _, w, _ in arrivals}),
+        "visited": len({c.waypoint for c in evidence.flown}),
+        "reported_not_flown": [[u.claim.drone, u.claim.waypoint] for u in evidence.unflown],
         "complete": bool(results.get("complete")),
         "mission_time_s": strategy.get("mission_time_s"),
         "datagrams_per_drone_s": round(sum(sent) / len(sent), 2) if sent else None,
