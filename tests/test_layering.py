@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 # folder -> the swarmot packages (besides itself) it may import: lower floors only.
-GROUND = {"swarmot.errors", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl", "swarmot.log_kinds", "swarmot.exit_codes"}
+GROUND = {"swarmot.errors", "swarmot.files", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl", "swarmot.log_kinds", "swarmot.exit_codes"}
 CORES: dict[str, set[str]] = {
     "swarmot/allocation": GROUND,
     "swarmot/swarm": GROUND,

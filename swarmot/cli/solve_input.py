@@ -21,7 +21,7 @@ import numpy as np
 
 from swarmot.allocation.problem import make_problem
 from swarmot.cli import CliError
-from swarmot.mission.files import read_text, shown
+from swarmot.mission.files import MAX_FILE_BYTES, read_text, shown
 
 MAX_ABS_UTILITY = 1e100
 MAX_BOUND = 1e9  # flow bounds count drones or waypoints
@@ -59,7 +59,7 @@ def read_inputs(path: Path, delta_path: Path | None) -> dict[str, Any]:
 
 
 def _read_json(path: Path) -> dict[str, Any]:
-    text = read_text(path)
+    text = read_text(path, MAX_FILE_BYTES, "solve input file")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -141,7 +141,7 @@ def _bounds(path: Path, name: str, value: Any) -> np.ndarray:
 
 
 def _read_csv(path: Path) -> np.ndarray:
-    text = read_text(path)
+    text = read_text(path, MAX_FILE_BYTES, "solve input file")
     try:
         rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
     except csv.Error as exc:

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmot.geo import GeoPoint
-from swarmot.mission.files import UTF8_BOM, read_text, shown
+from swarmot.mission.files import MAX_IMPORT_BYTES, UTF8_BOM, read_text, shown
 from swarmot.mission.model import MissionError
 
 NAV_WAYPOINT = 16
@@ -42,6 +42,12 @@ WPL_SUFFIXES = (".waypoints", ".txt")
 IMPORT_SUFFIXES = PLAN_SUFFIXES + WPL_SUFFIXES
 PLAN_FILE_VERSION = 1
 GEOFENCE_VERSION = 2  # GeoFenceController::_jsonCurrentVersion
+MISSION_VERSION = 2  # the plan's "mission" object, as MissionController saves it
+RALLY_VERSION = 2  # RallyPointController::_jsonCurrentVersion
+# Items read from one plan (top-level items, the items inside complex items and WPL lines all
+# count): checked as they are read, so a plan of 10^6 items is refused at once; the mission
+# made from it is then held to the loader's MAX_WAYPOINTS.
+MAX_PLAN_ITEMS = 20_000
 
 # MAV_FRAME values whose altitude is relative to home, or absolute (AMSL).
 RELATIVE_FRAMES = {3: "GLOBAL_RELATIVE_ALT", 6: "GLOBAL_RELATIVE_ALT_INT",
@@ -164,6 +170,12 @@ def parse_qgc_plan(text: str, source: str, home: GeoPoint | None = None) -> Impo
     mission = doc.get("mission")
     if not isinstance(mission, dict):
         raise _fail(source, "mission", "missing or not an object")
+    _check_version(source, "mission.version", mission.get("version"), MISSION_VERSION, "mission")
+    rally = doc.get("rallyPoints")
+    if rally is not None:
+        if not isinstance(rally, dict):
+            raise _fail(source, "rallyPoints", f"expected an object, got {shown(rally)}")
+        _check_version(source, "rallyPoints.version", rally.get("version"), RALLY_VERSION, "rally point")
     if home is None:
         home = _plan_home(source, mission.get("plannedHomePosition"))
     items = mission.get("items")
@@ -171,13 +183,25 @@ def parse_qgc_plan(text: str, source: str, home: GeoPoint | None = None) -> Impo
         raise _fail(source, "mission.items", "missing or not a list")
     waypoints: list[ImportedWaypoint] = []
     skipped: Counter[str] = Counter()
+    if len(items) > MAX_PLAN_ITEMS:
+        raise _fail(source, "mission.items", f"{len(items):,} items; at most {MAX_PLAN_ITEMS:,} are read")
     for n, item in enumerate(items):
         _plan_item(source, f"mission.items[{n}]", item, home, waypoints, skipped)
+        if len(waypoints) + skipped.total() > MAX_PLAN_ITEMS:
+            raise _fail(source, f"mission.items[{n}]", f"more than {MAX_PLAN_ITEMS:,} items with those inside "
+                                                       "complex items; at most that many are read")
     if not waypoints:
         raise _fail(source, "mission.items", "no NAV_WAYPOINT (16) items to survey "
                                              f"(skipped: {_counted(skipped)})")
     fence = _plan_fence(source, doc.get("geoFence"))
     return ImportedPlan(source, "QGroundControl plan", home, tuple(waypoints), skipped, fence)
+
+
+def _check_version(source: str, where: str, version: Any, expected: int, what: str) -> None:
+    """A format version this importer knows: a newer planner may have changed what the fields mean."""
+    if version != expected or isinstance(version, bool):
+        got = "missing" if version is None else f"got {shown(version)}"
+        raise _fail(source, where, f"expected {what} format version {expected} (QGroundControl's), {got}")
 
 
 def _plan_fence(source: str, value: Any) -> tuple[ImportedZone, ...]:
@@ -197,6 +221,8 @@ def _plan_fence(source: str, value: Any) -> tuple[ImportedZone, ...]:
         entries = value.get(key, [])
         if not isinstance(entries, list):
             raise _fail(source, f"geoFence.{key}", f"expected a list, got {shown(entries)}")
+        if len(entries) > MAX_PLAN_ITEMS:
+            raise _fail(source, f"geoFence.{key}", f"{len(entries):,} entries; at most {MAX_PLAN_ITEMS:,} are read")
         for n, entry in enumerate(entries):
             where = f"geoFence.{key}[{n}]"
             if not isinstance(entry, dict):
@@ -206,7 +232,7 @@ def _plan_fence(source: str, value: Any) -> tuple[ImportedZone, ...]:
                 raise _fail(source, f"{where}.inclusion", f"expected true or false, got {shown(inclusion)}")
             if key == "polygons":
                 vertices = entry.get("polygon")
-                if not isinstance(vertices, list) or len(vertices) < 3:
+                if not isinstance(vertices, list) or not 3 <= len(vertices) <= MAX_PLAN_ITEMS:
                     raise _fail(source, f"{where}.polygon",
                                 f"expected 3 or more [lat, lon] vertices, got {shown(vertices)}")
                 points = tuple(_fence_coordinate(source, f"{where}.polygon[{k}]", v) for k, v in enumerate(vertices))
@@ -299,6 +325,9 @@ _WPL_FIELDS = ("index", "current", "frame", "command", "param1", "param2", "para
 def parse_wpl(text: str, source: str, home: GeoPoint | None = None) -> ImportedPlan:
     """Parse a `QGC WPL 110` file; item 0 is home unless `home` overrides it."""
     lines = text.removeprefix(UTF8_BOM).splitlines()
+    if len(lines) > MAX_PLAN_ITEMS + 1:
+        raise _fail(source, f"line {MAX_PLAN_ITEMS + 2}", f"{len(lines) - 1:,} lines of items; at most "
+                                                          f"{MAX_PLAN_ITEMS:,} are read")
     header = lines[0].strip() if lines else ""
     if header not in WPL_HEADERS:
         raise _fail(source, "line 1", f"expected header 'QGC WPL 110', got {header[:40]!r}")
@@ -359,7 +388,7 @@ def import_plan_file(path: str | Path, home: GeoPoint | None = None) -> Imported
     """Read and parse a `.plan` or WPL (`.waypoints`, `.txt`) file by its suffix."""
     path = Path(path)
     _check_suffix(path)
-    return parse_plan_text(read_text(path), path, home)
+    return parse_plan_text(read_text(path, MAX_IMPORT_BYTES, "plan file"), path, home)
 
 
 def parse_plan_text(text: str, path: Path, home: GeoPoint | None = None) -> ImportedPlan:

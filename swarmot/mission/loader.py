@@ -56,6 +56,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, NoReturn
 
+from swarmot import files
+from swarmot.files import FileRefused
 from swarmot.geo import GeoPoint, LocalFrame
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 from swarmot.mission.airspace import airspace_problems
@@ -68,7 +70,7 @@ from swarmot.mission.fence import (
     Geofence,
     zone_problems,
 )
-from swarmot.mission.files import read_text_and_digest, shown
+from swarmot.mission.files import MAX_IMPORT_BYTES, MAX_MISSION_BYTES, read_text_and_digest, shown
 from swarmot.mission.importers import IMPORT_SUFFIXES, parse_plan_text
 from swarmot.mission.model import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
@@ -96,10 +98,15 @@ from swarmot.mission.model import (
     layout_positions,
 )
 from swarmot.mission.writer import plan_document
+from swarmot.swarm.keys import MAX_KEY_FILE_BYTES
 from swarmot.swarm.node import DEFAULT_HEARTBEAT_S, DEFAULT_SILENCE_TIMEOUT_S
 
 MAX_DISTANCE_FROM_HOME_M = 10_000.0
 MAX_DRONE_ID = 255
+# At most this many waypoints (checked before any is parsed, so a file of 10^6 is refused at
+# once): every drone's allocation is dense in the waypoints, and MAX_MISSION_BYTES is sized for it.
+MAX_WAYPOINTS = 2500
+MAX_SOURCES = 1000  # the simulated chemical sources of [world]
 # Importance is relative (the planner weighs it against distance, `allocation/utilities.py`);
 # a bound keeps every utility and every sum of them far from float overflow.
 MAX_IMPORTANCE = 1000.0
@@ -231,8 +238,11 @@ class _Table:
         value = self.raw(key, _REQUIRED if required else {})
         return _Table(value, self.field(key), self.source)
 
-    def tables(self, key: str) -> list[_Table]:
+    def tables(self, key: str, limit: int) -> list[_Table]:
+        """The array of tables at `key`, refused if longer than `limit` before any is looked at."""
         value = self.raw(key, [])
+        if isinstance(value, list) and len(value) > limit:
+            self.fail(key, f"{len(value):,} entries; at most {limit:,} are allowed")
         if not isinstance(value, list) or not all(isinstance(item, dict) for item in value):
             self.fail(key, f"expected an array of tables ([[{self.field(key)}]]), got {_describe(value)}")
         return [_Table(item, f"{self.field(key)}[{n}]", self.source) for n, item in enumerate(value, 1)]
@@ -296,6 +306,8 @@ def _parse_drones(t: _Table) -> tuple[Drone, ...]:
         raw_ids = t.raw("ids")
         if not isinstance(raw_ids, list) or not raw_ids:
             t.fail("ids", f"expected a non-empty array of drone ids, got {_describe(raw_ids)}")
+        if len(raw_ids) > MAX_DRONE_ID:
+            t.fail("ids", f"{len(raw_ids):,} drone ids; at most {MAX_DRONE_ID} are allowed")
         ids = []
         for n, value in enumerate(raw_ids):
             drone_id = t.check_integer(f"ids[{n}]", value, 1, MAX_DRONE_ID)
@@ -306,7 +318,7 @@ def _parse_drones(t: _Table) -> tuple[Drone, ...]:
         t.fail(None, "missing drones: give count = N (ids 1..N) or ids = [1, 2, ...]")
     defaults = _battery(t, {})
     overrides: dict[int, dict[str, float | None]] = {}
-    for o in t.tables("overrides"):
+    for o in t.tables("overrides", MAX_DRONE_ID):
         drone_id = _one_per_drone(o, "id", ids, overrides, lambda _: "an override")
         overrides[drone_id] = _battery(o, defaults)
         o.finish()
@@ -339,7 +351,7 @@ def _battery(t: _Table, base: dict[str, float | None]) -> dict[str, float | None
 
 def _parse_waypoints(top: _Table, frame: LocalFrame, altitude_m: float,
                      acceptance_radius_m: float) -> tuple[Waypoint, ...]:
-    tables = top.tables("waypoints")
+    tables = top.tables("waypoints", MAX_WAYPOINTS)
     if not tables:
         top.fail("waypoints", "no waypoints (add at least one [[waypoints]] table)")
     waypoints: list[Waypoint] = []
@@ -361,18 +373,22 @@ def _parse_waypoints(top: _Table, frame: LocalFrame, altitude_m: float,
 
 def _reject_overlapping(top: _Table, waypoints: list[Waypoint], radius: float) -> None:
     """Two waypoints within the acceptance radius are one place: arriving at one would also
-    'arrive' at the other. A sweep along east keeps this cheap for thousands of waypoints."""
-    by_east = sorted(waypoints, key=lambda w: w.east)
-    for i, a in enumerate(by_east):
-        for b in by_east[i + 1:]:
-            if b.east - a.east > radius:
-                break
-            if math.hypot(a.east - b.east, a.north - b.north) <= radius:
-                first, second = sorted((a, b), key=lambda w: w.id)
-                top.fail(f"waypoints[{second.id}]",
-                         f"is {math.hypot(a.east - b.east, a.north - b.north):.2f} m from "
-                         f"waypoints[{first.id}] ({first.name!r}), within acceptance_radius_m "
-                         f"({radius:g}); merge them or move one")
+    'arrive' at the other. A grid of radius-sized cells keeps this linear whatever the layout
+    (a sweep along east was quadratic for waypoints on one north-south line: 98 s for 10^6):
+    a cell holds at most a few waypoints more than a radius apart, and a close pair shares a
+    cell or touches one."""
+    cells: dict[tuple[int, int], list[Waypoint]] = {}
+    for b in waypoints:  # in id order: the first pair found names the lowest second id
+        ce, cn = math.floor(b.east / radius), math.floor(b.north / radius)
+        for de in (-1, 0, 1):
+            for dn in (-1, 0, 1):
+                for a in cells.get((ce + de, cn + dn), ()):
+                    distance = math.hypot(a.east - b.east, a.north - b.north)
+                    if distance <= radius:
+                        top.fail(f"waypoints[{b.id}]",
+                                 f"is {distance:.2f} m from waypoints[{a.id}] ({a.name!r}), within "
+                                 f"acceptance_radius_m ({radius:g}); merge them or move one")
+        cells.setdefault((ce, cn), []).append(b)
 
 
 def _parse_launch(t: _Table, frame: LocalFrame, drones: tuple[Drone, ...],
@@ -385,7 +401,7 @@ def _parse_launch(t: _Table, frame: LocalFrame, drones: tuple[Drone, ...],
                 t.fail(key, "give either [[launch.slots]] or a generated layout (layout, spacing_m, "
                             "heading_deg), not both")
         given: dict[int, tuple[str, LaunchSlot]] = {}
-        for s in t.tables("slots"):
+        for s in t.tables("slots", MAX_DRONE_ID):
             drone_id = _one_per_drone(s, "drone", ids, given, lambda d: f"a slot ({given[d][0]})")
             geo, enu = _position(s, frame, 0.0)
             s.finish()
@@ -440,7 +456,7 @@ def _parse_world(t: _Table, frame: LocalFrame) -> World:
     )
     s.finish()
     sources = []
-    for src in t.tables("sources"):
+    for src in t.tables("sources", MAX_SOURCES):
         geo, enu = _position(src, frame, 0.0)
         sources.append(
             ChemicalSource(
@@ -482,7 +498,7 @@ def _parse_fence(t: _Table, frame: LocalFrame, ceiling_m: float, altitude_m: flo
         t.fail("floor_m", f"the floor ({floor:g} m) must be below altitude_m ({altitude_m:g} m), "
                           "where the drones cruise")
     zones: list[FenceZone] = []
-    for p in t.tables("polygons"):
+    for p in t.tables("polygons", MAX_FENCE_ITEMS):
         if p.has("points") == p.has("points_m"):
             p.fail(None, "give the vertices as points = [[lat, lon], ...] or points_m = [[east, north], ...] "
                          "(metres from home), one of the two")
@@ -496,7 +512,7 @@ def _parse_fence(t: _Table, frame: LocalFrame, ceiling_m: float, altitude_m: flo
             p.fail(key, problem)
         p.finish()
         zones.append(zone)
-    for c in t.tables("circles"):
+    for c in t.tables("circles", MAX_FENCE_ITEMS):
         _, enu = _position(c, frame, 0.0)
         zone = FenceZone(bool(c.boolean("inclusion", True)), center=(enu[0], enu[1]),
                          radius_m=c.number("radius_m", lo=0.0, hi=MAX_DISTANCE_FROM_HOME_M, lo_open=True))
@@ -525,10 +541,12 @@ def _parse_fence(t: _Table, frame: LocalFrame, ceiling_m: float, altitude_m: flo
 
 def _read_key(t: _Table, key_file: Path) -> bytes:
     try:
-        text = key_file.read_text(encoding="ascii").strip()
-    except FileNotFoundError:
-        t.fail("key_file", f"file not found: {key_file}")
-    except (OSError, UnicodeDecodeError) as exc:
+        text = files.read_bytes(key_file, MAX_KEY_FILE_BYTES, FileRefused, "mission key file").decode("ascii").strip()
+    except FileRefused as exc:
+        problem = str(exc).removeprefix(f"{key_file}: ")
+        t.fail("key_file", f"file not found: {key_file}" if problem == "file not found"
+               else f"cannot read {key_file}: {problem}")
+    except UnicodeDecodeError as exc:
         t.fail("key_file", f"cannot read {key_file}: {exc}")
     try:
         key = key_from_hex(text)
@@ -641,8 +659,10 @@ def load_mission(path: str | Path, *, drone_count: int | None = None) -> Mission
     default they get 3 drones, or one per waypoint if the plan has fewer than 3.
     """
     path = Path(path)
-    text, digest = read_text_and_digest(path)
-    if path.suffix.lower() in IMPORT_SUFFIXES:
+    imported = path.suffix.lower() in IMPORT_SUFFIXES
+    text, digest = (read_text_and_digest(path, MAX_IMPORT_BYTES, "plan file") if imported
+                    else read_text_and_digest(path, MAX_MISSION_BYTES, "mission file"))
+    if imported:
         plan = parse_plan_text(text, path)
         count = drone_count if drone_count is not None else min(3, len(plan.waypoints))
         document = plan_document(plan, name=path.stem, drone_count=count)

@@ -19,12 +19,14 @@ import hashlib
 import os
 import secrets
 import stat
-from pathlib import Path
 
+from swarmot import files
 from swarmot.errors import KeyLoadError as KeyLoadError  # defined there, imported from here too
+from swarmot.files import ErrorFactory, FileRefused
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 
 GENERATED_KEY_BYTES = 32
+MAX_KEY_FILE_BYTES = 4096  # a key is 64 hex digits; anything much longer is not a key file
 DEFAULT_KEY_ENV = "SWARMOT_KEY"
 # SHA-256 of the bundled demo key's bytes (missions/default.key): recognised by content, so a
 # copy of it under another name is still the public demo key.
@@ -46,17 +48,27 @@ def parse_key(text: str, source: str) -> bytes:
     return key
 
 
+def read_key_file(path: str | os.PathLike[str], error: ErrorFactory = KeyLoadError) -> str:
+    """A key file's text: a regular file of at most MAX_KEY_FILE_BYTES, ASCII (else `error`,
+    naming the file: a link to /dev/zero or a FIFO is refused at once, `swarmot.files`)."""
+    name = os.fspath(path)
+    try:
+        data = files.read_bytes(path, MAX_KEY_FILE_BYTES, FileRefused, "mission key file")
+    except FileRefused as exc:
+        problem = str(exc).removeprefix(f"{name}: ")
+        if problem == "file not found":
+            raise error(f"mission key file {name!r} does not exist") from None
+        raise error(f"cannot read mission key file {name!r}: {problem}") from None
+    try:
+        return data.decode("ascii")
+    except UnicodeDecodeError:
+        raise error(f"mission key file {name!r} is not hex text") from None
+
+
 def load_key(path: str | os.PathLike[str] | None = None, env: str = DEFAULT_KEY_ENV) -> bytes:
     """Read the mission key from `path` if given, else from environment variable `env`."""
     if path is not None:
-        try:
-            text = Path(path).read_text(encoding="ascii")
-        except FileNotFoundError:
-            raise KeyLoadError(f"mission key file {os.fspath(path)!r} does not exist") from None
-        except UnicodeDecodeError:
-            raise KeyLoadError(f"mission key file {os.fspath(path)!r} is not hex text") from None
-        except OSError as exc:
-            raise KeyLoadError(f"cannot read mission key file {os.fspath(path)!r}: {exc.strerror}") from None
+        text = read_key_file(path)
         return parse_key(text, f"file {os.fspath(path)!r}")
     env_text = os.environ.get(env)
     if env_text is None:
