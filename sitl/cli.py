@@ -16,6 +16,7 @@ import asyncio
 import json
 import math
 import signal
+import socket
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -23,6 +24,7 @@ from typing import NoReturn
 from sitl.config import ARDUPILOT_PARAMS, AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES, PX4_UNUSED_PARAMS
 from sitl.control import ACTIONS
 from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT
+from sitl.files import FileRefused, check_output_dir
 from sitl.geo import GeoPoint, LocalFrame
 
 # The fleet (and pymavlink) is imported inside main(), after SIGTERM/SIGINT already mean
@@ -206,6 +208,11 @@ def config_from_args(args: argparse.Namespace):
 
     frame = LocalFrame(args.home)
     scenario = load_scenario(args.scenario, frame) if args.scenario else Scenario()
+    for option, folder in (("--truth-dir", args.truth_dir), ("--tlog-dir", args.tlog_dir)):
+        if folder is not None:
+            check_output_dir(folder, option)  # a file, /proc, a read-only folder: one line now, not errno later
+    for option, host in (("--bind-host", args.bind_host), ("--target-host", args.target_host)):
+        _check_host(option, host)
     vehicle = VehicleConfig(
         autopilot=args.autopilot, cruise_speed=args.speed, climb_rate=args.climb_rate,
         descent_rate=args.descent_rate, land_speed=args.land_speed, accel=args.accel,
@@ -229,6 +236,15 @@ def config_from_args(args: argparse.Namespace):
     )
     cfg.validate()
     return cfg
+
+
+def _check_host(option: str, host: str) -> None:
+    """A host the sockets can use: an IPv4 address or a name that resolves to one (ValueError)."""
+    try:
+        socket.getaddrinfo(host, None, socket.AF_INET, socket.SOCK_DGRAM)
+    except (OSError, UnicodeError) as exc:
+        raise ValueError(f"{option} {host!r}: not an IPv4 address or a host name that resolves "
+                         f"({getattr(exc, 'strerror', None) or exc})") from None
 
 
 async def _serve(cfg, quiet: bool) -> None:
@@ -289,8 +305,12 @@ def _run(args: argparse.Namespace) -> int:
         return 2
     try:
         asyncio.run(_serve(cfg, args.quiet))
-    except OSError as exc:
+    except FileRefused as exc:  # a truth or tlog file that is a FIFO, a device, a folder
         print(f"swarmot-sitl: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else f" (--bind-host {cfg.bind_host}, ports {cfg.base_port}+)"
+        print(f"swarmot-sitl: error:{where}: {exc.strerror or exc}", file=sys.stderr)
         return 1
     return 0
 

@@ -34,6 +34,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sitl import files
 from sitl.geo import GeoPoint, LocalFrame
 
 MODELS = ("binary", "concentration")
@@ -43,6 +44,11 @@ MAX_START_DISTANCE_M = 10_000.0  # the flat local frame's reach (as --spacing's 
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be used; the message names the file and the field."""
+
+
+# A scenario lists sources and vehicle starts: a few kilobytes. 1 MiB keeps tomllib (pure
+# Python, about 1.4 s a MiB at its slowest) well inside a second and /dev/zero out.
+MAX_SCENARIO_BYTES = files.MIB
 
 
 @dataclass(frozen=True)
@@ -201,9 +207,12 @@ def load_scenario(path: str | Path, frame: LocalFrame | None = None) -> Scenario
     """Read and validate a scenario TOML file (ScenarioError with a clear message if bad)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        text = files.read_bytes(path, MAX_SCENARIO_BYTES, "scenario file").decode("utf-8")
+    except files.FileRefused as exc:
+        raise ScenarioError(f"cannot read scenario {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
+                            "a scenario is a TOML file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

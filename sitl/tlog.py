@@ -7,14 +7,16 @@ from __future__ import annotations
 import struct
 import time
 from pathlib import Path
-from typing import BinaryIO
+from typing import IO
+
+from sitl import files
 
 
 class TlogWriter:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: BinaryIO | None = open(self.path, "wb")
+        self._file: IO[bytes] | None = files.open_output(self.path, "wb")  # a FIFO or device: refused
 
     def write(self, packet: bytes, timestamp: float | None = None) -> None:
         """Append one packet (one MAVLink frame, either direction)."""

@@ -20,9 +20,12 @@ import json
 import math
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TextIO
+from typing import IO
 
+from sitl import files
 from sitl.multicopter import Multicopter
+
+MAX_TRUTH_BYTES = 256 * files.MIB  # a truth file read back whole (5 records a second: ~0.5 MB an hour)
 
 
 def truth_record(vehicle: Multicopter, t: float) -> dict:
@@ -51,7 +54,7 @@ class TruthRecorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.interval_s = interval_s
-        self._file: TextIO | None = open(self.path, "w", encoding="utf-8")
+        self._file: IO[str] | None = files.open_output(self.path, "w", encoding="utf-8")
         self._next = -math.inf
 
     def maybe_record(self, vehicle: Multicopter, t: float, force: bool = False) -> None:
@@ -70,15 +73,15 @@ class TruthRecorder:
 def load(path: str | Path) -> list[dict]:
     """All records of a truth file; a torn last line (run killed mid-write) is skipped."""
     records = []
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
+    text = files.read_bytes(path, MAX_TRUTH_BYTES, "truth file").decode("utf-8", errors="replace")
+    for line in text.splitlines():
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
     return records
 
 

@@ -162,5 +162,5 @@ def check_output_dir(path: str | os.PathLike[str], error: ErrorFactory = FileRef
     return folder
 
 
-__all__ = ["MIB", "ErrorFactory", "FileRefused", "check_output", "check_output_dir", "open_input", "open_output", "read_bytes",
-           "size_text"]
+__all__ = ["MIB", "ErrorFactory", "FileRefused", "check_output", "check_output_dir", "open_input", "open_output",
+           "read_bytes", "size_text"]

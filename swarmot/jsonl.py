@@ -7,17 +7,26 @@ still sees everything that was recorded.
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import sys
 from pathlib import Path
 
+from swarmot import files
+from swarmot.files import FileRefused
 
-def read_jsonl(path: str | Path) -> list[dict]:
-    """Objects of a JSON-lines file; torn or non-object lines are skipped, a missing file is []."""
+MAX_JSONL_BYTES = 256 * files.MIB  # a whole file read at once (companion log, ground truth)
+MAX_TAIL_READ = 16 * files.MIB  # read per call of JsonlTail.read_new; the rest waits for the next call
+
+
+def read_jsonl(path: str | Path, limit: int = MAX_JSONL_BYTES) -> list[dict]:
+    """Objects of a JSON-lines file; torn or non-object lines are skipped, a missing file is [].
+    A FIFO, a device or a file over `limit` bytes raises `FileRefused` naming it."""
     out = []
     try:
-        with open(path, encoding="utf-8", errors="replace") as f:
-            for line in f:
+        with files.open_input(path, limit, what="JSON-lines file") as raw:
+            for line in io.TextIOWrapper(raw, encoding="utf-8", errors="replace"):
                 line = line.strip()
                 if not line:
                     continue
@@ -27,20 +36,22 @@ def read_jsonl(path: str | Path) -> list[dict]:
                     continue
                 if isinstance(obj, dict):
                     out.append(obj)
-    except OSError:
-        return []
+    except FileRefused as exc:
+        if not Path(path).exists():
+            return []
+        raise exc from None
     return out
 
 
 def last_jsonl(path: str | Path) -> dict | None:
     """The last complete record of a JSON-lines file (reads only its tail)."""
     try:
-        with open(path, "rb") as f:
+        with files.open_input(path, sys.maxsize, what="JSON-lines file") as f:  # only the tail is read
             f.seek(0, os.SEEK_END)
             size = f.tell()
             f.seek(max(size - 4096, 0))
             lines = f.read().splitlines()
-    except OSError:
+    except (OSError, FileRefused):
         return None
     for line in reversed(lines):
         try:
@@ -66,10 +77,10 @@ class JsonlTail:
 
     def read_new(self) -> list[dict]:
         try:
-            with open(self.path, "rb") as f:
+            with files.open_input(self.path, sys.maxsize, what="JSON-lines file") as f:
                 f.seek(self._offset)
-                chunk = f.read()
-        except OSError:
+                chunk = f.read(MAX_TAIL_READ)
+        except (OSError, FileRefused):
             return []
         self._offset += len(chunk)
         lines = (self._partial + chunk).split(b"\n")

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from swarmot import files
+
 _PR_SET_PDEATHSIG = 1
 
 
@@ -160,7 +162,7 @@ def _open_output(path: Path | None) -> IO[bytes] | int:
     if path is None:
         return subprocess.DEVNULL
     path.parent.mkdir(parents=True, exist_ok=True)
-    return open(path, "ab")
+    return files.open_output(path, "ab")  # a FIFO or device in its place is refused, never waited on
 
 
 def _close(stream: IO[bytes] | int) -> None:

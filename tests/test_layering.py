@@ -19,7 +19,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 # folder -> the swarmot packages (besides itself) it may import: lower floors only.
-GROUND = {"swarmot.errors", "swarmot.files", "swarmot.geo", "swarmot.hexkey", "swarmot.jsonl", "swarmot.log_kinds", "swarmot.exit_codes"}
+GROUND = {"swarmot.errors", "swarmot.files", "swarmot.geo",
+          "swarmot.hexkey", "swarmot.jsonl", "swarmot.log_kinds", "swarmot.exit_codes"}
 CORES: dict[str, set[str]] = {
     "swarmot/allocation": GROUND,
     "swarmot/swarm": GROUND,
@@ -41,7 +42,7 @@ SHELLS: dict[str, tuple[set[str], str]] = {
     "swarmot/companion/process.py": ({"asyncio", "signal"}, "the companion process: event loop, SIGTERM"),
     "swarmot/companion/virtual_vehicle.py": ({"asyncio"},
                                              "the vehicle's in-memory twin: the simulator on the loop's clock"),
-    "sitl/cli.py": ({"asyncio", "signal"}, "the simulator process"),
+    "sitl/cli.py": ({"asyncio", "signal", "socket"}, "the simulator process (socket: --bind-host resolves)"),
     "sitl/fleet.py": ({"asyncio"}, "N vehicles ticked in one event loop"),
     "sitl/links.py": ({"asyncio"}, "MAVLink over UDP or TCP"),
     "sitl/control.py": ({"socket", "asyncio"}, "the fault-injection socket (asyncio datagrams) and its client"),

@@ -14,8 +14,10 @@ Every option is checked before the autopilot is contacted.
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
+from swarmot import files
 from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
 from swarmot.errors import FlightIdError
@@ -113,19 +115,22 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CliError(f"cannot open the swarm socket on {args.bind}:{port} for {address}: "
                        f"{exc.strerror or exc}") from None
-    if args.tlog is not None:
-        try:  # before the autopilot is contacted, like the socket
-            args.tlog.parent.mkdir(parents=True, exist_ok=True)
-            args.tlog.open("ab").close()
+    log_path = args.log or Path(f"swarmot-drone-{args.id}.jsonl")
+    for option, path in (("--log", log_path), ("--tlog", args.tlog)):
+        if path is None:
+            continue
+        try:  # before the autopilot is contacted, like the socket: a FIFO, /dev/zero, a folder is refused now
+            path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise CliError(f"--tlog: cannot write {args.tlog}: {exc.strerror or exc}") from None
+            raise CliError(f"{option}: cannot create the folder of {path}: {exc.strerror or exc}") from None
+        files.check_output(path, functools.partial(_option_error, option))
     key_file = args.key if args.key else mission.swarm.key_file
     key = load_key(args.key) if args.key else (mission.swarm.key or load_key(None))
     warn_about_key(mission, key, key_file, prefix=f"swarmot companion {args.id}")
     opts = CompanionOptions(
         drone=args.id, connect=args.connect, mission=mission, swarm_address=address,
         swarm_port=port, key=key, flight_id=flight_id,
-        log_path=args.log or Path(f"swarmot-drone-{args.id}.jsonl"),
+        log_path=log_path,
         strategy=args.strategy or mission.strategy, speed_m_s=args.speed, faults=faults,
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
@@ -152,3 +157,7 @@ def _stray(spec: str | None, mission) -> tuple[int, float, float] | None:
     if not all(abs(v) <= 10_000.0 for v in (east, north)):  # also refuses nan and inf
         raise CliError(f"--stray-waypoint: {spec!r} is not within 10 km of home")
     return waypoint, east, north
+
+
+def _option_error(option: str, problem: str) -> CliError:
+    return CliError(f"{option}: {problem}")

@@ -34,19 +34,25 @@ numbers to send with).
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO, TypeGuard
+from typing import IO, Any, TypeGuard
 
+from swarmot import files
 from swarmot.companion.log_schema import ARRIVED
 from swarmot.errors import JournalError
 from swarmot.exit_codes import ExitCode
 from swarmot.log_kinds import REPORT_KINDS, LogKind
 from swarmot.swarm import Arrived, Dropout, Heading, Join, Report
+
+# A log read back on restart (recover, read_log) may be at most this large: a companion writes a
+# few hundred bytes a second, about 1 MB an hour; a larger "log" is not one (or a link to /dev/zero).
+MAX_LOG_BYTES = 256 * files.MIB
 
 _REPORTS = {ARRIVED: Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Join}
 # A sequence is (epoch_ms << 20) | counter (`swarm/replay.py`): epochs of 2**43 ms and above
@@ -89,7 +95,7 @@ class Journal:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fsync = fsync
-        self._file: TextIO = self.path.open("a", encoding="utf-8")
+        self._file: IO[str] = files.open_output(self.path, "a", JournalError, encoding="utf-8")
         self._unflushed = False  # written to our buffer, not yet handed to the OS
         self._unsynced = False  # handed to the OS, not yet fsynced
         if self._file.tell() > 0:
@@ -127,7 +133,7 @@ class Journal:
 
     def _terminate_torn_line(self) -> None:
         """A crash mid-line leaves no newline: start our first record on a line of its own."""
-        with self.path.open("rb") as fh:
+        with files.open_input(self.path, MAX_LOG_BYTES, JournalError, "companion log") as fh:
             fh.seek(-1, os.SEEK_END)
             last = fh.read(1)
         if last != b"\n":
@@ -200,8 +206,8 @@ def _move_aside(path: Path, label: str) -> Path:
 def read_log(path: Path) -> Recovered:
     """Everything a log holds, whichever flight wrote it (no identity check)."""
     out = Recovered()
-    with Path(path).open("r", encoding="utf-8", errors="replace") as fh:
-        for line in fh:
+    with files.open_input(path, MAX_LOG_BYTES, JournalError, "companion log") as raw:
+        for line in io.TextIOWrapper(raw, encoding="utf-8", errors="replace"):
             line = line.strip()
             if not line:
                 continue

@@ -18,9 +18,11 @@ import json
 import math
 import struct
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import IO, Any
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from swarmot import files
 
 FLUSH_EVERY_S = 1.0
 
@@ -41,7 +43,7 @@ class TlogWriter:
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self._file: BinaryIO = path.open("ab")
+        self._file: IO[bytes] = files.open_output(path, "ab")  # a FIFO or device is refused, not waited on
         self._sink = _Sink()
         self._encoders: dict[tuple[int, int], mavlink.MAVLink] = {}
         self._by_name = {cls.msgname: cls for cls in mavlink.mavlink_map.values()}
