@@ -20,6 +20,7 @@ from pathlib import Path
 from swarmot import files
 from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
+from swarmot.companion.connection_url import parse_connection_url
 from swarmot.errors import FlightIdError
 from swarmot.exit_codes import COMPANION, describe
 from swarmot.mission import load_mission
@@ -88,6 +89,10 @@ def run(args: argparse.Namespace) -> int:
         flight_id = parse_flight_id(args.flight)
     except FlightIdError as exc:
         raise CliError(f"--flight: {exc}") from None
+    try:
+        parse_connection_url(args.connect)  # MAVSDK would refuse it only after start-up, on its own stderr
+    except ValueError as exc:
+        raise CliError(f"--connect: {exc}") from None
     mission = load_mission(args.mission)
     if args.id not in {d.id for d in mission.drones}:
         ids = ", ".join(str(d.id) for d in mission.drones)

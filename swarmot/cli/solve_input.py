@@ -24,6 +24,9 @@ from swarmot.cli import CliError
 from swarmot.mission.files import MAX_FILE_BYTES, read_text, shown
 
 MAX_ABS_UTILITY = 1e100
+# Nonzero utilities nearer 0 than this are refused (0 itself is fine): the penalty is scaled by
+# the utilities' spread, and a spread of 5e-324 made 1/eta overflow (numpy RuntimeWarnings, issue #23).
+MIN_ABS_UTILITY = 1e-100
 MAX_BOUND = 1e9  # flow bounds count drones or waypoints
 MAX_ITERATIONS = 10_000_000
 MAX_ETA = 1e100
@@ -95,6 +98,9 @@ def _utility(where: str, value: Any) -> float:
         number = math.inf
     if not (math.isfinite(number) and abs(number) <= MAX_ABS_UTILITY):
         raise CliError(f"{where}: expected a finite number within ±{MAX_ABS_UTILITY:g}, got {shown(value)}")
+    if 0 < abs(number) < MIN_ABS_UTILITY:
+        raise CliError(f"{where}: {number!r} is nonzero but nearer 0 than {MIN_ABS_UTILITY:g}: use 0 or a larger "
+                       "magnitude (rescale the table)")
     return number
 
 
@@ -161,5 +167,8 @@ def _read_csv(path: Path) -> np.ndarray:
             if not (math.isfinite(x) and abs(x) <= MAX_ABS_UTILITY):
                 raise CliError(f"{path}: row {line}, column {column}: expected a finite number within "
                                f"±{MAX_ABS_UTILITY:g}, got {shown(row[column - 1].strip())}")
+            if 0 < abs(x) < MIN_ABS_UTILITY:
+                raise CliError(f"{path}: row {line}, column {column}: {x!r} is nonzero but nearer 0 than "
+                               f"{MIN_ABS_UTILITY:g}: use 0 or a larger magnitude (rescale the table)")
         values.append(numbers)
     return np.array(values)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from swarmot.companion.connection_url import SCHEMES, parse_connection_url
 from swarmot.errors import SwarmotError
 from swarmot.mission import Mission
 from swarmot.mission.model import STRATEGIES
@@ -58,7 +59,7 @@ def default_out_dir(base: Path = Path("runs")) -> Path:
     return out
 
 
-VEHICLE_SCHEMES = ("udpin", "udpout", "tcpin", "tcpout", "serial", "udp", "tcp")
+VEHICLE_SCHEMES = SCHEMES
 
 
 def parse_vehicles(text: str) -> tuple[str, ...]:
@@ -67,10 +68,10 @@ def parse_vehicles(text: str) -> tuple[str, ...]:
     if not urls:
         raise ValueError("--vehicles needs at least one MAVSDK URL, e.g. udpin://0.0.0.0:14541")
     for url in urls:
-        scheme, sep, rest = url.partition("://")
-        if not sep or scheme not in VEHICLE_SCHEMES or not rest:
-            raise ValueError(f"--vehicles: {url!r} is not a MAVSDK connection URL "
-                             f"({', '.join(s + '://' for s in VEHICLE_SCHEMES[:5])})")
+        try:
+            parse_connection_url(url)  # the companion's own check: a URL it would refuse stops the run now
+        except ValueError as exc:
+            raise ValueError(f"--vehicles: {exc}") from None
     if len(set(urls)) != len(urls):
         raise ValueError("--vehicles: every drone needs its own vehicle; a URL is listed twice")
     return urls

@@ -15,8 +15,13 @@ An empty string or ``none`` means no faults.
 
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass
+
+# The longest delay a datagram may be held back (S of delay=P:S): far beyond any radio's
+# latency and the swarm's silence timeout (5 s), short enough that a run still ends.
+MAX_DELAY_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -30,10 +35,13 @@ class FaultConfig:
     def __post_init__(self) -> None:
         for name in ("drop", "dup", "delay"):
             value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ValueError(f"fault {name}={value} is not a finite number (a probability in [0, 1])")
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"fault {name}={value} must be a fraction in [0, 1]")
-        if self.delay_max < 0:
-            raise ValueError(f"fault delay time {self.delay_max} must not be negative")
+                raise ValueError(f"fault {name}={value} must be a probability in [0, 1]")
+        if not math.isfinite(self.delay_max) or not 0.0 <= self.delay_max <= MAX_DELAY_S:
+            raise ValueError(f"fault delay=P:SECONDS: SECONDS must be from 0 to {MAX_DELAY_S:g} (the longest "
+                             f"hold-back), got {self.delay_max}; P is the probability, not the start of a range")
 
     @property
     def active(self) -> bool:
@@ -79,9 +87,12 @@ class FaultConfig:
 
 def _number(name: str, text: str, cast: type[float] | type[int]) -> float | int:
     try:
-        return cast(text.strip())
+        value = cast(text.strip())
     except ValueError:
-        raise ValueError(f"fault {name}: {text.strip()!r} is not a number") from None
+        raise ValueError(f"fault {name}: {text.strip()[:40]!r} is not a number") from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"fault {name}: {text.strip()!r} is not a finite number")
+    return value
 
 
 def plan_delivery(config: FaultConfig, rng: random.Random) -> list[float]:

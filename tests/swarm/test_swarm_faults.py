@@ -25,10 +25,14 @@ def test_parse_no_faults(text):
     "text, message",
     [
         ("drop", "NAME=VALUE"),
-        ("drop=1.5", "fraction"),
+        ("drop=1.5", "probability in \\[0, 1\\]"),
         ("drop=x", "number"),
         ("delay=0.1", "P:SECONDS"),
-        ("delay=0.1:-1", "negative"),
+        ("delay=0.1:-1", "from 0 to 60"),  # issue #23: bounded, finite, and the bound said
+        ("delay=0:1e308", "from 0 to 60"),
+        ("delay=0.5:inf", "not a finite number"),
+        ("delay=nan:nan", "delay: 'nan' is not a finite number"),  # was "must be a fraction"
+        ("dup=nan", "dup: 'nan' is not a finite number"),
         ("loss=0.1", "unknown fault"),
         ("drop=0.1,drop=0.2", "twice"),
     ],
