@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         try:  # before the autopilot is contacted, like the socket: a FIFO, /dev/zero, a folder is refused now
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise CliError(f"{option}: cannot create the folder of {path}: {exc.strerror or exc}") from None
+            raise CliError(f"{option}: cannot write {path}: {exc.strerror or exc}") from None
         files.check_output(path, functools.partial(_option_error, option))
     key_file = args.key if args.key else mission.swarm.key_file
     key = load_key(args.key) if args.key else (mission.swarm.key or load_key(None))

@@ -15,7 +15,7 @@ from ..import_graph import imported_modules, imported_roots
 
 PACKAGE = Path(swarmot.companion.__file__).parent
 PURE = ("core", "driver", "events", "settings", "battery", "phases", "planner", "build", "vehicle", "autopilots",
-        "log_schema", "commands", "readiness", "link", "held", "view", "separation", "fence_guard")
+        "log_schema", "commands", "readiness", "link", "held", "view", "separation", "fence_guard", "connection_url")
 SHELLS = ("process", "mavsdk_vehicle", "virtual_vehicle", "journal", "tlog",
           "sim_commands")  # the last: the twins' pure mapping onto the simulator (loads sitl)
 NEVER_LOADED = ("socket", "asyncio", "selectors", "mavsdk", "pymavlink", "sitl")
