@@ -44,8 +44,10 @@ _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
 
 
 def size_text(limit: int) -> str:
-    """A byte limit as a message states it: `64 MiB`, `4096 bytes`."""
-    return f"{limit // MIB} MiB" if limit >= MIB and limit % MIB == 0 else f"{limit:,} bytes"
+    """A byte limit as a message states it: `64 MiB`, `512 KiB`, `4,000 bytes`."""
+    if limit >= MIB and limit % MIB == 0:
+        return f"{limit // MIB} MiB"
+    return f"{limit // 1024} KiB" if limit >= 1024 and limit % 1024 == 0 else f"{limit:,} bytes"
 
 
 def _kind(mode: int) -> str:

@@ -9,6 +9,7 @@ Kept apart from the test so the corpus can be read, and grown, on its own.
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -127,6 +128,15 @@ def write_files(d: Path) -> dict[str, Path]:
         "binary.csv": bytes(range(256)) * 4,
         "words.csv": "a,b\n",
         "huge_field.csv": '"' + "x" * 200_000 + '"\n',
+        # issue #23: plan format versions QGroundControl does not write, numbers numpy cannot scale
+        "version_99.plan": _plan(version=99),
+        "mission_version_99.plan": _plan().replace('"version": 2}', '"version": 99}'),
+        "rally_version_99.plan": _plan(rallyPoints={"points": [], "version": 99}),
+        "subnormal.json": json.dumps({"gamma": [[5e-324, 5e-324], [5e-324, 5e-324]]}),
+        "subnormal.csv": "5e-324,0\n0,5e-324\n",
+        # more waypoints than a mission may have, in fewer bytes than it may have
+        "many_waypoints.toml": _mission_text() + "".join(
+            f"[[waypoints]]\neast = {i % 50 * 4.0}\nnorth = {200 + i // 50 * 4.0}\n" for i in range(2600)),
         # keys
         "short.key": "abcd\n",
         "notes.key": "not a key\n",
@@ -143,10 +153,74 @@ def write_files(d: Path) -> dict[str, Path]:
         paths[name] = path
     paths["dir.toml"] = d / "dir.toml"
     paths["dir.toml"].mkdir(exist_ok=True)
+    paths.update(write_special_files(d))
     paths["missing.toml"] = d / "missing.toml"
     paths["missing.plan"] = d / "missing.plan"
     paths["missing.json"] = d / "missing.json"
     return paths
+
+
+SPECIAL_SUFFIXES = (".toml", ".plan", ".key", ".json", ".csv", ".jsonl", ".tlog")
+
+
+def write_special_files(d: Path) -> dict[str, Path]:
+    """Files that are not files, and files too large to be what they claim (issue #23): a FIFO
+    (`fifo.*`, opening it for reading waits for a writer), a link to /dev/zero (`zero.*`, endless),
+    and sparse files one byte over the size limit (`big.*`, no disk used)."""
+    from swarmot.mission.files import MAX_FILE_BYTES, MAX_IMPORT_BYTES, MAX_MISSION_BYTES
+    from swarmot.swarm.keys import MAX_KEY_FILE_BYTES
+
+    paths = {}
+    for suffix in SPECIAL_SUFFIXES:
+        for kind in ("fifo", "zero"):
+            path = d / f"{kind}{suffix}"
+            if not path.exists() and not path.is_symlink():
+                os.mkfifo(path) if kind == "fifo" else os.symlink("/dev/zero", path)
+            paths[path.name] = path
+    limits = {".toml": MAX_MISSION_BYTES, ".plan": MAX_IMPORT_BYTES, ".key": MAX_KEY_FILE_BYTES,
+              ".json": MAX_FILE_BYTES}
+    for suffix, limit in limits.items():
+        path = d / f"big{suffix}"
+        with open(path, "wb") as f:
+            f.truncate(limit + 1)
+        paths[path.name] = path
+    paths["fifo_key.toml"] = d / "fifo_key.toml"
+    paths["fifo_key.toml"].write_text(_mission_text().replace(f'key_file = "{DEMO_KEY}"',
+                                                              f'key_file = "{d / "fifo.key"}"'))
+    return paths
+
+
+def special_invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
+    """Every file input given a FIFO, /dev/zero or an oversized file, every output a FIFO or
+    /dev/zero (issue #23): each must be refused, naming the path, within 2 s."""
+    out: list[tuple[list[str], str]] = []
+    missions = ["fifo.toml", "zero.toml", "big.toml", "fifo.plan", "zero.plan", "big.plan", "fifo_key.toml"]
+    for name in missions:
+        out.append((["mission", "check", str(f[name])], name if name != "fifo_key.toml" else "fifo.key"))
+    for name in ("fifo.plan", "zero.plan", "big.plan"):
+        out.append((["mission", "import", str(f[name])], name))
+    for name in ("fifo.json", "zero.json", "big.json", "fifo.csv", "zero.csv"):
+        out.append((["solve", str(f[name])], name))
+    out.append((["solve", str(f["good.csv"]), "--delta", str(f["fifo.csv"])], "fifo.csv"))
+    base = ["companion", "--id", "1", "--connect", "udpin://127.0.0.1:9", "--flight", FLIGHT]
+    log = ["--log", str(f["dir.toml"].parent / "c.jsonl")]
+    for name in missions:
+        out.append(([*base, "--mission", str(f[name]), *log], name if name != "fifo_key.toml" else "fifo.key"))
+    good = [*base, "--mission", str(f["good.toml"])]
+    for name in ("fifo.key", "zero.key", "big.key"):
+        out.append(([*good, *log, "--key", str(f[name])], name))
+    for name in ("fifo.jsonl", "zero.jsonl"):
+        out.append(([*good, "--log", str(f[name])], name))
+    for name in ("fifo.tlog", "zero.tlog"):
+        out.append(([*good, *log, "--tlog", str(f[name])], name))
+    run_out = ["--out", str(f["dir.toml"].parent / "runs" / "special")]
+    for name in ("fifo.toml", "zero.toml", "big.toml", "fifo_key.toml"):
+        out.append((["run", str(f[name]), *run_out], name if name != "fifo_key.toml" else "fifo.key"))
+    for name in ("fifo.key", "zero.key", "big.key"):
+        out.append((["run", str(f["good.toml"]), *run_out, "--key", str(f[name])], name))
+    for name in ("fifo.toml", "zero.toml"):
+        out.append((["drill", "--mission", str(f[name])], name))
+    return out
 
 
 def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
@@ -217,8 +291,13 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
         companion("--bind", value, value)
     for value in ["::1", "eth0", "300.1.1.1"]:
         out.append((["companion", *good, "--swarm", "239.255.42.99:39002", "--interface", value], value))
-    for value in ["drop=7", "x=1", "drop", "delay=a:b", "drop=nan"]:
+    for value in ["drop=7", "x=1", "drop", "delay=a:b", "drop=nan", "delay=nan:nan", "delay=0:1e308",
+                  "delay=0.5:-1", "delay=1:inf"]:
         companion("--faults", value, "--faults")
+    # connection URLs MAVSDK refuses (it said so only on the companion's stderr, after start-up)
+    for value in ["udpin://0.0.0.0:99999", "udpin://0.0.0.0:0", "udpout://0.0.0.0:14540", "tcpout://:5760",
+                  "serial:///dev/ttyUSB0", "udp://127.0.0.1", "http://x:1", "udpin://bad host:5"]:
+        companion("--connect", value, "--connect")
     for name in ("short.key", "notes.key", "binary.key", "empty.key", "missing.toml", "dir.toml"):
         companion("--key", str(f[name]), name)
     for name in bad_missions:
@@ -244,6 +323,11 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
     for value in ["", '"unbalanced']:
         out.append((["run", str(f["good.toml"]), "--out", run_out, "--companion-command", value],
                     "--companion-command"))
+    for value in ["delay=0:1e308", "delay=nan:nan"]:
+        out.append((["run", str(f["good.toml"]), "--out", run_out, "--swarm-faults", value], "--swarm-faults"))
+    # issue #23: exited 1 after 8 s, the reason only on the companions' stderr
+    out.append((["run", str(f["good.toml"]), "--out", run_out, "--vehicles",
+                 "udpin://0.0.0.0:99999,udpin://0.0.0.0:14541,udpin://0.0.0.0:14542"], "99999"))
     out.append((["run", "no-such-bundled-mission", "--out", run_out], "no-such-bundled-mission"))
     out.append((["run", str(f["good.toml"]), "--out", str(f["good.toml"])], "good.toml"))
     out.append((["run", str(f["good.toml"]), "--strategy", "best"], "--strategy"))
@@ -257,6 +341,8 @@ def invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
     out.append((["drill", "--scenario", "nope,loss"], "nope"))
     for name in [*bad_missions, "two_drones.toml"]:
         out.append((["drill", "--mission", str(f[name])], name))
+
+    out += special_invocations(f)
 
     # top level and flight-id
     out += [([], "COMMAND"), (["nope"], "nope"), (["flight-id", "extra"], "extra"), (["--bogus"], "COMMAND")]

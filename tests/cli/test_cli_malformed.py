@@ -104,6 +104,14 @@ def test_file_errors_are_one_line_naming_the_file_and_field(tmp_path, tripwires)
         "version_2.plan": "version: expected plan file version 1 (QGroundControl's), got 2",
         "below_home.plan": "mission.items[0]: waypoint is 35 m below home",
         "binary.plan": "not UTF-8 text", "binary.toml": "not UTF-8 text",
+        # issue #23
+        "version_99.plan": "version: expected plan file version 1 (QGroundControl's), got 99",
+        "mission_version_99.plan": "mission.version: expected mission format version 2 (QGroundControl's), got 99",
+        "rally_version_99.plan": "rallyPoints.version: expected rally point format version 2",
+        "many_waypoints.toml": "waypoints: 2,612 entries; at most 2,500 are allowed",
+        "fifo.toml": "is a named pipe (FIFO), not a regular file", "zero.toml": "is a character device",
+        "big.toml": "524,289 bytes; a mission file may have at most 512 KiB",
+        "big.plan": "a plan file may have at most 16 MiB",
     }
     for name, text in expected.items():
         code, err = _run(["mission", "check", str(files[name])])
@@ -113,6 +121,9 @@ def test_file_errors_are_one_line_naming_the_file_and_field(tmp_path, tripwires)
     assert "huge.json: gamma[0][0]: expected a finite number within ±1e+100, got an integer of 400 digits" in err
     code, err = _run(["solve", str(files["binary.json"])])
     assert code == 2 and "binary.json: not UTF-8 text" in err
+    for name in ("subnormal.json", "subnormal.csv"):  # printed numpy RuntimeWarnings (issue #23)
+        code, err = _run(["solve", str(files[name])])
+        assert code == 2 and "5e-324 is nonzero but nearer 0 than 1e-100" in err and err.count("\n") == 1, err
 
 
 def test_real_entry_point_prints_one_line(tmp_path):
@@ -162,3 +173,101 @@ def test_a_bug_is_not_disguised_as_a_user_error(monkeypatch, capsys):
         assert main(["flight-id"]) == code
         assert capsys.readouterr().err.count("swarmot: error: ") == 1
     assert issubclass(MissionError, SwarmotError) and issubclass(MissionError, ValueError)
+
+
+# --- issue #23: inputs without bounds -------------------------------------------------------
+
+BOUND_S = 2.0  # every special or oversized file is refused within this, naming the path
+
+
+def test_special_and_oversized_files_are_refused_within_2_s(tmp_path, tripwires):
+    """A FIFO blocked forever and a link to /dev/zero was read without end (2.6 GB in 8 s):
+    every file input and output refuses them, and files over their stated size, at once."""
+    import time
+
+    from .hostile_inputs import special_invocations
+
+    cases = special_invocations(write_files(tmp_path))
+    assert len(cases) >= 35
+    problems, slowest = [], 0.0
+    for argv, mention in cases:
+        start = time.monotonic()
+        try:
+            code, err = _run(argv)
+        except (Tripwire, Hang) as exc:
+            problems.append((argv, f"{type(exc).__name__}: {exc}"))
+            continue
+        took = time.monotonic() - start
+        slowest = max(slowest, took)
+        if code != 2 or err.count("\n") != 1 or mention not in err or took > BOUND_S:
+            problems.append((argv, f"exit {code} after {took:.2f} s, stderr {err[-300:]!r} (should name {mention!r})"))
+    shown = "\n".join(f"  {[a[-50:] for a in argv]}: {why}" for argv, why in problems[:15])
+    assert not problems, f"{len(problems)} of {len(cases)} misbehaved (slowest {slowest:.2f} s):\n{shown}"
+
+
+def test_a_mission_of_a_million_waypoints_is_refused_within_2_s(tmp_path):
+    """Took 98 s (a pairwise spacing check); now the byte limit refuses it before TOML parsing,
+    a smaller file with too many waypoints is refused by count before any is parsed, and the
+    slowest TOML tomllib knows (an array of one-digit integers) just under the limit parses in time."""
+    import time
+
+    from swarmot.files import size_text
+    from swarmot.mission.files import MAX_MISSION_BYTES
+    from swarmot.mission.loader import MAX_WAYPOINTS
+
+    from .hostile_inputs import _mission_text
+
+    million = tmp_path / "million.toml"
+    million.write_text(_mission_text() + "[[waypoints]]\neast = 0.0\nnorth = 1.0\n" * 1_000_000)
+    compact = tmp_path / "compact.toml"  # one north-south line: the old sweep's worst case
+    compact.write_text(_mission_text() + "".join(f"[[waypoints]]\neast=0\nnorth={200 + i * 2}\n"
+                                                 for i in range(MAX_WAYPOINTS + 1)))
+    slow_toml = tmp_path / "slow.toml"
+    head = _mission_text() + "x = ["
+    slow_toml.write_text(head + "1," * ((MAX_MISSION_BYTES - len(head.encode()) - 3) // 2) + "]\n")
+    assert slow_toml.stat().st_size <= MAX_MISSION_BYTES and compact.stat().st_size < MAX_MISSION_BYTES
+    for path, text in ((million, f"a mission file may have at most {size_text(MAX_MISSION_BYTES)}"),
+                       (compact, f"waypoints: {MAX_WAYPOINTS + 13:,} entries; at most {MAX_WAYPOINTS:,}"),
+                       (slow_toml, "unknown key")):
+        start = time.monotonic()
+        code, err = _run(["mission", "check", str(path)])
+        took = time.monotonic() - start
+        assert code == 2 and path.name in err and err.count("\n") == 1, err
+        assert text in err, err
+        assert took < BOUND_S, f"{path.name}: refused after {took:.2f} s"
+
+
+def test_the_largest_legal_mission_loads_within_2_s(tmp_path):
+    """MAX_WAYPOINTS waypoints, named, on one north-south line (the old sweep's quadratic
+    case), fit MAX_MISSION_BYTES and are checked in time: the limits leave room for what is legal."""
+    import time
+
+    from swarmot.mission import load_mission
+    from swarmot.mission.files import MAX_MISSION_BYTES
+    from swarmot.mission.loader import MAX_WAYPOINTS
+
+    from .hostile_inputs import DEFAULT, DEMO_KEY
+
+    text = DEFAULT.read_text().replace('key_file = "default.key"', f'key_file = "{DEMO_KEY}"')
+    head, tail = text[:text.index("[[waypoints]]")], text[text.index("[world.sensor]"):text.index("[fence]")]
+    waypoints = "".join(f'[[waypoints]]\nname = "Survey waypoint {i:05d}"\nlat = {41.3915 + i * 2e-5:.14f}\n'
+                        f"lon = -73.95700000000000\nimportance = 1.0\n\n" for i in range(MAX_WAYPOINTS))
+    path = tmp_path / "largest.toml"
+    path.write_text(head + waypoints + tail)
+    assert path.stat().st_size <= MAX_MISSION_BYTES
+    start = time.monotonic()
+    mission = load_mission(path)
+    assert len(mission.waypoints) == MAX_WAYPOINTS and time.monotonic() - start < BOUND_S
+
+
+def test_a_fifo_does_not_block_the_real_process(tmp_path):
+    """The same through `python -m swarmot`, no watchdog: a FIFO as mission, key and log."""
+    files = write_files(tmp_path)
+    for argv in (["mission", "check", str(files["fifo.toml"])],
+                 ["companion", "--id", "1", "--connect", "udpin://127.0.0.1:9", "--mission", str(files["good.toml"]),
+                  "--flight", "00" * 16, "--key", str(files["fifo.key"]), "--log", str(tmp_path / "c.jsonl")],
+                 ["companion", "--id", "1", "--connect", "udpin://127.0.0.1:9", "--mission", str(files["good.toml"]),
+                  "--flight", "00" * 16, "--log", str(files["fifo.jsonl"])]):
+        r = subprocess.run([sys.executable, "-m", "swarmot", *argv], cwd=REPO, capture_output=True, text=True,
+                           timeout=30)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "fifo" in r.stderr, r.stderr
