@@ -21,12 +21,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sitl import files
 from sitl.conformance import normalize as norm
 from sitl.conformance.exceptions import allowed
 from sitl.conformance.runner import Session, context_from_fixture
 from sitl.conformance.scripts import scripts_for
 
 REPO = Path(__file__).resolve().parents[2]
+MAX_FIXTURE_BYTES = 64 * files.MIB  # a recorded autopilot session (JSON): a few MB at most
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,8 @@ def replay(fixture: dict[str, Any], path: Path, url: str | None = None, log: Any
 
 
 def replay_file(path: Path, url: str | None = None, log: Any = None) -> ReplayResult:
-    return replay(json.loads(path.read_text()), path, url, log)
+    text = files.read_bytes(path, MAX_FIXTURE_BYTES, "conformance fixture").decode("utf-8")
+    return replay(json.loads(text), path, url, log)
 
 
 def _short(value: Any) -> str:
