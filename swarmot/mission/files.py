@@ -15,7 +15,7 @@ from swarmot.mission.model import MissionError
 
 # The largest legal mission: MAX_WAYPOINTS (2,500) waypoints at about 120 bytes each (name,
 # lat/lon to 14 digits, importance) is 300 KB; 512 KiB leaves room for comments and 255 drones'
-# slots. tomllib is pure Python: its slowest input (an array of one-digit integers) takes 0.7 s
+# slots. tomllib is pure Python: its slowest input (an array of one-digit integers) takes 0.9 s
 # per 512 KiB on the test machine, so the byte limit is what keeps a refusal under 2 s.
 MAX_MISSION_BYTES = 512 * 1024
 # A QGroundControl .plan (JSON, parsed in C) or .waypoints file spends far more bytes a waypoint
