@@ -115,7 +115,7 @@ def test_a_missing_malformed_or_foreign_fixture_is_one_line_and_exit_2(tmp_path,
     not_json.write_text("garbage")
     foreign = tmp_path / "foreign.json"
     foreign.write_text('{"x": 1}')
-    for path, words in ((tmp_path / "missing.json", "No such file"), (not_json, "not JSON"),
+    for path, words in ((tmp_path / "missing.json", "missing.json: file not found"), (not_json, "not JSON"),
                         (foreign, "not a conformance fixture")):
         assert main(["conformance", "replay", str(path)]) == 2
         err = capsys.readouterr().err
