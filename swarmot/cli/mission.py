@@ -12,7 +12,8 @@ import json
 import sys
 from pathlib import Path
 
-from swarmot.cli import add_command
+from swarmot import files
+from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_int, is_bundled
 from swarmot.errors import KeyLoadError
 from swarmot.geo import GeoPoint
@@ -108,12 +109,13 @@ def _import(args: argparse.Namespace) -> int:
     if output is None:
         sys.stdout.write(text)
     else:
+        files.check_output(output, _output_error)  # a FIFO or device: refused before a key is made for it
         if key_path is not None:
             try:
                 generate_key_file(key_path)  # created 0600: never readable by others, not even briefly
             except KeyLoadError:
                 pass  # an existing key is kept: other drones may already have it
-        output.write_text(text, encoding="utf-8")
+        _write(output, text)
     print(f"imported {len(plan.waypoints)} waypoints from {args.file} ({plan.format}); "
           f"skipped: {plan.describe_skipped()}" + (f"; wrote {output}" if output else ""),
           file=sys.stderr)
@@ -134,7 +136,7 @@ def _export(args: argparse.Namespace) -> int:
     if output is None:
         sys.stdout.write(text)
     else:
-        output.write_text(text, encoding="utf-8")
+        _write(output, text)
         print(f"wrote {output}: {len(mission.waypoints)} waypoints, fence {mission.geofence.describe()[0]}",
               file=sys.stderr)
     return 0
@@ -145,5 +147,15 @@ def _scenario(args: argparse.Namespace) -> int:
     if args.output is None:
         sys.stdout.write(text)
     else:
-        args.output.write_text(text, encoding="utf-8")
+        _write(args.output, text)
     return 0
+
+
+def _write(output: Path, text: str) -> None:
+    """Write an output file: a FIFO (which would block), /dev/zero or a folder is refused, naming it."""
+    with files.open_output(output, "w", _output_error, encoding="utf-8") as f:
+        f.write(text)
+
+
+def _output_error(problem: str) -> CliError:
+    return CliError(f"-o/--output: {problem}")

@@ -220,6 +220,10 @@ def special_invocations(f: dict[str, Path]) -> list[tuple[list[str], str]]:
         out.append((["run", str(f["good.toml"]), *run_out, "--key", str(f[name])], name))
     for name in ("fifo.toml", "zero.toml"):
         out.append((["drill", "--mission", str(f[name])], name))
+        out.append((["mission", "import", str(f["good.plan"]), "--drones", "2", "-o", str(f[name]), "--force"], name))
+        out.append((["mission", "scenario", str(f["good.toml"]), "-o", str(f[name])], name))
+    for name in ("fifo.plan", "zero.plan"):
+        out.append((["mission", "export", str(f["good.toml"]), "-o", str(f[name]), "--force"], name))
     return out
 
 
