@@ -164,7 +164,11 @@ def recover(path: Path, identity: FlightIdentity) -> Recovered:
     written for another mission file; moves a log of any other flight aside.
     """
     path = Path(path)
-    if not path.exists() or path.stat().st_size == 0:
+    if not path.exists():
+        return Recovered()
+    with files.open_input(path, MAX_LOG_BYTES, JournalError, "companion log") as fh:  # a FIFO, a device: refused
+        empty = os.fstat(fh.fileno()).st_size == 0
+    if empty:
         return Recovered()
     found = read_log(path)
     known = {i for i in found.identities if i is not None}

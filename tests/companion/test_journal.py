@@ -159,3 +159,33 @@ def test_companion_refuses_a_log_of_this_flight_for_another_mission_file(tmp_pat
                  "--swarm", "127.255.255.255:39111", "--log", str(log), "--flight", "44" * 16])
     err = capsys.readouterr().err
     assert code == ExitCode.CANNOT_REPORT and "another mission file" in err and err.count("error:") == 1
+
+
+@pytest.mark.parametrize("kind", ["fifo", "zero"])
+def test_a_log_that_is_a_fifo_or_device_is_refused_within_2_s(tmp_path, kind):
+    """Issue #23: a FIFO as --log blocked the companion for ever; /dev/zero ended in a bare
+    "Invalid argument" (its fsync). Writing, reading back and recovering all refuse, naming it."""
+    import os
+    import time
+
+    from swarmot.errors import JournalError
+
+    path = tmp_path / "c.jsonl"
+    os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
+    for attempt in (lambda: Journal(path), lambda: read_log(path), lambda: recover(path, THIS)):
+        start = time.monotonic()
+        with pytest.raises(JournalError, match="not a regular file") as caught:
+            attempt()
+        assert str(path) in str(caught.value) and caught.value.exit_code == ExitCode.BAD_INPUT
+        assert time.monotonic() - start < 2.0
+
+
+def test_a_log_over_its_limit_is_refused_not_read(tmp_path):
+    from swarmot.companion.journal import MAX_LOG_BYTES
+    from swarmot.errors import JournalError
+
+    path = tmp_path / "c.jsonl"
+    with open(path, "wb") as f:
+        f.truncate(MAX_LOG_BYTES + 1)  # sparse: no disk used
+    with pytest.raises(JournalError, match="a companion log may have at most 256 MiB"):
+        recover(path, THIS)
