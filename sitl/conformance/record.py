@@ -13,6 +13,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from sitl import files
 from sitl.conformance.runner import Session
 from sitl.conformance.scripts import Context, scripts_for
 
@@ -24,7 +25,7 @@ def home_from(text: str | None, mission: Path = Path("missions/default.toml")) -
     if text:
         lat, lon, alt = (float(v) for v in text.split(","))
         return lat, lon, alt
-    home = tomllib.loads(mission.read_text())["home"]
+    home = tomllib.loads(files.read_bytes(mission, 512 * 1024, "mission file").decode("utf-8"))["home"]
     return float(home["lat"]), float(home["lon"]), float(home.get("alt", 0.0))
 
 
