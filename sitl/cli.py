@@ -23,7 +23,7 @@ from typing import NoReturn
 
 from sitl.config import ARDUPILOT_PARAMS, AUTOPILOTS, BATTERY_MODELS, PX4_COMMAND_INT_FRAMES, PX4_UNUSED_PARAMS
 from sitl.control import ACTIONS
-from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT
+from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_GCS_LOCAL_BASE, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT
 from sitl.files import FileRefused, check_output_dir
 from sitl.geo import GeoPoint, LocalFrame
 
@@ -109,7 +109,15 @@ def build_run_parser() -> argparse.ArgumentParser:
     p.add_argument("--target-host", default="127.0.0.1", help="where vehicles send telemetry")
     p.add_argument("--bind-host", default="127.0.0.1", help="address vehicle sockets bind to")
     p.add_argument("--gcs-port", type=_bounded(int, 1, 65535, "--gcs-port"), default=None,
-                   help="also stream every vehicle to this port (QGroundControl / MAVProxy: 14550)")
+                   help="UDP: give every vehicle a GCS link, as PX4 SITL does, sending to --target-host:PORT "
+                        "(QGroundControl / MAVProxy / Mission Planner listen on 14550); its own channel at PX4's "
+                        "'normal' stream rates")
+    p.add_argument("--gcs-local-base", type=_bounded(int, 0, 65000, "--gcs-local-base"),
+                   default=DEFAULT_GCS_LOCAL_BASE,
+                   help="vehicle i's GCS link binds base + i (PX4 SITL: 18570 + instance); 0: any free port")
+    p.add_argument("--tcp-serials", type=int, choices=(1, 3), default=1,
+                   help="TCP: 3 also serves SERIAL1 on base + 2 and SERIAL2 on base + 3 (+10 per instance), "
+                        "as ArduPilot SITL does, for a GCS or MAVProxy beside the companion on SERIAL0")
     p.add_argument("--control-port", type=_bounded(int, 1, 65535, "--control-port"), default=None,
                    help="loopback UDP port for fault injection (sitl.control)")
     stock = " (default: the autopilot's stock value)"
@@ -230,7 +238,8 @@ def config_from_args(args: argparse.Namespace):
         starts=scenario.starts,
         base_port=args.base_port, tcp_base_port=args.tcp_base_port, transport=args.transport,
         target_host=args.target_host, bind_host=args.bind_host,
-        gcs_port=args.gcs_port, control_port=args.control_port, tick_hz=args.tick_hz,
+        gcs_port=args.gcs_port, gcs_local_base=args.gcs_local_base or None, tcp_serials=args.tcp_serials,
+        control_port=args.control_port, tick_hz=args.tick_hz,
         truth_dir=args.truth_dir, truth_rate_hz=args.truth_rate, tlog_dir=args.tlog_dir,
         scenario=scenario, vehicle=vehicle,
     )
@@ -260,8 +269,15 @@ async def _serve(cfg, quiet: bool) -> None:
                 if cfg.link_transport == "udp":
                     where = (f"sends to {cfg.target_host}:{cfg.base_port + vid} "
                              f"from udp {cfg.bind_host}:{fleet.local_port(vid)}")
+                    links = fleet.endpoint(vid).links
+                    if len(links) > 1:
+                        where += (f"; GCS link from udp {cfg.bind_host}:{links[1].local_port} "
+                                  f"to {cfg.target_host}:{cfg.gcs_port}")
                 else:
-                    where = f"{cfg.vehicle.autopilot} serves tcp {cfg.bind_host}:{fleet.local_port(vid)}"
+                    ports = [link.local_port for link in fleet.endpoint(vid).links]
+                    where = f"{cfg.vehicle.autopilot} serves tcp {cfg.bind_host}:{ports[0]}"
+                    if len(ports) > 1:
+                        where += f" (SERIAL0), SERIAL1 on {ports[1]}, SERIAL2 on {ports[2]}"
                 print(f"swarmot-sitl: vehicle {vid}: sysid {vid}, {where}", flush=True)
             if cfg.control_port:
                 print(f"swarmot-sitl: control on udp 127.0.0.1:{cfg.control_port}", flush=True)
@@ -296,6 +312,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from sitl.fleet import PortTaken
     from sitl.scenario import ScenarioError
 
     try:
@@ -305,7 +322,7 @@ def _run(args: argparse.Namespace) -> int:
         return 2
     try:
         asyncio.run(_serve(cfg, args.quiet))
-    except FileRefused as exc:  # a truth or tlog file that is a FIFO, a device, a folder
+    except (FileRefused, PortTaken) as exc:  # a truth or tlog file that is a FIFO, a device; a GCS port in use
         print(f"swarmot-sitl: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

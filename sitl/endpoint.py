@@ -6,6 +6,14 @@ parameter requests and other messages become calls on the vehicle through its
 :class:`~sitl.personality.Personality`; replies go to whoever sent the request, telemetry
 (streams, STATUSTEXT, parameter echoes) to every link's destinations.
 Nothing a peer sends can raise out of here: garbage is counted and dropped.
+
+Each link is its own MAVLink **channel** (:class:`Channel`), as each ``mavlink`` instance of
+PX4 and each SERIALn of ArduPilot is: its own stream schedule (a SET_MESSAGE_INTERVAL or
+REQUEST_DATA_STREAM changes the rates of the link it came in on only), its own sequence
+numbers (a GCS counts its losses from them), and replies go back on the link the request came
+from. The first link is the companion's (PX4's onboard/API link, ArduPilot's SERIAL0); a GCS
+link (``--gcs-port``) streams at PX4's "normal" mode rates. Only the first link is written to
+the tlog and cut by a ``link_cut`` fault: the companion's wire fails, the GCS radio goes on.
 """
 
 from __future__ import annotations
@@ -44,6 +52,16 @@ def _int32_of_float(value: float) -> int:
     return struct.unpack("<i", struct.pack("<f", value))[0]
 
 
+class Channel:
+    """One link as a MAVLink channel: its stream schedule and its own sequence numbers."""
+
+    def __init__(self, link, schedule: streams.StreamSchedule, mav: mavlink.MAVLink, primary: bool) -> None:
+        self.link = link
+        self.schedule = schedule
+        self.mav = mav
+        self.primary = primary
+
+
 def _text(value: bytes | str) -> str:
     if isinstance(value, bytes):
         value = value.decode("ascii", errors="replace")
@@ -66,9 +84,10 @@ class VehicleEndpoint:
         self.parser = dialect.MAVLink(None, srcSystem=vehicle.system_id, srcComponent=AUTOPILOT_COMPONENT)
         self.parser.robust_parsing = True
         sensor = 1.0 / scenario.sensor.rate_hz
-        self.schedule = personality.new_schedule(vehicle, self.boot_time, {streams.NAMED_VALUE_FLOAT: sensor})
+        self._extra: dict[int, float | None] = {streams.NAMED_VALUE_FLOAT: sensor}
+        self.schedule = personality.new_schedule(vehicle, self.boot_time, dict(self._extra))
         self.context = telemetry.TelemetryContext(self.mav, vehicle, self.boot_time, scenario, personality.builders)
-        self.links: list = []
+        self.channels: list[Channel] = []
         self.tlog = tlog
         self.link_down_until = 0.0
         self.garbage_count = 0
@@ -79,6 +98,36 @@ class VehicleEndpoint:
         self.missions = personality.new_mission_manager(vehicle)
         self._mission_revision = self.missions.revision
         self._mission_peers: dict[tuple[int, int], Peer] = {}
+
+    def add_link(self, link, gcs: bool = False) -> Channel:
+        """Serve ``link`` as a channel of its own. The first is the companion's (it uses the
+        endpoint's schedule); ``gcs`` gives the personality's ground-station stream rates."""
+        primary = not self.channels
+        if primary:
+            schedule, mav = self.schedule, self.mav
+        else:
+            new = self.personality.new_gcs_schedule if gcs else self.personality.new_schedule
+            schedule = new(self.vehicle, self.clock(), dict(self._extra))
+            mav = self.personality.dialect.MAVLink(None, srcSystem=self.vehicle.system_id,
+                                                   srcComponent=AUTOPILOT_COMPONENT)
+        channel = Channel(link, schedule, mav, primary)
+        self.channels.append(channel)
+        return channel
+
+    @property
+    def links(self) -> list:
+        return [c.link for c in self.channels]
+
+    def channel_of(self, link) -> Channel:
+        for c in self.channels:
+            if c.link is link:
+                return c
+        raise KeyError(link)
+
+    def _up(self, channel: Channel) -> bool:
+        if self.vehicle.killed:
+            return False
+        return not channel.primary or self.clock() >= self.link_down_until
 
     @property
     def local_port(self) -> int | None:
@@ -94,8 +143,11 @@ class VehicleEndpoint:
     def cut_link(self, seconds: float) -> None:
         self.link_down_until = max(self.link_down_until, self.clock() + seconds)
 
-    def on_connect(self) -> None:
-        """A client arrived; a personality that waits for one (ArduPilot SITL) boots now."""
+    def on_connect(self, link=None) -> None:
+        """A client arrived; a personality that waits for one (ArduPilot SITL, on SERIAL0 only)
+        boots now."""
+        if link is not None and self.channels and link is not self.channels[0].link:
+            return
         if not self.booted:
             self.booted = True
             self.boot_time = self.context.boot_time = self.clock()
@@ -113,7 +165,11 @@ class VehicleEndpoint:
         self.receive_stream(data, p, peer)
 
     def receive_stream(self, data: bytes, parser: mavlink.MAVLink, peer: Peer) -> None:
-        if not self.link_up:
+        try:
+            channel = self.channel_of(peer[0])
+        except KeyError:
+            return
+        if not self._up(channel):
             return
         try:
             messages = parser.parse_buffer(data) or []
@@ -126,35 +182,46 @@ class VehicleEndpoint:
                     self.garbage_count += 1
                     continue
                 self.received_count += 1
-                if self.tlog is not None:
+                if self.tlog is not None and channel.primary:
                     self.tlog.write(bytes(msg.get_msgbuf()))
-                self._handle(msg, peer)
+                self._handle(msg, peer, channel)
             except Exception:
                 self.garbage_count += 1
 
     # ----- sending ---------------------------------------------------------------------------
 
-    def _pack(self, msg: mavlink.MAVLink_message) -> bytes:
-        packet = bytes(msg.pack(self.mav))
+    def _pack(self, msg: mavlink.MAVLink_message, channel: Channel | None = None) -> bytes:
+        """Pack on ``channel`` (default: the companion's): its sequence number, and the tlog
+        for the companion's only."""
+        channel = channel or (self.channels[0] if self.channels else None)
+        mav = channel.mav if channel is not None else self.mav
+        packet = bytes(msg.pack(mav))
         # pymavlink's pack() stamps the sequence number but only send() advances it.
-        self.mav.seq = (self.mav.seq + 1) % 256
-        if self.tlog is not None:
+        mav.seq = (mav.seq + 1) % 256
+        if self.tlog is not None and (channel is None or channel.primary):
             self.tlog.write(packet)
         return packet
 
     def _reply(self, msg, peer: Peer) -> None:
-        if msg is None or not self.link_up:
+        if msg is None:
             return
         link, key = peer
-        self.sent_count += link.send(self._pack(msg), key)
+        try:
+            channel = self.channel_of(link)
+        except KeyError:
+            return
+        if self._up(channel):
+            self.sent_count += link.send(self._pack(msg, channel), key)
 
     def _broadcast(self, msg, also: Peer | None = None) -> None:
         """To every link's destinations (and ``also``, the requester, if it is not among them)."""
-        if msg is None or not self.link_up:
+        if msg is None:
             return
-        packet = self._pack(msg)
-        for link in self.links:
-            self.sent_count += link.broadcast(packet, also[1] if also is not None and also[0] is link else None)
+        for channel in self.channels:
+            if self._up(channel):
+                link = channel.link
+                packet = self._pack(msg, channel)
+                self.sent_count += link.broadcast(packet, also[1] if also is not None and also[0] is link else None)
 
     def _build(self, message_id: int):
         self.context.now = self.clock()
@@ -162,33 +229,41 @@ class VehicleEndpoint:
         return telemetry.build(message_id, self.context)
 
     def tick(self, now: float) -> None:
-        """Send every telemetry message that is due, and queued STATUSTEXTs and broadcasts,
-        as one batch per link (one write on a TCP stream)."""
-        if not self.link_up:
-            return
+        """Send every telemetry message that is due on each channel, and queued STATUSTEXTs and
+        broadcasts on all of them, as one batch per link (one write on a TCP stream). A message
+        due on two channels is built once and packed on each (each has its own sequence)."""
+        if not any(self._up(c) for c in self.channels):
+            return  # killed, or the only link cut: everything waits, as before a GCS link existed
         v = self.vehicle
-        due = self.schedule.due(now)
-        pending = v.pending_broadcasts
-        if pending:
-            due = [*due, *(m for m in pending if m not in due)]
-            pending.clear()
-        packets = []
-        for mid in due:
-            try:
-                msg = self._build(mid)
-                if msg is not None:
-                    packets.append(self._pack(msg))
-            except Exception as exc:  # one bad field must not stop the other streams
-                self.encode_errors += 1
-                self.last_encode_error = repr(exc)
-        while v.statustexts:
-            severity, text = v.statustexts.popleft()
-            packets.append(self._pack(telemetry.statustext(self.context, severity, text)))
+        pending = list(v.pending_broadcasts)
+        v.pending_broadcasts.clear()
+        texts = list(v.statustexts)
+        v.statustexts.clear()
         while v.console_lines:
             print(f"swarmot-sitl: vehicle {v.system_id}: {v.console_lines.popleft()}", file=sys.stderr, flush=True)
-        if packets:
-            for link in self.links:
-                self.sent_count += link.broadcast_batch(packets)
+        built: dict[int, object] = {}
+        for channel in self.channels:
+            due = channel.schedule.due(now)
+            if not self._up(channel):
+                continue
+            if pending:
+                due = [*due, *(m for m in pending if m not in due)]
+            packets = []
+            for mid in due:
+                if mid not in built:
+                    try:
+                        built[mid] = self._build(mid)
+                    except Exception as exc:  # one bad field must not stop the other streams
+                        built[mid] = None
+                        self.encode_errors += 1
+                        self.last_encode_error = repr(exc)
+                msg = built[mid]
+                if msg is not None:
+                    packets.append(self._pack(msg, channel))
+            for severity, text in texts:
+                packets.append(self._pack(telemetry.statustext(self.context, severity, text), channel))
+            if packets:
+                self.sent_count += channel.link.broadcast_batch(packets)
         self._mission_output(self.missions.tick(now))
 
     # ----- inbound handling ------------------------------------------------------------------
@@ -198,12 +273,12 @@ class VehicleEndpoint:
         tc = getattr(msg, "target_component", 0)
         return ts in (0, self.vehicle.system_id) and tc in (0, AUTOPILOT_COMPONENT)
 
-    def _handle(self, msg, peer: Peer) -> None:
+    def _handle(self, msg, peer: Peer, channel: Channel) -> None:
         peer[0].heard(peer[1])
         kind = msg.get_type()
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             if self._addressed_to_us(msg):
-                self._handle_command(msg, peer)
+                self._handle_command(msg, peer, channel)
         elif kind == "PARAM_REQUEST_LIST":
             if self._addressed_to_us(msg):
                 for name in self.vehicle.params.names():
@@ -222,9 +297,9 @@ class VehicleEndpoint:
                 pong = self.mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent())
                 self._reply(pong, peer)
         else:
-            self.personality.handle_message(self.vehicle, self.schedule, msg, self.clock())
+            self.personality.handle_message(self.vehicle, channel.schedule, msg, self.clock())
 
-    def _handle_command(self, msg, peer: Peer) -> None:
+    def _handle_command(self, msg, peer: Peer, channel: Channel) -> None:
         if msg.get_type() == "COMMAND_LONG":
             req = CommandRequest(msg.command, msg.param1, msg.param2, msg.param3, msg.param4,
                                  msg.param5, msg.param6, msg.param7)
@@ -233,7 +308,7 @@ class VehicleEndpoint:
             lon = math.nan if msg.y == INT32_MAX else msg.y / 1e7
             req = CommandRequest(msg.command, msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.z,
                                  frame=msg.frame, is_int=True)
-        outcome = self.personality.handle_command(self.vehicle, self.schedule, req, self.clock())
+        outcome = self.personality.handle_command(self.vehicle, channel.schedule, req, self.clock())
         if outcome.ack:
             ack = self.mav.command_ack_encode(msg.command, int(outcome.result), 0, 0, msg.get_srcSystem(),
                                               msg.get_srcComponent())

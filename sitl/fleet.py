@@ -15,6 +15,12 @@ home) suits one vehicle, or tests of the MAVLink side only. Over UDP
 (PX4's default) it binds an ephemeral port on ``bind_host``, sends to base_port + id and
 replies to whoever talks to it; over TCP (ArduPilot's default) system id s listens on
 ``tcp_base_port + 10 (s - 1)``, SITL's ``-I`` instance numbering.
+
+Ground stations (docs/ground-stations.md): over UDP, ``gcs_port`` gives every vehicle a second
+link, as PX4 SITL's GCS link: bound to ``gcs_local_base + id`` (PX4: 18570 + instance), sending
+to ``target_host:gcs_port`` (QGroundControl's 14550), its own channel (:class:`sitl.endpoint.Channel`).
+One GCS port for all vehicles: QGC tells them apart by system id. Over TCP, ``tcp_serials`` 3
+also serves SERIAL1 and SERIAL2 on ``+ 2`` and ``+ 3``, as ArduPilot SITL does.
 """
 
 from __future__ import annotations
@@ -29,7 +35,14 @@ from pathlib import Path
 
 from sitl.config import VehicleConfig
 from sitl.control import ControlProtocol
-from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT, TCP_PORT_STRIDE
+from sitl.defaults import (
+    DEFAULT_BASE_PORT,
+    DEFAULT_GCS_LOCAL_BASE,
+    DEFAULT_HOME,
+    DEFAULT_TCP_BASE_PORT,
+    TCP_PORT_STRIDE,
+    TCP_SERIAL_OFFSETS,
+)
 from sitl.endpoint import VehicleEndpoint
 from sitl.geo import GeoPoint, LocalFrame
 from sitl.links import TcpServerLink, UdpLink
@@ -38,6 +51,10 @@ from sitl.personality import personality
 from sitl.scenario import Scenario
 from sitl.tlog import TlogWriter
 from sitl.truth import TruthRecorder
+
+
+class PortTaken(Exception):
+    """A port the fleet must bind is held by someone else (one line for the user)."""
 
 
 def _built(link: UdpLink) -> Callable[[], UdpLink]:
@@ -58,7 +75,9 @@ class FleetConfig:
     transport: str | None = None  # None: the personality's own (PX4 udp, ArduPilot tcp)
     target_host: str = "127.0.0.1"
     bind_host: str = "127.0.0.1"
-    gcs_port: int | None = None
+    gcs_port: int | None = None  # UDP: every vehicle's GCS link sends here (QGroundControl: 14550)
+    gcs_local_base: int | None = DEFAULT_GCS_LOCAL_BASE  # vehicle i's GCS link binds base + i (None: any port)
+    tcp_serials: int = 1  # TCP: 1 serves SERIAL0 only, 3 also SERIAL1 (+2) and SERIAL2 (+3), as ArduPilot SITL
     control_port: int | None = None
     tick_hz: float = 50.0
     truth_dir: Path | None = None
@@ -66,6 +85,32 @@ class FleetConfig:
     tlog_dir: Path | None = None
     scenario: Scenario = field(default_factory=Scenario)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+
+    def _check_gcs_ports(self) -> None:
+        """The GCS ports must not be anyone else's: a GCS on a companion's port would steal its
+        telemetry, a vehicle bound on the GCS port would answer itself."""
+        if not self.gcs_port or self.link_transport != "udp":
+            return
+        ids = range(self.first_id, self.first_id + self.vehicles)
+        companion = {self.base_port + i: i for i in ids}
+        if self.gcs_port in companion:
+            raise ValueError(f"--gcs-port {self.gcs_port} is vehicle {companion[self.gcs_port]}'s companion port "
+                             f"(--base-port {self.base_port} + id); pick another")
+        if self.gcs_port == self.control_port:
+            raise ValueError(f"--gcs-port {self.gcs_port} is also the --control-port")
+        if self.gcs_local_base is None:
+            return
+        local = {self.gcs_local_base + i: i for i in ids}
+        if not (1 <= min(local) and max(local) <= 65535):
+            raise ValueError(f"--gcs-local-base {self.gcs_local_base} + system id must be a valid UDP port")
+        for port, what in ((self.gcs_port, "--gcs-port"), (self.control_port, "--control-port"),
+                           *((p, f"vehicle {i}'s companion port") for p, i in companion.items())):
+            if port in local:
+                raise ValueError(f"--gcs-local-base {self.gcs_local_base}: vehicle {local[port]}'s GCS link would "
+                                 f"bind {port}, which is {what}; pick another base")
+
+    def gcs_local_port(self, system_id: int) -> int:
+        return 0 if self.gcs_local_base is None else self.gcs_local_base + system_id
 
     @property
     def link_transport(self) -> str:
@@ -88,7 +133,13 @@ class FleetConfig:
             if not (1 <= self.tcp_port(self.first_id) and self.tcp_port(last) <= 65535):
                 raise ValueError("TCP base port + 10 x (system id - 1) must be a valid TCP port")
             if self.gcs_port:
-                raise ValueError("--gcs-port streams over UDP; it needs --transport udp")
+                raise ValueError("--gcs-port streams over UDP (PX4); over TCP point the GCS at SERIAL1 or "
+                                 "SERIAL2 instead (--tcp-serials 3: TCP base + 2 and + 3)")
+            if self.tcp_serials not in (1, 3):
+                raise ValueError(f"--tcp-serials must be 1 or 3, got {self.tcp_serials}")
+            if self.tcp_port(last) + TCP_SERIAL_OFFSETS[self.tcp_serials - 1] > 65535:
+                raise ValueError("TCP base port + 10 x (system id - 1) + 3 must be a valid TCP port")
+        self._check_gcs_ports()
         for sysid, start in self.starts.items():
             if not (isinstance(start, tuple) and len(start) == 2
                     and all(isinstance(x, (int, float)) and math.isfinite(x) for x in start)):
@@ -159,16 +210,31 @@ class Fleet:
             self._endpoints[sysid] = endpoint
             if cfg.link_transport == "udp":
                 endpoint.booted = True  # no connection to wait for
-                targets = [(cfg.target_host, cfg.base_port + sysid)]
-                if cfg.gcs_port:
-                    targets.append((cfg.target_host, cfg.gcs_port))
-                udp = UdpLink(endpoint, targets, endpoint.clock)
+                udp = UdpLink(endpoint, [(cfg.target_host, cfg.base_port + sysid)], endpoint.clock)
                 await loop.create_datagram_endpoint(_built(udp), local_addr=(cfg.bind_host, 0))
-                endpoint.links.append(udp)
+                endpoint.add_link(udp)
+                if cfg.gcs_port:
+                    gcs = UdpLink(endpoint, [(cfg.target_host, cfg.gcs_port)], endpoint.clock)
+                    port = cfg.gcs_local_port(sysid)
+                    try:
+                        await loop.create_datagram_endpoint(_built(gcs), local_addr=(cfg.bind_host, port))
+                    except OSError as exc:
+                        udp.close()
+                        why = exc.strerror or exc
+                        raise PortTaken(f"vehicle {sysid}'s GCS link cannot bind udp {cfg.bind_host}:{port} "
+                                        f"(--gcs-local-base {cfg.gcs_local_base} + id): {why}") from None
+                    endpoint.add_link(gcs, gcs=True)
             else:
-                tcp = TcpServerLink(endpoint)
-                await tcp.start(cfg.bind_host, cfg.tcp_port(sysid))
-                endpoint.links.append(tcp)
+                for k, offset in enumerate(TCP_SERIAL_OFFSETS[:cfg.tcp_serials]):
+                    tcp = TcpServerLink(endpoint)
+                    try:
+                        await tcp.start(cfg.bind_host, cfg.tcp_port(sysid) + offset)
+                    except OSError as exc:
+                        if k == 0:
+                            raise
+                        raise PortTaken(f"vehicle {sysid}'s SERIAL{k} cannot listen on tcp {cfg.bind_host}:"
+                                        f"{cfg.tcp_port(sysid) + offset}: {exc.strerror or exc}") from None
+                    endpoint.add_link(tcp, gcs=k > 0)
             if cfg.truth_dir is not None:
                 truth_path = Path(cfg.truth_dir) / f"vehicle_{sysid}.jsonl"
                 self._truth[sysid] = TruthRecorder(truth_path, 1.0 / cfg.truth_rate_hz)

@@ -120,7 +120,7 @@ class TcpServerLink:
     def _joined(self, client: _TcpClient) -> None:
         if self.active is None:
             self.active = client
-            self.endpoint.on_connect()
+            self.endpoint.on_connect(self)
         else:
             assert client.transport is not None  # set by connection_made, which calls this
             client.transport.pause_reading()  # in the listen backlog, as far as the client can tell

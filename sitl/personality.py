@@ -45,6 +45,10 @@ class Personality(Protocol[VehicleT]):
     def new_schedule(self, vehicle: VehicleT, start: float,
                      extra: dict[int, float | None]) -> streams.StreamSchedule: ...
 
+    def new_gcs_schedule(self, vehicle: VehicleT, start: float,
+                         extra: dict[int, float | None]) -> streams.StreamSchedule:
+        """The streams of a ground-station link (PX4: its GCS link's "normal" mode)."""
+
     def handle_command(self, vehicle: VehicleT, schedule: streams.StreamSchedule, request: CommandRequest,
                        now: float) -> CommandOutcome: ...
 

@@ -45,6 +45,11 @@ class _ArduPilot:
     def new_schedule(self, vehicle: ArduCopter, start: float, extra: dict[int, float | None]) -> StreamSchedule:
         return streams.new_schedule(vehicle.params, start, extra)
 
+    def new_gcs_schedule(self, vehicle: ArduCopter, start: float, extra: dict[int, float | None]) -> StreamSchedule:
+        """SERIAL1 / SERIAL2 start as SERIAL0 does: HEARTBEAT only until the GCS asks (MAVProxy
+        and QGC send REQUEST_DATA_STREAM at once)."""
+        return streams.new_schedule(vehicle.params, start, extra)
+
     def handle_command(self, vehicle: ArduCopter, schedule: StreamSchedule, request: CommandRequest,
                        now: float) -> CommandOutcome:
         return commands.handle_command(vehicle, schedule, request, now)

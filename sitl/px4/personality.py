@@ -13,7 +13,7 @@ from sitl.geo import LocalFrame
 from sitl.mission_protocol import Px4MissionManager
 from sitl.params import ParamTable
 from sitl.px4 import commands, params, telemetry
-from sitl.px4.streams import INTERVALS
+from sitl.px4.streams import GCS_INTERVALS, INTERVALS
 from sitl.px4.vehicle import Px4Vehicle
 
 
@@ -36,6 +36,10 @@ class _Px4:
 
     def new_schedule(self, vehicle: Px4Vehicle, start: float, extra: dict[int, float | None]) -> streams.StreamSchedule:
         return streams.StreamSchedule({**INTERVALS, **extra}, start)
+
+    def new_gcs_schedule(self, vehicle: Px4Vehicle, start: float,
+                         extra: dict[int, float | None]) -> streams.StreamSchedule:
+        return streams.StreamSchedule(dict(GCS_INTERVALS), start)  # the payload sensor at normal's 1 Hz
 
     def handle_command(self, vehicle: Px4Vehicle, schedule: streams.StreamSchedule, request: CommandRequest,
                        now: float) -> CommandOutcome:

@@ -23,6 +23,29 @@ INTERVALS: dict[int, float | None] = {
     streams.AUTOPILOT_VERSION: None,
 }
 
+# The GCS link (``--gcs-port``): PX4's "normal" mode, the mode of the GCS link PX4 SITL starts
+# (ROMFS/px4fmu_common/init.d-posix/px4-rc.mavlink: ``mavlink start -x -u 18570+i -r 4000000 -f``,
+# no ``-m``, so MAVLINK_MODE_NORMAL, remote port the default 14550), at the rates
+# ``Mavlink::configure_streams_to_default`` gives that mode (src/modules/mavlink/mavlink_main.cpp)
+# for the messages this simulator builds; HEARTBEAT is 1 Hz on every link. px4-rc.mavlink then
+# raises a few streams to 50 Hz on the SITL GCS link (``mavlink stream -r 50 -s
+# GLOBAL_POSITION_INT``, ATTITUDE, LOCAL_POSITION_NED...): left out here, so that a GCS watching
+# fifty vehicles costs the simulator a tenth of what their companions' links cost.
+GCS_INTERVALS: dict[int, float | None] = {
+    streams.HEARTBEAT: 1.0,
+    streams.SYS_STATUS: 1.0,
+    streams.GPS_RAW_INT: 1.0,
+    streams.ATTITUDE: 1 / 15,
+    streams.LOCAL_POSITION_NED: 1.0,
+    streams.GLOBAL_POSITION_INT: 0.2,
+    streams.VFR_HUD: 0.25,
+    streams.BATTERY_STATUS: 2.0,
+    streams.HOME_POSITION: 2.0,
+    streams.EXTENDED_SYS_STATE: 1.0,
+    streams.NAMED_VALUE_FLOAT: 1.0,
+    streams.AUTOPILOT_VERSION: None,
+}
+
 # Every message PX4 has a stream for: ``streams_list`` in src/modules/mavlink/mavlink_messages.cpp
 # (PX4-Autopilot main 02e73e3b6f, 2026-03-02; the id of each stream class from its
 # streams/<NAME>.hpp ``get_id_static``). ``get_stream_name`` finds only these, so
