@@ -55,11 +55,13 @@ def _int32_of_float(value: float) -> int:
 class Channel:
     """One link as a MAVLink channel: its stream schedule and its own sequence numbers."""
 
-    def __init__(self, link, schedule: streams.StreamSchedule, mav: mavlink.MAVLink, primary: bool) -> None:
+    def __init__(self, link, schedule: streams.StreamSchedule, mav: mavlink.MAVLink, primary: bool,
+                 missions: mp.MissionManager) -> None:
         self.link = link
         self.schedule = schedule
         self.mav = mav
         self.primary = primary
+        self.missions = missions  # PX4: one mission manager per link over shared items; ArduPilot: one
 
 
 def _text(value: bytes | str) -> str:
@@ -110,7 +112,8 @@ class VehicleEndpoint:
             schedule = new(self.vehicle, self.clock(), dict(self._extra))
             mav = self.personality.dialect.MAVLink(None, srcSystem=self.vehicle.system_id,
                                                    srcComponent=AUTOPILOT_COMPONENT)
-        channel = Channel(link, schedule, mav, primary)
+        missions = self.missions if primary else self.missions.for_link()
+        channel = Channel(link, schedule, mav, primary, missions)
         self.channels.append(channel)
         return channel
 
@@ -264,7 +267,11 @@ class VehicleEndpoint:
                 packets.append(self._pack(telemetry.statustext(self.context, severity, text), channel))
             if packets:
                 self.sent_count += channel.link.broadcast_batch(packets)
-        self._mission_output(self.missions.tick(now))
+        ticked: set[int] = set()
+        for channel in self.channels:
+            if id(channel.missions) not in ticked:
+                ticked.add(id(channel.missions))
+                self._mission_output(channel.missions.tick(now))
 
     # ----- inbound handling ------------------------------------------------------------------
 
@@ -290,7 +297,7 @@ class VehicleEndpoint:
             if self._addressed_to_us(msg):
                 self._handle_param_set(msg, peer)
         elif kind in MISSION_MESSAGES:
-            self._handle_mission(msg, peer)
+            self._handle_mission(msg, peer, channel)
         elif kind == "PING":
             # MAVSDK pings every few seconds; PX4 answers a broadcast ping (target 0/0).
             if self.personality.answers_ping and msg.target_system == 0 and msg.target_component == 0:
@@ -318,7 +325,7 @@ class VehicleEndpoint:
 
     # ----- mission protocol (sitl.mission_protocol) ------------------------------------------
 
-    def _handle_mission(self, msg, peer: Peer) -> None:
+    def _handle_mission(self, msg, peer: Peer, channel: Channel) -> None:
         kind = msg.get_type()
         t = getattr(msg, "mission_type", 0)
         message: mp.Message
@@ -339,7 +346,7 @@ class VehicleEndpoint:
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
         self._mission_peers[sender] = peer
         target = (getattr(msg, "target_system", 0), getattr(msg, "target_component", 0))
-        self._mission_output(self.missions.handle(message, sender, target, self.clock()))
+        self._mission_output(channel.missions.handle(message, sender, target, self.clock()))
 
     def _mission_output(self, outputs: list[mp.Output]) -> None:
         for out in outputs:

@@ -212,13 +212,18 @@ Output = Send | Say
 
 
 class MissionManager(Protocol):
-    revision: int  # bumped whenever stored items change
+    @property
+    def revision(self) -> int:
+        """Bumped whenever stored items change."""
 
     def handle(self, message: Message, sender: Address, target: Address, now: float) -> list[Output]: ...
 
     def tick(self, now: float) -> list[Output]: ...
 
     def items(self, mission_type: int) -> tuple[Item, ...]: ...
+
+    def for_link(self) -> MissionManager:
+        """The manager a second link (a GCS beside the companion) talks to."""
 
 
 def fence_items(items: tuple[Item, ...]) -> list[FenceItem]:
@@ -275,14 +280,27 @@ def _px4_params(item: Item) -> tuple[float, float, float, float]:
 
 
 @dataclass
+class _Px4Shared:
+    """What PX4's ``mavlink`` instances share: dataman's items (and their count, CRC, current
+    item), and the global ``_transfer_in_progress`` that refuses an upload on one link while
+    another link uploads. Each instance has its own transfer state machine."""
+
+    revision: int = 0
+    current_seq: int = 0
+    uploading: object = None  # the manager whose upload is in progress
+
+
+@dataclass
 class Px4MissionManager:
-    """``MavlinkMissionManager`` for one vehicle (see the module docstring for the rules)."""
+    """``MavlinkMissionManager`` for one vehicle's link (see the module docstring for the rules).
+    PX4 runs one per ``mavlink`` instance: :meth:`for_link` gives a GCS link its own, over the
+    same stored items."""
 
     system_id: int
     component_id: int = 1
     stores: dict[int, list[Item]] = field(default_factory=lambda: {MISSION: [], FENCE: [], RALLY: []})
     crc: dict[int, int] = field(default_factory=lambda: {MISSION: 0, FENCE: 0, RALLY: 0})
-    revision: int = 0
+    shared: _Px4Shared = field(default_factory=_Px4Shared)
     state: str = "idle"  # idle, sendlist (download), getlist (upload)
     mission_type: int = MISSION
     int_mode: bool = True
@@ -291,11 +309,26 @@ class Px4MissionManager:
     transfer_count: int = 0
     transfer_crc: int = 0
     transfer_current: int = -1
-    current_seq: int = 0
     pending: list[Item] = field(default_factory=list)
     time_last_recv: float = 0.0
     time_last_sent: float = 0.0
     console: list[str] = field(default_factory=list)  # PX4_ERR / PX4_WARN lines
+
+    @property
+    def revision(self) -> int:
+        return self.shared.revision
+
+    @property
+    def current_seq(self) -> int:
+        return self.shared.current_seq
+
+    @current_seq.setter
+    def current_seq(self, value: int) -> None:
+        self.shared.current_seq = value
+
+    def for_link(self) -> Px4MissionManager:
+        return Px4MissionManager(self.system_id, self.component_id, self.stores, self.crc, self.shared,
+                                 console=self.console)
 
     def items(self, mission_type: int) -> tuple[Item, ...]:
         return tuple(self.stores.get(mission_type, ()))
@@ -318,11 +351,13 @@ class Px4MissionManager:
 
     def _idle(self) -> None:
         self.state = "idle"
+        if self.shared.uploading is self:
+            self.shared.uploading = None
 
     def _store(self, mission_type: int, items: list[Item], crc: int) -> None:
         self.stores[mission_type] = items
         self.crc[mission_type] = crc
-        self.revision += 1
+        self.shared.revision += 1
         if mission_type == MISSION:
             self.current_seq = self.transfer_current if items else 0
 
@@ -414,6 +449,11 @@ class Px4MissionManager:
                        mission_type=self.mission_type)
 
     def _on_count(self, m: Count, sender: Address, now: float) -> list[Output]:
+        if self.state == "idle" and self.shared.uploading not in (None, self):
+            # another link is uploading: ``_transfer_in_progress`` is global (PX4 acks the
+            # instance's last partner; here the sender, who is the one to learn of it)
+            self.time_last_recv = now
+            return [Send(sender, Ack(ERROR, m.mission_type))]
         if self.state == "idle":
             self.time_last_recv = now
             self.partner = sender
@@ -425,6 +465,7 @@ class Px4MissionManager:
                 self._clear(m.mission_type)
                 return [self._ack(sender, ACCEPTED)]
             self.state = "getlist"
+            self.shared.uploading = self
             self.transfer_seq = 0
             self.transfer_count = m.count
             self.transfer_current = -1
@@ -600,6 +641,11 @@ class ArduPilotMissionManager:
 
     def items(self, mission_type: int) -> tuple[Item, ...]:
         return tuple(self.stores.get(mission_type, ()))
+
+    def for_link(self) -> ArduPilotMissionManager:
+        """One ``MissionItemProtocol`` per type for the whole vehicle: every link talks to it,
+        and an upload from another link is DENIED while one runs."""
+        return self
 
     def write_home(self) -> None:
         """``AP_Mission::write_home_to_storage`` (Copter::set_home): the mission has item 0."""

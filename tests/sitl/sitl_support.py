@@ -68,7 +68,7 @@ class SimProcess:
     def vehicle_local_port(self, vehicle_id: int) -> int:
         for line in self.lines:
             if line.startswith(f"swarmot-sitl: vehicle {vehicle_id}:"):
-                return int(line.rsplit(":", 1)[1])
+                return int(line.split(" from udp ", 1)[1].split(":", 1)[1].split(";", 1)[0])
         raise KeyError(vehicle_id)
 
     def stop(self) -> int:

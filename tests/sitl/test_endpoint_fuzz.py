@@ -56,7 +56,7 @@ def make_endpoint(clock=lambda: 100.0, autopilot: str = "px4") -> tuple[VehicleE
     link = UdpLink(endpoint, [("127.0.0.1", 14541)], clock)
     transport = FakeTransport()
     link.connection_made(transport)
-    endpoint.links.append(link)
+    endpoint.add_link(link)
     endpoint.link = link
     return endpoint, transport
 
