@@ -13,6 +13,12 @@ ArduPilot SITL (sim_vehicle.py -n 3 --auto-sysid):
   swarmot run --vehicles tcpout://127.0.0.1:5760,tcpout://127.0.0.1:5770,tcpout://127.0.0.1:5780
 Their homes must be the mission's home (within 1 km). Table I and the maps then come from
 the vehicles' own telemetry (each companion records a tlog), not from simulator ground truth.
+
+With --gcs every simulated drone also talks to a ground station, as PX4 SITL does: a second
+MAVLink link per drone from UDP 18570 + id (another free block if those are taken) to UDP
+14550 on this host, where QGroundControl listens by default, so it shows every drone (told apart
+by system id) while the companions fly them; MAVProxy: mavproxy.py --master=udpin:0.0.0.0:14550.
+--gcs PORT picks another port. See docs/ground-stations.md.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import ipaddress
 from pathlib import Path
 
 from swarmot.cli import CliError, add_command
-from swarmot.cli.checks import bounded_float
+from swarmot.cli.checks import bounded_float, bounded_int
 from swarmot.exit_codes import RUN, describe
 from swarmot.mission.model import STRATEGIES
 
@@ -38,7 +44,7 @@ EPILOG = """output (in --out DIR, default runs/<timestamp>/):
   <strategy>/logs/companion_N.jsonl         each companion's log (+ .stderr/.stdout, sitl.*)
 
 MISSION may be a file or the name of a bundled mission (default, case_study, large); put it
-before a bare --speed-up (which would otherwise read it as X).
+before a bare --speed-up or --gcs (which would otherwise read it as X or PORT).
 Ctrl-C: companions are told to land, drones land, everything stops, partial results are
 written; a second Ctrl-C stops without waiting.
 
@@ -46,6 +52,7 @@ exit codes:
 """ + describe(RUN)
 
 
+GCS_PORT = 14550  # QGroundControl's, MAVProxy's and Mission Planner's default UDP port
 MAX_SPEED_M_S = 30.0  # the mission schema's cruise limit
 MAX_SPEED_UP = 20.0
 MAX_DWELL_S = 600.0
@@ -85,6 +92,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicles", metavar="URL[,URL...]",
                    help="fly your own vehicles instead of our simulator: one MAVSDK connection URL per "
                         "drone, in drone-id order (udpin://, tcpout://, serial://)")
+    p.add_argument("--gcs", type=bounded_int(1, 65535), nargs="?", const=GCS_PORT, default=None, metavar="PORT",
+                   help=f"also stream every simulated drone to a ground station on UDP PORT of this host (default "
+                        f"{GCS_PORT}: QGroundControl, MAVProxy, Mission Planner), a GCS link per drone as PX4 SITL's")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                    help="inject a fault (repeatable): battery:DRONE:PERCENT@T, swap:DRONE, "
                         "link:DRONE:SECONDS@T, kill:DRONE@T (T: seconds after the companions start)")
@@ -124,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout, key_file=args.key, companion_command=command,
         swarm_address=args.swarm_address, maps=not args.no_maps, separation=not args.no_separation,
         swarm_faults=_swarm_faults(args.swarm_faults), faults=_faults(args.fault, mission_path),
-        vehicles=vehicles,
+        vehicles=vehicles, gcs_port=args.gcs,
     )
     _warn_about_key(mission_path, args.key)
     return run_all(options)

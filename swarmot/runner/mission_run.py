@@ -40,7 +40,7 @@ from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.containment import refuse_outside_fence
 from swarmot.mission.summary import waypoints_in_sources
-from swarmot.ports import NoFreePorts, pick_ports
+from swarmot.ports import NoFreePorts, pick_ports, port_free
 from swarmot.processes import Child, ProcessError, stop_all
 from swarmot.runner import results
 from swarmot.runner.maps import draw_maps
@@ -65,6 +65,7 @@ STATUS_EVERY_S = 1.0
 # busy must not starve the "autopilots" of the CPU they need to acknowledge a command in time.
 COMPANION_NICENESS = 10
 LATENCY_WINDOW_S = 30.0  # the progress display's report latency covers reports sent this recently
+GCS_LOCAL_BASE = 18570  # PX4 SITL: instance i's GCS link binds 18570 + i (px4-rc.mavlink)
 VEHICLES_PREFLIGHT_S = 120.0  # extra limit with user vehicles: their EKF and GPS (ArduCopter SITL ~40 s)
 
 
@@ -149,6 +150,7 @@ class StrategyFlight:
         self._stopped: set[int] = set()  # companions the runner itself told to stop
         self.rescued: set[int] = set()  # drones the runner sent home after their companion died
         self.control_port: int | None = None
+        self.gcs_local_base: int | None = None
         self.schedule = FaultSchedule(options.faults)
         self.latency = LatencyTracker()
         self._log_tails: dict[int, JsonlTail] = {}
@@ -162,11 +164,22 @@ class StrategyFlight:
     def _ports(self) -> tuple[int, int, int]:
         first, last = min(self.ids), max(self.ids)
         hosted = list(range(first, last + 1))
-        base = pick_ports(hosted)  # base + id for every hosted vehicle
-        taken = {base + i for i in hosted}
+        gcs = {self.options.gcs_port} if self.options.gcs_port is not None else set()
+        base = pick_ports(hosted, avoid=gcs)  # base + id for every hosted vehicle
+        taken = {base + i for i in hosted} | gcs
         control = pick_ports([0], avoid=taken)
         swarm = pick_ports([0], avoid=taken | {control})
+        self.gcs_local_base = self._gcs_local_base(hosted, taken | {control, swarm}) if gcs else None
         return base, control, swarm
+
+    @staticmethod
+    def _gcs_local_base(hosted: list[int], taken: set[int]) -> int:
+        """PX4 SITL's 18570 + id if all of those are free, else a free block (another run, a
+        real PX4 SITL on this host)."""
+        ports = [GCS_LOCAL_BASE + i for i in hosted]
+        if not taken.intersection(ports) and all(port_free(p) for p in ports):
+            return GCS_LOCAL_BASE
+        return pick_ports(hosted, avoid=taken)
 
     def _swarm_address(self) -> str:
         if self.options.swarm_address:
@@ -208,6 +221,8 @@ class StrategyFlight:
             argv += ["--battery-start", str(starts.pop())]
         if self.fs.factor > 1:
             argv += ["--disarm-after-land", "1.0"]
+        if self.options.gcs_port is not None and self.gcs_local_base is not None:
+            argv += ["--gcs-port", str(self.options.gcs_port), "--gcs-local-base", str(self.gcs_local_base)]
         logs = self.dir / "logs"
         self.sim = Child("simulator", argv, logs / "sitl.stdout", logs / "sitl.stderr", env=_child_env()).start()
         deadline = time.monotonic() + self.options.sim_ready_timeout_s
@@ -491,6 +506,12 @@ class StrategyFlight:
                 self.log(f"simulator: {len(self.ids)} drone(s), cruise {self.fs.cruise_m_s:g} m/s, "
                          f"dwell {self.fs.dwell_s:g} s; limit {self.timeout_s:.0f} s")
                 self._start_sim(base, sim_control, scenario)
+                if self.options.gcs_port is not None and self.gcs_local_base is not None:
+                    self.result.settings["gcs"] = {"port": self.options.gcs_port, "local_base": self.gcs_local_base}
+                    first, last = min(self.ids), max(self.ids)
+                    self.log(f"ground station: drones {first}-{last} (system ids {first}-{last}) stream to udp "
+                             f"127.0.0.1:{self.options.gcs_port} from udp {self.gcs_local_base + first}-"
+                             f"{self.gcs_local_base + last}")
             try:
                 self.listener = SwarmListener(self.observer, swarm_address, swarm_port)
             except OSError as exc:
@@ -610,6 +631,11 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     printer.event(f"swarmot run: mission {mission.name!r} ({mission.source}), {len(mission.drones)} drones x "
                   f"{len(mission.waypoints)} waypoints, strategies {', '.join(options.strategies)}; output {out}")
     printer.event(f"fence: {'; '.join(mission.geofence.describe())}")
+    if options.gcs_port is not None:
+        printer.event(f"ground station: open QGroundControl (it listens on UDP {options.gcs_port} by default"
+                      + (")" if options.gcs_port == 14550 else f"; add a UDP comm link on port {options.gcs_port})")
+                      + f" or mavproxy.py --master=udpin:0.0.0.0:{options.gcs_port}; every drone appears under "
+                      "its own system id, once per strategy flown (docs/ground-stations.md)")
     runs: list[results.StrategyRun] = []
     fatal: str | None = None
     with Interrupts() as interrupts:

@@ -43,6 +43,7 @@ class RunOptions:
     land_wait_s: float = 90.0
     vehicles: tuple[str, ...] = ()  # MAVSDK URLs, one per drone in id order: fly these, no simulator
     separation: bool = True  # False: every companion's --no-separation (to measure the cost)
+    gcs_port: int | None = None  # every simulated drone also streams to this UDP port (QGroundControl: 14550)
     sim_ready_timeout_s: float = 15.0
     stream: TextIO = field(default_factory=lambda: sys.stdout)
     err: TextIO = field(default_factory=lambda: sys.stderr)
@@ -88,6 +89,9 @@ def check_vehicles(mission: Mission, options: RunOptions) -> None:
                        "it cannot be used with --vehicles")
     if options.speed_up:
         raise RunError("--speed-up scales our simulator; with --vehicles use --speed (commanded to the vehicles)")
+    if options.gcs_port is not None:
+        raise RunError("--gcs exposes our simulator's drones; with --vehicles connect the ground station to "
+                       "your vehicles as you already do (PX4 SITL: UDP 14550, ArduPilot SITL: TCP 5762 + 10 i)")
 
 
 def parse_command(text: str) -> list[str]:

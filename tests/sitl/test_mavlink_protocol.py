@@ -199,7 +199,8 @@ def test_second_client_via_gcs_port_alongside_first(sim_factory):
     from .sitl_support import free_port_block
 
     gcs = free_port_block(1)
-    sim = sim_factory([*FAST, "--gcs-port", str(gcs)], vehicles=2)
+    local = free_port_block(3)
+    sim = sim_factory([*FAST, "--gcs-port", str(gcs), "--gcs-local-base", str(local)], vehicles=2)
     primary = Client(f"udpin:127.0.0.1:{sim.port(2)}")
     watcher = Client(f"udpin:127.0.0.1:{gcs}", sysid=251)
     try:
@@ -208,6 +209,8 @@ def test_second_client_via_gcs_port_alongside_first(sim_factory):
         while len(ids) < 2 and time.monotonic() < deadline:
             ids.add(watcher.recv("HEARTBEAT", 3).get_srcSystem())
         assert ids == {1, 2}  # the GCS port sees the whole fleet
+        # PX4 SITL's GCS link: vehicle i sends from its own port, base + i (18570 + i by default)
+        assert {port for _, port in watcher.conn.clients} == {local + 1, local + 2}
         primary.recv("HEARTBEAT", 3)
         ack = watcher.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=2)
         assert ack.result == mavlink.MAV_RESULT_ACCEPTED and ack.target_system == 251
