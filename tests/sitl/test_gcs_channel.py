@@ -257,3 +257,42 @@ def test_a_cut_companion_link_leaves_the_gcs_link_up_and_the_tlog_is_the_compani
     rig.endpoint.vehicle.kill()
     rig.run(0.5)
     assert rig.drain(rig.gcs) == [] and rig.drain(rig.companion) == []
+
+
+# ----- ports: the fleet's checks and the CLI's one line ---------------------------------------
+
+
+@pytest.mark.parametrize("config, words", [
+    (dict(base_port=14540, gcs_port=14542, vehicles=3), "vehicle 2's companion port"),
+    (dict(gcs_port=14600, control_port=14600), "also the --control-port"),
+    (dict(base_port=14540, gcs_port=14550, gcs_local_base=14540, vehicles=2), "vehicle 1's companion port"),
+    (dict(gcs_port=14550, gcs_local_base=14549, vehicles=2), "is --gcs-port"),
+    (dict(gcs_port=14550, gcs_local_base=65535), "must be a valid UDP port"),
+    (dict(gcs_port=14550, vehicle=VehicleConfig(autopilot="ardupilot")), "--tcp-serials 3"),
+])
+def test_colliding_gcs_ports_are_refused(config, words):
+    from sitl.fleet import FleetConfig
+
+    with pytest.raises(ValueError, match=words):
+        FleetConfig(**config).validate()
+    assert "gcs_port" in config
+
+
+def test_cli_refuses_a_collision_and_a_taken_gcs_port_in_one_line(capsys):
+    import socket
+
+    from sitl.cli import main
+
+    assert main(["--vehicles", "2", "--base-port", "30540", "--gcs-port", "30541"]) == 2
+    err = capsys.readouterr().err
+    assert "vehicle 1's companion port" in err and err.count("\n") == 1
+    held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    held.bind(("127.0.0.1", 0))
+    try:
+        taken = held.getsockname()[1]
+        assert main(["--vehicles", "2", "--gcs-port", "30550", "--gcs-local-base", str(taken - 2), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert f"vehicle 2's GCS link cannot bind udp 127.0.0.1:{taken}" in err and err.count("\n") == 1
+        assert "Traceback" not in err
+    finally:
+        held.close()
