@@ -13,6 +13,10 @@ asked, so the sink connects to every vehicle's TCP port and asks for what a MAVS
 asks for once it has set its rates (REQUEST_DATA_STREAM ALL at 4 Hz, POSITION at 10 Hz,
 EXTENDED_SYS_STATE at 1 Hz). Lateness stays near zero while the loop has slack; once one
 tick's work exceeds the period, ticks are late and the achieved rate falls: the capacity limit.
+
+``--gcs`` (PX4) measures each row twice, without and with every vehicle's GCS link streaming
+to one more sink port (``swarmot run --gcs``: PX4's "normal" mode rates), to show what a
+ground station watching the swarm costs the loop.
 """
 
 from __future__ import annotations
@@ -40,9 +44,9 @@ UDP_SINK = r"""
 import selectors, socket, sys
 base, n = int(sys.argv[1]), int(sys.argv[2])
 sel = selectors.DefaultSelector()
-for i in range(1, n + 1):
+for port in [base + i for i in range(1, n + 1)] + [int(p) for p in sys.argv[3:]]:
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", base + i)); s.setblocking(False)
+    s.bind(("127.0.0.1", port)); s.setblocking(False)
     sel.register(s, selectors.EVENT_READ)
 print("sink ready", flush=True)
 while True:
@@ -103,15 +107,22 @@ def _take_off(v, autopilot: str) -> None:
         assert v.arm() is Result.ACCEPTED and v.takeoff(20.0) is Result.ACCEPTED
 
 
-async def measure(n: int, seconds: float, tick_hz: float, autopilot: str) -> dict:
+async def measure(n: int, seconds: float, tick_hz: float, autopilot: str, gcs: bool = False) -> dict:
     base = free_base(n, autopilot)
     vehicle = VehicleConfig(autopilot=autopilot, cruise_speed=12.0, accel=4.0, takeoff_alt=20.0,
                             gps_fix_s=0.0, ekf_ready_s=0.0)  # ArduPilot: ready at boot, to measure flight
     cfg = FleetConfig(vehicles=n, base_port=base, tcp_base_port=base, tick_hz=tick_hz, spacing=2.0, vehicle=vehicle)
+    extra: list[str] = []
+    if gcs:
+        taken = {base + i for i in range(1, n + 1)}
+        cfg.gcs_port = pick_ports([0], avoid=taken)
+        cfg.gcs_local_base = pick_ports(list(range(1, n + 1)), avoid=taken | {cfg.gcs_port})
+        extra = [str(cfg.gcs_port)]
     sink_code = UDP_SINK if autopilot == "px4" else TCP_SINK
 
     def start_sink() -> subprocess.Popen:
-        sink = subprocess.Popen([sys.executable, "-c", sink_code, str(base), str(n)], stdout=subprocess.PIPE, text=True)
+        sink = subprocess.Popen([sys.executable, "-c", sink_code, str(base), str(n), *extra], stdout=subprocess.PIPE,
+                                text=True)
         assert sink.stdout is not None  # stdout=PIPE
         sink.stdout.readline()
         return sink
@@ -154,7 +165,7 @@ async def measure(n: int, seconds: float, tick_hz: float, autopilot: str) -> dic
     wall = wall1 - wall0
     cpu = cpu1 - cpu0
     return {
-        "autopilot": autopilot,
+        "autopilot": autopilot + ("+gcs" if gcs else ""),
         "n": n,
         "rate": (ticks1 - ticks0) / wall,
         "late_mean_ms": 1000 * statistics.fmean(lates) if lates else 0.0,
@@ -172,6 +183,7 @@ def main() -> None:
     ap.add_argument("--autopilots", default="px4,ardupilot")
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--tick-hz", type=float, default=50.0)
+    ap.add_argument("--gcs", action="store_true", help="PX4: each row also with every vehicle's GCS link on")
     args = ap.parse_args()
     counts = [int(c) for c in args.counts.split(",")]
     print(f"sitl capacity: one process, {args.tick_hz:g} Hz physics, {os.cpu_count()} CPUs, {args.seconds:g} s per row")
@@ -180,8 +192,9 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     for autopilot in args.autopilots.split(","):
-        for n in counts:
-            r = asyncio.run(measure(n, args.seconds, args.tick_hz, autopilot))
+        for n, gcs in ((n, g) for n in counts for g in ((False, True) if args.gcs and autopilot == "px4"
+                                                             else (False,))):
+            r = asyncio.run(measure(n, args.seconds, args.tick_hz, autopilot, gcs))
             print(f"{r['autopilot']:>9} {r['n']:>5} {r['rate']:>8.1f} {r['late_mean_ms']:>8.2f}ms "
                   f"{r['late_p99_ms']:>7.2f}ms {r['late_max_ms']:>7.2f}ms {r['cpu_pct']:>7.1f} "
                   f"{r['cpu_ms_per_vehicle_s']:>13.2f} {r['msgs_per_s']:>8.0f}",

@@ -296,3 +296,43 @@ def test_cli_refuses_a_collision_and_a_taken_gcs_port_in_one_line(capsys):
         assert "Traceback" not in err
     finally:
         held.close()
+
+
+def test_ardupilot_serial1_and_2_are_links_of_their_own():
+    """ArduPilot SITL's SERIAL1 (+2) and SERIAL2 (+3) beside SERIAL0, over real loopback TCP: the
+    vehicle boots on its first SERIAL0 client only, a REQUEST_DATA_STREAM on SERIAL1 streams on
+    SERIAL1 only, and the companion on SERIAL0 keeps its (silent) default."""
+    import asyncio
+    import socket
+
+    from sitl.fleet import Fleet, FleetConfig
+    from swarmot.ports import pick_ports
+
+    from .mav_client import mavlink as ap
+
+    base = pick_ports([0, 2, 3], kind=socket.SOCK_STREAM)
+
+    async def scenario() -> tuple[bool, float | None, float | None, bool]:
+        cfg = FleetConfig(vehicles=1, tcp_base_port=base, tcp_serials=3,
+                          vehicle=VehicleConfig(autopilot="ardupilot", gps_fix_s=0, ekf_ready_s=0))
+        async with Fleet(cfg) as fleet:
+            endpoint = fleet.endpoint(1)
+            assert [link.local_port for link in endpoint.links] == [base, base + 2, base + 3]
+            _, gw = await asyncio.open_connection("127.0.0.1", base + 2)
+            await asyncio.sleep(0.3)
+            booted_by_serial1 = endpoint.booted
+            _, cw = await asyncio.open_connection("127.0.0.1", base)
+            await asyncio.sleep(0.2)
+            mav = ap.MAVLink(None, srcSystem=255, srcComponent=190)
+            gw.write(bytes(mav.request_data_stream_encode(1, 1, 6, 10, 1).pack(mav)))
+            await gw.drain()
+            await asyncio.sleep(0.1)
+            serial1 = endpoint.channels[1].schedule.intervals[streams.GLOBAL_POSITION_INT]
+            serial0 = endpoint.channels[0].schedule.intervals[streams.GLOBAL_POSITION_INT]
+            gw.close()
+            cw.close()
+            return booted_by_serial1, serial1, serial0, endpoint.booted
+
+    booted_by_serial1, serial1, serial0, booted = asyncio.run(scenario())
+    assert not booted_by_serial1 and booted  # SITL's tcp:0:wait is SERIAL0's
+    assert serial1 == pytest.approx(0.1) and serial0 is None
