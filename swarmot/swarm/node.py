@@ -89,6 +89,7 @@ from .reports import (
     Want,
     reading_to_raw,
 )
+from .signatures import FactSignatures, Signatures, is_fact_signed, is_verdict
 from .state import MissionState, StatusKind
 
 __all__ = ["CannotReport", "Event", "NodeConfig", "PacketRejected", "PeerSilent", "ReportApplied",
@@ -160,10 +161,17 @@ class SwarmNode:
         members: Collection[int] | None = None,
         waypoints: Collection[int] | None = None,
         wall_offset_s: float = 0.0,
+        signatures: Signatures | None = None,
     ) -> None:
         """`members` / `waypoints`: the mission's drone and waypoint ids (None: any);
-        `wall_offset_s`: add to `now` to get the wall-clock seconds that sequence numbers carry."""
+        `wall_offset_s`: add to `now` to get the wall-clock seconds that sequence numbers carry;
+        `signatures`: the flight's per-drone keys, holding this drone's private key (signed
+        missions: see "Per-drone signatures" below)."""
+        if signatures is not None and not signatures.holds_key_of(drone):
+            raise ValueError(f"the private key given to drone {drone} is not the one the mission lists for it")
         self.drone = drone
+        self._signatures = signatures
+        self._fact_signatures = FactSignatures()
         self.mission = mission
         self.stats: Counter[str] = Counter()
         self.config = config
@@ -223,12 +231,14 @@ class SwarmNode:
         Unlike `publish`, nothing is queued and the report is not repeated.
         """
         self._local(report, now)
-        return self._encode(report, now)
+        data = self._encode(report, now)
+        assert data is not None  # our own reports we can always sign
+        return data
 
     def publish(self, report: Report, now: float) -> list[Event]:
         """Apply `report` locally and queue it (and its repeats) for broadcast."""
         events = self._local(report, now)
-        self._outbox.append(self._encode(report, now))
+        self._send(report, now)
         if self.config.report_repeats > 0:
             self._repeats.append((report, self.config.report_repeats))
         return events
@@ -236,7 +246,7 @@ class SwarmNode:
     def share_position(self, position: Position, now: float) -> None:
         """Queue where our vehicle is (sent once: the next one supersedes it)."""
         self.stats["positions_sent"] += 1
-        self._outbox.append(self._encode(position, now))
+        self._send(position, now)
 
     def _next_version(self) -> int | None:
         version = self.state.version_of(self.drone) + 1
@@ -299,7 +309,8 @@ class SwarmNode:
                 self.rejections[packet.value] += 1
                 events.append(PacketRejected(packet))
                 continue
-            newest_lag = self._note_arrival(packet, now, now_ms)
+            if self._sender_vouched(packet):
+                newest_lag = self._note_arrival(packet, now, now_ms)
             report = packet.report
             if isinstance(report, Heartbeat):
                 self.stats["heartbeats"] += 1
@@ -312,7 +323,7 @@ class SwarmNode:
                 self.stats["positions_heard"] += 1
                 events.append(PositionHeard(packet.sender, report))
             else:
-                events += self._receive_fact(report, packet.sender, now)
+                events += self._receive_fact(report, packet.sender, now, packet.signature)
         self._lag_s = newest_lag
         for sender, (_, heartbeat) in sorted(heartbeats.items()):
             self._note_heartbeat(sender, heartbeat, now)
@@ -326,7 +337,7 @@ class SwarmNode:
         drone or waypoint the mission has not) must not use up a real sender's sequence
         numbers, which are predictable, `(t_ms << 20) | 0`, and would then be refused as replays."""
         try:
-            packet = decode(data, self._key, mission=self.mission)
+            packet = decode(data, self._key, mission=self.mission, signed=self._signatures is not None)
         except PacketError as exc:
             return exc.reason
         if self._members is not None and packet.sender not in self._members:
@@ -334,12 +345,55 @@ class SwarmNode:
         problem = self._admissible(packet.report, packet.sender)
         if problem is not None:
             return problem
+        if self._signatures is not None:
+            problem = self._check_signature(packet)
+            if problem is not None:
+                return problem
+            if is_fact_signed(packet.kind, packet.report.payload()):
+                return self._check_fact_time(packet, now_ms)
         verdict = self._guard.check(packet.sender, packet.seq,
                                     now_ms if self.config.max_clock_skew_s is not None else None)
         if verdict is not None:
             return Reason(verdict)
         self._guard.accept(packet.sender, packet.seq)
         return packet
+
+    def _check_signature(self, packet: Packet) -> Reason | None:
+        """Signed missions: a fact must be signed by its origin, anything else by its sender.
+
+        The one verification step of the receive path (after the cheap checks: a verify costs
+        ~100 µs). What it buys: the flight HMAC says "someone of this flight", the signature
+        says "this drone"."""
+        signatures = self._signatures
+        assert signatures is not None
+        report = packet.report
+        payload = report.payload()
+        if is_fact_signed(report.kind, payload):
+            signer, envelope = getattr(report, "drone", packet.sender), None
+        else:
+            signer, envelope = packet.sender, packet.envelope
+        if not signatures.verify(signer, packet.signature, report.kind, payload, envelope):
+            return Reason.SIGNATURE
+        return None
+
+    def _check_fact_time(self, packet: Packet, now_ms: int) -> Packet | Reason:
+        """Signed missions: a fact packet's envelope (sender, sequence) is vouched for by the
+        flight HMAC only, which every member holds; its sequence must not count as the named
+        sender's, or a captured drone could take a peer's sequence numbers (and liveness) by
+        relaying any old fact under its name. The fact itself is signed and idempotent, so only
+        the clock check applies."""
+        skew = self.config.max_clock_skew_s
+        if skew is not None:
+            made = sequence_time_ms(packet.seq)
+            if made > now_ms + skew * 1000:
+                return Reason.FUTURE
+            if made < now_ms - skew * 1000:
+                return Reason.STALE
+        return packet
+
+    def _sender_vouched(self, packet: Packet) -> bool:
+        """The packet's sender and sequence are the sender's own (always, without signatures)."""
+        return self._signatures is None or not is_fact_signed(packet.kind, packet.report.payload())
 
     def _admissible(self, report: Report, sender: int) -> Reason | None:
         """Why the mission cannot contain `report` (a drone or waypoint it does not have)."""
@@ -363,7 +417,37 @@ class SwarmNode:
         best = fastest.add(offset, now_ms)
         return max((offset - best) / 1000.0, 0.0)
 
-    def _receive_fact(self, report: Report, sender: int, now: float) -> list[Event]:
+    def _receive_fact(self, report: Report, sender: int, now: float, signature: bytes = b"") -> list[Event]:
+        if self._signatures is not None:
+            if is_verdict(report):
+                if not self._verdict_admissible(report, sender, now):
+                    self.stats["verdicts_ignored"] += 1
+                    return []
+            elif not self.state.holds(report):
+                events = self._receive_relayable(report, sender, now)
+                if self.state.holds(report):
+                    self._fact_signatures.keep(report, signature)
+                return events
+            elif self._fact_signatures.get(report) is None:
+                self._fact_signatures.keep(report, signature)  # e.g. a fact restored from the journal
+        return self._receive_relayable(report, sender, now)
+
+    def _verdict_admissible(self, report: Report, sender: int, now: float) -> bool:
+        """Signed missions: a peer's SILENT verdict about drone D is advisory.
+
+        Applied only where it tells nothing new to the receiver's own judgement: on D itself
+        (which refutes it with version + 1, as always) and on a node that has not heard D for
+        the silence timeout either (it would declare D silent itself any moment). A node that
+        hears D ignores it, so a captured drone cannot retire drones the others hear. Its
+        version may not exceed what the receiver knows of D: a verdict says "silent at the
+        version I know", never more (so it cannot push D's counter towards its cap)."""
+        assert isinstance(report, Dropout)
+        drone = report.drone
+        if drone == sender or report.version > self.state.version_of(drone):
+            return False
+        return drone == self.drone or not self._alive(drone, now)
+
+    def _receive_relayable(self, report: Report, sender: int, now: float) -> list[Event]:
         origin = getattr(report, "drone", sender)
         if origin != sender:  # someone re-sent another drone's fact: answers are under way
             self._relayed_at[origin] = now
@@ -379,7 +463,7 @@ class SwarmNode:
         events: list[Event] = []
         if self._next_heartbeat is None or now >= self._next_heartbeat:
             version, arrivals = self.state.own_summary(self.drone)
-            self._outbox.append(self._encode(Heartbeat(version, arrivals, self.state.digest()), now))
+            self._send(Heartbeat(version, arrivals, self.state.digest()), now)
             self._next_heartbeat = now + self.config.heartbeat_interval
             self._send_repeats(now)
             self._ask_for_missing(now)
@@ -496,9 +580,46 @@ class SwarmNode:
     def _now_ms(self, now: float) -> int:
         return int((now + self._wall_offset) * 1000)
 
-    def _encode(self, report: Report, now: float) -> bytes:
+    def _encode(self, report: Report, now: float) -> bytes | None:
+        """The datagram for `report`; None for another drone's fact whose signature we lack
+        (signed missions: heard before a restart, from the journal), which we cannot relay."""
+        signatures = self._signatures
+        if signatures is None:
+            seq = self._sequence.next(self._now_ms(now))
+            return encode(report, key=self._key, mission=self.mission, sender=self.drone, seq=seq)
+        kind, payload = report.kind, report.payload()
+        proof: bytes | None
+        if not is_fact_signed(kind, payload):
+            def proof_of(envelope: bytes) -> bytes:
+                return signatures.sign(kind, payload, envelope)
+            seq = self._sequence.next(self._now_ms(now))
+            return encode(report, key=self._key, mission=self.mission, sender=self.drone, seq=seq,
+                          signature=proof_of)
+        proof = self._fact_signatures.get(report)
+        if proof is None:
+            if getattr(report, "drone", None) != self.drone:
+                self.stats["unsigned_not_relayed"] += 1
+                return None
+            proof = signatures.sign(kind, payload)
+            self._fact_signatures.keep(report, proof)
         seq = self._sequence.next(self._now_ms(now))
-        return encode(report, key=self._key, mission=self.mission, sender=self.drone, seq=seq)
+        return encode(report, key=self._key, mission=self.mission, sender=self.drone, seq=seq, signature=proof)
+
+    def _send(self, report: Report, now: float) -> None:
+        data = self._encode(report, now)
+        if data is not None:
+            self._outbox.append(data)
+
+    def _relay(self, fact: Report, now: float) -> None:
+        """Re-send a fact we hold (an answer, a push). Signed missions: a SILENT verdict goes
+        with the drone's own last signed status before it, so that a node that never heard the
+        drone learns the version the verdict is about (and judges the verdict by it)."""
+        if self._signatures is not None and is_verdict(fact):
+            assert isinstance(fact, Dropout)
+            last = self._fact_signatures.status_of(fact.drone)
+            if last is not None:
+                self._send(last[0], now)
+        self._send(fact, now)
 
     def _alive(self, drone: int, now: float) -> bool:
         """Heard within the silence timeout (or three heartbeats when silence is off)."""
@@ -535,7 +656,7 @@ class SwarmNode:
         kept = []
         for report, remaining in self._repeats:
             if self.state.holds(report):
-                self._outbox.append(self._encode(report, now))
+                self._send(report, now)
                 self.stats["repeats"] += 1
                 if remaining > 1:
                     kept.append((report, remaining - 1))
@@ -585,7 +706,7 @@ class SwarmNode:
             return
         self._wanted_at[origin] = now
         version, arrivals = self.state.own_summary(origin)
-        self._outbox.append(self._encode(Want(origin, version, arrivals), now))
+        self._send(Want(origin, version, arrivals), now)
         self.stats["wants"] += 1
 
     def _ask_for_missing(self, now: float) -> None:
@@ -609,7 +730,8 @@ class SwarmNode:
 
     def _resend_facts_of(self, origin: int, now: float) -> None:
         facts = self.state.facts_of(origin)
-        self._outbox.extend(self._encode(f, now) for f in facts)
+        for fact in facts:
+            self._relay(fact, now)
         self._relayed_at[origin] = now
         self.stats["answers"] += 1
         self.stats["answered_facts"] += len(facts)
@@ -635,7 +757,8 @@ class SwarmNode:
         self._last_orphan_push = now
         facts = self._orphan_facts(now)
         if facts:
-            self._outbox.extend(self._encode(f, now) for f in facts)
+            for fact in facts:
+                self._relay(fact, now)
             self.stats["pushes"] += 1
             self.stats["pushed_facts"] += len(facts)
 
@@ -663,7 +786,7 @@ class SwarmNode:
         self._intent = report
         self.state.apply(report)
         self._remember_digest(now)
-        self._outbox.append(self._encode(report, now))
+        self._send(report, now)
         if self.config.report_repeats > 0:
             self._repeats.append((report, self.config.report_repeats))
         self.stats["refutations"] += 1
@@ -690,6 +813,6 @@ class SwarmNode:
         for drone in sorted(self.silent_drones(now)):
             report = Dropout(drone, self.state.version_of(drone), DropCause.SILENT)
             events += self._apply(report, self.drone, now)
-            self._outbox.append(self._encode(report, now))
+            self._send(report, now)
             events.append(PeerSilent(drone))
         return events

@@ -26,10 +26,12 @@ def test_only_transport_does_io():
 
 
 def test_package_uses_the_standard_library_only():
-    allowed_third_party: set[str] = set()
+    """But for Ed25519 (`cryptography`: the standard library has no public-key signatures),
+    and only where signatures are made and checked."""
     import sys
 
     for path in sorted(PACKAGE.glob("*.py")):
+        allowed_third_party = {"cryptography"} if path.name == "signatures.py" else set()
         for root in imported_roots(path):
             allowed = root in sys.stdlib_module_names or root in allowed_third_party or root == "swarmot"
             assert allowed, (path.name, root)
