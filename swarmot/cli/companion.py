@@ -46,6 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--swarm", metavar="ADDR:PORT",
                    help="swarm broadcast address or multicast group and port (default: the mission's)")
     p.add_argument("--key", type=Path, help="mission key file (default: the mission's key_file, else $SWARMOT_KEY)")
+    p.add_argument("--drone-key", type=Path, metavar="FILE",
+                   help="missions with [signatures]: this drone's own Ed25519 private key (hex, mode 0600; "
+                        "`swarmot mission keys` writes drone-ID.key); required there, refused elsewhere")
     p.add_argument("--log", type=Path, help="durable log (default: swarmot-drone-ID.jsonl)")
     p.add_argument("--strategy", choices=STRATEGIES, default=None)
     p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_M_S),
@@ -90,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
     if args.id not in {d.id for d in mission.drones}:
         ids = ", ".join(str(d.id) for d in mission.drones)
         raise CliError(f"drone {args.id} is not in mission {mission.name!r} (drones: {ids})")
+    drone_key = _drone_key(args, mission, flight_id)
     address, port = mission.swarm.address, mission.swarm.port
     if args.swarm:
         address, _, port_text = args.swarm.rpartition(":")
@@ -130,9 +134,29 @@ def run(args: argparse.Namespace) -> int:
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
         tlog_path=args.tlog, separation=not args.no_separation, sim_speed_up=args.sim_speed_up,
-        stray_waypoint=_stray(args.stray_waypoint, mission),
+        stray_waypoint=_stray(args.stray_waypoint, mission), drone_key=drone_key,
     )
     return asyncio.run(Companion(opts).run())
+
+
+def _drone_key(args: argparse.Namespace, mission, flight_id: bytes) -> bytes | None:
+    """`--drone-key`: required for a mission with [signatures], its key for this drone; refused otherwise."""
+    from swarmot.companion.build import flight_signatures
+    from swarmot.swarm.keys import load_drone_key
+
+    if mission.signatures is None:
+        if args.drone_key is not None:
+            raise CliError(f"--drone-key: mission {mission.name!r} has no [signatures] (HMAC only)")
+        return None
+    if args.drone_key is None:
+        raise CliError(f"mission {mission.name!r} has per-drone signatures: give this drone its own key with "
+                       "--drone-key FILE (`swarmot mission keys MISSION -o DIR` writes DIR/drone-ID.key)")
+    raw = load_drone_key(args.drone_key)
+    try:
+        flight_signatures(mission, args.id, flight_id, raw)
+    except ValueError as exc:
+        raise CliError(f"--drone-key {str(args.drone_key)!r}: {exc}") from None
+    return raw
 
 
 def _stray(spec: str | None, mission) -> tuple[int, float, float] | None:

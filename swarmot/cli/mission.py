@@ -1,4 +1,4 @@
-"""`swarmot mission check|import|export|scenario`: validate, convert and inspect mission files.
+"""`swarmot mission check|import|export|scenario|keys`: validate, convert and inspect mission files.
 
 A thin shell: parsing and validation live in `swarmot.mission`; this module only reads
 arguments, writes files and prints. Errors are `MissionError` (a `SwarmotError`), which
@@ -63,6 +63,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     scenario.add_argument("file", type=Path, help="mission file")
     scenario.add_argument("-o", "--output", type=Path, help="write here instead of printing")
     scenario.set_defaults(func=run, action=_scenario)
+
+    keys = actions.add_parser("keys", help="make one Ed25519 private key per drone (per-drone signatures) and "
+                                           "the mission's [signatures.public_keys] table")
+    keys.add_argument("file", type=Path, help="mission file")
+    keys.add_argument("-o", "--output", type=Path, required=True,
+                      help="directory for drone-ID.key (mode 0600, one per drone: copy each to its companion "
+                           "only) and public_keys.toml (paste into the mission)")
+    keys.add_argument("--force", action="store_true", help="overwrite existing key files")
+    keys.set_defaults(func=run, action=_keys)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -146,4 +155,23 @@ def _scenario(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
     else:
         args.output.write_text(text, encoding="utf-8")
+    return 0
+
+
+def _keys(args: argparse.Namespace) -> int:
+    from swarmot.swarm.keys import drone_key_name, generate_drone_keys, public_keys_toml
+
+    mission = load_mission(args.file)
+    if args.output.exists() and not args.output.is_dir():
+        raise KeyLoadError(f"--output {str(args.output)!r} is not a directory")
+    ids = [d.id for d in mission.drones]
+    try:
+        public = generate_drone_keys(args.output, ids, overwrite=args.force)
+    except OSError as exc:
+        raise KeyLoadError(f"cannot write keys to {str(args.output)!r}: {exc.strerror or exc}") from None
+    table = public_keys_toml(public)
+    (args.output / "public_keys.toml").write_text(table, encoding="ascii")
+    print(f"# {len(ids)} private keys in {args.output}/ ({drone_key_name(ids[0])} ...): give drone N only "
+          f"its own (`swarmot companion --drone-key`). Add this to {args.file}:", file=sys.stderr)
+    print(table, end="")
     return 0

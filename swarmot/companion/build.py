@@ -12,6 +12,7 @@ from swarmot.companion.planner import Planner
 from swarmot.companion.settings import core_settings, inside_waypoints
 from swarmot.mission import Mission
 from swarmot.swarm import SwarmNode
+from swarmot.swarm.signatures import Signatures, private_key_from_bytes, public_bytes
 
 
 def build_core(mission: Mission, drone_id: int, node: SwarmNode, *, strategy: str = "ot",
@@ -32,3 +33,24 @@ def build_core(mission: Mission, drone_id: int, node: SwarmNode, *, strategy: st
         first_hop = rank + 1 if rank < len(mission.waypoints) and (rank + 1) in inside else None
     outside = tuple(w.id for w in mission.waypoints if w.id not in inside)
     return CompanionCore(drone_id, node, planner, mission.frame, first_hop, settings, outside_fence=outside)
+
+
+def flight_signatures(mission: Mission, drone_id: int | None, flight_id: bytes,
+                      private_key: bytes | None) -> Signatures | None:
+    """The node's signer for a mission with `[signatures]` (None for an HMAC-only mission).
+
+    `private_key` is the drone's own raw 32-byte key (`keys.load_drone_key`); None for a
+    listener that only verifies. Raises ValueError, naming the drone, for a key the mission
+    does not list for it, or for a key given to an HMAC-only mission."""
+    if mission.signatures is None:
+        if private_key is not None:
+            raise ValueError(f"mission {mission.name!r} has no [signatures]: a drone key is not used")
+        return None
+    table = mission.signatures.as_dict()
+    if private_key is None:
+        return Signatures.for_flight(mission.id, flight_id, table)
+    key = private_key_from_bytes(private_key)
+    if drone_id is None or table.get(drone_id) != public_bytes(key):
+        raise ValueError(f"the drone key is not drone {drone_id}'s: mission {mission.name!r} lists another "
+                         "public key for it (`swarmot mission keys` writes drone-ID.key for each drone)")
+    return Signatures.for_flight(mission.id, flight_id, table, key)

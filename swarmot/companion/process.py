@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from swarmot.companion.autopilots import title as autopilot_title
-from swarmot.companion.build import build_core
+from swarmot.companion.build import build_core, flight_signatures
 from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver
 from swarmot.companion.events import Exit, Record, Telemetry, VehicleCommand
@@ -75,6 +75,7 @@ class CompanionOptions:
     separation: bool = True  # False: no layers, slots or shared positions (to measure their cost)
     sim_speed_up: float = 1.0  # our simulator flies this many times faster than life (swarmot run --speed-up)
     stray_waypoint: tuple[int, float, float] | None = None  # rehearsal: (waypoint, east, north) of a corrupt copy
+    drone_key: bytes | None = None  # missions with [signatures]: this drone's raw Ed25519 private key
 
 
 def _resolve(waiter: asyncio.Future) -> None:
@@ -124,6 +125,7 @@ class Companion:
             members=[d.id for d in mission.drones],
             waypoints=[w.id for w in mission.waypoints],
             wall_offset_s=time.time() - time.monotonic(),  # the event loop's clock is monotonic
+            signatures=flight_signatures(mission, opts.drone, opts.flight_id, opts.drone_key),
         )
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
                                               speed_m_s=opts.speed_m_s, preflight_timeout_s=opts.preflight_timeout_s,

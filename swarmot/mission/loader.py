@@ -34,6 +34,8 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
                floor_m [unset] 0 <= x < altitude_m. The ceiling is max_altitude_m.
     [swarm]    address ["127.255.255.255"] (IPv4) · port [14900] · key_file [unset] (relative to the
                mission file; hex, >= 16 bytes) · heartbeat_s [1.0] · silence_timeout_s [5.0]
+    [signatures]  [unset: HMAC only] per-drone Ed25519 signatures: [signatures.public_keys] "ID" =
+               "64 hex digits", exactly one distinct key per drone (`swarmot mission keys` makes them)
 
 Decisions: a mission needs at least one waypoint and no more drones than waypoints, because
 every drone's first hop is fixed (drone k flies to waypoint k, paper §V-A). Waypoints and
@@ -90,6 +92,7 @@ from swarmot.mission.model import (
     Mission,
     MissionError,
     Sensor,
+    SignatureSettings,
     SwarmSettings,
     Waypoint,
     World,
@@ -567,6 +570,37 @@ def _parse_swarm(t: _Table, base_dir: Path) -> SwarmSettings:
                          heartbeat_s=heartbeat_s, silence_timeout_s=silence_timeout_s)
 
 
+def _parse_signatures(t: _Table, drones: tuple[Drone, ...]) -> SignatureSettings:
+    """Every drone exactly one well-formed public key, no key shared, no key for a stranger."""
+    keys = t.table("public_keys", required=True)
+    ids = {d.id for d in drones}
+    table: dict[int, bytes] = {}
+    owners: dict[bytes, int] = {}
+    for name, value in keys.data.items():
+        keys.used.add(name)
+        if not (name.isascii() and name.isdigit()) or int(name) not in ids:
+            keys.fail(name, f"not a drone of this mission (drones: {', '.join(str(i) for i in sorted(ids))})")
+        drone = int(name)
+        if not isinstance(value, str) or len(value) != 64:
+            keys.fail(name, f"expected an Ed25519 public key as 64 hex digits, got {_describe(value)}")
+        try:
+            raw = bytes.fromhex(value)
+        except ValueError:
+            keys.fail(name, "expected an Ed25519 public key as 64 hex digits, got other characters")
+        if drone in table:
+            keys.fail(name, f"drone {drone} has two keys")
+        if raw in owners:
+            keys.fail(name, f"the same key as drone {owners[raw]}: every drone needs a key of its own")
+        table[drone] = raw
+        owners[raw] = drone
+    missing = sorted(ids - table.keys())
+    if missing:
+        keys.fail(None, f"no public key for drone(s) {', '.join(str(i) for i in missing)} "
+                        "(`swarmot mission keys MISSION -o DIR` makes one per drone)")
+    t.finish()
+    return SignatureSettings(tuple(sorted(table.items())))
+
+
 def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     """Validate a parsed mission document; `base_dir` anchors relative paths (the key file)."""
     top = _Table(data, "", source)
@@ -607,13 +641,14 @@ def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:
     world = _parse_world(top.table("world"), frame)
     fence, margin, floor = _parse_fence(top.table("fence"), frame, max_altitude, altitude_m)
     swarm = _parse_swarm(top.table("swarm"), base_dir)
+    signatures = _parse_signatures(top.table("signatures"), drones) if top.has("signatures") else None
     top.finish()
     mission = Mission(
         name=name, id=mission_id, home=home, drones=drones, waypoints=waypoints,
         altitude_m=altitude_m, altitude_step_m=altitude_step, cruise_speed_m_s=cruise, acceptance_radius_m=acceptance,
         dwell_s=dwell, strategy=strategy, min_separation_m=min_separation, max_altitude_m=max_altitude,
         launch=launch, launch_layout=launch_layout, world=world, fence=fence, fence_margin_m=margin,
-        fence_floor_m=floor, swarm=swarm, source=source,
+        fence_floor_m=floor, swarm=swarm, signatures=signatures, source=source,
     )
     problems = airspace_problems(mission)
     if problems:

@@ -165,6 +165,16 @@ class SwarmSettings:
 
 
 @dataclass(frozen=True)
+class SignatureSettings:
+    """Per-drone signatures (`[signatures]`): every drone's raw 32-byte Ed25519 public key."""
+
+    public_keys: tuple[tuple[int, bytes], ...]
+
+    def as_dict(self) -> dict[int, bytes]:
+        return dict(self.public_keys)
+
+
+@dataclass(frozen=True)
 class Mission:
     """A complete, validated mission. `source` is the file it came from (for messages)."""
 
@@ -192,6 +202,8 @@ class Mission:
     fence_margin_m: float = DEFAULT_FENCE_MARGIN_M  # the margin of a derived fence
     fence_floor_m: float | None = None  # the floor of a derived fence
     swarm: SwarmSettings = field(default_factory=SwarmSettings)
+    # None: the HMAC-only swarm (38-byte packets); else every report is also signed per drone.
+    signatures: SignatureSettings | None = None
     source: str = "<mission>"
     # SHA-256 (hex) of the file's bytes as loaded ("" if not loaded from a file): the journal
     # records it so a companion never adopts a log written for another mission file.

@@ -154,6 +154,8 @@ def mission_document(mission: Mission, base_dir: Path | None = None) -> dict[str
         },
         "fence": fence_document(mission),
         "swarm": swarm,
+        **({"signatures": {"public_keys": {str(d): k.hex() for d, k in mission.signatures.public_keys}}}
+           if mission.signatures is not None else {}),
     }
 
 

@@ -39,6 +39,7 @@ from swarmot.jsonl import JsonlTail, read_jsonl
 from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.containment import refuse_outside_fence
+from swarmot.mission.model import SignatureSettings
 from swarmot.mission.summary import waypoints_in_sources
 from swarmot.ports import NoFreePorts, pick_ports
 from swarmot.processes import Child, ProcessError, stop_all
@@ -53,7 +54,7 @@ from swarmot.runner.settings import STRICT_PX4, FlightSettings, flight_settings,
 from swarmot.runner.tracks import track_from_tlog
 from swarmot.runner.vehicle_faults import Fault, FaultSchedule, stray_point
 from swarmot.swarm.flight import format_flight_id, new_flight_id
-from swarmot.swarm.keys import load_key
+from swarmot.swarm.keys import drone_key_name, generate_drone_keys, load_key
 from swarmot.swarm.reports import DropCause
 
 SIM_READY = "swarmot-sitl: ready"
@@ -135,7 +136,15 @@ class StrategyFlight:
         self.companions: dict[int, Child] = {}
         self.listener: SwarmListener | None = None
         self.flight_id = new_flight_id()  # one per strategy flight: no packet of another run applies
-        self.observer = SwarmObserver.for_flight(key, self.flight_id, mission.id)
+        self.drone_keys: Path | None = None
+        if mission.signatures is not None:  # per-drone signatures: fresh keys for this flight, in the run dir
+            self.drone_keys = self.dir / "keys"
+            public = generate_drone_keys(self.drone_keys, self.ids, overwrite=True)
+            self.mission = mission = dataclasses.replace(
+                mission, signatures=SignatureSettings(tuple(sorted(public.items()))))
+        self.observer = SwarmObserver.for_flight(
+            key, self.flight_id, mission.id, silence_timeout_s=mission.swarm.silence_timeout_s,
+            public_keys=mission.signatures.as_dict() if mission.signatures is not None else None)
         self.status: dict[int, dict] = {}
         self.result = results.StrategyRun(strategy, {i: results.DroneRun(i) for i in self.ids})
         self.vehicles = dict(zip(self.ids, options.vehicles, strict=True)) if options.vehicles else {}
@@ -241,6 +250,8 @@ class StrategyFlight:
                     "--key", str(self.key_file.resolve()), "--log", str((logs / f"companion_{drone}.jsonl").resolve()),
                     "--strategy", self.strategy, "--speed", str(self.fs.cruise_m_s),
                     "--flight", format_flight_id(self.flight_id)]
+            if self.drone_keys is not None:  # its own key only
+                argv += ["--drone-key", str((self.drone_keys / drone_key_name(drone)).resolve())]
             if self.options.swarm_faults:
                 argv += ["--faults", self.options.swarm_faults]
             if any(f.kind == "stray" and f.drone == drone for f in self.options.faults):

@@ -12,8 +12,9 @@ from collections import Counter
 from dataclasses import dataclass
 
 from swarmot.swarm.flight import flight_key
-from swarmot.swarm.packet import Packet, PacketError, decode
+from swarmot.swarm.packet import Packet, PacketError, Reason, decode
 from swarmot.swarm.reports import NO_READING, Arrived, Dropout, Heading, Join, raw_to_reading
+from swarmot.swarm.signatures import Signatures, is_fact_signed, is_verdict, verify_packet
 from swarmot.swarm.state import MissionState
 from swarmot.swarm.transport import TransportConfig, open_socket
 
@@ -35,10 +36,14 @@ class ArrivalSeen:
 class SwarmObserver:
     """Pure: feed it datagrams with their receive time; read the mission as the swarm sees it."""
 
-    def __init__(self, key: bytes, mission_id: int) -> None:
-        """`key`: the key packets are signed with, the flight's (`for_flight`) for real flights."""
+    def __init__(self, key: bytes, mission_id: int, *, signatures: Signatures | None = None,
+                 silence_timeout_s: float = 5.0) -> None:
+        """`key`: the key packets are signed with, the flight's (`for_flight`) for real flights;
+        `signatures`: a signed mission's public keys (no private key: the listener never sends)."""
         self.key = key
         self.mission_id = mission_id
+        self.signatures = signatures
+        self.silence_timeout_s = silence_timeout_s
         self.state = MissionState()
         self.arrivals: list[ArrivalSeen] = []  # in the order first seen
         self._arrival_index: dict[tuple[int, int], int] = {}
@@ -48,20 +53,32 @@ class SwarmObserver:
         self.accepted = 0
 
     @classmethod
-    def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int) -> SwarmObserver:
-        """An observer of one flight: packets of any other flight are rejected ("tag")."""
-        return cls(flight_key(mission_key, flight_id, mission_id=mission_id), mission_id)
+    def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int, *,
+                   public_keys: dict[int, bytes] | None = None, silence_timeout_s: float = 5.0) -> SwarmObserver:
+        """An observer of one flight: packets of any other flight are rejected ("tag"); with
+        `public_keys` (a mission with [signatures]) every report must carry its drone's signature."""
+        signatures = None if public_keys is None else Signatures.for_flight(mission_id, flight_id, public_keys)
+        return cls(flight_key(mission_key, flight_id, mission_id=mission_id), mission_id, signatures=signatures,
+                   silence_timeout_s=silence_timeout_s)
 
     def feed(self, data: bytes, t: float) -> Packet | None:
         """Decode one datagram received at `t`; returns the packet, or None if rejected."""
         try:
-            packet = decode(data, self.key, mission=self.mission_id)
+            packet = decode(data, self.key, mission=self.mission_id, signed=self.signatures is not None)
         except PacketError as exc:
             self.rejected[exc.reason.value] += 1
             return None
-        self.accepted += 1
-        self.last_heard[packet.sender] = t
         report = packet.report
+        if self.signatures is not None:  # the signature step, as the node's (`SwarmNode._check_signature`)
+            if not verify_packet(self.signatures, packet):
+                self.rejected[Reason.SIGNATURE.value] += 1
+                return None
+            if isinstance(report, Dropout) and is_verdict(report) and not self._verdict_admissible(report, t):
+                self.accepted += 1
+                return packet
+        self.accepted += 1
+        if self.signatures is None or not is_fact_signed(report.kind, report.payload()):
+            self.last_heard[packet.sender] = t  # signed: only what the sender itself signed says it is alive
         if isinstance(report, (Arrived, Heading, Dropout, Join)):
             self.state.apply(report)
         if isinstance(report, Heading):
@@ -77,6 +94,12 @@ class SwarmObserver:
                 if report.reading > old.raw_reading:  # a real reading beats NO_READING
                     self.arrivals[index] = ArrivalSeen(old.t, old.drone, old.waypoint, report.reading)
         return packet
+
+    def _verdict_admissible(self, report: Dropout, t: float) -> bool:
+        """A peer's SILENT verdict counts only if we have not heard the drone either (as on a node)."""
+        heard = self.last_heard.get(report.drone)
+        return report.version <= self.state.version_of(report.drone) and (
+            heard is None or t - heard > self.silence_timeout_s)
 
     # -- views ------------------------------------------------------------------------------
 

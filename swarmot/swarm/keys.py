@@ -101,3 +101,81 @@ def key_warnings(key: bytes, key_file: str | os.PathLike[str] | None, *, bundled
         return [f"mission key file {name!r} is accessible to other users (mode {mode:04o}); "
                 f"anyone who can read it can forge this swarm's packets: chmod 600 {name}"]
     return []
+
+
+# -- per-drone signing keys (missions with [signatures]) --------------------------------------
+
+DRONE_KEY_MAX_BYTES = 4096  # a drone key file is one line of 64 hex digits; never read more
+
+
+def drone_key_name(drone: int) -> str:
+    """The file name `swarmot mission keys` gives drone `drone`'s private key."""
+    return f"drone-{drone}.key"
+
+
+def load_drone_key(path: str | os.PathLike[str]) -> bytes:
+    """The raw 32-byte Ed25519 private key in `path` (hex text), refused unless only its owner
+    may read it: unlike the mission key (one per swarm, shared by design), a drone's key is
+    what says "this drone", and a readable one makes any local user that drone."""
+    name = os.fspath(path)
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise KeyLoadError(f"drone key file {name!r} does not exist") from None
+    except OSError as exc:
+        raise KeyLoadError(f"cannot read drone key file {name!r}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise KeyLoadError(f"drone key file {name!r} is not a regular file")
+    if info.st_size > DRONE_KEY_MAX_BYTES:
+        raise KeyLoadError(f"drone key file {name!r} is {info.st_size} bytes; a key is 65")
+    mode = stat.S_IMODE(info.st_mode)
+    if mode & 0o077:
+        raise KeyLoadError(f"drone key file {name!r} is accessible to other users (mode {mode:04o}); "
+                           f"anyone who can read it can sign as this drone: chmod 600 {name}")
+    try:
+        text = Path(path).read_text(encoding="ascii").strip()
+    except UnicodeDecodeError:
+        raise KeyLoadError(f"drone key file {name!r} is not hex text") from None
+    except OSError as exc:
+        raise KeyLoadError(f"cannot read drone key file {name!r}: {exc.strerror}") from None
+    try:
+        raw = bytes.fromhex(text)
+    except ValueError:
+        raise KeyLoadError(f"drone key file {name!r} is not hex text") from None
+    if len(raw) != 32:
+        raise KeyLoadError(f"drone key file {name!r} holds {len(raw)} bytes; an Ed25519 private key is 32")
+    return raw
+
+
+def write_drone_key(path: str | os.PathLike[str], private_key: bytes, *, overwrite: bool = False) -> None:
+    """Write a raw 32-byte private key as hex to `path`, created with mode 0600."""
+    flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if overwrite else os.O_EXCL)
+    try:
+        fd = os.open(path, flags, 0o600)
+    except FileExistsError:
+        raise KeyLoadError(f"drone key file {os.fspath(path)!r} already exists") from None
+    with os.fdopen(fd, "w", encoding="ascii") as handle:
+        handle.write(private_key.hex() + "\n")
+
+
+def generate_drone_keys(directory: str | os.PathLike[str], drones: list[int], *,
+                        overwrite: bool = False) -> dict[int, bytes]:
+    """One fresh private key per drone in `directory` (`drone-ID.key`, mode 0600; the directory
+    is made 0700 if new); returns drone -> raw public key, the mission's [signatures] table."""
+    from .signatures import new_private_key, public_bytes  # cryptography: only where keys are made
+
+    folder = Path(directory)
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    public: dict[int, bytes] = {}
+    for drone in drones:
+        key = new_private_key()
+        write_drone_key(folder / drone_key_name(drone), key.private_bytes_raw(), overwrite=overwrite)
+        public[drone] = public_bytes(key)
+    return public
+
+
+def public_keys_toml(public_keys: dict[int, bytes]) -> str:
+    """The `[signatures.public_keys]` table of a mission listing these public keys (TOML's
+    inline tables cannot span lines, so a table of its own: one line per drone)."""
+    lines = ["[signatures.public_keys]"] + [f'"{d}" = "{k.hex()}"' for d, k in sorted(public_keys.items())]
+    return "\n".join(lines) + "\n"

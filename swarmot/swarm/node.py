@@ -89,7 +89,7 @@ from .reports import (
     Want,
     reading_to_raw,
 )
-from .signatures import FactSignatures, Signatures, is_fact_signed, is_verdict
+from .signatures import FactSignatures, Signatures, is_fact_signed, is_verdict, verify_packet
 from .state import MissionState, StatusKind
 
 __all__ = ["CannotReport", "Event", "NodeConfig", "PacketRejected", "PeerSilent", "ReportApplied",
@@ -364,17 +364,8 @@ class SwarmNode:
         The one verification step of the receive path (after the cheap checks: a verify costs
         ~100 µs). What it buys: the flight HMAC says "someone of this flight", the signature
         says "this drone"."""
-        signatures = self._signatures
-        assert signatures is not None
-        report = packet.report
-        payload = report.payload()
-        if is_fact_signed(report.kind, payload):
-            signer, envelope = getattr(report, "drone", packet.sender), None
-        else:
-            signer, envelope = packet.sender, packet.envelope
-        if not signatures.verify(signer, packet.signature, report.kind, payload, envelope):
-            return Reason.SIGNATURE
-        return None
+        assert self._signatures is not None
+        return None if verify_packet(self._signatures, packet) else Reason.SIGNATURE
 
     def _check_fact_time(self, packet: Packet, now_ms: int) -> Packet | Reason:
         """Signed missions: a fact packet's envelope (sender, sequence) is vouched for by the

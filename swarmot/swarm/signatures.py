@@ -25,8 +25,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from cryptography.exceptions import InvalidSignature
-from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey as Ed25519PrivateKey  # re-exported
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PublicKey
 
+from .packet import Packet
 from .reports import Arrived, DropCause, Dropout, Heading, Join, Kind, Report
 
 SIGNATURE_SIZE = 64
@@ -123,6 +125,16 @@ class Signatures:
         except InvalidSignature:
             return False
         return True
+
+
+def verify_packet(signatures: Signatures, packet: Packet) -> bool:
+    """The one signature check of the receive path (node and listener): a fact must be signed by
+    its origin, anything else by its sender (over the envelope)."""
+    report = packet.report
+    payload = report.payload()
+    if is_fact_signed(report.kind, payload):
+        return signatures.verify(getattr(report, "drone", packet.sender), packet.signature, report.kind, payload)
+    return signatures.verify(packet.sender, packet.signature, report.kind, payload, packet.envelope)
 
 
 class FactSignatures:

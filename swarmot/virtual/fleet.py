@@ -53,6 +53,7 @@ from swarmot.companion.sim_commands import execute_on, telemetry_of
 from swarmot.mission import Mission
 from swarmot.runner.settings import FlightSettings, flight_settings
 from swarmot.swarm import FaultConfig, Kind, NodeConfig, SequenceSource, SwarmNode, plan_delivery
+from swarmot.swarm.signatures import Ed25519PrivateKey, Signatures, private_key_from_bytes, public_bytes
 
 KEY = bytes(range(32))
 
@@ -86,6 +87,9 @@ class FleetOptions:
     keep_separation: bool = True  # False: one altitude, no positions shared (what separation costs)
     truth_period_s: float = 0.2  # ground truth sampling (step_s: every physics step)
     seed: int = 0
+    # Per-drone signatures even if the mission has no [signatures] (what they cost); a mission
+    # that has them always flies signed. Keys are made per fleet, as `swarmot run` makes them per flight.
+    signatures: bool = False
 
 
 @dataclass
@@ -211,6 +215,14 @@ class _Drone:
         self.track.exit, self.track.exit_t = decided, self.fleet.now
 
 
+FLIGHT_ID = bytes(16)  # one flight per fleet: what signatures are bound to
+
+
+def _fleet_keys(ids: list[int], rng: random.Random) -> dict[int, Ed25519PrivateKey]:
+    """One private key per drone, from the fleet's seed (a run is reproducible)."""
+    return {d: private_key_from_bytes(rng.randbytes(32)) for d in ids}
+
+
 class VirtualFleet:
     """Fly `mission` with every drone in this process. `run()` returns a `FleetResult`."""
 
@@ -226,9 +238,14 @@ class VirtualFleet:
         self.ids = sorted(d.id for d in mission.drones)
         self.drones: dict[int, _Drone] = {}
         fs = self.settings
+        private = _fleet_keys(self.ids, self.rng) if options.signatures or mission.signatures is not None else None
+        public = {d: public_bytes(k) for d, k in private.items()} if private is not None else {}
         for drone_id in self.ids:
+            signer = (Signatures.for_flight(mission.id, FLIGHT_ID, public, private[drone_id])
+                      if private is not None else None)
             node = SwarmNode(drone_id, mission=mission.id, key=KEY, config=node_config,
-                             sequence=SequenceSource(boot_ms=0))  # virtual clock: sequences carry virtual ms
+                             sequence=SequenceSource(boot_ms=0),  # virtual clock: sequences carry virtual ms
+                             signatures=signer)
             core = build_core(mission, drone_id, node, strategy=strategy, speed_m_s=fs.cruise_m_s,
                               separation=options.keep_separation)
             vehicle = simulated_vehicle(mission, drone_id, fs, self.options.battery_model)

@@ -108,3 +108,26 @@ def test_a_breach_in_ground_truth_makes_the_fleet_incomplete():
     track.truth[airborne + 5] = {**track.truth[airborne + 5], "north": 10_000.0}
     broken = replace(result, fence=fence_verdict({d: t.truth for d, t in result.tracks.items()}, mission.geofence))
     assert broken.fence.count == 1 and not broken.complete
+
+
+def test_a_signed_mission_flies_end_to_end_in_memory():
+    """Per-drone signatures (#23): the same survey, every packet 102 bytes and signed; nothing
+    the drones send one another is refused, at 20 % loss (relayed answers carry the origin's
+    signature)."""
+    import dataclasses
+
+    from swarmot.mission.model import SignatureSettings
+
+    mission = survey_mission(3, 12, seed=4)
+    signed = dataclasses.replace(mission, signatures=SignatureSettings(tuple((d.id, bytes([d.id]) * 32)
+                                                                             for d in mission.drones)))
+    fleet = VirtualFleet(signed, options=FleetOptions(radio=FaultConfig(drop=0.2, seed=5), seed=3))
+    result = fleet.run()
+    assert_visited_once(result)
+    for drone in fleet.drones.values():
+        node = drone.core.node
+        assert node._signatures is not None
+        assert node.rejections.get("signature", 0) == 0, node.rejections
+        assert node.stats["received"] > 0
+    sent = sum(t.sent_datagrams for t in result.tracks.values())
+    assert sum(t.sent_bytes for t in result.tracks.values()) == 102 * sent
