@@ -4,6 +4,7 @@
     python3 benchmarks/swarm_scale.py --virtual 10,20 --real ''      # in memory only
     python3 benchmarks/swarm_scale.py --virtual '' --real 10 --json out.json
     python3 benchmarks/swarm_scale.py --separation on,off    # every row with and without separation
+    python3 benchmarks/swarm_scale.py --signatures off,on    # every row HMAC-only and with per-drone signatures
 
 Rows:
 
@@ -25,6 +26,8 @@ interpolated tracks, in 3-D); a row is complete only if the mission's separation
 "Separation off" flies the same rows without altitude layers, launch-slot discipline and shared
 positions (`--no-separation`): what separation costs in distance and mission time, and what
 it buys. "Flown" is the horizontal distance of all drones together, from ground truth.
+"Signatures on" flies the mission with `[signatures]` (per-drone Ed25519, 102-byte packets;
+`swarm/signatures.py`): what signing and verifying every packet costs in CPU and latency.
 """
 
 from __future__ import annotations
@@ -52,39 +55,46 @@ from swarmot.mission import load_mission  # noqa: E402
 from swarmot.mission.synthetic import survey_document, survey_mission  # noqa: E402
 from swarmot.mission.writer import toml_document  # noqa: E402
 from swarmot.swarm import FaultConfig  # noqa: E402
+from swarmot.swarm.keys import generate_drone_keys  # noqa: E402
 from swarmot.virtual.fleet import FleetOptions, VirtualFleet  # noqa: E402
 
 WAYPOINTS_PER_DRONE = 4
 
 
-def virtual_row(drones: int, loss: float, seed: int, separation: bool = True) -> dict[str, Any]:
+def virtual_row(drones: int, loss: float, seed: int, separation: bool = True,
+                signatures: bool = False) -> dict[str, Any]:
     mission = survey_mission(drones, WAYPOINTS_PER_DRONE * drones, seed=seed)
     radio = FaultConfig(drop=loss, seed=seed) if loss else FaultConfig()
     start = time.perf_counter()
     result = VirtualFleet(mission, options=FleetOptions(radio=radio, seed=seed, max_time_s=1800,
-                                                        keep_separation=separation)).run()
+                                                        keep_separation=separation, signatures=signatures)).run()
     row = result.summary()
     row.update(mode="in memory", loss=loss, wall_s=round(time.perf_counter() - start, 1), separation_on=separation,
+               signatures_on=signatures,
                flown_km=round(sum(flown_distance(t.truth) for t in result.tracks.values()) / 1000, 2))
     return row
 
 
-def _real_mission(drones: int, seed: int, folder: Path) -> Path:
+def _real_mission(drones: int, seed: int, folder: Path, signatures: bool = False) -> Path:
     waypoints = WAYPOINTS_PER_DRONE * drones
     side = max((waypoints ** 0.5) * 15.0 * 1.8, 60.0)
     doc = survey_document(name=f"scale{drones}", mission_id=60 + drones % 100, drones=drones, waypoints=waypoints,
                           seed=seed, width_m=round(side * 4 / 3, 1), depth_m=round(side, 1),
                           key_file=str(ROOT / "missions" / "default.key"))
+    if signatures:  # the mission's table; `swarmot run` flies with fresh per-flight keys anyway
+        public = generate_drone_keys(folder / "mission-keys", list(range(1, drones + 1)))
+        doc["signatures"] = {"public_keys": {str(d): k.hex() for d, k in public.items()}}
     path = folder / f"scale{drones}.toml"
     path.write_text(toml_document(doc), encoding="utf-8")
     return path
 
 
-def real_row(drones: int, seed: int, keep: Path | None, code: Path = ROOT, separation: bool = True) -> dict[str, Any]:
+def real_row(drones: int, seed: int, keep: Path | None, code: Path = ROOT, separation: bool = True,
+             signatures: bool = False) -> dict[str, Any]:
     if keep is not None:
         keep.mkdir(parents=True, exist_ok=True)  # --keep names a folder that may not exist yet
     folder = Path(tempfile.mkdtemp(prefix=f"swarm_scale_{drones}_", dir=keep))
-    mission_path = _real_mission(drones, seed, folder)
+    mission_path = _real_mission(drones, seed, folder, signatures)
     out = folder / "run"
     env = dict(os.environ, PYTHONPATH=str(code) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     start = time.perf_counter()
@@ -95,7 +105,8 @@ def real_row(drones: int, seed: int, keep: Path | None, code: Path = ROOT, separ
     wall = time.perf_counter() - start
     (folder / "run.stdout").write_text(proc.stdout, encoding="utf-8")
     return {**real_metrics(out / "ot", load_mission(mission_path)), "mode": "processes", "loss": 0.0,
-            "exit_code": proc.returncode, "wall_s": round(wall, 1), "folder": str(folder), "separation_on": separation}
+            "exit_code": proc.returncode, "wall_s": round(wall, 1), "folder": str(folder), "separation_on": separation,
+            "signatures_on": signatures}
 
 
 def real_metrics(flight: Path, mission) -> dict[str, Any]:
@@ -112,7 +123,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
     arrivals = arrivals_from_logs(logs)
     separation = separation_verdict(truths, mission.min_separation_m, mission.max_altitude_m)
     fence = fence_verdict(truths, mission.geofence)
-    cpu, sent, lifetime = [], [], []
+    cpu, sent, sent_bytes, lifetime = [], [], [], []
     for records in logs.values():
         final: dict[str, Any] = next((r for r in reversed(records) if r.get("kind") == LogKind.FINAL_STATE), {})
         times = [r["t"] for r in records if isinstance(r.get("t"), (int, float))]
@@ -122,6 +133,7 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
             cpu.append(final["cpu_s"] / life)
         if final.get("transport") and life > 0:
             sent.append(final["transport"].get("sent", 0) / life)
+            sent_bytes.append(final["transport"].get("sent_bytes", 0) / life)
     results_path = flight.parent / "results.json"
     results = json.loads(results_path.read_text()) if results_path.exists() else {}
     strategy = results.get("strategies", {}).get("ot", {})
@@ -135,7 +147,8 @@ def real_metrics(flight: Path, mission) -> dict[str, Any]:
         "complete": bool(results.get("complete")),
         "mission_time_s": strategy.get("mission_time_s"),
         "datagrams_per_drone_s": round(sum(sent) / len(sent), 2) if sent else None,
-        "bytes_per_drone_s": round(38 * sum(sent) / len(sent), 1) if sent else None,
+        "bytes_per_drone_s": (round(sum(sent_bytes) / len(sent_bytes), 1) if any(sent_bytes)
+                              else round(38 * sum(sent) / len(sent), 1) if sent else None),
         "cpu_per_companion": round(sum(cpu) / len(cpu), 4) if cpu else None,
         "latency": summarize(deliveries(logs)).as_dict(),
         "visited_twice_reports": {str(w): ds for w, ds in repeated_waypoints((d, w) for d, w, _ in arrivals).items()},
@@ -153,15 +166,16 @@ def _fmt(value: Any, spec: str = "") -> str:
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
-    print("| run | drones x waypoints | loss | separation | datagrams / drone / s | bytes / drone / s "
+    print("| run | drones x waypoints | loss | separation | signatures | datagrams / drone / s | bytes / drone / s "
           "| CPU per companion | latency p50 / p99 | visited twice (reports / truth) | closest | highest "
           "| fence breaches | visited | flown | mission time | complete |")
-    print("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for r in rows:
         lat = r["latency"]
         cpu = r.get("cpu_per_companion")
         print(f"| {r['mode']} | {r['drones']} x {r['waypoints']} | {r['loss']:.0%} "
               f"| {'on' if r.get('separation_on', True) else 'off'} "
+              f"| {'Ed25519' if r.get('signatures_on') else 'HMAC'} "
               f"| {_fmt(r.get('datagrams_per_drone_s'), '.1f')} | {_fmt(r.get('bytes_per_drone_s'), '.0f')} "
               f"| {_fmt(None if cpu is None else 100 * cpu, '.1f')} % "
               f"| {_fmt(lat.get('p50_s'), '.3f')} / {_fmt(lat.get('p99_s'), '.3f')} s "
@@ -184,6 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--real", default="10,20,50", help="swarm sizes flown as real processes ('' for none)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--separation", default="on", help="'on', 'off' or 'on,off' (every row both ways)")
+    parser.add_argument("--signatures", default="off",
+                        help="'off', 'on' or 'off,on': fly every row HMAC-only and/or with per-drone signatures")
     parser.add_argument("--keep", type=Path, help="folder for the real runs' files (default: a temp dir)")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     parser.add_argument("--code", type=Path, default=ROOT,
@@ -192,18 +208,23 @@ def main(argv: list[str] | None = None) -> int:
     modes = [part.strip() for part in args.separation.split(",") if part.strip()]
     if not modes or set(modes) - {"on", "off"}:
         parser.error("--separation takes on, off or on,off")
+    signing = [part.strip() for part in args.signatures.split(",") if part.strip()]
+    if not signing or set(signing) - {"on", "off"}:
+        parser.error("--signatures takes off, on or off,on")
     rows: list[dict[str, Any]] = []
     for n in _sizes(args.virtual):
         for loss in [float(x) for x in args.losses.split(",") if x.strip()]:
             for mode in modes:
-                rows.append(virtual_row(n, loss, args.seed, mode == "on"))
-                print(f"# in memory {n} drones, loss {loss:.0%}, separation {mode}: {rows[-1]['wall_s']} s",
-                      file=sys.stderr, flush=True)
+                for sig in signing:
+                    rows.append(virtual_row(n, loss, args.seed, mode == "on", sig == "on"))
+                    print(f"# in memory {n} drones, loss {loss:.0%}, separation {mode}, signatures {sig}: "
+                          f"{rows[-1]['wall_s']} s", file=sys.stderr, flush=True)
     for n in _sizes(args.real):
         for mode in modes:
-            rows.append(real_row(n, args.seed, args.keep, args.code.resolve(), mode == "on"))
-            print(f"# processes {n} drones, separation {mode}: {rows[-1]['wall_s']} s, exit {rows[-1]['exit_code']}, "
-                  f"files in {rows[-1]['folder']}", file=sys.stderr, flush=True)
+            for sig in signing:
+                rows.append(real_row(n, args.seed, args.keep, args.code.resolve(), mode == "on", sig == "on"))
+                print(f"# processes {n} drones, separation {mode}, signatures {sig}: {rows[-1]['wall_s']} s, "
+                      f"exit {rows[-1]['exit_code']}, files in {rows[-1]['folder']}", file=sys.stderr, flush=True)
     print_table(rows)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")

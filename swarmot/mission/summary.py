@@ -86,6 +86,8 @@ def summarize(mission: Mission) -> list[str]:
         f"{_ids([w.id for w in hits]) or 'none'}",
         f"swarm      {swarm.address}:{swarm.port}, heartbeat {swarm.heartbeat_s:g} s, "
         f"silence timeout {swarm.silence_timeout_s:g} s, {key}",
+        "signatures " + (f"per-drone Ed25519, {len(mission.signatures.public_keys)} public keys (102-byte packets)"
+                         if mission.signatures is not None else "none: HMAC only (38-byte packets)"),
     ]
 
 

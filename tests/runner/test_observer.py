@@ -93,3 +93,39 @@ def test_listener_receives_loopback_broadcast_from_several_senders():
 def test_listener_reports_a_bad_address():
     with pytest.raises(ValueError):
         SwarmListener(SwarmObserver(KEY, MISSION), "not-an-address", 5000)
+
+
+def test_a_signed_missions_observer_counts_only_what_each_drone_signed():
+    """Per-drone signatures (#23): drone 3's key cannot put drone 2's arrival in the results, nor
+    retire drone 2 with a SILENT verdict while the listener hears drone 2."""
+    from swarmot.swarm.signatures import Signatures, private_key_from_bytes, public_bytes
+
+    flight = bytes(range(16))
+    keys = {d: private_key_from_bytes(bytes([d]) * 32) for d in (1, 2, 3)}
+    public = {d: public_bytes(k) for d, k in keys.items()}
+    signer = {d: Signatures.for_flight(MISSION, flight, public, k) for d, k in keys.items()}
+    obs = SwarmObserver.for_flight(KEY, flight, MISSION, public_keys=public)
+    from swarmot.swarm.flight import flight_key
+
+    fkey = flight_key(KEY, flight, mission_id=MISSION)
+
+    def signed(report, by, sender, envelope_signed=False, seq=[0]):  # noqa: B006 - a counter kept across calls
+        seq[0] += 1
+        kind, payload = report.kind, report.payload()
+        proof = (lambda env: signer[by].sign(kind, payload, env)) if envelope_signed else signer[by].sign(kind, payload)
+        return encode(report, key=fkey, mission=MISSION, sender=sender, seq=seq[0], signature=proof)
+
+    assert obs.feed(signed(Heading(2, 4, 1), by=2, sender=2), 10.0) is not None
+    assert obs.feed(signed(Heartbeat(1, 0, 0), by=2, sender=2, envelope_signed=True), 10.1) is not None
+    assert obs.feed(signed(Arrived(2, 4, 0), by=3, sender=3), 10.2) is None  # drone 3 forging drone 2's
+    assert obs.feed(signed(Arrived(2, 4, 0), by=3, sender=2), 10.3) is None
+    assert obs.rejected == {"signature": 2} and obs.visited() == frozenset()
+    verdict = Dropout(2, 1, DropCause.SILENT)
+    assert obs.feed(signed(verdict, by=3, sender=3, envelope_signed=True), 11.0) is not None  # genuine, by 3 ...
+    assert obs.dropped() == ()  # ... but drone 2 was heard 0.9 s ago
+    obs.feed(signed(Arrived(2, 4, 0), by=2, sender=1), 12.0)  # relayed by drone 1: still drone 2's
+    assert obs.visited() == {4}
+    obs.feed(signed(verdict, by=3, sender=3, envelope_signed=True), 20.0)  # 9.9 s of silence: agreed
+    assert obs.dropped() == (2,)
+    plain = SwarmObserver.for_flight(KEY, flight, MISSION)
+    assert plain.feed(signed(Heading(1, 5, 1), by=1, sender=1), 1.0) is None and plain.rejected == {"version": 1}
