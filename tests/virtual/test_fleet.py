@@ -131,3 +131,15 @@ def test_a_signed_mission_flies_end_to_end_in_memory():
         assert node.stats["received"] > 0
     sent = sum(t.sent_datagrams for t in result.tracks.values())
     assert sum(t.sent_bytes for t in result.tracks.values()) == 102 * sent
+
+
+@pytest.mark.slow
+def test_a_signed_swarm_declares_cut_off_drones_silent_and_takes_them_back():
+    """Radio cuts of 6 and 8 s on a signed mission: peers judge the silence themselves (a peer's
+    SILENT verdict is advisory there), the cut-off drones refute, and every waypoint is still
+    visited once."""
+    result = VirtualFleet(survey_mission(10, 40, seed=2), options=FleetOptions(
+        seed=1, signatures=True, partitions=(Window(4, 25.0, 6.0), Window(8, 45.0, 8.0)))).run()
+    assert_visited_once(result)
+    kinds = [r["kind"] for t in result.tracks.values() for r in t.records]
+    assert LogKind.PEER_SILENT in kinds and LogKind.SILENCE_REFUTED in kinds, sorted(set(kinds))
