@@ -365,6 +365,9 @@ class SwarmNode:
         ~100 µs). What it buys: the flight HMAC says "someone of this flight", the signature
         says "this drone"."""
         assert self._signatures is not None
+        if packet.signature and self._fact_signatures.get(packet.report) == packet.signature:
+            self.stats["signatures_known"] += 1  # a repeat or relay of a fact we verified: same bytes
+            return None
         return None if verify_packet(self._signatures, packet) else Reason.SIGNATURE
 
     def _check_fact_time(self, packet: Packet, now_ms: int) -> Packet | Reason:
