@@ -49,6 +49,14 @@ Silence and refutation
     any report, so all drones agree. A live drone that finds itself declared silent re-asserts
     its own status with version + 1 (as in SWIM's incarnation numbers).
 
+Per-drone signatures (missions with `[signatures]`, `signatures.py`)
+    Facts are signed by their origin and kept with their signature (`FactSignatures`), so
+    answers and pushes relay the origin's proof; heartbeats, WANT, POSITION and SILENT verdicts
+    are signed by their sender. Verification is one step of `_verify` (`_check_signature`),
+    after the cheap checks. A fact packet's envelope is only HMAC'd, so it updates neither the
+    sender's sequences nor its liveness; a peer's SILENT verdict is advisory
+    (`_verdict_admissible`). The rules, and why: swarm/README.md "Per-drone signatures".
+
 Hostile input
     Nothing received can raise: every datagram is verified (tag, mission, replay, freshness)
     and checked against the mission's drone and waypoint ids before it is applied; rejections
@@ -166,7 +174,7 @@ class SwarmNode:
         """`members` / `waypoints`: the mission's drone and waypoint ids (None: any);
         `wall_offset_s`: add to `now` to get the wall-clock seconds that sequence numbers carry;
         `signatures`: the flight's per-drone keys, holding this drone's private key (signed
-        missions: see "Per-drone signatures" below)."""
+        missions: see "Per-drone signatures" above)."""
         if signatures is not None and not signatures.holds_key_of(drone):
             raise ValueError(f"the private key given to drone {drone} is not the one the mission lists for it")
         self.drone = drone
