@@ -122,6 +122,8 @@ Signer = Callable[[bytes], bytes]  # the 30 envelope bytes -> their 64-byte send
 def claimed_sender(data: bytes) -> int:
     """The sender a 38- or 102-byte datagram claims, unverified (0 for any other length): enough
     to drop our own looped-back broadcasts and to label captures, never to trust."""
+    if len(data) == SIGNED_PACKET_SIZE and (data[:2] != MAGIC or data[2] != SIGNED_WIRE_VERSION):
+        return 0  # a 102-byte datagram claims a sender only if it says it is a signed packet
     if len(data) not in (PACKET_SIZE, SIGNED_PACKET_SIZE):
         return 0
     return int.from_bytes(data[SENDER_OFFSET:SENDER_OFFSET + 2], "big")
