@@ -14,22 +14,26 @@ Every option is checked before the autopilot is contacted.
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
+from swarmot import files
 from swarmot.cli import CliError, add_command
 from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
-from swarmot.errors import FlightIdError
+from swarmot.companion.connection_url import parse_connection_url
+from swarmot.errors import FlightIdError, SwarmotError
 from swarmot.exit_codes import COMPANION, describe
 from swarmot.mission import load_mission
 from swarmot.mission.model import STRATEGIES
 from swarmot.swarm import FaultConfig, load_key
-from swarmot.swarm.flight import HOW_TO_GET_ONE, parse_flight_id
+from swarmot.swarm.flight import HOW_TO_GET_ONE, launch_problem, parse_flight_id
 
 MAX_CONNECT_TIMEOUT_S = 3600.0
 MAX_MISSION_TIME_S = 7 * 24 * 3600.0
 MAX_SPEED_M_S = 30.0  # the mission schema's cruise limit
 FLIGHT_HELP = ("flight id, 32 hex digits: the same for every drone of one flight, new for every flight "
-               f"({HOW_TO_GET_ONE})")
+               f"({HOW_TO_GET_ONE}); with no --log of that flight, a companion starts it only within an hour "
+               "of the id being made")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -89,6 +93,10 @@ def run(args: argparse.Namespace) -> int:
         flight_id = parse_flight_id(args.flight)
     except FlightIdError as exc:
         raise CliError(f"--flight: {exc}") from None
+    try:
+        parse_connection_url(args.connect)  # MAVSDK would refuse it only after start-up, on its own stderr
+    except ValueError as exc:
+        raise CliError(f"--connect: {exc}") from None
     mission = load_mission(args.mission)
     if args.id not in {d.id for d in mission.drones}:
         ids = ", ".join(str(d.id) for d in mission.drones)
@@ -117,19 +125,23 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CliError(f"cannot open the swarm socket on {args.bind}:{port} for {address}: "
                        f"{exc.strerror or exc}") from None
-    if args.tlog is not None:
-        try:  # before the autopilot is contacted, like the socket
-            args.tlog.parent.mkdir(parents=True, exist_ok=True)
-            args.tlog.open("ab").close()
+    log_path = args.log or Path(f"swarmot-drone-{args.id}.jsonl")
+    _check_launch(flight_id, log_path)  # before the log is touched: a refused launch leaves no file
+    for option, path in (("--log", log_path), ("--tlog", args.tlog)):
+        if path is None:
+            continue
+        try:  # before the autopilot is contacted, like the socket: a FIFO, /dev/zero, a folder is refused now
+            path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise CliError(f"--tlog: cannot write {args.tlog}: {exc.strerror or exc}") from None
+            raise CliError(f"{option}: cannot write {path}: {exc.strerror or exc}") from None
+        files.check_output(path, functools.partial(_option_error, option))
     key_file = args.key if args.key else mission.swarm.key_file
     key = load_key(args.key) if args.key else (mission.swarm.key or load_key(None))
     warn_about_key(mission, key, key_file, prefix=f"swarmot companion {args.id}")
     opts = CompanionOptions(
         drone=args.id, connect=args.connect, mission=mission, swarm_address=address,
         swarm_port=port, key=key, flight_id=flight_id,
-        log_path=args.log or Path(f"swarmot-drone-{args.id}.jsonl"),
+        log_path=log_path,
         strategy=args.strategy or mission.strategy, speed_m_s=args.speed, faults=faults,
         connect_timeout_s=args.connect_timeout, max_mission_s=args.max_mission_time,
         bind=args.bind, interface=args.interface, preflight_timeout_s=args.preflight_timeout,
@@ -159,6 +171,26 @@ def _drone_key(args: argparse.Namespace, mission, flight_id: bytes) -> bytes | N
     return raw
 
 
+def _check_launch(flight_id: bytes, log_path: Path) -> None:
+    """A companion with no log of this flight starts it only while its id is fresh (`swarm/flight.py`):
+    a flight id flown twice would let the first flight's captures apply to the second."""
+    import time
+
+    from swarmot.companion.journal import read_log
+    from swarmot.swarm.flight import format_flight_id
+    from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
+
+    try:
+        ours = format_flight_id(flight_id)
+        if log_path.is_file() and any(i is not None and i.flight == ours for i in read_log(log_path).identities):
+            return  # a restart in flight: it rejoins whatever the id's age
+    except (OSError, ValueError, SwarmotError):
+        pass  # unreadable: the companion's own log handling names the problem
+    problem = launch_problem(flight_id, int(time.time() * 1000), skew_s=FIELD_CLOCK_SKEW_S)
+    if problem is not None:
+        raise CliError(f"--flight: {problem}")
+
+
 def _stray(spec: str | None, mission) -> tuple[int, float, float] | None:
     """`--stray-waypoint WP:EAST:NORTH`: a waypoint of the mission and a finite point within 10 km."""
     if spec is None:
@@ -176,3 +208,7 @@ def _stray(spec: str | None, mission) -> tuple[int, float, float] | None:
     if not all(abs(v) <= 10_000.0 for v in (east, north)):  # also refuses nan and inf
         raise CliError(f"--stray-waypoint: {spec!r} is not within 10 km of home")
     return waypoint, east, north
+
+
+def _option_error(option: str, problem: str) -> CliError:
+    return CliError(f"{option}: {problem}")

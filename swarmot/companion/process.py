@@ -25,13 +25,14 @@ from swarmot.companion.core import CompanionCore
 from swarmot.companion.driver import Cadence, CoreDriver
 from swarmot.companion.events import Exit, Record, Telemetry, VehicleCommand
 from swarmot.companion.journal import FlightIdentity, Journal, recover
+from swarmot.companion.log_schema import final_state_fields
 from swarmot.companion.mavsdk_vehicle import MavsdkVehicle
 from swarmot.companion.vehicle import Vehicle, VehicleUnreachable
 from swarmot.exit_codes import LINGERING, ExitCode
 from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission
 from swarmot.swarm import FaultConfig, NodeConfig, SequenceSource, SwarmNode
-from swarmot.swarm.flight import flight_key, format_flight_id
+from swarmot.swarm.flight import flight_key, flight_started_ms, format_flight_id
 from swarmot.swarm.node import FIELD_CLOCK_SKEW_S
 from swarmot.swarm.radio import Radio, RadioOpener
 from swarmot.swarm.transport import SwarmTransport, TransportConfig
@@ -125,6 +126,7 @@ class Companion:
             members=[d.id for d in mission.drones],
             waypoints=[w.id for w in mission.waypoints],
             wall_offset_s=time.time() - time.monotonic(),  # the event loop's clock is monotonic
+            flight_start_ms=flight_started_ms(opts.flight_id),  # versions bounded by time since (swarm/versions.py)
             signatures=flight_signatures(mission, opts.drone, opts.flight_id, opts.drone_key),
         )
         self.core: CompanionCore = build_core(mission, opts.drone, node, strategy=opts.strategy,
@@ -243,9 +245,7 @@ class Companion:
             await asyncio.sleep(self.driver.cadence.tick_period_s)
         state = self.core.node.state
         self.journal.write(LogKind.FINAL_STATE, {
-            "visited": sorted(state.visited()),
-            "arrivals": {str(w): {str(d): raw for d, raw in by.items()} for w, by in state.arrivals().items()},
-            "members": {str(d): repr(s) for d, s in state.members().items()},
+            **final_state_fields(state),
             "rejections": dict(self.core.node.rejections),
             "allocator_iterations": self.core.planner.iterations,
             "cpu_s": round(_cpu_seconds(), 3),

@@ -23,6 +23,20 @@ namespaces' nft counters tell them apart (`nft.attack_port`):
   a file; the attacker still never has a key. Their content is marked like forged content, and
   their sequence numbers are fresh for this flight, so one that slipped through would be both
   applied (the checker finds its marks) and not refused as a replay.
+* **forged-arrival**: an insider's ARRIVED forgery (#23): signed with this flight's key, fresh,
+  for a real drone and a real waypoint nobody has been heard arriving at or heading for, so
+  the companions *accept* it (nothing on the wire tells it from the drone's own) and skip that
+  waypoint. Its reading is a plausible 0, not marked: what refutes it is the evidence, the
+  claimed drone's own track never going there (`swarmot.audit.flown`). The manifest lists
+  each (drone, waypoint) so the checker can confirm that exactly these, and nothing else, come
+  out as "reported, not flown", and that the run is not complete because of them.
+
+* **insider**: signed with this flight's real key (what a key holder, or a captured drone, can
+  send), each sub-kind aimed at one refusal (`INSIDER_KINDS`). "insider-version" is issue #23's
+  one-packet grounding: a DROPOUT (SILENT or another cause), JOIN or HEADING about any drone,
+  the receiver itself included, at `VERSION_MAX` or a marked version just below it, which used
+  to leave that drone no version to report with (exit 6); it must be refused as "jump" (the
+  versions' time bound, `swarm/versions.py`) and every drone must complete its mission.
 """
 
 from __future__ import annotations
@@ -31,7 +45,7 @@ import random
 import struct
 
 from swarmot.companion.log_schema import ARRIVED
-from swarmot.swarm import Arrived, Dropout, Heading, Heartbeat, Join, Report, encode
+from swarmot.swarm import Arrived, DropCause, Dropout, Heading, Heartbeat, Join, Report, encode
 from swarmot.swarm.flight import flight_key
 from swarmot.swarm.packet import MAGIC, PACKET_SIZE, SENDER_OFFSET, WIRE_VERSION, claimed_sender, encode_fields
 from swarmot.swarm.replay import COUNTER_BITS, SEQ_MAX
@@ -44,6 +58,7 @@ sender_of = claimed_sender  # the claimed sender of a 38-byte datagram (0 for an
 # insider sub-kind -> the rejection reason every one of its packets must be counted under
 INSIDER_KINDS = {"insider-payload": "payload", "insider-future": "future", "insider-sender": "sender",
                  "insider-drone": "drone", "insider-waypoint": "waypoint"}
+INSIDER_KINDS["insider-version"] = "jump"  # a status version no drone can have counted to (issue #23, item 3)
 NON_MEMBER = 999  # a drone id no drill mission has (drills fly at most tens of drones)
 INSIDER_OUTSIDERS = (0, NON_MEMBER)  # the claimed senders of "insider-sender"
 
@@ -107,11 +122,47 @@ def insider_packet(rng: random.Random, *, key: bytes, mission: int, drones: list
         report = rng.choice(either)
     elif kind == "insider-drone":
         report = Arrived(NON_MEMBER, rng.choice(waypoints), marked_reading)
+    elif kind == "insider-version":
+        report = version_cap_report(rng, drones=drones, waypoints=waypoints, marked_version=marked_version)
     else:
         outside = max(waypoints) + 1 + rng.randrange(10_000)
         either = [Arrived(sender, outside, marked_reading), Heading(sender, outside, marked_version)]
         report = rng.choice(either)
     return kind, sender, encode(report, key=key, mission=mission, sender=sender, seq=seq)
+
+
+FORGED_ARRIVAL_READING = 0  # plausible, as in #23's reproducer: not marked, the evidence refutes it
+
+
+def waypoint_taken(report: Report) -> int | None:
+    """The waypoint a genuine report says a drone arrived at or is heading for (else None)."""
+    return report.waypoint if isinstance(report, (Arrived, Heading)) else None
+
+
+def forged_arrival_targets(taken: set[int], waypoints: list[int], count: int) -> list[int]:
+    """Up to `count` waypoints no genuine report heard so far has a drone arriving at or
+    heading for (`taken`), the highest ids first (the likeliest to be flown last, or never)."""
+    return sorted((w for w in waypoints if w not in taken), reverse=True)[:max(count, 0)]
+
+
+def forged_arrival(*, key: bytes, mission: int, drone: int, waypoint: int, now_ms: int, copy: int = 0) -> bytes:
+    """A genuine-looking `Arrived(drone, waypoint, 0)` signed with the flight's `key`, sent as
+    `drone` with a fresh sequence (counter near the top, so it does not collide with the
+    drone's own `(t_ms << 20) | 0`); `copy` (unique per datagram of the same millisecond, over
+    all forgeries) makes each a distinct sequence: the same one twice is refused as a replay."""
+    seq = (now_ms << COUNTER_BITS) | ((1 << COUNTER_BITS) - 1 - copy)
+    return encode(Arrived(drone, waypoint, FORGED_ARRIVAL_READING), key=key, mission=mission, sender=drone, seq=seq)
+
+def version_cap_report(rng: random.Random, *, drones: list[int], waypoints: list[int],
+                       marked_version: int) -> Report:
+    """A status about any drone (a receiver's own id included) at the version cap or a marked
+    version below it: one such packet used to use up the drone's versions."""
+    victim = rng.choice(drones)
+    version = rng.choice([VERSION_MAX, marked_version])
+    cause = rng.choice([DropCause.SILENT, DropCause.SILENT, DropCause.LOW_BATTERY, DropCause.OPERATOR])
+    either: list[Report] = [Dropout(victim, version, cause), Join(victim, version),
+                            Heading(victim, rng.choice(waypoints), version)]
+    return rng.choice(either)
 
 
 def garbage_packet(rng: random.Random) -> bytes:

@@ -143,7 +143,8 @@ class StrategyFlight:
             self.mission = mission = dataclasses.replace(
                 mission, signatures=SignatureSettings(tuple(sorted(public.items()))))
         self.observer = SwarmObserver.for_flight(
-            key, self.flight_id, mission.id, silence_timeout_s=mission.swarm.silence_timeout_s,
+            key, self.flight_id, mission.id, members=self.ids, waypoints=[w.id for w in mission.waypoints],
+            silence_timeout_s=mission.swarm.silence_timeout_s,
             public_keys=mission.signatures.as_dict() if mission.signatures is not None else None)
         self.status: dict[int, dict] = {}
         self.result = results.StrategyRun(strategy, {i: results.DroneRun(i) for i in self.ids})

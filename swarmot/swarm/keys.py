@@ -17,14 +17,17 @@ from __future__ import annotations
 
 import hashlib
 import os
+import pathlib
 import secrets
 import stat
-from pathlib import Path
 
+from swarmot import files
 from swarmot.errors import KeyLoadError as KeyLoadError  # defined there, imported from here too
+from swarmot.files import ErrorFactory, FileRefused
 from swarmot.hexkey import MIN_KEY_BYTES, key_from_hex
 
 GENERATED_KEY_BYTES = 32
+MAX_KEY_FILE_BYTES = 4096  # a key is 64 hex digits; anything much longer is not a key file
 DEFAULT_KEY_ENV = "SWARMOT_KEY"
 # SHA-256 of the bundled demo key's bytes (missions/default.key): recognised by content, so a
 # copy of it under another name is still the public demo key.
@@ -46,17 +49,27 @@ def parse_key(text: str, source: str) -> bytes:
     return key
 
 
+def read_key_file(path: str | os.PathLike[str], error: ErrorFactory = KeyLoadError) -> str:
+    """A key file's text: a regular file of at most MAX_KEY_FILE_BYTES, ASCII (else `error`,
+    naming the file: a link to /dev/zero or a FIFO is refused at once, `swarmot.files`)."""
+    name = os.fspath(path)
+    try:
+        data = files.read_bytes(path, MAX_KEY_FILE_BYTES, FileRefused, "mission key file")
+    except FileRefused as exc:
+        problem = str(exc).removeprefix(f"{name}: ")
+        if problem == "file not found":
+            raise error(f"mission key file {name!r} does not exist") from None
+        raise error(f"cannot read mission key file {name!r}: {problem}") from None
+    try:
+        return data.decode("ascii")
+    except UnicodeDecodeError:
+        raise error(f"mission key file {name!r} is not hex text") from None
+
+
 def load_key(path: str | os.PathLike[str] | None = None, env: str = DEFAULT_KEY_ENV) -> bytes:
     """Read the mission key from `path` if given, else from environment variable `env`."""
     if path is not None:
-        try:
-            text = Path(path).read_text(encoding="ascii")
-        except FileNotFoundError:
-            raise KeyLoadError(f"mission key file {os.fspath(path)!r} does not exist") from None
-        except UnicodeDecodeError:
-            raise KeyLoadError(f"mission key file {os.fspath(path)!r} is not hex text") from None
-        except OSError as exc:
-            raise KeyLoadError(f"cannot read mission key file {os.fspath(path)!r}: {exc.strerror}") from None
+        text = read_key_file(path)
         return parse_key(text, f"file {os.fspath(path)!r}")
     env_text = os.environ.get(env)
     if env_text is None:
@@ -116,31 +129,26 @@ def drone_key_name(drone: int) -> str:
 def load_drone_key(path: str | os.PathLike[str]) -> bytes:
     """The raw 32-byte Ed25519 private key in `path` (hex text), refused unless only its owner
     may read it: unlike the mission key (one per swarm, shared by design), a drone's key is
-    what says "this drone", and a readable one makes any local user that drone."""
+    what says "this drone", and a readable one makes any local user that drone. Read with the
+    bounded opener (`swarmot.files`: a FIFO or /dev/zero is refused at once)."""
     name = os.fspath(path)
     try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise KeyLoadError(f"drone key file {name!r} does not exist") from None
+        data = files.read_bytes(path, DRONE_KEY_MAX_BYTES, FileRefused, "drone key file")
+    except FileRefused as exc:
+        problem = str(exc).removeprefix(f"{name}: ")
+        if problem == "file not found":
+            raise KeyLoadError(f"drone key file {name!r} does not exist") from None
+        raise KeyLoadError(f"drone key file {name!r}: {problem}") from None
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode)
     except OSError as exc:
         raise KeyLoadError(f"cannot read drone key file {name!r}: {exc.strerror}") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise KeyLoadError(f"drone key file {name!r} is not a regular file")
-    if info.st_size > DRONE_KEY_MAX_BYTES:
-        raise KeyLoadError(f"drone key file {name!r} is {info.st_size} bytes; a key is 65")
-    mode = stat.S_IMODE(info.st_mode)
     if mode & 0o077:
         raise KeyLoadError(f"drone key file {name!r} is accessible to other users (mode {mode:04o}); "
                            f"anyone who can read it can sign as this drone: chmod 600 {name}")
     try:
-        text = Path(path).read_text(encoding="ascii").strip()
-    except UnicodeDecodeError:
-        raise KeyLoadError(f"drone key file {name!r} is not hex text") from None
-    except OSError as exc:
-        raise KeyLoadError(f"cannot read drone key file {name!r}: {exc.strerror}") from None
-    try:
-        raw = bytes.fromhex(text)
-    except ValueError:
+        raw = bytes.fromhex(data.decode("ascii").strip())
+    except (UnicodeDecodeError, ValueError):
         raise KeyLoadError(f"drone key file {name!r} is not hex text") from None
     if len(raw) != 32:
         raise KeyLoadError(f"drone key file {name!r} holds {len(raw)} bytes; an Ed25519 private key is 32")
@@ -164,7 +172,7 @@ def generate_drone_keys(directory: str | os.PathLike[str], drones: list[int], *,
     is made 0700 if new); returns drone -> raw public key, the mission's [signatures] table."""
     from .signatures import new_private_key, public_bytes  # cryptography: only where keys are made
 
-    folder = Path(directory)
+    folder = pathlib.Path(directory)
     folder.mkdir(mode=0o700, parents=True, exist_ok=True)
     public: dict[int, bytes] = {}
     for drone in drones:

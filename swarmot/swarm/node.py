@@ -52,17 +52,21 @@ Silence and refutation
 Per-drone signatures (missions with `[signatures]`, `signatures.py`)
     Facts are signed by their origin and kept with their signature (`FactSignatures`), so
     answers and pushes relay the origin's proof; heartbeats, WANT, POSITION and SILENT verdicts
-    are signed by their sender. Verification is one step of `_verify` (`_check_signature`),
-    after the cheap checks. A fact packet's envelope is only HMAC'd, so it updates neither the
+    are signed by their sender. Verification is one step of `admission.Admission`
+    (`_check_signature`), after the cheap checks. A fact packet's envelope is only HMAC'd, so it updates neither the
     sender's sequences nor its liveness; a peer's SILENT verdict is advisory
     (`_verdict_admissible`). The rules, and why: swarm/README.md "Per-drone signatures".
 
 Hostile input
     Nothing received can raise: every datagram is verified (tag, mission, replay, freshness)
     and checked against the mission's drone and waypoint ids before it is applied; rejections
-    are counted by reason. Status versions are capped (`reports.VERSION_MAX`), so a forged
-    status cannot make the victim's next one overflow; should a drone's counter ever be used
-    up, the node says so (`CannotReport`) instead of raising.
+    are counted by reason. Those checks are `admission.Admission`, the one owner the runner's
+    listener shares. Status versions are capped (`reports.VERSION_MAX`), so a forged
+    status cannot make the victim's next one overflow; and, given the flight's start
+    (`flight_start_ms`), bounded by time (`versions.py`): a status or heartbeat claiming a
+    version further than any drone can have counted since then is refused as "jump", so no
+    single packet uses up a drone's versions. Should a drone's counter ever be used up all the
+    same, the node says so (`CannotReport`) instead of raising.
 """
 
 from __future__ import annotations
@@ -71,6 +75,7 @@ from collections import Counter, deque
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
 
+from .admission import Admission
 from .events import (
     CannotReport,
     Event,
@@ -81,8 +86,8 @@ from .events import (
     ReservationLost,
     SilenceRefuted,
 )
-from .packet import Packet, PacketError, Reason, claimed_sender, decode, encode
-from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, SequenceSource, sequence_time_ms
+from .packet import Packet, Reason, claimed_sender, encode
+from .replay import SequenceSource, sequence_time_ms
 from .reports import (
     VERSION_MAX,
     Arrived,
@@ -97,7 +102,7 @@ from .reports import (
     Want,
     reading_to_raw,
 )
-from .signatures import FactSignatures, Signatures, is_fact_signed, is_verdict, verify_packet
+from .signatures import FactSignatures, Signatures, is_fact_signed, is_verdict
 from .state import MissionState, StatusKind
 
 __all__ = ["CannotReport", "Event", "NodeConfig", "PacketRejected", "PeerSilent", "ReportApplied",
@@ -169,10 +174,13 @@ class SwarmNode:
         members: Collection[int] | None = None,
         waypoints: Collection[int] | None = None,
         wall_offset_s: float = 0.0,
+        flight_start_ms: int | None = None,
         signatures: Signatures | None = None,
     ) -> None:
         """`members` / `waypoints`: the mission's drone and waypoint ids (None: any);
         `wall_offset_s`: add to `now` to get the wall-clock seconds that sequence numbers carry;
+        `flight_start_ms`: when the flight started on that clock (`flight.flight_started_ms`),
+        None for no time bound on versions and no "stamped before the flight" check;
         `signatures`: the flight's per-drone keys, holding this drone's private key (signed
         missions: see "Per-drone signatures" above)."""
         if signatures is not None and not signatures.holds_key_of(drone):
@@ -185,28 +193,21 @@ class SwarmNode:
         self.config = config
         self._key = key
         self._sequence = sequence
-        self._members = frozenset(members) if members is not None else None
-        self._waypoints = frozenset(waypoints) if waypoints is not None else None
         self._wall_offset = wall_offset_s
-        skew = None if config.max_clock_skew_s is None else int(config.max_clock_skew_s * 1000)
-        self._guard = ReplayGuard(window_ms=int(config.replay_window_s * 1000), skew_ms=skew)
-        # After a restart, what peers sent before it stays used: a capture can't be replayed.
-        # A journaled sequence from the future (a key holder's packet from just inside the
-        # skew, or from beyond it before that was refused) would mute its sender until our
-        # clock got there: the floor stops at our own clock, and one from beyond the skew is
-        # left out and counted. (A peer whose clock runs ahead may then have its packets of
-        # the last moments before our restart replayed to us once: facts are idempotent.)
-        now_seq = (sequence.epoch << COUNTER_BITS) | COUNTER_MASK
-        latest = None if skew is None else (sequence.epoch + skew) << COUNTER_BITS
-        for sender, seq in (peer_sequences or {}).items():
-            if latest is not None and seq > latest:
-                self.stats["future_floors"] += 1
-                continue
-            self._guard.floor(sender, seq if skew is None else min(seq, now_seq))
+        # What a received datagram must pass (shared with the runner's listener: `admission`).
+        self.admission = Admission(mission=mission, key=key, config=config, members=members, waypoints=waypoints,
+                                   flight_start_ms=flight_start_ms, signatures=signatures,
+                                   known_signatures=self._fact_signatures)
+        future_floors = self.admission.restore(peer_sequences or {}, sequence.epoch)
+        if future_floors:
+            self.stats["future_floors"] += future_floors
         self.state = MissionState()
-        for report in reports:
-            if self._admissible(report, self.drone) is None:
+        for report in reports:  # a journal edited, or written before versions were bounded
+            admission = self.admission
+            if admission.admissible(report, self.drone) is None and admission.jump(report, sequence.epoch) is None:
                 self.state.apply(report)
+            else:
+                self.stats["journal_refused"] += 1
         own = self.state.status(drone)
         self._intent: StatusReport | None = own.to_report(drone) if own is not None else None
         self._lost_notified: int | None = None
@@ -226,7 +227,7 @@ class SwarmNode:
         self._last_orphan_push = -float("inf")
         self._digest_history: deque[tuple[float, int]] = deque()
         self._fastest: dict[int, _RecentMinimum] = {}  # per sender: its fastest recent delivery
-        self.rejections: Counter[str] = Counter()
+        self.rejections: Counter[str] = self.admission.rejections
         self._lag_s = 0.0
         # a per-drone delay in [0, heartbeat) so that holders do not all answer at once
         self._stagger = (drone * 0.6180339887) % 1.0 * config.heartbeat_interval
@@ -312,9 +313,8 @@ class SwarmNode:
             if claimed_sender(data) == self.drone:
                 self.stats["own_echo"] += 1  # our own broadcast looped back
                 continue
-            packet = self._verify(data, now_ms)
+            packet = self.admission.admit(data, now_ms)
             if isinstance(packet, Reason):
-                self.rejections[packet.value] += 1
                 events.append(PacketRejected(packet))
                 continue
             if self._sender_vouched(packet):
@@ -339,73 +339,13 @@ class SwarmNode:
             self._note_want(sender, want, now)
         return events
 
-    def _verify(self, data: bytes, now_ms: int) -> Packet | Reason:
-        """The packet if it is genuine, fresh and admissible, else why not. Its sequence is
-        recorded as used only then: a key holder's packet that is refused (a non-member, a
-        drone or waypoint the mission has not) must not use up a real sender's sequence
-        numbers, which are predictable, `(t_ms << 20) | 0`, and would then be refused as replays."""
-        try:
-            packet = decode(data, self._key, mission=self.mission, signed=self._signatures is not None)
-        except PacketError as exc:
-            return exc.reason
-        if self._members is not None and packet.sender not in self._members:
-            return Reason.SENDER
-        problem = self._admissible(packet.report, packet.sender)
-        if problem is not None:
-            return problem
-        if self._signatures is not None:
-            problem = self._check_signature(packet)
-            if problem is not None:
-                return problem
-            if is_fact_signed(packet.kind, packet.report.payload()):
-                return self._check_fact_time(packet, now_ms)
-        verdict = self._guard.check(packet.sender, packet.seq,
-                                    now_ms if self.config.max_clock_skew_s is not None else None)
-        if verdict is not None:
-            return Reason(verdict)
-        self._guard.accept(packet.sender, packet.seq)
-        return packet
-
-    def _check_signature(self, packet: Packet) -> Reason | None:
-        """Signed missions: a fact must be signed by its origin, anything else by its sender.
-
-        The one verification step of the receive path (after the cheap checks: a verify costs
-        ~100 µs). What it buys: the flight HMAC says "someone of this flight", the signature
-        says "this drone"."""
-        assert self._signatures is not None
-        if packet.signature and self._fact_signatures.get(packet.report) == packet.signature:
-            self.stats["signatures_known"] += 1  # a repeat or relay of a fact we verified: same bytes
-            return None
-        return None if verify_packet(self._signatures, packet) else Reason.SIGNATURE
-
-    def _check_fact_time(self, packet: Packet, now_ms: int) -> Packet | Reason:
-        """Signed missions: a fact packet's envelope (sender, sequence) is vouched for by the
-        flight HMAC only, which every member holds; its sequence must not count as the named
-        sender's, or a captured drone could take a peer's sequence numbers (and liveness) by
-        relaying any old fact under its name. The fact itself is signed and idempotent, so only
-        the clock check applies."""
-        skew = self.config.max_clock_skew_s
-        if skew is not None:
-            made = sequence_time_ms(packet.seq)
-            if made > now_ms + skew * 1000:
-                return Reason.FUTURE
-            if made < now_ms - skew * 1000:
-                return Reason.STALE
-        return packet
-
     def _sender_vouched(self, packet: Packet) -> bool:
         """The packet's sender and sequence are the sender's own (always, without signatures)."""
         return self._signatures is None or not is_fact_signed(packet.kind, packet.report.payload())
 
-    def _admissible(self, report: Report, sender: int) -> Reason | None:
-        """Why the mission cannot contain `report` (a drone or waypoint it does not have)."""
-        drone = report.origin if isinstance(report, Want) else getattr(report, "drone", sender)
-        if self._members is not None and drone not in self._members:
-            return Reason.DRONE
-        waypoint = getattr(report, "waypoint", None)
-        if waypoint is not None and self._waypoints is not None and waypoint not in self._waypoints:
-            return Reason.WAYPOINT
-        return None
+    def version_limit(self, now: float) -> int | None:
+        """The highest status version this node accepts now (None: only the cap)."""
+        return self.admission.version_limit(self._now_ms(now))
 
     def _note_arrival(self, packet: Packet, now: float, now_ms: int) -> float:
         """Remember the sender as alive; return how late this packet is beyond its fastest."""
@@ -566,11 +506,11 @@ class SwarmNode:
 
     def peer_sequences(self) -> dict[int, int]:
         """Highest sequence accepted per sender: persist it, pass it back after a restart."""
-        return self._guard.senders()
+        return self.admission.guard.senders()
 
     def peer_sequence(self, sender: int) -> int | None:
         """Highest sequence number accepted from `sender` (None if never heard)."""
-        return self._guard.highest(sender)
+        return self.admission.guard.highest(sender)
 
     @property
     def last_sequence(self) -> int | None:

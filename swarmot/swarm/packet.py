@@ -26,8 +26,9 @@ What the three integers mean per kind is defined in `reports.py`::
 
 `decode` checks, in this order, and raises `PacketError` with `reason` set to the first
 failure: short, long, magic, version, kind, tag, mission, payload, replay / stale / future.
-The signature (version 3) is checked by `SwarmNode` after those: "signature".
-(`SwarmNode` adds sender, drone and waypoint: ids the mission does not have.) Only what
+(`SwarmNode` adds sender, drone and waypoint: ids the mission does not have; and jump: a
+status version further than any drone can have counted since the flight started.) The
+signature (version 3) is checked by `admission.py` after those: "signature". Only what
 the tag vouches for reaches the mission or replay checks, and the replay guard records a
 sequence only once everything else has passed.
 """
@@ -82,6 +83,7 @@ class Reason(str, enum.Enum):  # noqa: UP042 - a StrEnum would print differently
     SENDER = "sender"
     DRONE = "drone"
     WAYPOINT = "waypoint"
+    JUMP = "jump"  # a status version further than any drone can have counted (`versions.py`)
     SIGNATURE = "signature"  # signed missions: not signed by the drone it speaks for
 
     def __str__(self) -> str:

@@ -94,7 +94,7 @@ def test_a_drone_key_readable_by_others_is_refused(tmp_path):
 
 @pytest.mark.parametrize(("content", "message"), [
     ("", "holds 0 bytes"), ("zz\n", "not hex text"), ("00" * 31 + "\n", "holds 31 bytes"),
-    ("0" * 5000, "is 5000 bytes"),
+    ("0" * 5000, "5,000 bytes"),
 ])
 def test_a_malformed_drone_key_file_is_refused_naming_it(tmp_path, content, message):
     path = tmp_path / "k"
@@ -107,7 +107,7 @@ def test_a_malformed_drone_key_file_is_refused_naming_it(tmp_path, content, mess
 def test_a_drone_key_that_is_not_a_regular_file_is_refused(tmp_path):
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo, 0o600)
-    with pytest.raises(KeyLoadError, match="is not a regular file"):
+    with pytest.raises(KeyLoadError, match="FIFO.*not a regular file"):
         load_drone_key(fifo)
     with pytest.raises(KeyLoadError, match="does not exist"):
         load_drone_key(tmp_path / "none")
