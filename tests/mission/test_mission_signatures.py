@@ -107,7 +107,7 @@ def test_a_malformed_drone_key_file_is_refused_naming_it(tmp_path, content, mess
 def test_a_drone_key_that_is_not_a_regular_file_is_refused(tmp_path):
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo, 0o600)
-    with pytest.raises(KeyLoadError, match="FIFO.*not a regular file"):
+    with pytest.raises(KeyLoadError, match=r"FIFO.*not a regular file"):
         load_drone_key(fifo)
     with pytest.raises(KeyLoadError, match="does not exist"):
         load_drone_key(tmp_path / "none")
