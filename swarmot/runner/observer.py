@@ -20,6 +20,7 @@ from swarmot.swarm.flight import flight_key, flight_started_ms
 from swarmot.swarm.node import FIELD_CLOCK_SKEW_S, NodeConfig
 from swarmot.swarm.packet import Packet, Reason
 from swarmot.swarm.reports import NO_READING, Arrived, Dropout, Heading, Join, raw_to_reading
+from swarmot.swarm.signatures import Signatures, is_fact_signed, is_verdict
 from swarmot.swarm.state import MissionState
 from swarmot.swarm.transport import TransportConfig, open_socket
 
@@ -47,15 +48,20 @@ class SwarmObserver:
 
     def __init__(self, key: bytes, mission_id: int, *, members: Collection[int] | None = None,
                  waypoints: Collection[int] | None = None, config: NodeConfig | None = None,
-                 flight_start_ms: int | None = None) -> None:
+                 flight_start_ms: int | None = None, signatures: Signatures | None = None,
+                 silence_timeout_s: float = 5.0) -> None:
         """`key`: the key packets are signed with, the flight's (`for_flight`) for real flights;
         `members` / `waypoints`: the mission's ids (None: any); `config`: the companions' node
         config (default: theirs, `LISTENER_CONFIG`), whose replay window and clock skew apply;
-        `flight_start_ms`: the flight's start, which bounds status versions as at every node."""
+        `flight_start_ms`: the flight's start, which bounds status versions as at every node;
+        `signatures`: a signed mission's public keys (no private key: the listener never sends)."""
         self.key = key
         self.mission_id = mission_id
+        self.signatures = signatures
+        self.silence_timeout_s = silence_timeout_s
         self.admission = Admission(mission=mission_id, key=key, config=config or LISTENER_CONFIG,
-                                   members=members, waypoints=waypoints, flight_start_ms=flight_start_ms)
+                                   members=members, waypoints=waypoints, flight_start_ms=flight_start_ms,
+                                   signatures=signatures)
         self.state = MissionState()
         self.arrivals: list[ArrivalSeen] = []  # in the order first seen
         self._arrival_index: dict[tuple[int, int], int] = {}
@@ -67,19 +73,28 @@ class SwarmObserver:
     @classmethod
     def for_flight(cls, mission_key: bytes, flight_id: bytes, mission_id: int, *,
                    members: Collection[int] | None = None,
-                   waypoints: Collection[int] | None = None) -> SwarmObserver:
-        """An observer of one flight: packets of any other flight are rejected ("tag")."""
+                   waypoints: Collection[int] | None = None, public_keys: dict[int, bytes] | None = None,
+                   silence_timeout_s: float = 5.0) -> SwarmObserver:
+        """An observer of one flight: packets of any other flight are rejected ("tag"); with
+        `public_keys` (a mission with [signatures]) every report must carry its drone's signature."""
+        signatures = None if public_keys is None else Signatures.for_flight(mission_id, flight_id, public_keys)
         return cls(flight_key(mission_key, flight_id, mission_id=mission_id), mission_id,
-                   members=members, waypoints=waypoints, flight_start_ms=flight_started_ms(flight_id))
+                   members=members, waypoints=waypoints, flight_start_ms=flight_started_ms(flight_id),
+                   signatures=signatures, silence_timeout_s=silence_timeout_s)
 
     def feed(self, data: bytes, t: float) -> Packet | None:
         """Admit one datagram received at unix time `t`; returns the packet, or None if refused."""
         packet = self.admission.admit(data, int(t * 1000))
         if isinstance(packet, Reason):
             return None
-        self.accepted += 1
-        self.last_heard[packet.sender] = t
         report = packet.report
+        if self.signatures is not None and isinstance(report, Dropout) and is_verdict(report) \
+                and not self._verdict_admissible(report, t):
+            self.accepted += 1  # genuine, signed by its sender, but advisory: we hear the drone
+            return packet
+        self.accepted += 1
+        if self.signatures is None or not is_fact_signed(report.kind, report.payload()):
+            self.last_heard[packet.sender] = t  # signed: only what the sender itself signed says it is alive
         if isinstance(report, (Arrived, Heading, Dropout, Join)):
             self.state.apply(report)
         if isinstance(report, Heading):
@@ -95,6 +110,12 @@ class SwarmObserver:
                 if report.reading > old.raw_reading:  # a real reading beats NO_READING
                     self.arrivals[index] = ArrivalSeen(old.t, old.drone, old.waypoint, report.reading)
         return packet
+
+    def _verdict_admissible(self, report: Dropout, t: float) -> bool:
+        """A peer's SILENT verdict counts only if we have not heard the drone either (as on a node)."""
+        heard = self.last_heard.get(report.drone)
+        return report.version <= self.state.version_of(report.drone) and (
+            heard is None or t - heard > self.silence_timeout_s)
 
     # -- views ------------------------------------------------------------------------------
 

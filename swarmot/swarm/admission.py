@@ -11,8 +11,15 @@ count of rejections there too, not visits. The checks, in order:
 3. content: the drone a report is about, and its waypoint, exist in the mission;
 4. status versions: given the flight's start, none further than a drone can have counted since
    ("jump", `versions.py`), so one packet cannot use up a drone's versions;
-5. freshness: nothing made before the flight began ("stale": a capture of an earlier flight under
-   a reused id), the sender's sequence window, and (with `max_clock_skew_s`) the clock skew.
+5. signature (missions with `[signatures]`, `signatures.py`): a fact signed by its origin,
+   anything else by its sender ("signature"); the one verify of the receive path, after the
+   cheap checks (~100 µs), skipped for a fact whose signature was verified before (same bytes);
+6. freshness: nothing made before the flight began ("stale": a capture of an earlier flight under
+   a reused id), the sender's sequence window, and (with `max_clock_skew_s`) the clock skew. On
+   signed missions a fact packet's envelope (sender, sequence) is vouched for by the flight HMAC
+   only, which every member holds: its sequence is not recorded as the named sender's (only the
+   clock applies), or a captured drone could take a peer's sequence numbers by relaying any old
+   fact under its name. The fact itself is signed and idempotent.
 
 A sequence is recorded as used only once everything else passed: a key holder's packet that is
 refused (a non-member, a drone or waypoint the mission has not) must not use up a real sender's
@@ -29,6 +36,7 @@ from typing import Protocol
 from .packet import Packet, PacketError, Reason, decode
 from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, sequence_time_ms
 from .reports import Dropout, Heading, Heartbeat, Join, Report, Want
+from .signatures import FactSignatures, Signatures, is_fact_signed, verify_packet
 from .versions import version_limit
 
 
@@ -47,10 +55,16 @@ class Admission:
 
     def __init__(self, *, mission: int, key: bytes, config: AdmissionConfig,
                  members: Collection[int] | None = None, waypoints: Collection[int] | None = None,
-                 flight_start_ms: int | None = None) -> None:
+                 flight_start_ms: int | None = None, signatures: Signatures | None = None,
+                 known_signatures: FactSignatures | None = None) -> None:
         """`members` / `waypoints`: the mission's drone and waypoint ids (None: any);
         `flight_start_ms`: when the flight started (`flight.flight_started_ms`; None: versions are
-        bounded by the cap only and packets of any age within the skew are fresh)."""
+        bounded by the cap only and packets of any age within the skew are fresh);
+        `signatures`: a signed mission's keys (None: HMAC only); `known_signatures`: the node's
+        store of verified fact signatures, so repeats and relays are not verified again."""
+        self.signatures = signatures
+        self._known = known_signatures
+        self.stats: Counter[str] = Counter()
         self.mission = mission
         self.config = config
         self._key = key
@@ -90,7 +104,7 @@ class Admission:
 
     def _check(self, data: bytes, now_ms: int) -> Packet | Reason:
         try:
-            packet = decode(data, self._key, mission=self.mission)
+            packet = decode(data, self._key, mission=self.mission, signed=self.signatures is not None)
         except PacketError as exc:
             return exc.reason
         if self.members is not None and packet.sender not in self.members:
@@ -98,14 +112,38 @@ class Admission:
         problem = self.admissible(packet.report, packet.sender) or self.jump(packet.report, now_ms)
         if problem is not None:
             return problem
+        if self.signatures is not None and not self._check_signature(packet):
+            return Reason.SIGNATURE
         start = self.flight_start_ms
         if start is not None and sequence_time_ms(packet.seq) < start - (self._skew_ms or 0):
             return Reason.STALE  # made before this flight began: a capture of an earlier one
+        if self.signatures is not None and is_fact_signed(packet.kind, packet.report.payload()):
+            return self._check_fact_time(packet, now_ms)
         verdict = self.guard.check(packet.sender, packet.seq,
                                    now_ms if self.config.max_clock_skew_s is not None else None)
         if verdict is not None:
             return Reason(verdict)
         self.guard.accept(packet.sender, packet.seq)
+        return packet
+
+    def _check_signature(self, packet: Packet) -> bool:
+        """Signed missions: the flight HMAC says "someone of this flight", this says "this drone"."""
+        assert self.signatures is not None
+        known = self._known
+        if known is not None and packet.signature and known.get(packet.report) == packet.signature:
+            self.stats["signatures_known"] += 1  # a repeat or relay of a fact verified before: same bytes
+            return True
+        return verify_packet(self.signatures, packet)
+
+    def _check_fact_time(self, packet: Packet, now_ms: int) -> Packet | Reason:
+        """A signed fact's envelope: the clock check only (see the module docstring, 6)."""
+        skew = self._skew_ms
+        if skew is not None:
+            made = sequence_time_ms(packet.seq)
+            if made > now_ms + skew:
+                return Reason.FUTURE
+            if made < now_ms - skew:
+                return Reason.STALE
         return packet
 
     def admissible(self, report: Report, sender: int) -> Reason | None:

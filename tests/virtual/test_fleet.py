@@ -110,6 +110,41 @@ def test_a_breach_in_ground_truth_makes_the_fleet_incomplete():
     assert broken.fence.count == 1 and not broken.complete
 
 
+def test_a_signed_mission_flies_end_to_end_in_memory():
+    """Per-drone signatures (#23): the same survey, every packet 102 bytes and signed; nothing
+    the drones send one another is refused, at 20 % loss (relayed answers carry the origin's
+    signature)."""
+    import dataclasses
+
+    from swarmot.mission.model import SignatureSettings
+
+    mission = survey_mission(3, 12, seed=4)
+    signed = dataclasses.replace(mission, signatures=SignatureSettings(tuple((d.id, bytes([d.id]) * 32)
+                                                                             for d in mission.drones)))
+    fleet = VirtualFleet(signed, options=FleetOptions(radio=FaultConfig(drop=0.2, seed=5), seed=3))
+    result = fleet.run()
+    assert_visited_once(result)
+    for drone in fleet.drones.values():
+        node = drone.core.node
+        assert node._signatures is not None
+        assert node.rejections.get("signature", 0) == 0, node.rejections
+        assert node.stats["received"] > 0
+    sent = sum(t.sent_datagrams for t in result.tracks.values())
+    assert sum(t.sent_bytes for t in result.tracks.values()) == 102 * sent
+
+
+@pytest.mark.slow
+def test_a_signed_swarm_declares_cut_off_drones_silent_and_takes_them_back():
+    """Radio cuts of 6 and 8 s on a signed mission: peers judge the silence themselves (a peer's
+    SILENT verdict is advisory there), the cut-off drones refute, and every waypoint is still
+    visited once."""
+    result = VirtualFleet(survey_mission(10, 40, seed=2), options=FleetOptions(
+        seed=1, signatures=True, partitions=(Window(4, 25.0, 6.0), Window(8, 45.0, 8.0)))).run()
+    assert_visited_once(result)
+    kinds = [r["kind"] for t in result.tracks.values() for r in t.records]
+    assert LogKind.PEER_SILENT in kinds and LogKind.SILENCE_REFUTED in kinds, sorted(set(kinds))
+
+
 def test_an_insiders_forged_arrival_is_reported_not_flown_and_the_run_is_not_complete():
     """#23: a signed `Arrived(3, w)` from an insider holding the key, for waypoints drone 3
     never flew to. The swarm believes it (the others skip those waypoints); the evidence does
