@@ -1,7 +1,7 @@
 """Issue #23, item 3, end to end: one packet no longer grounds a drone.
 
 A key holder signs `Dropout(2, VERSION_MAX, SILENT)` with the flight key as sender 3 and
-broadcasts it 13 s into the flight (then a JOIN and a HEADING about drone 2 at the cap). Before
+broadcasts it mid-flight, once drone 2 made its first claim (the issue sent it 13 s in; then a JOIN and a HEADING about drone 2 at the cap). Before
 status versions were bounded by time, companion 2 exited 6 ("status version of drone 2 is at
 its limit 16777215") having flown nothing. Now every companion refuses them as "jump" (drone 2
 about itself, drone 1 about a peer; drone 3 drops them as its own echo) and the swarm surveys
@@ -23,7 +23,9 @@ from swarmot.swarm.reports import VERSION_MAX
 
 from .companion_harness import SwarmRun, fast_mission
 
-FORGED_AT_S = 13.0
+
+def _claimed(run: SwarmRun, drone: int) -> bool:
+    return any(r["kind"] == LogKind.REPORT_SENT and r.get("report") == "Heading" for r in run.records(drone))
 
 
 @pytest.mark.realtime
@@ -35,8 +37,13 @@ def test_a_forged_cap_dropout_13_s_into_the_flight_grounds_nobody(tmp_path):
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
     try:
         run.start()
-        time.sleep(FORGED_AT_S)
+        started = time.monotonic()
+        # Mid-flight, as the issue's reproducer (13 s in): as soon as drone 2 made its first claim, so
+        # a loaded CPU that slows the start cannot move the attack past drone 2's survey.
+        while time.monotonic() - started < 90 and not _claimed(run, 2):
+            time.sleep(0.1)
         assert all(p.poll() is None for p in run.companions.values()), "a companion ended before the attack"
+        surveyed_before = len(run.arrivals_sent(2))
         for k, report in enumerate(forged):
             seq = int(time.time() * 1000) << COUNTER_BITS | 777 + k
             sock.sendto(encode(report, key=key, mission=run.mission.id, sender=3, seq=seq),
@@ -47,7 +54,7 @@ def test_a_forged_cap_dropout_13_s_into_the_flight_grounds_nobody(tmp_path):
         sock.close()
         run.stop()
     run.assert_mission_complete(codes)  # every companion exit 0, all twelve visited once
-    assert run.arrivals_sent(2), "drone 2 surveyed nothing"
+    assert len(run.arrivals_sent(2)) > surveyed_before, "drone 2 surveyed nothing after the attack"
     for d in (1, 2):
         records = run.records(d)
         assert not [r for r in records if r["kind"] == LogKind.CANNOT_REPORT]
