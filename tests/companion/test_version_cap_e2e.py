@@ -1,7 +1,8 @@
 """Issue #23, item 3, end to end: one packet no longer grounds a drone.
 
 A key holder signs `Dropout(2, VERSION_MAX, SILENT)` with the flight key as sender 3 and
-broadcasts it mid-flight, once drone 2 made its first claim (the issue sent it 13 s in; then a JOIN and a HEADING about drone 2 at the cap). Before
+broadcasts it mid-flight, once drone 2 made its first claim (the issue sent it 13 s in), then a
+JOIN and a HEADING about drone 2 at the cap. Before
 status versions were bounded by time, companion 2 exited 6 ("status version of drone 2 is at
 its limit 16777215") having flown nothing. Now every companion refuses them as "jump" (drone 2
 about itself, drone 1 about a peer; drone 3 drops them as its own echo) and the swarm surveys
