@@ -88,6 +88,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                    help="inject a fault (repeatable): battery:DRONE:PERCENT@T, swap:DRONE, "
                         "link:DRONE:SECONDS@T, kill:DRONE@T (T: seconds after the companions start)")
+    live = p.add_mutually_exclusive_group()
+    live.add_argument("--live", metavar="HOST:PORT", default="127.0.0.1:0",
+                      help="serve the live page (map, status grid, channel, timeline) here; port 0: any free port "
+                           "(default 127.0.0.1:0; the URL is printed at the start)")
+    live.add_argument("--no-live", action="store_true", help="do not serve the live page")
     p.set_defaults(func=run)
 
 
@@ -116,6 +121,14 @@ def run(args: argparse.Namespace) -> int:
             ipaddress.IPv4Address(args.swarm_address)
         except ValueError:
             raise CliError(f"--swarm-address must be an IPv4 address, got {args.swarm_address!r}") from None
+    live = None
+    if not args.no_live:
+        from swarmot.live.server import parse_live
+
+        try:
+            live = parse_live(args.live)
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
     options = RunOptions(
         mission_path=mission_path,
         strategies=STRATEGIES if args.strategy == "both" else (args.strategy,),
@@ -124,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout, key_file=args.key, companion_command=command,
         swarm_address=args.swarm_address, maps=not args.no_maps, separation=not args.no_separation,
         swarm_faults=_swarm_faults(args.swarm_faults), faults=_faults(args.fault, mission_path),
-        vehicles=vehicles,
+        vehicles=vehicles, live=live,
     )
     _warn_about_key(mission_path, args.key)
     return run_all(options)

@@ -36,6 +36,7 @@ from swarmot.audit.truth import truth_path
 from swarmot.companion.phases import IN_FLIGHT_PHASES
 from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.jsonl import JsonlTail, read_jsonl
+from swarmot.live.controls import Controls
 from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.containment import refuse_outside_fence
@@ -43,6 +44,7 @@ from swarmot.mission.summary import waypoints_in_sources
 from swarmot.ports import NoFreePorts, pick_ports
 from swarmot.processes import Child, ProcessError, stop_all
 from swarmot.runner import results
+from swarmot.runner.live_page import LiveFeed, LivePage
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 from swarmot.runner.options import RunError, RunOptions, check_vehicles
@@ -120,7 +122,8 @@ class StrategyFlight:
     """One strategy: simulator + companions + listener, from start to collected results."""
 
     def __init__(self, mission: Mission, strategy: str, options: RunOptions, fs: FlightSettings,
-                 out: Path, key_file: Path, key: bytes, interrupts: Interrupts, printer: ProgressPrinter) -> None:
+                 out: Path, key_file: Path, key: bytes, interrupts: Interrupts, printer: ProgressPrinter,
+                 live: LivePage | None = None) -> None:
         self.mission = mission
         self.strategy = strategy
         self.options = options
@@ -153,6 +156,24 @@ class StrategyFlight:
         self.latency = LatencyTracker()
         self._log_tails: dict[int, JsonlTail] = {}
         self._companion_state: dict[int, dict] = {}  # latest phase and battery from each companion's log
+        self.feed: LiveFeed | None = None if live is None else live.flight(
+            self.observer, strategy, None if self.vehicles else self.dir / "truth", self._live_controls())
+
+    def _live_controls(self) -> Controls | None:
+        """INTEGRATION POINT (#22 item 5): what the page's "return all" and "land" buttons call.
+        The operator command (`swarmot/runner/operator.py`: a signed swarm message every
+        companion obeys) plugs in here; until it does, None: the buttons answer "not available
+        in this build"."""
+        return None
+
+    def _listen(self) -> None:
+        """Drain the swarm listener (through the live page's model when there is one)."""
+        if self.listener is None:
+            return
+        if self.feed is not None:
+            self.feed.listen(self.listener, time.time())
+        else:
+            self.listener.poll(time.time())
 
     def log(self, text: str) -> None:
         self.printer.event(f"[{self.strategy}] {text}")
@@ -304,6 +325,8 @@ class StrategyFlight:
             tail = self._log_tails.setdefault(drone, JsonlTail(self.dir / "logs" / f"companion_{drone}.jsonl"))
             records = tail.read_new()
             self.latency.feed(drone, records)
+            if self.feed is not None:
+                self.feed.records(drone, records)
             for r in records:
                 if r.get("kind") == LogKind.STATE:
                     self._companion_state[drone] = r
@@ -330,6 +353,8 @@ class StrategyFlight:
             if code is None or drone in self._reported_exit:
                 continue
             self._reported_exit.add(drone)
+            if self.feed is not None:
+                self.feed.exited(drone, code)
             if code == 0:
                 self.log(f"UAV {drone}: companion finished (landed)")
                 continue
@@ -406,8 +431,9 @@ class StrategyFlight:
         next_status = 0.0
         while True:
             now = time.monotonic()
-            if self.listener is not None:
-                self.listener.poll(time.time())
+            self._listen()
+            if self.feed is not None and self.feed.poll(self.result.sim_start):
+                self._read_logs()
             self._print_new_arrivals()
             if control is not None:
                 self._apply_faults(control)
@@ -455,8 +481,9 @@ class StrategyFlight:
         deadline = time.monotonic() + self.options.land_wait_s
         announced = False
         while time.monotonic() < deadline:
-            if self.listener is not None:
-                self.listener.poll(time.time())
+            self._listen()
+            if self.feed is not None:
+                self.feed.poll(self.result.sim_start)
             self._poll_status(control)
             flying = [d for d in waiting if self.status.get(d, {}).get("in_air")]
             if not flying:
@@ -522,7 +549,7 @@ class StrategyFlight:
         stop_all(list(self.companions.values()), signal.SIGINT, grace_s=10.0, term_s=2.0, hurry=self._hurry)
         self._check_companions()
         if self.listener is not None:
-            self.listener.poll(time.time())
+            self._listen()
             self.listener.close()
         if self.sim is not None:
             self.sim.stop(signal.SIGINT, grace_s=5.0, term_s=2.0)  # SIGINT: flush truth and tlog
@@ -610,13 +637,40 @@ def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) 
     printer.event(f"swarmot run: mission {mission.name!r} ({mission.source}), {len(mission.drones)} drones x "
                   f"{len(mission.waypoints)} waypoints, strategies {', '.join(options.strategies)}; output {out}")
     printer.event(f"fence: {'; '.join(mission.geofence.describe())}")
+    live = _start_live(mission, key, options, printer)
+    try:
+        return _fly_all(mission, options, fs, out, Path(key_file), key, printer, live, on_table)
+    finally:
+        if live is not None:
+            live.stop()
+
+
+def _start_live(mission: Mission, key: bytes, options: RunOptions, printer: ProgressPrinter) -> LivePage | None:
+    """The live page (`--live HOST:PORT`, on by default in `swarmot run`): its URL is printed
+    before anything flies. A page that cannot be served stops the run before it starts."""
+    if options.live is None:
+        return None
+    from swarmot.live.server import LiveError
+
+    host, port = options.live
+    live = LivePage(mission, key, host, port)
+    try:
+        url = live.start()
+    except LiveError as exc:
+        raise RunError(f"{exc} (choose another with --live HOST:PORT, or --no-live)") from None
+    printer.event(f"live page: {url}")
+    return live
+
+
+def _fly_all(mission: Mission, options: RunOptions, fs: FlightSettings, out: Path, key_file: Path, key: bytes,
+             printer: ProgressPrinter, live: LivePage | None, on_table: Callable[[str], None] | None) -> int:
     runs: list[results.StrategyRun] = []
     fatal: str | None = None
     with Interrupts() as interrupts:
         for strategy in options.strategies:
             if interrupts.count:
                 break
-            flight = StrategyFlight(mission, strategy, options, fs, out, Path(key_file), key, interrupts, printer)
+            flight = StrategyFlight(mission, strategy, options, fs, out, key_file, key, interrupts, printer, live)
             try:
                 runs.append(flight.execute())
             except (RunError, ProcessError, NoFreePorts, OSError, ValueError) as exc:

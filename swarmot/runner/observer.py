@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import socket
 from collections import Counter
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
 from swarmot.swarm.admission import Admission
@@ -130,8 +130,10 @@ class SwarmListener:
         self.config = TransportConfig(address=address, port=port)
         self.sock: socket.socket | None = open_socket(self.config)
 
-    def poll(self, now: float, max_packets: int = 10_000) -> int:
-        """Drain what has arrived; returns how many datagrams were read."""
+    def poll(self, now: float, max_packets: int = 10_000,
+             on_packet: Callable[[Packet | None, float], None] | None = None) -> int:
+        """Drain what has arrived; returns how many datagrams were read. `on_packet` is told
+        of each one as admitted (None: refused), e.g. the live page's model."""
         count = 0
         while self.sock is not None and count < max_packets:
             try:
@@ -140,7 +142,9 @@ class SwarmListener:
                 break
             except OSError:
                 break
-            self.observer.feed(data, now)
+            packet = self.observer.feed(data, now)
+            if on_packet is not None:
+                on_packet(packet, now)
             count += 1
         return count
 

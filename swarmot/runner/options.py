@@ -43,6 +43,7 @@ class RunOptions:
     land_wait_s: float = 90.0
     vehicles: tuple[str, ...] = ()  # MAVSDK URLs, one per drone in id order: fly these, no simulator
     separation: bool = True  # False: every companion's --no-separation (to measure the cost)
+    live: tuple[str, int] | None = None  # serve the live page on (host, port); port 0: any free one
     sim_ready_timeout_s: float = 15.0
     stream: TextIO = field(default_factory=lambda: sys.stdout)
     err: TextIO = field(default_factory=lambda: sys.stderr)
