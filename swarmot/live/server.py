@@ -10,9 +10,10 @@ read a snapshot, never while encoding or writing).
     POST /control/return_all  body {} or empty        -> Controls.return_all()
     POST /control/land        body {"drone": N}        -> Controls.land(N)
 
-Bounds: at most `max_streams` event streams and `max_requests` requests in flight (beyond:
-503, the run goes on); request bodies over `max_body` bytes: 413; a malformed body or an
-unknown drone: 400 with the reason; a POST without the header `X-Swarmot-Token` equal to this
+Bounds: at most `max_connections` open sockets (idle ones too; beyond: 503 and closed at once),
+`max_streams` event streams and `max_requests` requests in flight (beyond: 503, the run goes
+on); request bodies over `max_body` bytes: 413; a malformed body or an unknown drone: 400 with
+the reason; a POST without the header `X-Swarmot-Token` equal to this
 run's random token: 403 (a cross-site page can make a browser POST, but cannot read our page
 to learn the token, nor set a custom header without our CORS consent, which we never give).
 """
@@ -38,6 +39,10 @@ RATE_HZ = 2.0
 MAX_STREAMS = 8
 MAX_REQUESTS = 32
 MAX_BODY = 1024  # the largest legal body is {"drone": 65535}
+MAX_CONNECTIONS = 64  # open sockets, idle ones too: a flood must not take the runner's file descriptors
+KEEPALIVE_S = 15.0
+BUSY = (b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\nConnection: close\r\n"
+        b"Content-Length: 34\r\n\r\ntoo many connections to the page\r\n")
 TOKEN_HEADER = "X-Swarmot-Token"
 TOKEN_PLACEHOLDER = "__SWARMOT_TOKEN__"
 STATIC = {"app.js": "application/javascript", "style.css": "text/css"}
@@ -70,18 +75,29 @@ def _refuse(status: int, reason: str) -> web.Response:
     return web.json_response({"ok": False, "text": reason}, status=status)
 
 
+class _Busy(asyncio.Protocol):
+    """The answer to a connection beyond `max_connections`: 503, then closed."""
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        assert isinstance(transport, asyncio.WriteTransport)
+        transport.write(BUSY)
+        transport.close()
+
+
 class LiveServer:
     """Serves one run's page. `start()` binds and returns the URL; `stop()` ends it."""
 
     def __init__(self, shared: SharedModel, controls: Controls | None = None, *, host: str = DEFAULT_HOST,
                  port: int = 0, rate_hz: float = RATE_HZ, max_streams: int = MAX_STREAMS,
                  max_requests: int = MAX_REQUESTS, max_body: int = MAX_BODY,
+                 max_connections: int = MAX_CONNECTIONS,
                  clock: Callable[[], float] = time.time) -> None:
         self.shared = shared
         self.controls = controls
         self.host, self.port = host, port
         self.rate_hz = rate_hz
         self.max_streams, self.max_requests, self.max_body = max_streams, max_requests, max_body
+        self.max_connections = max_connections
         self.clock = clock
         self.token = secrets.token_urlsafe(24)
         self.streams = 0
@@ -96,6 +112,7 @@ class LiveServer:
         self._runner: web.AppRunner | None = None
         self._thread: threading.Thread | None = None
         self._stopping: asyncio.Event | None = None
+        self._listening: asyncio.Server | None = None
         self.url = ""
 
     # -- the app ----------------------------------------------------------------------------
@@ -106,6 +123,7 @@ class LiveServer:
         app.router.add_get("/", self._page)
         for name in STATIC:
             app.router.add_get(f"/{name}", self._file)
+        app.router.add_get("/favicon.ico", self._no_icon)
         app.router.add_get("/state", self._state)
         app.router.add_get("/events", self._events)
         app.router.add_post("/control/return_all", self._return_all)
@@ -132,6 +150,9 @@ class LiveServer:
     async def _file(self, request: web.Request) -> web.Response:
         name = request.path.lstrip("/")
         return web.Response(text=self._files[name], content_type=STATIC[name], headers={"Cache-Control": "no-store"})
+
+    async def _no_icon(self, request: web.Request) -> web.Response:
+        return web.Response(status=204)
 
     async def _state(self, request: web.Request) -> web.Response:
         snap = self.shared.snapshot(self.clock())
@@ -242,7 +263,10 @@ class LiveServer:
             try:
                 loop.run_forever()
             finally:
-                loop.run_until_complete(self._unbind())
+                pending = asyncio.all_tasks(loop)
+                for task in pending:
+                    task.cancel()
+                loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
                 loop.close()
 
         self._thread = threading.Thread(target=run, name="swarmot-live", daemon=True)
@@ -257,11 +281,21 @@ class LiveServer:
 
     async def _bind(self) -> None:
         self._stopping = asyncio.Event()
-        self._runner = web.AppRunner(self.app(), handle_signals=False, access_log=None, shutdown_timeout=1.0)
+        self._runner = web.AppRunner(self.app(), handle_signals=False, access_log=None, shutdown_timeout=1.0,
+                                     keepalive_timeout=KEEPALIVE_S)
         await self._runner.setup()
-        site = web.TCPSite(self._runner, self.host, self.port, backlog=64)
-        await site.start()
-        host, port = self._runner.addresses[0][:2]
+        server = self._runner.server
+        assert server is not None
+
+        def protocol() -> asyncio.BaseProtocol:
+            if len(server.connections) >= self.max_connections:
+                self.refused += 1
+                return _Busy()
+            return server()
+
+        loop = asyncio.get_running_loop()
+        self._listening = await loop.create_server(protocol, self.host, self.port, backlog=64)
+        host, port = self._listening.sockets[0].getsockname()[:2]
         self.port = int(port)
         shown = f"[{host}]" if ":" in str(host) else host
         self.url = f"http://{shown}:{self.port}/"
@@ -269,13 +303,20 @@ class LiveServer:
     async def _unbind(self) -> None:
         if self._stopping is not None:
             self._stopping.set()
+        if self._listening is not None:
+            self._listening.close()
         if self._runner is not None:
             await self._runner.cleanup()
 
     def stop(self) -> None:
+        """Close every connection and end the thread (the page shows "reconnecting")."""
         loop, thread = self._loop, self._thread
         if loop is None or thread is None or not thread.is_alive():
             return
+        try:
+            asyncio.run_coroutine_threadsafe(self._unbind(), loop).result(5.0)
+        except Exception:  # noqa: BLE001 - stopping goes on whatever the cleanup met
+            pass
         loop.call_soon_threadsafe(loop.stop)
         thread.join(5.0)
 
