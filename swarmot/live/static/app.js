@@ -10,7 +10,7 @@ const EDGES = { free: "#5f6b78", claimed: "#b07a00", visited: "#1b5e20", found: 
 
 const S = {              // everything the page knows; window.swarmot for tests and the curious
   mission: null, t: null, elapsed: null, strategy: "", visited: 0, total: 0,
-  drones: new Map(), waypoints: new Map(), channel: null, events: [], messages: 0, fulls: 0,
+  drones: new Map(), waypoints: new Map(), channel: null, events: [], messages: 0, fulls: 0, bytes: 0,
 };
 window.swarmot = S;
 
@@ -150,8 +150,8 @@ function drawWaypoints() {
   const key = `${view.w}x${view.h}`;
   if (spacingCache.key !== key) spacingCache = { key, value: minSpacingPx(pts) };
   const r = Math.max(4, Math.min(9, spacingCache.value * 0.28));
-  const labels = spacingCache.value >= 16;
-  ctx.font = `${Math.max(9, Math.min(11, r + 3))}px system-ui, sans-serif`;
+  const labels = spacingCache.value >= 13;
+  ctx.font = `${spacingCache.value >= 20 ? 11 : 9}px system-ui, sans-serif`;
   ws.forEach((w, i) => {
     const live = S.waypoints.get(w.id) || { state: "free", reading: null };
     const st = wpState(live);
@@ -254,6 +254,7 @@ function buildGrid() {
     body.appendChild(tr);
   }
   rowsFor = ids.join(",");
+  document.body.classList.toggle("many", ids.length > 20);  // compact rows: 50 drones fit
 }
 
 function renderGrid() {
@@ -281,7 +282,7 @@ function renderChannel() {
   const c = S.channel;
   if (!c) return;
   const rej = Object.entries(c.rejected);
-  const closest = c.closest ? `${c.closest.distance_m.toFixed(1)} m, UAV ${c.closest.drones.join(" & ")} at ${fmt(c.closest.t - (S.t - (S.elapsed || 0)), 0, " s")}` : "–";
+  const closest = c.closest ? `${c.closest.distance_m.toFixed(1)} m (UAV ${c.closest.drones.join(" & ")}, +${fmt(c.closest.t - (S.t - (S.elapsed || 0)), 0, " s")})` : "–";
   const items = [
     ["datagrams/s", fmt(c.datagrams_per_s, 1)], ["accepted", String(c.accepted)],
     ["latency p50", fmt(c.latency.p50_s === null ? null : c.latency.p50_s * 1000, 1, " ms")],
@@ -355,7 +356,7 @@ function connect() {
   const conn = document.getElementById("conn");
   const es = new EventSource("/events");
   es.onopen = () => { conn.textContent = "live"; conn.className = "ok"; };
-  es.onmessage = (m) => { apply(JSON.parse(m.data)); };
+  es.onmessage = (m) => { S.bytes += m.data.length + 8; apply(JSON.parse(m.data)); };  // + "data: " and "\n\n"
   es.onerror = () => { conn.textContent = "reconnecting…"; conn.className = "bad"; };
 }
 
