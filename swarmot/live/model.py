@@ -49,7 +49,7 @@ TRACK_STEP_M = 2.0  # a track point every 2 m flown (a hovering drone adds none)
 RATE_WINDOW_S = 5.0  # datagrams per second over this window
 LATENCY_WINDOW_S = 30.0  # report latency of the reports sent this recently (as the progress line)
 FRESH_S = 2.0  # positions older than this take no part in the closest approach
-RADIO_QUIET_S = 5.0  # a drone not heard on the channel for this long is shown as quiet
+RADIO_QUIET_S = 5.0  # a drone heard this much less recently than the newest datagram is shown as quiet
 
 Cursor = dict[str, Any]  # {"events": int, "tracks": {drone: int}}: what a client already has
 
@@ -346,13 +346,16 @@ class LiveModel:
     def _drone_json(self, d: DroneView, t: float, track_index: int) -> dict[str, Any]:
         start, points = d.track_from(track_index)
         heard = self.observer.last_heard.get(d.id)
+        newest = self._recent[-1] if self._recent else None
         status = self.observer.state.status(d.id)
         return {"id": d.id, "east": d.east, "north": d.north, "up": None if d.up is None else round(d.up, 1),
                 "position_age_s": None if d.position_t is None else round(max(0.0, t - d.position_t), 1),
                 "in_air": d.in_air, "mode": d.mode, "phase": d.phase, "battery_pct": d.battery_pct,
                 "target": self._targets.get(d.id),
                 "link": d.link, "radio_age_s": None if heard is None else round(max(0.0, t - heard), 1),
-                "radio_quiet": heard is not None and t - heard > RADIO_QUIET_S,
+                # against the newest datagram, not the clock: a listener that is behind (a busy
+                # runner) makes every drone equally old, and that is not one drone's silence
+                "radio_quiet": heard is not None and newest is not None and newest - heard > RADIO_QUIET_S,
                 "in_swarm": None if status is None else status.active,
                 "companion": d.companion, "visited": self.observer.visited_count(d.id),
                 "track_start": start, "track": points, "track_end": d.track_total}
@@ -369,11 +372,15 @@ class LiveModel:
         return self._latency_cache[1], self._latency_cache[2]
 
     def channel(self, t: float) -> dict[str, Any]:
-        recent = [x for x in self._recent if x >= t - RATE_WINDOW_S]
+        """The swarm channel. The rate is over the RATE_WINDOW_S before the newest datagram
+        (what the listener has drained so far), and `heard_age_s` says how old that one is."""
+        newest = self._recent[-1] if self._recent else None
+        recent = 0 if newest is None else sum(1 for x in self._recent if x > newest - RATE_WINDOW_S)
         lat, whole = self._latency(t)
 
         return {"datagrams": self.datagrams, "accepted": self.observer.accepted,
-                "datagrams_per_s": round(len(recent) / RATE_WINDOW_S, 1),
+                "datagrams_per_s": round(recent / RATE_WINDOW_S, 1),
+                "heard_age_s": None if newest is None else round(max(0.0, t - newest), 1),
                 "rejected": {str(k): v for k, v in sorted(self.observer.rejected.items(), key=lambda kv: str(kv[0]))},
                 "latency": {"window_s": LATENCY_WINDOW_S, **lat}, "latency_all": whole,
                 "silent": self.silent(), "closest": self.closest}

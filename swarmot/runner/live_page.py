@@ -2,8 +2,8 @@
 per strategy flight, fed from what the runner already has - the passive listener's packets, the
 simulator's truth files (5 Hz) and the companions' logs as they grow, and the companions' exits.
 
-The flight loop calls `LiveFeed.poll` every loop turn; it reads the truth files at most every
-`FEED_EVERY_S` and takes the model's lock only while feeding it (never during file reads).
+The flight loop calls `LiveFeed.poll` every loop turn; it reads the truth files (and the
+runner then the logs) at most every `FEED_EVERY_S` and takes the model's lock only while feeding it (never during file reads).
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ from swarmot.live.shared import SharedModel
 from swarmot.mission import Mission
 from swarmot.runner.observer import SwarmListener, SwarmObserver
 
-FEED_EVERY_S = 0.2  # the truth files grow at 5 Hz; the page shows 2 Hz
+# The page shows 2 Hz: the truth files (5 Hz) and the companions' logs are read as often, no
+# more (50 drones are 100 files: the flight loop must not spend itself on opening them).
+FEED_EVERY_S = 0.5
 
 
 class LivePage:

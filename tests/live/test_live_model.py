@@ -99,7 +99,17 @@ def test_datagram_rate_is_over_the_last_five_seconds():
     for k in range(50):
         m.on_datagram(packet(Join(1, k + 1)), 100.0 + k * 0.1)  # 10 per second for 5 s
     assert m.snapshot(104.9)["channel"]["datagrams_per_s"] == 10.0
-    assert m.snapshot(120.0)["channel"]["datagrams_per_s"] == 0.0
+    later = m.snapshot(120.0)["channel"]  # nothing drained since: the rate of what was heard, and its age
+    assert later["datagrams_per_s"] == 10.0 and later["heard_age_s"] == 15.1
+
+
+def test_a_drone_is_quiet_against_the_newest_datagram_not_the_clock():
+    m = model()
+    m.on_datagram(packet(Join(1, 1)), 100.0)
+    m.on_datagram(packet(Join(2, 1)), 106.0)
+    m.on_datagram(packet(Join(3, 1)), 106.5)
+    quiet = {d["id"]: d["radio_quiet"] for d in m.snapshot(130.0)["drones"]}  # the listener is 24 s behind
+    assert quiet == {1: True, 2: False, 3: False}
 
 
 def test_positions_make_tracks_takeoffs_landings_and_the_closest_approach():
@@ -244,3 +254,16 @@ def test_swarm50_snapshots_are_small_enough_for_two_a_second():
     inc_bytes = len(json.dumps(inc, separators=(",", ":")))
     print(f"swarm50: full snapshot {full_bytes} B, increment {inc_bytes} B")
     assert inc_bytes < 60_000 and full_bytes < 1_200_000
+
+
+def test_the_model_is_pure():
+    """model.py and controls.py import no sockets, event loop, threads, clock or web stack (the
+    replay feeds the model at any speed; the runner's lock lives in shared.py)."""
+    from pathlib import Path
+
+    from tests.import_graph import IO_MODULES, imports
+
+    live = Path(__file__).resolve().parents[2] / "swarmot" / "live"
+    for name in ("model.py", "controls.py"):
+        roots = {n.split(".")[0] for n in imports(live / name)}
+        assert not roots & (IO_MODULES | {"aiohttp", "time"}), (name, roots & (IO_MODULES | {"aiohttp", "time"}))

@@ -273,7 +273,9 @@ function renderGrid() {
     c[4].classList.toggle("lost", d.link === "lost" || !!d.radio_quiet);
     c[5].textContent = fmt(d.up, 1, " m");
     c[6].textContent = String(d.visited);
-    c[7].textContent = d.in_swarm === false && d.companion === "running" ? "out of swarm" : d.companion;
+    const companion = d.in_swarm === false && d.companion === "running" ? "out of swarm" : d.companion;
+    c[7].textContent = companion.replace(/ \(.*$/, "");  // "exit 10"; the reason on hover
+    c[7].title = companion;
     tr.classList.toggle("quiet", d.companion.startsWith("exit"));
   }
 }
@@ -284,7 +286,8 @@ function renderChannel() {
   const rej = Object.entries(c.rejected);
   const closest = c.closest ? `${c.closest.distance_m.toFixed(1)} m (UAV ${c.closest.drones.join(" & ")}, +${fmt(c.closest.t - (S.t - (S.elapsed || 0)), 0, " s")})` : "–";
   const items = [
-    ["datagrams/s", fmt(c.datagrams_per_s, 1)], ["accepted", String(c.accepted)],
+    ["datagrams/s", fmt(c.datagrams_per_s, 1) + (c.heard_age_s > 2 ? ` (last ${fmt(c.heard_age_s, 0, " s")} ago)` : "")],
+    ["accepted", String(c.accepted)],
     ["latency p50", fmt(c.latency.p50_s === null ? null : c.latency.p50_s * 1000, 1, " ms")],
     ["latency p99", fmt(c.latency.p99_s === null ? null : c.latency.p99_s * 1000, 1, " ms")],
     ["rejected", rej.length ? rej.map(([k, v]) => `${k} ${v}`).join(", ") : "none"],
