@@ -3,7 +3,8 @@ per strategy flight, fed from what the runner already has - the passive listener
 simulator's truth files (5 Hz) and the companions' logs as they grow, and the companions' exits.
 
 The flight loop calls `LiveFeed.poll` every loop turn; it reads the truth files (and the
-runner then the logs) at most every `FEED_EVERY_S` and takes the model's lock only while feeding it (never during file reads).
+runner then the logs) at most every `FEED_EVERY_S` and takes the model's lock only while
+feeding it (never during file reads).
 """
 
 from __future__ import annotations
