@@ -28,8 +28,10 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from benchmarks.swarm_scale import real_metrics  # noqa: E402
+from swarm_scale import real_metrics  # noqa: E402
+
 from swarmot.mission import load_mission  # noqa: E402
 from swarmot.runner.bundled import resolve_mission  # noqa: E402
 from tests.live import browser  # noqa: E402
