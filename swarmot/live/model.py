@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from itertools import islice
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -91,7 +92,8 @@ class DroneView:
         """Points with global index >= `index` that are still kept, and the first one's index."""
         first = self.track_total - len(self.track)
         start = max(index, first)
-        points = list(self.track)[start - first:]
+        count = self.track_total - start  # the newest `count` points, read from the deque's end
+        points = list(islice(reversed(self.track), count))[::-1] if count < len(self.track) else list(self.track)
         return start, [list(p) for p in points]
 
 
