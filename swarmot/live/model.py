@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from itertools import islice
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from itertools import islice
 from typing import Any
 
 from swarmot.audit import LatencyTracker, summarize
@@ -47,7 +47,9 @@ from swarmot.swarm.reports import Arrived, DropCause, Dropout, Heading, Join, Po
 
 TRACK_MAX_POINTS = 600  # per drone: the page fades the oldest; 600 x 2 m covers 1.2 km of flight
 TRACK_STEP_M = 2.0  # a track point every 2 m flown (a hovering drone adds none)
-RATE_WINDOW_S = 5.0  # datagrams per second over this window
+# Datagrams per second over this window: long enough that a listener drained in bursts (the
+# runner stamps a batch with the time it read it) does not read as a burst of traffic.
+RATE_WINDOW_S = 30.0
 LATENCY_WINDOW_S = 30.0  # report latency of the reports sent this recently (as the progress line)
 FRESH_S = 2.0  # positions older than this take no part in the closest approach
 RADIO_QUIET_S = 5.0  # a drone heard this much less recently than the newest datagram is shown as quiet
@@ -120,6 +122,7 @@ class LiveModel:
         self.latency = LatencyTracker()
         self.datagrams = 0
         self._recent: deque[float] = deque()  # receive times of the last RATE_WINDOW_S
+        self._first_datagram: float | None = None
         self._targets: dict[int, int] = {}
         self._arrivals_seen = 0
         self._dropped: set[int] = set()
@@ -150,6 +153,8 @@ class LiveModel:
     def on_packet(self, packet: Packet | None, t: float) -> None:
         """A datagram the observer has already admitted (`packet`) or refused (None)."""
         self.datagrams += 1
+        if self._first_datagram is None:
+            self._first_datagram = t
         self._recent.append(t)
         while self._recent and self._recent[0] < t - RATE_WINDOW_S:
             self._recent.popleft()
@@ -374,14 +379,16 @@ class LiveModel:
         return self._latency_cache[1], self._latency_cache[2]
 
     def channel(self, t: float) -> dict[str, Any]:
-        """The swarm channel. The rate is over the RATE_WINDOW_S before the newest datagram
-        (what the listener has drained so far), and `heard_age_s` says how old that one is."""
+        """The swarm channel. The rate is over the last RATE_WINDOW_S (or since the first
+        datagram, if later); `heard_age_s` says how old the newest datagram is (a listener that
+        is behind shows here, not as a silent swarm)."""
         newest = self._recent[-1] if self._recent else None
-        recent = 0 if newest is None else sum(1 for x in self._recent if x > newest - RATE_WINDOW_S)
+        recent = sum(1 for x in self._recent if x > t - RATE_WINDOW_S)
+        span = RATE_WINDOW_S if self._first_datagram is None else min(RATE_WINDOW_S, t - self._first_datagram)
         lat, whole = self._latency(t)
 
         return {"datagrams": self.datagrams, "accepted": self.observer.accepted,
-                "datagrams_per_s": round(recent / RATE_WINDOW_S, 1),
+                "datagrams_per_s": round(recent / span, 1) if span >= 1.0 else None,
                 "heard_age_s": None if newest is None else round(max(0.0, t - newest), 1),
                 "rejected": {str(k): v for k, v in sorted(self.observer.rejected.items(), key=lambda kv: str(kv[0]))},
                 "latency": {"window_s": LATENCY_WINDOW_S, **lat}, "latency_all": whole,

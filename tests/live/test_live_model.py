@@ -94,13 +94,17 @@ def test_packets_fed_to_the_observer_directly_still_reach_the_timeline():
     assert kinds(m) == [("claim", 1, 5), ("arrival", 1, 5)]
 
 
-def test_datagram_rate_is_over_the_last_five_seconds():
+def test_datagram_rate_is_over_the_last_half_minute_and_bursts_do_not_inflate_it():
     m = model()
     for k in range(50):
         m.on_datagram(packet(Join(1, k + 1)), 100.0 + k * 0.1)  # 10 per second for 5 s
-    assert m.snapshot(104.9)["channel"]["datagrams_per_s"] == 10.0
-    later = m.snapshot(120.0)["channel"]  # nothing drained since: the rate of what was heard, and its age
-    assert later["datagrams_per_s"] == 10.0 and later["heard_age_s"] == 15.1
+    assert m.snapshot(105.0)["channel"]["datagrams_per_s"] == 10.0  # since the first datagram
+    for k in range(80):  # a listener 8 s behind drains 8 s of traffic at once
+        m.on_datagram(packet(Join(2, k + 1)), 113.0)
+    channel = m.snapshot(113.0)["channel"]
+    assert channel["datagrams_per_s"] == 10.0 and channel["heard_age_s"] == 0.0
+    later = m.snapshot(150.0)["channel"]  # nothing since: the rate falls, and the newest is 37 s old
+    assert later["datagrams_per_s"] == 0.0 and later["heard_age_s"] == 37.0
 
 
 def test_a_drone_is_quiet_against_the_newest_datagram_not_the_clock():
