@@ -51,7 +51,10 @@ TRACK_STEP_M = 2.0  # a track point every 2 m flown (a hovering drone adds none)
 # runner stamps a batch with the time it read it) does not read as a burst of traffic.
 RATE_WINDOW_S = 30.0
 LATENCY_WINDOW_S = 30.0  # report latency of the reports sent this recently (as the progress line)
-FRESH_S = 2.0  # positions older than this take no part in the closest approach
+# Two fixes further apart in time than this are not compared for the closest approach: at
+# 8 m/s, 2 s apart would be 16 m off (the truth files have a fix every 0.2 s). The page's
+# closest approach is sampled; results.json's (`swarmot.audit.separation`) is exact.
+SAME_TIME_S = 0.25
 RADIO_QUIET_S = 5.0  # a drone heard this much less recently than the newest datagram is shown as quiet
 
 Cursor = dict[str, Any]  # {"events": int, "tracks": {drone: int}}: what a client already has
@@ -231,7 +234,7 @@ class LiveModel:
     def _closest(self, d: DroneView, t: float) -> None:
         assert d.east is not None and d.north is not None and d.up is not None
         for other in self.drones.values():
-            if other is d or not other.in_air or other.position_t is None or t - other.position_t > FRESH_S:
+            if other is d or not other.in_air or other.position_t is None or abs(t - other.position_t) > SAME_TIME_S:
                 continue
             assert other.east is not None and other.north is not None and other.up is not None
             dist = math.dist((d.east, d.north, d.up), (other.east, other.north, other.up))

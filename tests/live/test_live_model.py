@@ -136,6 +136,18 @@ def test_positions_make_tracks_takeoffs_landings_and_the_closest_approach():
     assert closest["drones"] == [1, 2] and math.isclose(closest["distance_m"], 30.0, abs_tol=0.01)
 
 
+def test_the_closest_approach_compares_fixes_of_the_same_moment():
+    """Drone 2 passes where drone 1 was a second earlier: 1 m apart in space, never in time."""
+    m = model()
+    m.on_position(1, 100.0, 0.0, 0.0, 20.0, in_air=True)
+    m.on_position(2, 100.0, 40.0, 0.0, 20.0, in_air=True)
+    m.on_position(1, 101.0, 10.0, 0.0, 20.0, in_air=True)
+    m.on_position(2, 101.9, 1.0, 0.0, 20.0, in_air=True)  # 0.9 s after drone 1's last fix: not compared
+    m.on_position(1, 102.0, 20.0, 0.0, 20.0, in_air=True)
+    closest = m.snapshot(102.0)["channel"]["closest"]
+    assert closest["distance_m"] == 19.0 and closest["t"] == 102.0  # drone 1 at 20 m, drone 2 at 1 m
+
+
 def test_an_older_fix_and_a_bad_number_are_ignored():
     m = model()
     m.on_position(1, 110.0, 5.0, 5.0, 20.0, in_air=True)
