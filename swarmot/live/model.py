@@ -4,7 +4,8 @@ input carries its own time (unix seconds), so a replay can feed it at any speed.
 
 Public API (stable; the replay and monitor shells build on it):
 
-    model = LiveModel(mission, observer=None, *, key=None, flight_id=None, strategy="", t0=None)
+    model = LiveModel(mission, observer=None, *, key=None, flight_id=None, strategy="", t0=None,
+                      channel_positions=True)
         `observer`: the `SwarmObserver` whose admitted state is shown (the runner passes its own);
         None: one is made for `flight_id` with `key` (`SwarmObserver.for_flight`), or, without a
         flight id, `SwarmObserver(key, mission.id)`.
@@ -107,7 +108,11 @@ class LiveModel:
 
     def __init__(self, mission: Mission, observer: SwarmObserver | None = None, *, key: bytes | None = None,
                  flight_id: bytes | None = None, strategy: str = "", t0: float | None = None,
-                 track_step_m: float = TRACK_STEP_M) -> None:
+                 track_step_m: float = TRACK_STEP_M, channel_positions: bool = True) -> None:
+        """`channel_positions`: place drones from the swarm's POSITION packets (a real swarm,
+        `--vehicles`); False when a better source feeds `on_position` (the simulator's truth):
+        a POSITION is stamped when the listener drains it, which may be seconds late, and must
+        not be mixed with fixes of the moment they were made."""
         ids = [d.id for d in mission.drones]
         wps = [w.id for w in mission.waypoints]
         if observer is None:
@@ -120,6 +125,7 @@ class LiveModel:
         self.strategy = strategy
         self.t0 = t0
         self.track_step_m = track_step_m
+        self.channel_positions = channel_positions
         self.drones: dict[int, DroneView] = {i: DroneView(i) for i in ids}
         self.events: list[dict[str, Any]] = []
         self.latency = LatencyTracker()
@@ -165,8 +171,9 @@ class LiveModel:
             return
         report = packet.report
         if isinstance(report, Position):
-            east, north, up = report.enu
-            self.on_position(packet.sender, t, east, north, up)
+            if self.channel_positions:
+                east, north, up = report.enu
+                self.on_position(packet.sender, t, east, north, up)
             return
         if isinstance(report, (Heading, Dropout, Join, Arrived)):
             self._sync(t)

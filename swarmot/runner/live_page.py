@@ -44,7 +44,9 @@ class LivePage:
     def flight(self, observer: SwarmObserver, strategy: str, truth_dir: Path | None,
                controls: Controls | None) -> LiveFeed:
         """A new strategy flight: a fresh model on the page, and the buttons it obeys."""
-        feed = LiveFeed(self.shared, LiveModel(self.mission, observer, strategy=strategy), truth_dir)
+        # with the simulator's truth files, POSITION packets (stamped when drained) are not used
+        model = LiveModel(self.mission, observer, strategy=strategy, channel_positions=truth_dir is None)
+        feed = LiveFeed(self.shared, model, truth_dir)
         self.server.controls = controls
         return feed
 

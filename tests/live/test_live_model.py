@@ -168,6 +168,16 @@ def test_swarm_position_packets_place_drones_without_a_simulator():
     assert (d2["east"], d2["north"], d2["up"], d2["in_air"]) == (12.5, -3.0, 20.0, True)
 
 
+def test_with_truth_positions_the_channels_are_not_mixed_in():
+    m = LiveModel(MISSION, key=KEY, t0=100.0, channel_positions=False)
+    m.on_position(2, 101.0, 50.0, 50.0, 20.0, in_air=True)
+    m.on_datagram(packet(Position.of(12.5, -3.0, 20.0, (1.0, 0.0, 0.0), Motion.CRUISE), sender=2), 109.0)  # late
+    m.on_position(2, 101.2, 51.0, 50.0, 20.0, in_air=True)
+    d2 = next(d for d in m.snapshot(110.0)["drones"] if d["id"] == 2)
+    assert (d2["east"], d2["north"]) == (51.0, 50.0)
+    assert m.snapshot(110.0)["channel"]["accepted"] == 1
+
+
 def test_truth_records_are_placed_on_the_wall_clock():
     m = model()
     m.on_truth(3, {"t": 2.5, "east": 1.0, "north": 2.0, "up": 0.0, "in_air": False, "battery_pct": 99.5,
