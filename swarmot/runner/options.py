@@ -44,6 +44,7 @@ class RunOptions:
     vehicles: tuple[str, ...] = ()  # MAVSDK URLs, one per drone in id order: fly these, no simulator
     separation: bool = True  # False: every companion's --no-separation (to measure the cost)
     gcs_port: int | None = None  # every simulated drone also streams to this UDP port (QGroundControl: 14550)
+    live: tuple[str, int] | None = None  # serve the live page on (host, port); port 0: any free one
     sim_ready_timeout_s: float = 15.0
     stream: TextIO = field(default_factory=lambda: sys.stdout)
     err: TextIO = field(default_factory=lambda: sys.stderr)
