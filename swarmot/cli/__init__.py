@@ -23,7 +23,7 @@ from typing import Any
 from swarmot.errors import SwarmotError, UsageError
 from swarmot.exit_codes import ExitCode
 
-SUBCOMMANDS = ["solve", "mission", "companion", "flight-id", "run", "drill"]  # in --help order
+SUBCOMMANDS = ["solve", "mission", "companion", "flight-id", "run", "drill", "replay", "monitor"]  # in --help order
 SUMMARIES = {
     "solve": "allocate drones to waypoints from utilities",
     "mission": "check, import and inspect mission files",
@@ -31,6 +31,8 @@ SUMMARIES = {
     "flight-id": "print a fresh flight id (give the same one to every drone of a flight)",
     "run": "fly a mission in the simulator (OT and greedy) and print Table I",
     "drill": "fault drill: one network namespace per drone, faults, checked results",
+    "replay": "play a finished run in the live page, with a time slider",
+    "monitor": "the live page beside a real swarm: listens on its channel and MAVLink, sends nothing",
 }
 
 CliError = UsageError  # a wrong option or argument: `swarmot: error: <message>`, exit code 2
