@@ -6,8 +6,9 @@
   const token = (document.querySelector('meta[name="swarmot-token"]') || {}).content || "";
   const bar = document.createElement("div");
   bar.id = "replay-bar";
-  bar.style.cssText = "position:fixed;left:0;right:0;bottom:0;z-index:1000;display:flex;gap:.6em;" +
-    "align-items:center;padding:.4em .8em;background:#222;color:#eee;font:13px sans-serif";
+  // a row under the page's <main> (the body is a flex column), so it covers nothing
+  bar.style.cssText = "flex:0 0 auto;display:flex;gap:.6em;align-items:center;padding:.4em .8em;" +
+    "background:#1d2733;color:#f2f5f8";
   bar.innerHTML =
     '<button id="replay-play" type="button">play</button>' +
     '<input id="replay-slider" type="range" min="0" max="1" step="0.1" value="0" style="flex:1">' +
@@ -16,6 +17,10 @@
     [1, 2, 5, 10, 20].map((x) => `<option value="${x}">${x}x</option>`).join("") +
     "</select></label>";
   document.body.appendChild(bar);
+  const brand = document.querySelector("header .brand");
+  if (brand) brand.textContent = "swarmot replay";
+  const returnAll = document.getElementById("return-all");
+  if (returnAll) { returnAll.disabled = true; returnAll.title = "a replay commands no one"; }
   const play = bar.querySelector("#replay-play");
   const slider = bar.querySelector("#replay-slider");
   const label = bar.querySelector("#replay-time");
