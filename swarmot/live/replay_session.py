@@ -185,9 +185,9 @@ def snapshot_end_state(doc: Mapping[str, Any]) -> EndState:
     not_flown = frozenset((u["drone"], u["waypoint"], u["why"]) for u in doc["replay"]["reported_not_flown"])
     exits: dict[int, int | None] = {d["id"]: None for d in doc["drones"]}
     for e in doc["events"]:
-        if e["kind"] == "exit":
+        if e["kind"] == LogKind.EXIT:  # the model's event of a companion's exit
             exits[e["drone"]] = e.get("code")
-    dropped = frozenset(e["drone"] for e in doc["events"] if e["kind"] == "dropout")
+    dropped = frozenset(e["drone"] for e in doc["events"] if e["kind"] == LogKind.DROPOUT)
     return EndState(visits, unvisited, not_flown, exits, dropped)
 
 

@@ -16,6 +16,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from swarmot.log_kinds import LogKind
 from swarmot.mission.model import Mission
 
 NO_READING = -(2**31)
@@ -59,12 +60,12 @@ def write_run(out: Path, mission_file: Path, mission: Mission, *, start: float =
 
         def report(tt: float, name: str, d: int = d, **fields: Any) -> None:
             seqs[d] += 1
-            rec = {"t": round(tt, 4), "kind": "report_sent", "report": name, "drone": d, **fields,
+            rec = {"t": round(tt, 4), "kind": LogKind.REPORT_SENT, "report": name, "drone": d, **fields,
                    "sequence": (int(tt * 1000) << 20) | seqs[d]}
             logs[d].append(rec)
             sent.append((tt, d, rec))
 
-        logs[d].append({"t": t, "kind": "state", "phase": "takeoff", "target": None, "battery_percent": 100.0})
+        logs[d].append({"t": t, "kind": LogKind.STATE, "phase": "takeoff", "target": None, "battery_percent": 100.0})
         report(t, "Join", version=version)
         for k in range(int(alt / 5.0 * hz)):  # climb at 5 m/s
             emit(t, home[0], home[1], 5.0 * k / hz, True)
@@ -73,7 +74,8 @@ def write_run(out: Path, mission_file: Path, mission: Mission, *, start: float =
         visited = []
         for w in share[d]:
             version += 1
-            logs[d].append({"t": t, "kind": "state", "phase": "transit", "target": w.id, "battery_percent": 100.0})
+            logs[d].append({"t": t, "kind": LogKind.STATE, "phase": "transit", "target": w.id,
+                            "battery_percent": 100.0})
             report(t, "Heading", waypoint=w.id, version=version)
             dist = math.dist(pos, (w.east, w.north))
             steps = max(1, int(dist / speed * hz))
@@ -101,7 +103,7 @@ def write_run(out: Path, mission_file: Path, mission: Mission, *, start: float =
             emit(t, home[0], home[1], max(0.0, alt - 5.0 * k / hz), True)
             t += 1 / hz
         emit(t, home[0], home[1], 0.0, False)
-        logs[d].append({"t": t, "kind": "exit", "code": 0, "reason": "mission complete"})
+        logs[d].append({"t": t, "kind": LogKind.EXIT, "code": 0, "reason": "mission complete"})
         (sdir / "truth" / f"vehicle_{d}.jsonl").write_text("".join(_line(r) for r in truth))
         drones_doc[str(d)] = {"visited": visited, "visited_count": len(visited), "exit_code": 0, "landed": True}
     for tt, sender, rec in sent:  # every peer hears every report 2-5 ms later
@@ -109,7 +111,7 @@ def write_run(out: Path, mission_file: Path, mission: Mission, *, start: float =
             if d != sender:
                 fields = {k: v for k, v in rec.items() if k not in ("t", "kind", "sequence")}
                 logs[d].append({"t": round(tt + 0.002 + 0.003 * ((d * 7 + sender) % 10) / 10, 4),
-                                "kind": "report_received", "sender": sender, **fields})
+                                "kind": LogKind.REPORT_RECEIVED, "sender": sender, **fields})
     for d in ids:
         records = sorted(logs[d], key=lambda r: r["t"])
         (sdir / "logs" / f"companion_{d}.jsonl").write_text("".join(_line(r) for r in records))

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from swarmot.exit_codes import ExitCode
+from swarmot.log_kinds import LogKind
 from swarmot.ports import free_block, free_port
 from swarmot.swarm.flight import format_flight_id, new_flight_id
 
@@ -41,7 +43,7 @@ def _flight_of(log: Path, deadline: float) -> str:
         if log.exists():
             for line in log.read_text().splitlines():
                 rec = json.loads(line)
-                if rec.get("kind") == "boot":
+                if rec.get("kind") == LogKind.BOOT:
                     return str(rec["flight"])
         time.sleep(0.05)
     raise AssertionError(f"no boot record in {log}")
@@ -64,7 +66,7 @@ def test_the_monitor_beside_a_run_ends_with_its_visited_set(tmp_path: Path) -> N
         time.sleep(0.5)
         _stop(monitor)
         _, err = monitor.communicate()
-        assert monitor.returncode == 130, err
+        assert monitor.returncode == ExitCode.INTERRUPTED, err
         snap = json.loads(final.read_text())
     finally:
         _stop(run)

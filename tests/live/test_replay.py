@@ -26,6 +26,7 @@ from swarmot.exit_codes import ExitCode
 from swarmot.live.replay import PlayClock, Player, PositionStep, ReportStep, timeline
 from swarmot.live.replay_session import ReplaySession, results_end_state, snapshot_end_state
 from swarmot.live.run_dir import RunDirError, load_run
+from swarmot.log_kinds import LogKind
 from swarmot.mission.loader import load_mission
 from swarmot.swarm.reports import Arrived
 
@@ -66,7 +67,7 @@ def test_the_truth_clock_is_put_on_unix_time_at_the_first_take_off(session: Repl
 def test_the_timeline_is_in_time_order_and_holds_every_report_each_companion_sent(session: ReplaySession) -> None:
     times = [s.t for s in session.steps]
     assert times == sorted(times)
-    sent = sum(1 for d in session.strategy.drones.values() for r in d.log if r["kind"] == "report_sent")
+    sent = sum(1 for d in session.strategy.drones.values() for r in d.log if r["kind"] == LogKind.REPORT_SENT)
     reports = [s for s in session.steps if isinstance(s, ReportStep)]
     assert len(reports) == sent > 0
     arrived = {(s.report.drone, s.report.waypoint) for s in reports if isinstance(s.report, Arrived)}
@@ -96,8 +97,8 @@ def test_a_reported_visit_the_track_does_not_back_is_shown_as_not_flown(tmp_path
     run = _copy(tmp_path)
     log = run / "ot" / "logs" / "companion_3.jsonl"
     records = [json.loads(line) for line in log.read_text().splitlines()]
-    heading = next(r for r in records if r["kind"] == "report_sent" and r["report"] == "Heading")
-    forged = {"t": heading["t"] + 0.5, "kind": "report_sent", "report": "Arrived", "drone": 3, "waypoint": 1,
+    heading = next(r for r in records if r["kind"] == LogKind.REPORT_SENT and r["report"] == "Heading")
+    forged = {"t": heading["t"] + 0.5, "kind": LogKind.REPORT_SENT, "report": "Arrived", "drone": 3, "waypoint": 1,
               "reading": 0, "sequence": heading["sequence"] + 1}
     records.insert(records.index(heading) + 1, forged)
     log.write_text("".join(json.dumps(r) + "\n" for r in records))
@@ -258,7 +259,7 @@ def test_an_unknown_strategy() -> None:
 
 def test_timeline_of_nothing_is_empty() -> None:
     assert timeline({}) == []
-    assert timeline({1: ([{"t": "x"}], [{"t": float("nan"), "kind": "state"}])}) == []
+    assert timeline({1: ([{"t": "x"}], [{"t": float("nan"), "kind": LogKind.STATE}])}) == []
 
 
 # -- the slider's endpoints -------------------------------------------------------------------
