@@ -169,10 +169,18 @@ def test_seeking_at_50_drones_is_fast(tmp_path: Path) -> None:
         began = time.perf_counter()
         s.at(t)
         seeks.append(time.perf_counter() - began)
+    refeeds = []
+    for f in (0.3, 0.6, 0.9):  # what a seek would cost without keyframes: feeding from the start
+        began = time.perf_counter()
+        _fresh(s, s.start + f * span)
+        refeeds.append(time.perf_counter() - began)
     print(f"\n50 drones, {len(s.steps)} inputs over {span:.0f} s: built in {built:.1f} s "
           f"({s.player.keyframes} keyframes); seek median {statistics.median(seeks) * 1000:.0f} ms, "
-          f"max {max(seeks) * 1000:.0f} ms")
-    assert statistics.median(seeks) < 0.15 and max(seeks) < 1.0
+          f"max {max(seeks) * 1000:.0f} ms; re-feeding from the start"
+          f" median {statistics.median(refeeds) * 1000:.0f} ms")
+    # relative, so a loaded machine (the suite shares two cores) slows both sides alike
+    assert statistics.median(seeks) * 5 < statistics.median(refeeds)
+    assert statistics.median(seeks) < 0.5
     got, want = _end_states(s)
     assert got == want and len(got.visits) == 200
 
