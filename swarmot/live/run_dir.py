@@ -12,6 +12,7 @@ Replay is strict where `swarmot run`'s own report is lenient: a folder that is n
 results.json that does not parse, a truth file results.json names that is missing, or a log
 with a line that is not a JSON record (a truncated log) is a `RunDirError`, one line naming the
 file, exit code 2; a replay that silently showed less than was flown would be worse than none.
+(A torn line a restarted companion's `boot` record counts is the one exception: `read_json_lines`.)
 
 Times are unix seconds throughout: truth records are on the simulator's clock (t = 0 at its
 "ready" line), which the runner aligned with wall time; results.json keeps the strategy's
@@ -34,6 +35,7 @@ from swarmot import files
 from swarmot.audit.truth import takeoff_t
 from swarmot.errors import SwarmotError
 from swarmot.jsonl import MAX_JSONL_BYTES
+from swarmot.log_kinds import LogKind
 from swarmot.mission.files import MAX_MISSION_BYTES, read_text_and_digest
 from swarmot.mission.loader import parse_mission
 from swarmot.mission.model import Mission
@@ -72,10 +74,16 @@ class RecordedStrategy:
         return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
 
 
-def read_json_lines(path: Path, limit: int = MAX_JSONL_BYTES) -> list[dict[str, Any]]:
+def read_json_lines(path: Path, limit: int = MAX_JSONL_BYTES, *, log: bool = False) -> list[dict[str, Any]]:
     """Every record of a JSON-lines file; a line that is not a JSON object is a `RunDirError`
-    naming the file and the line (a truncated or corrupted log), a missing file too."""
+    naming the file and the line (a truncated or corrupted file), a missing file too.
+
+    `log`: a companion log, where one exception is legitimate: a companion killed mid-line and
+    restarted leaves that torn line behind, and its next `boot` record counts it (`torn_lines`,
+    `companion/journal.py`). A torn line a later boot accounts for is skipped; any other is refused."""
     out: list[dict[str, Any]] = []
+    torn: list[int] = []  # line numbers no boot has accounted for yet
+    seen_torn = 0
     with files.open_input(path, limit, RunDirError, what="JSON-lines file") as raw:
         for number, line in enumerate(io.TextIOWrapper(raw, encoding="utf-8", errors="replace"), 1):
             text = line.strip()
@@ -86,9 +94,20 @@ def read_json_lines(path: Path, limit: int = MAX_JSONL_BYTES) -> list[dict[str, 
             except json.JSONDecodeError:
                 obj = None
             if not isinstance(obj, dict):
-                torn = "" if line.endswith("\n") else " (the file ends mid-record: truncated)"
-                raise RunDirError(f"{path}: line {number} is not a JSON record{torn}")
+                if not log or not line.endswith("\n"):
+                    ended = "" if line.endswith("\n") else " (the file ends mid-record: truncated)"
+                    raise RunDirError(f"{path}: line {number} is not a JSON record{ended}")
+                torn.append(number)
+                seen_torn += 1
+                continue
+            if log and torn and obj.get("kind") == LogKind.BOOT:
+                counted = obj.get("torn_lines")
+                if isinstance(counted, int) and counted >= seen_torn:
+                    torn = []
             out.append(obj)
+    if torn:
+        raise RunDirError(f"{path}: line {torn[0]} is not a JSON record (and no restart of the companion accounts "
+                          "for it)")
     return out
 
 
@@ -184,7 +203,7 @@ def load_strategy(run_dir: Path, doc: Mapping[str, Any], strategy: str) -> Recor
         log_path = _inside(run_dir, names.get("log", f"{strategy}/logs/companion_{drone}.jsonl"), results_path)
         if not log_path.exists():
             raise RunDirError(f"{log_path}: companion log missing (results.json names it)")
-        logs[drone] = read_json_lines(log_path)
+        logs[drone] = read_json_lines(log_path, log=True)
     truth_zero = _truth_zero(section, {d: t for d, (t, src) in tracks.items() if src == "truth"}, results_path)
     drones = {}
     for drone, (track, source) in tracks.items():

@@ -240,6 +240,23 @@ def test_a_truncated_log(tmp_path: Path) -> None:
     _one_line(_replay(str(run), "--check"), "companion_2.jsonl", "truncated")
 
 
+def test_a_torn_line_a_restart_accounts_for_is_skipped_any_other_refused(tmp_path: Path) -> None:
+    """A companion killed mid-line and restarted leaves the torn line; its next boot counts it."""
+    run = _copy(tmp_path)
+    log = run / "ot" / "logs" / "companion_2.jsonl"
+    lines = log.read_text().splitlines(keepends=True)
+    boot = json.loads(lines[0])
+    torn = lines[5][:30] + "\n"
+    restart = json.dumps({**boot, "t": boot["t"] + 1, "torn_lines": 1}) + "\n"
+    log.write_text("".join([*lines[:5], torn, restart, *lines[5:]]))
+    s = ReplaySession(load_run(run))
+    got, want = _end_states(s)
+    assert got == want
+    log.write_text("".join([*lines[:5], torn, *lines[5:]]))  # no restart counted it
+    with pytest.raises(RunDirError, match=r"companion_2.jsonl: line 6 is not a JSON record \(and no restart"):
+        load_run(run)
+
+
 def test_a_missing_truth_file(tmp_path: Path) -> None:
     run = _copy(tmp_path)
     (run / "ot" / "truth" / "vehicle_3.jsonl").unlink()
