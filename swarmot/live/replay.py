@@ -225,7 +225,13 @@ class PlayClock:
         t = self._anchor_run + ((wall - self._anchor_wall) * self.speed if self.playing else 0.0)
         return min(max(t, self.start), self.end)
 
+    def _settle(self, wall: float) -> None:
+        """Playing that reached the end has stopped there: a later seek does not resume it."""
+        if self.playing and self.now(wall) >= self.end:
+            self._anchor_run, self._anchor_wall, self.playing = self.end, wall, False
+
     def play(self, wall: float) -> None:
+        self._settle(wall)
         if not self.playing:
             at = self.now(wall)
             self._anchor_run = self.start if at >= self.end else at  # play at the end: from the start
@@ -235,6 +241,7 @@ class PlayClock:
         self._anchor_run, self._anchor_wall, self.playing = self.now(wall), wall, False
 
     def seek(self, t: float, wall: float) -> None:
+        self._settle(wall)
         self._anchor_run, self._anchor_wall = min(max(t, self.start), self.end), wall
 
     def set_speed(self, speed: float, wall: float) -> None:
@@ -244,8 +251,9 @@ class PlayClock:
 
     def state(self, wall: float) -> dict[str, Any]:
         """What the page's slider shows."""
+        self._settle(wall)
         return {"t": self.now(wall), "start": self.start, "end": self.end, "speed": self.speed,
-                "playing": self.playing and self.now(wall) < self.end}
+                "playing": self.playing}
 
 
 __all__ = ["SKIPPED_LOG_KINDS", "LogStep", "PlayClock", "Player", "PositionStep", "ReportStep", "Step",

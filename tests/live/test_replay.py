@@ -199,9 +199,11 @@ def test_the_play_clock_plays_pauses_seeks_and_clamps() -> None:
     c.seek(190.0, 50.0)
     c.play(50.0)
     assert c.now(52.0) == 200.0 and not c.state(52.0)["playing"]  # stops at the end
-    c.pause(52.0)
+    c.seek(150.0, 53.0)  # the end stopped it: a seek does not resume playing
+    assert c.now(60.0) == 150.0 and not c.playing
+    c.seek(200.0, 60.0)
     c.play(60.0)  # play at the end: from the start
-    assert c.now(60.0) == 100.0
+    assert c.now(60.0) == 100.0 and c.playing
     with pytest.raises(ValueError):
         c.set_speed(21.0, 0.0)
 

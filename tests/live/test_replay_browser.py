@@ -70,6 +70,8 @@ def test_the_replay_page_plays_and_its_slider_seeks(tmp_path: Path) -> None:
             d["track"] for d in flying["drones"]) + 5, 10, "the tracks growing")
         assert moved["bar"]["label"] != flying["bar"]["label"]
         driver.find_element("id", "replay-play").click()  # pause
+        _wait(driver, lambda s: s["bar"]["play"] == "0", 10, "paused")
+        assert not shared.clock.playing
         driver.execute_script(SLIDE_JS, "end")
         end = _wait(driver, lambda s: s["visited"] == 12, 15, "every waypoint visited at the end")
         driver.save_screenshot(str(tmp_path / "replay-end.png"))
