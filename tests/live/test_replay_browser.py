@@ -60,7 +60,9 @@ def test_the_replay_page_plays_and_its_slider_seeks(tmp_path: Path) -> None:
         assert options == ["1", "2", "5", "10", "20"]
         driver.execute_script("const s = document.getElementById('replay-speed'); s.value = '2';"
                               " s.dispatchEvent(new Event('change'));")
-        _wait(driver, lambda s: True, 0.5, "")
+        deadline = time.monotonic() + 10
+        while shared.clock.speed != 2.0 and time.monotonic() < deadline:  # the page's POST reached the server
+            time.sleep(0.1)
         assert shared.clock.speed == 2.0
         driver.find_element("id", "replay-play").click()
         flying = _wait(driver, lambda s: s["bar"]["play"] == "1" and any(d["in_air"] for d in s["drones"]),
