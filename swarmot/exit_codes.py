@@ -26,6 +26,7 @@ class ExitCode(IntEnum):
     REFUSED = 8
     BATTERY = 9
     FENCE = 10
+    OPERATOR = 11  # returned (or landed) on the operator's command (RETURN_ALL, LAND)
     INTERRUPTED = 130  # SIGINT / SIGTERM (128 + SIGINT, the shell's convention)
     READER_GONE = 141  # 128 + SIGPIPE, what a shell reports: stdout's reader went away (`| head`)
 
@@ -48,6 +49,8 @@ COMPANION: dict[ExitCode, str] = {
     ExitCode.BATTERY: "repeated low-battery dropouts in a short time: the drone stays landed",
     ExitCode.FENCE: "the geofence: the autopilot would not take it (upload or read-back failed: no take-off), or "
                     "the vehicle left it (it returned and landed, and stays down)",
+    ExitCode.OPERATOR: "returned and landed (or landed where it was) on the operator's command: a RETURN_ALL "
+                       "or LAND on the swarm channel (`swarmot run`'s Ctrl-C, the live page)",
     ExitCode.INTERRUPTED: "stopped by SIGINT / SIGTERM",
 }
 
@@ -63,9 +66,9 @@ RUN: dict[ExitCode, str] = {
 # The exits a companion decides itself, on the ground and saying why; any other non-zero
 # status is a crash.
 DECIDED = (ExitCode.HOMED_ELSEWHERE, ExitCode.CANNOT_REPORT, ExitCode.NOT_READY, ExitCode.REFUSED,
-           ExitCode.BATTERY, ExitCode.FENCE)
+           ExitCode.BATTERY, ExitCode.FENCE, ExitCode.OPERATOR)
 # Exits after which the peers must still hear the companion's last reports (it lingers).
-LINGERING = (ExitCode.OK, ExitCode.NOT_READY, ExitCode.REFUSED, ExitCode.BATTERY, ExitCode.FENCE)
+LINGERING = (ExitCode.OK, ExitCode.NOT_READY, ExitCode.REFUSED, ExitCode.BATTERY, ExitCode.FENCE, ExitCode.OPERATOR)
 
 
 def describe(table: dict[ExitCode, str], width: int = 100) -> str:

@@ -33,6 +33,7 @@ class LogKind(StrEnum):
     PEER_SILENT = "peer_silent"
     SILENCE_REFUTED = "silence_refuted"
     CANNOT_REPORT = "cannot_report"
+    OPERATOR_ORDER = "operator_order"  # an operator command (RETURN_ALL, LAND) obeyed: what the drone was doing
     CATCHING_UP = "catching_up"
     CAUGHT_UP = "caught_up"
     VIEW_STALE = "view_stale"

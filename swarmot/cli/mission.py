@@ -161,7 +161,13 @@ def _scenario(args: argparse.Namespace) -> int:
 
 
 def _keys(args: argparse.Namespace) -> int:
-    from swarmot.swarm.keys import drone_key_name, generate_drone_keys, public_keys_toml
+    from swarmot.swarm.keys import (
+        OPERATOR_KEY_NAME,
+        drone_key_name,
+        generate_drone_keys,
+        generate_operator_key,
+        public_keys_toml,
+    )
 
     mission = load_mission(args.file)
     if args.output.exists() and not args.output.is_dir():
@@ -169,12 +175,14 @@ def _keys(args: argparse.Namespace) -> int:
     ids = [d.id for d in mission.drones]
     try:
         public = generate_drone_keys(args.output, ids, overwrite=args.force)
+        operator = generate_operator_key(args.output, overwrite=args.force)
     except OSError as exc:
         raise KeyLoadError(f"cannot write keys to {str(args.output)!r}: {exc.strerror or exc}") from None
-    table = public_keys_toml(public)
+    table = public_keys_toml(public, operator)
     (args.output / "public_keys.toml").write_text(table, encoding="ascii")
     print(f"# {len(ids)} private keys in {args.output}/ ({drone_key_name(ids[0])} ...): give drone N only "
-          f"its own (`swarmot companion --drone-key`). Add this to {args.file}:", file=sys.stderr)
+          f"its own (`swarmot companion --drone-key`); {OPERATOR_KEY_NAME} signs operator commands "
+          f"(return all, land): keep it on the ground station. Add this to {args.file}:", file=sys.stderr)
     print(table, end="")
     return 0
 

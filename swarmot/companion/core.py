@@ -115,6 +115,9 @@ from swarmot.swarm import (
     DropCause,
     Heading,
     Motion,
+    Operator,
+    OperatorCommand,
+    OperatorOrdered,
     PeerSilent,
     Position,
     PositionHeard,
@@ -125,6 +128,7 @@ from swarmot.swarm import (
     SwarmNode,
 )
 from swarmot.swarm.events import Event as SwarmEvent
+from swarmot.swarm.reports import OPERATOR_SENDER
 from swarmot.swarm.state import StatusKind
 
 UNANSWERED_FACTOR = 3  # a command left unanswered (telemetry flowing) gets this many times the attempts
@@ -187,6 +191,8 @@ class CompanionCore:
         self._fence_held = False
         self._refused: set[int] = set()  # waypoints a goto was refused for (outside): never chosen again
         self._breached = False
+        self.order: Operator | None = None  # the operator's command being obeyed (RETURN_ALL, LAND)
+        self._orders_to_obey: list[Operator] = list(node.orders)  # journaled before a restart
 
     # --- inputs -----------------------------------------------------------------------------
 
@@ -353,6 +359,11 @@ class CompanionCore:
         if not self._resumed:
             self._resumed = True
             out = self._resume(t, now)
+            if out:
+                return out + self._flush(now)
+        if self._orders_to_obey:  # heard before a restart: obeyed once the vehicle's state is known
+            orders, self._orders_to_obey = self._orders_to_obey, []
+            out = [a for order in orders for a in self._obey(order, now)]
             if out:
                 return out + self._flush(now)
         retry = self.commands.take_retry()
@@ -841,6 +852,12 @@ class CompanionCore:
                 out.append(Record(LogKind.PEER_SILENT, {"drone": ev.drone}))
             elif isinstance(ev, SilenceRefuted):
                 out.append(Record(LogKind.SILENCE_REFUTED, {"version": ev.version}))
+            elif isinstance(ev, OperatorOrdered):
+                out.append(Record(LogKind.REPORT_RECEIVED, {"sender": OPERATOR_SENDER, **_report(ev.order)}))
+                if self._resumed:  # else once the vehicle's state is known (`_advance`)
+                    out += self._obey(ev.order, now)
+                else:
+                    self._orders_to_obey.append(ev.order)
             elif isinstance(ev, CannotReport) and self._fatal is None:
                 out.append(Record(LogKind.CANNOT_REPORT, {"reason": ev.reason}))
                 self._fatal = Exit(ExitCode.CANNOT_REPORT, f"cannot take part in the swarm any more: {ev.reason}")
@@ -850,6 +867,49 @@ class CompanionCore:
                     self.commands.pending = None
                     out += self._send(ReturnToLaunch(), now)
         return out
+
+    def _obey(self, order: Operator, now: float) -> list[Action]:
+        """The operator's command, whatever this drone is doing: a pending goto, a dwell, a
+        stale-view wait, a catch-up after a restart, a separation hold are all dropped at once.
+        RETURN_ALL: leave the swarm (DROPOUT, cause OPERATOR) and return with the autopilot's own
+        RTL; LAND (this drone): leave and land where it is (a LAND supersedes a RETURN_ALL, not
+        the other way round; a fence breach's return is not overridden). Then stay down: exit
+        OPERATOR once on the ground."""
+        if not order.applies_to(self.drone):
+            return []
+        land = order.command == OperatorCommand.LAND
+        if self.order is not None and (self.order.command == OperatorCommand.LAND or not land):
+            return []  # already obeying it (or a LAND, which a RETURN_ALL does not undo)
+        self.order = order
+        what = "land where it is" if land else "return to launch"
+        out: list[Action] = [Record(LogKind.OPERATOR_ORDER, {
+            "command": OperatorCommand(order.command).name, "target": order.target, "phase": self.phase.value,
+            "waypoint": self.target, "pending": _describe(self.commands.pending)
+            if self.commands.pending is not None else None},
+            say=f"the operator ordered {OperatorCommand(order.command).name}: leaving the swarm to {what}")]
+        if self._fatal is None or self._fatal.code == ExitCode.OPERATOR:
+            self._fatal = Exit(ExitCode.OPERATOR, f"{'landed' if land else 'returned'} on the operator's command")
+        status = self.node.state.status(self.drone)
+        if status is not None and status.active:
+            battery, rate = self.telemetry.battery_percent if self.telemetry else None, self._battery.rate()
+            out.append(Record(LogKind.DROPOUT, {"cause": DropCause.OPERATOR.name, "target": self.target,
+                                                "battery_percent": battery, "rate_percent_per_s": rate}))
+            out += self._publish(self.node.drop_out(now, DropCause.OPERATOR), "dropout", now)
+        self.target = None
+        self._dwell_start = self._inside_since = None
+        self.keeping.manoeuvre = None
+        self.keeping.homing = False
+        t = self.telemetry
+        if not (self.phase in AIRBORNE or self.phase is Phase.RETURNING or (t is not None and t.in_air)):
+            self.commands.pending = None  # an arm in flight is abandoned: the drone exits on the ground
+            return out
+        if self.phase in TRANSITIONS[Trigger.LEAVE].sources and self.phase is not Phase.RETURNING:
+            out += self._enter(Trigger.LEAVE, now)
+        if self._breached and not land:
+            return out  # already returning from the fence breach
+        self.commands.pending = None  # abandon the goto (or anything else) in flight
+        self.keeping.landing = land
+        return out + self._send(Land() if land else ReturnToLaunch(), now)
 
     def _publish(self, events: list[SwarmEvent], what: str, now: float, **extra: Any) -> list[Action]:
         """Log the report this drone just issued (its new status, or its arrival)."""

@@ -49,12 +49,14 @@ from swarmot.errors import JournalError
 from swarmot.exit_codes import ExitCode
 from swarmot.log_kinds import REPORT_KINDS, LogKind
 from swarmot.swarm import Arrived, Dropout, Heading, Join, Report
+from swarmot.swarm.reports import Operator
 
 # A log read back on restart (recover, read_log) may be at most this large: a companion writes a
 # few hundred bytes a second, about 1 MB an hour; a larger "log" is not one (or a link to /dev/zero).
 MAX_LOG_BYTES = 256 * files.MIB
 
-_REPORTS = {ARRIVED: Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Join}
+# Operator: an operator command heard (RETURN_ALL, LAND), kept so a restarted companion obeys it still.
+_REPORTS = {ARRIVED: Arrived, "Heading": Heading, "Dropout": Dropout, "Join": Join, "Operator": Operator}
 # A sequence is (epoch_ms << 20) | counter (`swarm/replay.py`): epochs of 2**43 ms and above
 # (the year 2248) are no clock's, and a floor up there would exhaust the sequence space.
 MAX_PLAUSIBLE_SEQUENCE = 2**63 - 1

@@ -35,7 +35,8 @@ Schema (defaults in brackets; `missions/README.md` has the same table):
     [swarm]    address ["127.255.255.255"] (IPv4) · port [14900] · key_file [unset] (relative to the
                mission file; hex, >= 16 bytes) · heartbeat_s [1.0] · silence_timeout_s [5.0]
     [signatures]  [unset: HMAC only] per-drone Ed25519 signatures: [signatures.public_keys] "ID" =
-               "64 hex digits", exactly one distinct key per drone (`swarmot mission keys` makes them)
+               "64 hex digits", exactly one distinct key per drone (`swarmot mission keys` makes them) ·
+               operator [unset: operator commands refused] the operator's key, no drone's
 
 Decisions: a mission needs at least one waypoint and no more drones than waypoints, because
 every drone's first hop is fixed (drone k flies to waypoint k, paper §V-A). Waypoints and
@@ -594,6 +595,16 @@ def _parse_signatures(t: _Table, drones: tuple[Drone, ...]) -> SignatureSettings
     ids = {d.id for d in drones}
     table: dict[int, bytes] = {}
     owners: dict[bytes, int] = {}
+    operator_key: bytes | None = None
+    if t.has("operator"):
+        value = t.data.get("operator")
+        t.used.add("operator")
+        if not isinstance(value, str) or len(value) != 64:
+            t.fail("operator", f"expected the operator's Ed25519 public key as 64 hex digits, got {_describe(value)}")
+        try:
+            operator_key = bytes.fromhex(value)
+        except ValueError:
+            t.fail("operator", "expected the operator's Ed25519 public key as 64 hex digits, got other characters")
     for name, value in keys.data.items():
         keys.used.add(name)
         if not (name.isascii() and name.isdigit()) or int(name) not in ids:
@@ -615,8 +626,10 @@ def _parse_signatures(t: _Table, drones: tuple[Drone, ...]) -> SignatureSettings
     if missing:
         keys.fail(None, f"no public key for drone(s) {', '.join(str(i) for i in missing)} "
                         "(`swarmot mission keys MISSION -o DIR` makes one per drone)")
+    if operator_key is not None and operator_key in owners:
+        t.fail("operator", f"the same key as drone {owners[operator_key]}: a drone's key must not command the swarm")
     t.finish()
-    return SignatureSettings(tuple(sorted(table.items())))
+    return SignatureSettings(tuple(sorted(table.items())), operator_key)
 
 
 def parse_mission(data: dict[str, Any], source: str, base_dir: Path) -> Mission:

@@ -169,9 +169,19 @@ class SignatureSettings:
     """Per-drone signatures (`[signatures]`): every drone's raw 32-byte Ed25519 public key."""
 
     public_keys: tuple[tuple[int, bytes], ...]
+    # The operator's public key (`operator = "HEX"`): the only key an operator command
+    # (RETURN_ALL, LAND) verifies with; None: this mission's drones refuse every operator command.
+    operator_key: bytes | None = None
 
     def as_dict(self) -> dict[int, bytes]:
-        return dict(self.public_keys)
+        """Signer id -> public key, as `Signatures` takes it: the drones', and the operator's
+        under the reserved sender id `OPERATOR_SENDER`."""
+        from swarmot.swarm.reports import OPERATOR_SENDER
+
+        table = dict(self.public_keys)
+        if self.operator_key is not None:
+            table[OPERATOR_SENDER] = self.operator_key
+        return table
 
 
 @dataclass(frozen=True)

@@ -154,7 +154,9 @@ def mission_document(mission: Mission, base_dir: Path | None = None) -> dict[str
         },
         "fence": fence_document(mission),
         "swarm": swarm,
-        **({"signatures": {"public_keys": {str(d): k.hex() for d, k in mission.signatures.public_keys}}}
+        **({"signatures": {**({"operator": mission.signatures.operator_key.hex()}
+                                 if mission.signatures.operator_key is not None else {}),
+                              "public_keys": {str(d): k.hex() for d, k in mission.signatures.public_keys}}}
            if mission.signatures is not None else {}),
     }
 

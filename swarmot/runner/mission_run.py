@@ -46,16 +46,25 @@ from swarmot.processes import Child, ProcessError, stop_all
 from swarmot.runner import results
 from swarmot.runner.maps import draw_maps
 from swarmot.runner.observer import SwarmListener, SwarmObserver
+from swarmot.runner.operator import SwarmOperator
 from swarmot.runner.options import RunError, RunOptions, check_vehicles
 from swarmot.runner.progress import DroneRow, Header, ProgressPrinter
 from swarmot.runner.rescue import rescue_if_airborne
 from swarmot.runner.results import TABLE_ORDER
 from swarmot.runner.settings import STRICT_PX4, FlightSettings, flight_settings, mission_timeout
 from swarmot.runner.tracks import track_from_tlog
-from swarmot.runner.vehicle_faults import Fault, FaultSchedule, stray_point
+from swarmot.runner.vehicle_faults import OPERATOR_KINDS, Fault, FaultSchedule, stray_point
 from swarmot.swarm.flight import format_flight_id, new_flight_id
-from swarmot.swarm.keys import drone_key_name, generate_drone_keys, load_key
+from swarmot.swarm.keys import (
+    OPERATOR_KEY_NAME,
+    drone_key_name,
+    generate_drone_keys,
+    generate_operator_key,
+    load_drone_key,
+    load_key,
+)
 from swarmot.swarm.reports import DropCause
+from swarmot.swarm.signatures import private_key_from_bytes
 
 SIM_READY = "swarmot-sitl: ready"
 LOOP_S = 0.1
@@ -141,8 +150,9 @@ class StrategyFlight:
         if mission.signatures is not None:  # per-drone signatures: fresh keys for this flight, in the run dir
             self.drone_keys = self.dir / "keys"
             public = generate_drone_keys(self.drone_keys, self.ids, overwrite=True)
+            operator_public = generate_operator_key(self.drone_keys, overwrite=True)  # signs RETURN_ALL / LAND
             self.mission = mission = dataclasses.replace(
-                mission, signatures=SignatureSettings(tuple(sorted(public.items()))))
+                mission, signatures=SignatureSettings(tuple(sorted(public.items())), operator_public))
         self.observer = SwarmObserver.for_flight(
             key, self.flight_id, mission.id, members=self.ids, waypoints=[w.id for w in mission.waypoints],
             silence_timeout_s=mission.swarm.silence_timeout_s,
@@ -159,6 +169,9 @@ class StrategyFlight:
         self._stopped: set[int] = set()  # companions the runner itself told to stop
         self.rescued: set[int] = set()  # drones the runner sent home after their companion died
         self.control_port: int | None = None
+        # The operator's voice on this flight's swarm channel (RETURN_ALL, LAND): the Ctrl-C path
+        # uses it, and so can the live page (its `Controls`). Set once the swarm address is known.
+        self.operator: SwarmOperator | None = None
         self.gcs_local_base: int | None = None
         self.schedule = FaultSchedule(options.faults)
         self.latency = LatencyTracker()
@@ -359,6 +372,10 @@ class StrategyFlight:
             if code == 0:
                 self.log(f"UAV {drone}: companion finished (landed)")
                 continue
+            if code == ExitCode.OPERATOR:
+                self.log(f"UAV {drone}: companion finished: {'landed' if self._landing_ordered(drone) else 'returned'}"
+                         " on the operator's command")
+                continue
             if drone in self._stopped:
                 self.result.drones[drone].stopped = True
                 self.log(f"UAV {drone}: companion stopped (exit code {code})")
@@ -385,6 +402,13 @@ class StrategyFlight:
 
     def _inject(self, fault: Fault, control: int, elapsed: float) -> None:
         ok, detail = True, ""
+        if fault.kind in OPERATOR_KINDS:
+            assert self.operator is not None  # made before the companions start
+            said = self.operator.return_all() if fault.kind == "return" else self.operator.land(fault.drone)
+            self.result.faults.append({"t_s": round(elapsed, 2), "fault": fault.describe(), "kind": fault.kind,
+                                       "drone": fault.drone, "ok": True, "detail": said})
+            self.log(f"at {elapsed:.1f} s: {said}")
+            return
         request = fault.control_request()
         try:
             if request is not None:
@@ -440,7 +464,7 @@ class StrategyFlight:
             self._check_companions()
             if self.interrupts.count:
                 self.result.interrupted = True
-                self.log("interrupted: telling the companions to land (Ctrl-C again to stop at once)")
+                self._bring_home("interrupted")
                 return
             if all(c.poll() is not None for c in self.companions.values()):
                 return
@@ -523,6 +547,7 @@ class StrategyFlight:
                     self.log(f"ground station: drones {first}-{last} (system ids {first}-{last}) stream to udp "
                              f"127.0.0.1:{self.options.gcs_port} from udp {self.gcs_local_base + first}-"
                              f"{self.gcs_local_base + last}")
+            self.operator = self._make_operator(swarm_address, swarm_port)
             try:
                 self.listener = SwarmListener(self.observer, swarm_address, swarm_port)
             except OSError as exc:
@@ -544,6 +569,41 @@ class StrategyFlight:
         finally:
             self._shutdown()
         return self.result
+
+    def _landing_ordered(self, drone: int) -> bool:
+        return self.operator is not None and any(s.command == "LAND" and s.target == drone for s in self.operator.sent)
+
+    def _make_operator(self, address: str, port: int) -> SwarmOperator:
+        signatures = self.mission.signatures
+        private = None
+        if signatures is not None and self.drone_keys is not None:
+            private = private_key_from_bytes(load_drone_key(self.drone_keys / OPERATOR_KEY_NAME))
+        return SwarmOperator(self.key, self.flight_id, self.mission.id, address, port, frozenset(self.ids),
+                             private_key=private, public_keys=signatures.as_dict() if signatures is not None else None)
+
+    def _bring_home(self, why: str) -> None:
+        """The Ctrl-C path's first step: the operator's RETURN_ALL on the swarm channel; every
+        drone leaves, returns and lands, and its companion exits (OPERATOR) once on the ground.
+        The processes are stopped as before only if they do not exit within `land_wait_s`
+        (or at a second Ctrl-C)."""
+        if self.operator is None:
+            return
+        self.log(f"{why}: {self.operator.return_all()} (Ctrl-C again to stop at once)")
+        self.operator.wait_sent()
+        self._stop_mark = self.interrupts.count
+        deadline = time.monotonic() + self.options.land_wait_s
+        next_status = 0.0
+        while time.monotonic() < deadline and not self._hurry():
+            if self.listener is not None:
+                self.listener.poll(time.time())
+            self._check_companions()
+            if all(c.poll() is not None for c in self.companions.values()):
+                return
+            if time.monotonic() >= next_status:
+                next_status = time.monotonic() + STATUS_EVERY_S
+                self._poll_status(self.control_port)
+                self.printer.update(self._header(), self._rows(), time.monotonic())
+            time.sleep(LOOP_S)
 
     def _hurry(self) -> bool:
         """True once Ctrl-C was pressed (again) after stopping began: skip the waiting."""
@@ -585,6 +645,8 @@ class StrategyFlight:
         self.result.files = {k: (v if not isinstance(v, str) else f"{self.strategy}/{v}") for k, v in files.items()}
         self.result.files["drones"] = {k: {n: f"{self.strategy}/{p}" for n, p in v.items()}
                                        for k, v in files["drones"].items()}
+        if self.operator is not None:
+            self.result.operator = self.operator.history()
         self.result.files["observer"] = {"accepted": self.observer.accepted, "rejected": dict(self.observer.rejected)}
 
 

@@ -19,7 +19,7 @@ from swarmot.swarm.admission import Admission
 from swarmot.swarm.flight import flight_key, flight_started_ms
 from swarmot.swarm.node import FIELD_CLOCK_SKEW_S, NodeConfig
 from swarmot.swarm.packet import Packet, Reason
-from swarmot.swarm.reports import NO_READING, Arrived, Dropout, Heading, Join, raw_to_reading
+from swarmot.swarm.reports import NO_READING, Arrived, Dropout, Heading, Join, Operator, raw_to_reading
 from swarmot.swarm.signatures import Signatures, is_fact_signed, is_verdict
 from swarmot.swarm.state import MissionState
 from swarmot.swarm.transport import TransportConfig, open_socket
@@ -66,6 +66,7 @@ class SwarmObserver:
         self.arrivals: list[ArrivalSeen] = []  # in the order first seen
         self._arrival_index: dict[tuple[int, int], int] = {}
         self.last_heard: dict[int, float] = {}  # sender -> unix time of its last valid packet
+        self.orders: list[tuple[float, Operator]] = []  # operator commands heard (copies and relays too)
         self.first_heading: dict[int, float] = {}  # drone -> first HEADING seen
         self.rejected: Counter[str] = self.admission.rejections
         self.accepted = 0
@@ -93,6 +94,9 @@ class SwarmObserver:
             self.accepted += 1  # genuine, signed by its sender, but advisory: we hear the drone
             return packet
         self.accepted += 1
+        if isinstance(report, Operator):
+            self.orders.append((t, report))  # the operator's command (and every drone's relay of it)
+            return packet
         if self.signatures is None or not is_fact_signed(report.kind, report.payload()):
             self.last_heard[packet.sender] = t  # signed: only what the sender itself signed says it is alive
         if isinstance(report, (Arrived, Heading, Dropout, Join)):

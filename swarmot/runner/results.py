@@ -95,6 +95,7 @@ class StrategyRun:
     interrupted: bool = False
     errors: list[str] = field(default_factory=list)
     faults: list[dict[str, Any]] = field(default_factory=list)  # injected with --fault
+    operator: list[dict[str, Any]] = field(default_factory=list)  # commands the runner's operator sent
     files: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
 
@@ -291,9 +292,14 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
     separation = separation_of(mission, run)
     fence = fence_of(mission, run)
     unclean = [f"{d.drone}" + (f" (exit {d.exit_code})" if d.exit_code is not None else "")
-               for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.exit_code != 0 and not d.crashed]
+               for d in sorted(run.drones.values(), key=lambda d: d.drone)
+               if d.exit_code not in (0, ExitCode.OPERATOR) and not d.crashed]
+    ordered = sorted({o["command"] for o in run.operator})
+    obeyed = [d.drone for d in sorted(run.drones.values(), key=lambda d: d.drone) if d.exit_code == ExitCode.OPERATOR]
     because = ([f"waypoints not visited: {', '.join(map(str, unvisited))}"] if unvisited else []) \
         + (["timed out"] if run.timed_out else []) + (["interrupted"] if run.interrupted else []) \
+        + ([f"the operator ordered {', '.join(ordered)}: drones {', '.join(map(str, obeyed)) or 'none'} "
+            "returned or landed on it"] if ordered else []) \
         + ([f"companions crashed: {', '.join(map(str, crashed))}"] if crashed else []) \
         + ([f"companions did not exit cleanly: {', '.join(map(str, unclean))}"] if unclean else []) \
         + ([f"waypoints visited more than once: {', '.join(str(r['waypoint']) for r in repeated)}"]
@@ -314,6 +320,7 @@ def strategy_summary(mission: Mission, run: StrategyRun) -> dict[str, Any]:
         "interrupted": run.interrupted,
         "errors": list(run.errors),
         "faults": list(run.faults),
+        "operator": {"commands": list(run.operator), "obeyed_by": obeyed},
         "mission_time_s": _round(mission_time, 2),
         "survey_time_s": survey_time,
         "timeout_s": _round(run.timeout_s, 1),

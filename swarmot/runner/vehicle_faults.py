@@ -6,6 +6,8 @@ Specs (repeat `--fault` for several), times in seconds after the companions star
     swap:2              once vehicle 2 has landed and disarmed after a battery fault, swap it
     link:1:5@30         vehicle 1's MAVLink link is cut for 5 s at t = 30 s
     kill:3@25           companion 3 is SIGKILLed at t = 25 s and restarted from its log
+    return@60           the operator's RETURN_ALL at t = 60 s (signed, on the swarm channel: `operator.py`)
+    land:2@45           the operator's LAND for drone 2 at t = 45 s
     stray:2             companion 2's copy of its first waypoint lies 30 m outside the fence (a corrupt
                         import or a bug after the mission check): its guard must refuse the goto
 
@@ -23,9 +25,10 @@ from typing import Any
 
 from swarmot.mission.model import Mission
 
-KINDS = ("battery", "swap", "link", "kill", "stray")
+KINDS = ("battery", "swap", "link", "kill", "stray", "return", "land")
+OPERATOR_KINDS = ("return", "land")  # sent by the runner's operator (`operator.py`), not the simulator
 STRAY_BEYOND_M = 30.0  # how far outside the fence a stray copy of a waypoint lies
-_SPEC = re.compile(r"^(?P<kind>[a-z]+):(?P<drone>\d+)(?::(?P<value>[0-9.]+))?(?:@(?P<at>[0-9.]+))?$")
+_SPEC = re.compile(r"^(?P<kind>[a-z]+)(?::(?P<drone>\d+))?(?::(?P<value>[0-9.]+))?(?:@(?P<at>[0-9.]+))?$")
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,10 @@ class Fault:
             return f"UAV {self.drone} MAVLink link cut for {self.value:g} s"
         if self.kind == "kill":
             return f"companion {self.drone} SIGKILLed and restarted"
+        if self.kind == "return":
+            return "the operator's RETURN_ALL"
+        if self.kind == "land":
+            return f"the operator's LAND for UAV {self.drone}"
         if self.kind == "stray":
             return f"companion {self.drone}'s copy of its first waypoint {STRAY_BEYOND_M:g} m outside the fence"
         return f"UAV {self.drone} battery swapped"
@@ -63,8 +70,15 @@ def parse_fault(text: str, drones: set[int] | None = None) -> Fault:
     m = _SPEC.match(text.strip())
     if m is None or m["kind"] not in KINDS:
         raise ValueError(f"--fault {text!r}: expected battery:DRONE:PERCENT@T, swap:DRONE, "
-                         "link:DRONE:SECONDS@T, kill:DRONE@T or stray:DRONE")
-    kind, drone = m["kind"], int(m["drone"])
+                         "link:DRONE:SECONDS@T, kill:DRONE@T, stray:DRONE, return@T or land:DRONE@T")
+    kind = m["kind"]
+    if kind == "return":
+        if m["drone"] or m["value"] or not m["at"]:
+            raise ValueError(f"--fault {text!r}: return takes only a time (every drone), e.g. return@60")
+        return Fault(kind, 0, None, float(m["at"]))
+    if m["drone"] is None:
+        raise ValueError(f"--fault {text!r}: {kind} needs a drone, e.g. {kind}:2" + ("@40" if kind != "stray" else ""))
+    drone = int(m["drone"])
     value = float(m["value"]) if m["value"] else None
     at = float(m["at"]) if m["at"] else None
     if drones is not None and drone not in drones:
@@ -74,6 +88,8 @@ def parse_fault(text: str, drones: set[int] | None = None) -> Fault:
         raise ValueError(f"--fault {text!r}: battery needs a percent 0..100 and a time, e.g. battery:2:15@40")
     if kind == "link" and (value is None or not 0 < value <= 120 or at is None):
         raise ValueError(f"--fault {text!r}: link needs seconds (0..120] and a time, e.g. link:1:5@30")
+    if kind == "land" and (value is not None or at is None):
+        raise ValueError(f"--fault {text!r}: land takes only a time, e.g. land:2@45")
     if kind == "kill" and (value is not None or at is None):
         raise ValueError(f"--fault {text!r}: kill takes only a time, e.g. kill:3@25")
     if kind == "stray" and (value is not None or at is not None):

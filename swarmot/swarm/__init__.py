@@ -12,6 +12,7 @@ and therefore not imported here.
 from .events import (
     CannotReport,
     Event,
+    OperatorOrdered,
     PacketRejected,
     PeerSilent,
     PositionHeard,
@@ -27,6 +28,7 @@ from .packet import PACKET_SIZE, Packet, PacketError, Reason, decode, encode
 from .replay import ReplayGuard, SequenceSource
 from .reports import (
     NO_READING,
+    OPERATOR_SENDER,
     READING_SCALE,
     Arrived,
     DropCause,
@@ -36,6 +38,8 @@ from .reports import (
     Join,
     Kind,
     Motion,
+    Operator,
+    OperatorCommand,
     Position,
     Report,
     Want,
@@ -48,6 +52,7 @@ from .state import MemberStatus, MissionState, StatusKind
 
 __all__ = [
     "NO_READING",
+    "OPERATOR_SENDER",
     "PACKET_SIZE",
     "READING_SCALE",
     "Arrived",
@@ -65,6 +70,9 @@ __all__ = [
     "MissionState",
     "Motion",
     "NodeConfig",
+    "Operator",
+    "OperatorCommand",
+    "OperatorOrdered",
     "Packet",
     "PacketError",
     "PacketRejected",

@@ -21,6 +21,10 @@ count of rejections there too, not visits. The checks, in order:
    clock applies), or a captured drone could take a peer's sequence numbers by relaying any old
    fact under its name. The fact itself is signed and idempotent.
 
+7. operator commands (OPERATOR, `reports.Operator`): only from the reserved sender
+   `OPERATOR_SENDER`, which sends nothing else ("operator"); on signed missions signed by the
+   mission's operator key; fresh by the flight's start and the clock skew (`_check_operator`).
+
 A sequence is recorded as used only once everything else passed: a key holder's packet that is
 refused (a non-member, a drone or waypoint the mission has not) must not use up a real sender's
 sequence numbers, which are predictable, `(t_ms << 20) | 0`, and would then be refused as
@@ -35,7 +39,18 @@ from typing import Protocol
 
 from .packet import Packet, PacketError, Reason, decode
 from .replay import COUNTER_BITS, COUNTER_MASK, ReplayGuard, sequence_time_ms
-from .reports import Dropout, Heading, Heartbeat, Join, Report, Want
+from .reports import (
+    OPERATOR_SENDER,
+    OPERATOR_TARGET_ALL,
+    Dropout,
+    Heading,
+    Heartbeat,
+    Join,
+    Kind,
+    Operator,
+    Report,
+    Want,
+)
 from .signatures import FactSignatures, Signatures, is_fact_signed, verify_packet
 from .versions import version_limit
 
@@ -107,6 +122,10 @@ class Admission:
             packet = decode(data, self._key, mission=self.mission, signed=self.signatures is not None)
         except PacketError as exc:
             return exc.reason
+        if (packet.kind == Kind.OPERATOR) != (packet.sender == OPERATOR_SENDER):
+            return Reason.OPERATOR  # only the operator's id commands, and it does nothing else
+        if packet.kind == Kind.OPERATOR:
+            return self._check_operator(packet, now_ms)
         if self.members is not None and packet.sender not in self.members:
             return Reason.SENDER
         problem = self.admissible(packet.report, packet.sender) or self.jump(packet.report, now_ms)
@@ -125,6 +144,23 @@ class Admission:
             return Reason(verdict)
         self.guard.accept(packet.sender, packet.seq)
         return packet
+
+    def _check_operator(self, packet: Packet, now_ms: int) -> Packet | Reason:
+        """An operator command (7 in the module docstring): the flight key, and on signed missions
+        the operator's own signature over the whole envelope (a drone's key cannot make it); made
+        in this flight (not before it began) and within the clock skew. Its sequence is not
+        recorded: the same command arrives again relayed by every drone (same bytes), and
+        every command is idempotent, so a copy within the flight only repeats an order already
+        obeyed (the node hears each command once, by its sequence)."""
+        target = packet.report.target if isinstance(packet.report, Operator) else 0
+        if target != OPERATOR_TARGET_ALL and self.members is not None and target not in self.members:
+            return Reason.DRONE
+        if self.signatures is not None and not verify_packet(self.signatures, packet):
+            return Reason.SIGNATURE
+        start = self.flight_start_ms
+        if start is not None and sequence_time_ms(packet.seq) < start - (self._skew_ms or 0):
+            return Reason.STALE
+        return self._check_fact_time(packet, now_ms)
 
     def _check_signature(self, packet: Packet) -> bool:
         """Signed missions: the flight HMAC says "someone of this flight", this says "this drone"."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .packet import Reason
-from .reports import Position, Report
+from .reports import Operator, Position, Report
 
 
 @dataclass(frozen=True)
@@ -59,4 +59,12 @@ class PositionHeard:
     position: Position
 
 
-Event = ReportApplied | ReservationLost | PeerSilent | SilenceRefuted | PacketRejected | CannotReport | PositionHeard
+@dataclass(frozen=True)
+class OperatorOrdered:
+    """The operator ordered `order` (heard for the first time in this flight; relayed once)."""
+
+    order: Operator
+
+
+Event = (ReportApplied | ReservationLost | PeerSilent | SilenceRefuted | PacketRejected | CannotReport | PositionHeard
+         | OperatorOrdered)

@@ -182,8 +182,25 @@ def generate_drone_keys(directory: str | os.PathLike[str], drones: list[int], *,
     return public
 
 
-def public_keys_toml(public_keys: dict[int, bytes]) -> str:
+OPERATOR_KEY_NAME = "operator.key"  # the operator's private key among the drones' (`swarmot mission keys`)
+
+
+def generate_operator_key(directory: str | os.PathLike[str], *, overwrite: bool = False) -> bytes:
+    """A fresh operator private key in `directory`/operator.key (mode 0600); returns its public
+    key, the mission's `[signatures] operator`: what signs RETURN_ALL and LAND (a drone's key cannot)."""
+    from .signatures import new_private_key, public_bytes
+
+    folder = pathlib.Path(directory)
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    key = new_private_key()
+    write_drone_key(folder / OPERATOR_KEY_NAME, key.private_bytes_raw(), overwrite=overwrite)
+    return public_bytes(key)
+
+
+def public_keys_toml(public_keys: dict[int, bytes], operator: bytes | None = None) -> str:
     """The `[signatures.public_keys]` table of a mission listing these public keys (TOML's
-    inline tables cannot span lines, so a table of its own: one line per drone)."""
-    lines = ["[signatures.public_keys]"] + [f'"{d}" = "{k.hex()}"' for d, k in sorted(public_keys.items())]
+    inline tables cannot span lines, so a table of its own: one line per drone), after the
+    operator's key if given."""
+    head = ["[signatures]", f'operator = "{operator.hex()}"', ""] if operator is not None else []
+    lines = head + ["[signatures.public_keys]"] + [f'"{d}" = "{k.hex()}"' for d, k in sorted(public_keys.items())]
     return "\n".join(lines) + "\n"

@@ -79,6 +79,7 @@ from .admission import Admission
 from .events import (
     CannotReport,
     Event,
+    OperatorOrdered,
     PacketRejected,
     PeerSilent,
     PositionHeard,
@@ -96,6 +97,7 @@ from .reports import (
     Heading,
     Heartbeat,
     Join,
+    Operator,
     Position,
     Report,
     StatusReport,
@@ -140,6 +142,9 @@ class _RecentMinimum:
             assert self._current is not None  # set with _bucket_start
             self._current = min(self._current, value)
         return self._current if self._previous is None else min(self._current, self._previous)
+
+
+MAX_ORDERS_HEARD = 1024  # operator command copies remembered (for relaying once): a flood cannot grow memory
 
 
 @dataclass(frozen=True)
@@ -202,8 +207,16 @@ class SwarmNode:
         if future_floors:
             self.stats["future_floors"] += future_floors
         self.state = MissionState()
+        # Operator commands heard in this flight: by sequence (each is heard once, relayed once),
+        # and the orders themselves, journaled so a restarted companion still obeys them.
+        self._orders_heard: set[tuple[int, Operator]] = set()
+        self.orders: list[Operator] = []
         for report in reports:  # a journal edited, or written before versions were bounded
             admission = self.admission
+            if isinstance(report, Operator):
+                if report not in self.orders:
+                    self.orders.append(report)
+                continue
             if admission.admissible(report, self.drone) is None and admission.jump(report, sequence.epoch) is None:
                 self.state.apply(report)
             else:
@@ -330,6 +343,8 @@ class SwarmNode:
             elif isinstance(report, Position):
                 self.stats["positions_heard"] += 1
                 events.append(PositionHeard(packet.sender, report))
+            elif isinstance(report, Operator):
+                events += self._receive_order(report, packet.seq, data)
             else:
                 events += self._receive_fact(report, packet.sender, now, packet.signature)
         self._lag_s = newest_lag
@@ -338,6 +353,25 @@ class SwarmNode:
         for sender, want in wants:
             self._note_want(sender, want, now)
         return events
+
+    def _receive_order(self, order: Operator, seq: int, data: bytes) -> list[Event]:
+        """An operator command: the first copy of each (by sequence) is relayed once, verbatim
+        (the operator's signature covers its envelope), so a drone out of the operator's radio
+        range hears it from a peer; later copies (the operator's repeats, others' relays) are
+        only counted. A new order is an event; the same order sent again is heard, not obeyed twice."""
+        heard = (seq, order)
+        if heard in self._orders_heard:
+            self.stats["orders_repeated"] += 1
+            return []
+        self.stats["orders_heard"] += 1
+        if len(self._orders_heard) < MAX_ORDERS_HEARD:  # beyond it (a key holder's flood): obeyed, not relayed
+            self._orders_heard.add(heard)
+            self.stats["orders_relayed"] += 1
+            self._outbox.append(bytes(data))
+        if order in self.orders:
+            return []
+        self.orders.append(order)
+        return [OperatorOrdered(order)]
 
     def _sender_vouched(self, packet: Packet) -> bool:
         """The packet's sender and sequence are the sender's own (always, without signatures)."""

@@ -85,6 +85,7 @@ class Reason(str, enum.Enum):  # noqa: UP042 - a StrEnum would print differently
     WAYPOINT = "waypoint"
     JUMP = "jump"  # a status version further than any drone can have counted (`versions.py`)
     SIGNATURE = "signature"  # signed missions: not signed by the drone it speaks for
+    OPERATOR = "operator"  # an operator command not from the operator's id, or the operator's id sending another kind
 
     def __str__(self) -> str:
         return self.value

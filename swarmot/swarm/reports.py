@@ -46,6 +46,7 @@ class Kind(enum.IntEnum):
     HEARTBEAT = 5
     WANT = 6
     POSITION = 7
+    OPERATOR = 8
 
 
 class DropCause(enum.IntEnum):
@@ -313,7 +314,54 @@ class Position:
 
 _MOTIONS = frozenset(int(m) for m in Motion)
 
-Report = Arrived | Heading | Dropout | Join | Heartbeat | Want | Position
+# The header sender of an operator command: no drone may have this id (the mission loader
+# refuses it) and admission accepts it for OPERATOR packets only, and OPERATOR packets from it only.
+OPERATOR_SENDER = DRONE_ID_MAX
+OPERATOR_TARGET_ALL = 0  # "every drone" (drone ids of a command's target start at 1)
+
+
+class OperatorCommand(enum.IntEnum):
+    """What the operator orders (OPERATOR's first integer). Values are wire format: never renumber."""
+
+    RETURN_ALL = 1  # every drone leaves the swarm and returns to launch (target: OPERATOR_TARGET_ALL)
+    LAND = 2  # drone `target` lands where it is
+
+
+_COMMANDS = frozenset(int(c) for c in OperatorCommand)
+
+
+@dataclass(frozen=True, order=True)
+class Operator:
+    """The ground's order: `command` (an `OperatorCommand`) for `target` (a drone id, or
+    OPERATOR_TARGET_ALL), `argument` reserved for commands to come (0 now). Sent by the reserved
+    sender OPERATOR_SENDER, signed with the flight key (and, on signed missions, the operator's
+    Ed25519 key); every order is idempotent, so a copy heard again repeats what was obeyed."""
+
+    command: int
+    target: int = OPERATOR_TARGET_ALL
+    argument: int = 0
+
+    kind = Kind.OPERATOR
+
+    def __post_init__(self) -> None:
+        if self.command not in _COMMANDS:
+            raise ValueError(f"operator command {self.command} is not one of {sorted(_COMMANDS)}")
+        _check_drone(self.target)
+        if self.command == OperatorCommand.RETURN_ALL and self.target != OPERATOR_TARGET_ALL:
+            raise ValueError("RETURN_ALL is for every drone: its target must be 0")
+        if self.command == OperatorCommand.LAND and self.target == OPERATOR_TARGET_ALL:
+            raise ValueError("LAND needs a drone id as its target")
+        if self.argument != 0:
+            raise ValueError("an operator command's third integer is reserved and must be 0")
+
+    def applies_to(self, drone: int) -> bool:
+        return self.target in (OPERATOR_TARGET_ALL, drone)
+
+    def payload(self) -> tuple[int, int, int]:
+        return (int(self.command), self.target, self.argument)
+
+
+Report = Arrived | Heading | Dropout | Join | Heartbeat | Want | Position | Operator
 StatusReport = Heading | Dropout | Join
 
 
@@ -335,6 +383,8 @@ def report_from_payload(kind: Kind, a: int, b: int, c: int) -> Report:
         return Want(a, b, c)
     if kind is Kind.POSITION:
         return Position.from_payload(a, b, c)
+    if kind is Kind.OPERATOR:
+        return Operator(a, b, c)
     raise ValueError(f"unknown kind {kind!r}")
 
 

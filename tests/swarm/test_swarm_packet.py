@@ -242,7 +242,7 @@ def test_fuzz_decode_only_raises_packet_error_and_counts_every_rejection():
     # each valid packet is accepted at most once; every later copy is a replay (or stale)
     assert len(valid) + 1 <= accepted <= len(valid) + len(old_and_new)
     node_only = {Reason.SENDER, Reason.DRONE, Reason.WAYPOINT, Reason.JUMP,  # judged by the node: ids, versions
-                 Reason.SIGNATURE}  # ... and signatures, with the keys
+                 Reason.SIGNATURE, Reason.OPERATOR}  # ... signatures, with the keys; the operator id
     assert set(rejected) == {r.value for r in Reason if r not in node_only}, rejected  # all reachable
     assert elapsed < 10, elapsed
 
