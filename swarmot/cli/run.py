@@ -97,7 +97,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"{GCS_PORT}: QGroundControl, MAVProxy, Mission Planner), a GCS link per drone as PX4 SITL's")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                    help="inject a fault (repeatable): battery:DRONE:PERCENT@T, swap:DRONE, "
-                        "link:DRONE:SECONDS@T, kill:DRONE@T (T: seconds after the companions start)")
+                        "link:DRONE:SECONDS@T, kill:DRONE@T, stray:DRONE; the operator's commands on the swarm "
+                        "channel: return@T (RETURN_ALL), land:DRONE@T (T: seconds after the companions start)")
     p.set_defaults(func=run)
 
 

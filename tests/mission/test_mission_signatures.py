@@ -139,3 +139,40 @@ def test_the_companion_needs_its_own_drone_key_on_a_signed_mission(write_mission
         assert swarmot.cli.main(argv) == 2
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1, err
+
+
+# -- the operator's key (issue #22, item 5): what signs RETURN_ALL and LAND ---------------------
+
+def test_the_operator_key_is_listed_next_to_the_drones_and_survives_mission_toml(write_mission, tmp_path):
+    from swarmot.swarm.reports import OPERATOR_SENDER
+
+    text = VALID + f'\n[signatures]\noperator = "{K3}"\npublic_keys = {{ "1" = "{K1}", "2" = "{K2}" }}\n'
+    mission = load_mission(write_mission(text))
+    assert mission.signatures is not None and mission.signatures.operator_key == bytes.fromhex(K3)
+    assert mission.signatures.as_dict()[OPERATOR_SENDER] == bytes.fromhex(K3)
+    again = tmp_path / "again.toml"
+    again.write_text(mission_toml(mission, tmp_path))
+    assert load_mission(again).signatures == mission.signatures
+
+
+@pytest.mark.parametrize(("operator", "message"), [
+    (K1, r"signatures\.operator: the same key as drone 1: a drone's key must not command the swarm"),
+    (K1[:-2], r"signatures\.operator: expected the operator's Ed25519 public key as 64 hex digits"),
+    ("zz" * 32, r"signatures\.operator: .* other characters"),
+])
+def test_a_bad_operator_key_is_a_one_line_error(write_mission, operator, message):
+    text = VALID + f'\n[signatures]\noperator = "{operator}"\npublic_keys = {{ "1" = "{K1}", "2" = "{K2}" }}\n'
+    with pytest.raises(MissionError, match=message):
+        load_mission(write_mission(text))
+
+
+def test_mission_keys_makes_the_operator_key_too(write_mission, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(swarmot.cli, "SUBCOMMANDS", ["mission"])
+    out = tmp_path / "keys"
+    assert swarmot.cli.main(["mission", "keys", str(write_mission(VALID)), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    key_file = out / "operator.key"
+    assert stat.S_IMODE(key_file.stat().st_mode) == 0o600
+    public = public_bytes(private_key_from_bytes(load_drone_key(key_file)))
+    signed = load_mission(write_mission(VALID + "\n" + printed, "signed.toml"))
+    assert signed.signatures is not None and signed.signatures.operator_key == public

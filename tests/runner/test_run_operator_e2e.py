@@ -87,3 +87,25 @@ def test_ctrl_c_sends_return_all_and_the_drones_land(tmp_path):
     doc = _check_home(out)
     assert doc["interrupted"]
     assert [c["command"] for c in doc["operator"]["commands"]] == ["RETURN_ALL"]
+
+
+def test_return_all_on_a_signed_mission_is_signed_by_this_flights_operator_key(tmp_path):
+    from swarmot.swarm.keys import generate_drone_keys, public_keys_toml
+
+    default = REPO / "missions" / "default.toml"
+    public = generate_drone_keys(tmp_path / "mission-keys", [1, 2, 3])
+    text = default.read_text(encoding="utf-8").replace(
+        'key_file = "default.key"', f'key_file = "{REPO / "missions" / "default.key"}"')
+    mission = tmp_path / "signed.toml"
+    mission.write_text(text + "\n" + public_keys_toml(public), encoding="utf-8")
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "swarmot", "run", str(mission), "--strategy", "ot", "--speed-up", "4",
+                        "--out", str(out), "--fault", "return@14"],
+                       capture_output=True, text=True, cwd=REPO, env=run_env(), timeout=300)
+    assert r.returncode == ExitCode.INCOMPLETE, f"stdout:\n{r.stdout[-4000:]}\nstderr:\n{r.stderr[-4000:]}"
+    flown = load_mission(out / "ot" / "mission.toml")
+    assert flown.signatures is not None and flown.signatures.operator_key is not None  # made for this flight
+    assert (out / "ot" / "keys" / "operator.key").exists()
+    _check_home(out)
+    doc = json.loads((out / "results.json").read_text())["strategies"]["ot"]
+    assert doc["files"]["observer"]["rejected"].get("signature", 0) == 0
