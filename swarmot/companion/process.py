@@ -196,7 +196,9 @@ class Companion:
                     continue
                 await self._sleep_until(loop, self.driver.next_due)
             await self._linger()
-            if self._exit.code not in (ExitCode.OK, ExitCode.INTERRUPTED):
+            if self._exit.code == ExitCode.OPERATOR:  # obeyed, not an error
+                print(f"swarmot companion {self.opts.drone}: {self._exit.reason}", file=sys.stderr)
+            elif self._exit.code not in (ExitCode.OK, ExitCode.INTERRUPTED):
                 print(f"swarmot companion {self.opts.drone}: error: {self._exit.reason}", file=sys.stderr)
             return self._exit.code
         finally:
