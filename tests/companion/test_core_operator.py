@@ -135,3 +135,22 @@ def test_command_done_of_the_abandoned_goto_is_ignored():
     core.on_datagram(order(), now)
     a = core.on_command_done(CommandDone(goto, True), now + 0.1)
     assert not [c for c in commands(a) if isinstance(c, Goto)] and core.phase is Phase.RETURNING
+
+
+def test_return_all_while_giving_way_drops_the_manoeuvre_for_the_autopilots_return():
+    from swarmot.swarm import Kind, Motion, Position, decode
+
+    from .test_core_separation import SEPARATED, position
+    from .test_core_separation import fly_to_first_hop as fly_separated
+
+    core = make_core(drone=3, first_hop=1, **SEPARATED)
+    now = fly_separated(core, drone=3)
+    core.on_datagram(position(1, 0.0, 45.0, 10.0, (0.0, -5.0, 0.0)), now + 0.1)
+    core.on_telemetry(at(0, 10, speed=5.0), now + 0.5)
+    assert core.keeping.manoeuvre is not None  # flying over drone 1 in its passing band
+    a = core.on_datagram(order(), now + 0.6)
+    assert ReturnToLaunch() in commands(a) and core.keeping.manoeuvre is None and not core.keeping.homing
+    a = core.on_telemetry(at(0, 12, speed=5.0), now + 2.0)
+    assert not [c for c in commands(a) if isinstance(c, Goto)]  # no own way home: the autopilot flies it
+    shared = [decode(x.datagram, KEY).report for x in a if hasattr(x, "datagram") and x.datagram[3] == Kind.POSITION]
+    assert shared and isinstance(shared[0], Position) and shared[0].motion == Motion.AUTOPILOT  # others give way
