@@ -36,7 +36,7 @@ from swarmot.audit.truth import truth_path
 from swarmot.companion.phases import IN_FLIGHT_PHASES
 from swarmot.exit_codes import DECIDED, ExitCode
 from swarmot.jsonl import JsonlTail, read_jsonl
-from swarmot.live.controls import Controls
+from swarmot.live.controls import ControlRefused, Controls
 from swarmot.log_kinds import LogKind
 from swarmot.mission import Mission, load_mission, mission_toml, world_scenario_toml
 from swarmot.mission.containment import refuse_outside_fence
@@ -183,12 +183,11 @@ class StrategyFlight:
         self.feed: LiveFeed | None = None if live is None else live.flight(
             self.observer, strategy, None if self.vehicles else self.dir / "truth", self._live_controls())
 
-    def _live_controls(self) -> Controls | None:
-        """INTEGRATION POINT (#22 item 5): what the page's "return all" and "land" buttons call.
-        The operator command (`swarmot/runner/operator.py`: a signed swarm message every
-        companion obeys) plugs in here; until it does, None: the buttons answer "not available
-        in this build"."""
-        return None
+    def _live_controls(self) -> Controls:
+        """What the page's "return all" and "land" buttons call: this flight's operator command
+        (`runner/operator.py`, a signed swarm message every companion obeys), the same the Ctrl-C
+        path sends. The operator exists once the swarm channel is open; before, a press is refused."""
+        return _OperatorControls(self)
 
     def _listen(self) -> None:
         """Drain the swarm listener (through the live page's model when there is one)."""
@@ -706,6 +705,27 @@ def write_outputs(mission: Mission, runs: list[results.StrategyRun], out: Path, 
             doc["files"] = {"maps_error": str(exc)}
     (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     return doc
+
+
+class _OperatorControls:
+    """The live page's `Controls` for one flight: its operator, once the swarm channel is open."""
+
+    def __init__(self, flight: StrategyFlight) -> None:
+        self._flight = flight
+
+    def _operator(self) -> SwarmOperator:
+        operator = self._flight.operator
+        if operator is None:
+            raise ControlRefused("the swarm channel is not open yet: nothing is flying")
+        return operator
+
+    def return_all(self) -> str:
+        return self._operator().return_all()
+
+    def land(self, drone: int) -> str:
+        if drone not in self._flight.ids:
+            raise ControlRefused(f"drone {drone} is not in this mission")
+        return self._operator().land(drone)
 
 
 def run_all(options: RunOptions, on_table: Callable[[str], None] | None = None) -> int:

@@ -1,12 +1,11 @@
 """The live page in a real headless Chromium against a real `swarmot run` of the default mission
 (the real simulator and companions, sped up): the page loads, every drone appears and moves,
 waypoints go free -> claimed -> visited as the reports say and end as results.json says, the
-"return all" button answers (with the operator command: every drone lands), and a screenshot
-is saved. Skips only when chromium, chromedriver or selenium is really missing."""
+"return all" button sends the operator's RETURN_ALL and every drone lands (ground truth), and a
+screenshot is saved. Skips only when chromium, chromedriver or selenium is really missing."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import os
 import re
@@ -18,13 +17,14 @@ from pathlib import Path
 
 import pytest
 
-from swarmot.live.controls import NOT_AVAILABLE
+from swarmot.audit.truth import landed
+from swarmot.exit_codes import ExitCode
+from swarmot.jsonl import read_jsonl
 
 from . import browser
 
 REPO = Path(__file__).resolve().parents[2]
 URL_LINE = re.compile(r"live page: (http://\S+)")
-OPERATOR = importlib.util.find_spec("swarmot.runner.operator") is not None
 
 pytestmark = pytest.mark.realtime
 
@@ -138,16 +138,16 @@ def test_the_page_follows_a_real_run_of_the_default_mission(tmp_path):
             if state["visited"] >= 4 and not shot.exists():
                 assert driver.execute_script(INKED_JS) > 2000  # fence, waypoints, tracks, markers
                 driver.save_screenshot(str(shot))
-            if state["visited"] >= (9 if OPERATOR else 6) and not pressed:
+            if state["visited"] >= 6 and not pressed:
                 pressed = True
                 driver.find_element("id", "return-all").click()
                 driver.switch_to.alert.accept()  # the confirm
                 reply = wait_for(driver, lambda s: s["result"] not in ("", "sending…"), 10, "the button's answer")
-                if not OPERATOR:
-                    assert reply["result"] == NOT_AVAILABLE
+                assert "RETURN_ALL" in reply["result"], reply["result"]
             time.sleep(0.3)
         final = driver.execute_script(STATE_JS)
-        assert run.proc.returncode == 0, "\n".join(run.lines[-30:])
+        # the operator ended the survey: not complete, every companion home on the operator's command
+        assert run.proc.returncode == ExitCode.INCOMPLETE, "\n".join(run.lines[-30:])
     finally:
         if driver is not None:
             driver.quit()
@@ -166,11 +166,16 @@ def test_the_page_follows_a_real_run_of_the_default_mission(tmp_path):
     shown = {w["id"]: sorted(w["visited"]) for w in final["waypoints"] if w["state"] == "visited"}
     assert shown == {w: sorted(ds) for w, ds in expected.items()}
     assert final["visited"] == len(expected)
-    if not OPERATOR:  # the whole survey flew: every waypoint went through claimed to visited
-        assert len(expected) == 12
-        for w, states in seen.items():
-            assert states[-1] == "visited", (w, states)
-            assert set(states) <= {"free", "claimed", "visited"} and states.index("visited") == len(states) - 1
-        assert sum("claimed" in s for s in seen.values()) >= 6, seen  # claims are seen, not only arrivals
-    else:  # "return all" ended it: every drone landed
-        assert all(not d["in_air"] for d in final["drones"]), final["drones"]
+    # Until the button: every waypoint the page showed visited went free/claimed -> visited, claims seen.
+    for w, states in seen.items():
+        assert set(states) <= {"free", "claimed", "visited"}, (w, states)
+        if "visited" in states:
+            assert states.index("visited") == len(states) - 1, (w, states)
+    assert sum("claimed" in s for s in seen.values()) >= 3, seen  # claims are seen, not only arrivals
+    # "return all" ended it: every drone landed, on the page, in ground truth, and on the operator's command.
+    assert all(not d["in_air"] for d in final["drones"]), final["drones"]
+    for drone, d in results["drones"].items():
+        truth = read_jsonl(out / "ot" / "truth" / f"vehicle_{drone}.jsonl")
+        assert truth and landed(truth), f"drone {drone} is not on the ground"
+        assert d["exit_code"] == ExitCode.OPERATOR, (drone, d["exit_code"])
+    assert any("operator" in b.lower() for b in results["incomplete_because"]), results["incomplete_because"]
