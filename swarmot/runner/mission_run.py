@@ -71,6 +71,9 @@ from swarmot.swarm.signatures import private_key_from_bytes
 SIM_READY = "swarmot-sitl: ready"
 LOOP_S = 0.1
 STATUS_EVERY_S = 1.0
+# After the operator's RETURN_ALL, a companion not heard leaving on that order by then (a
+# DROPOUT with cause OPERATOR on the swarm channel) is not waited for: it is stopped as before.
+OBEY_WAIT_S = 5.0
 # Every companion shares this host with the one simulator process that plays all the autopilots.
 # Real autopilots have their own processors and answer whatever the companions do, so the
 # companions run at a lower priority than the simulator: a 50-drone swarm that keeps both cores
@@ -617,19 +620,30 @@ class StrategyFlight:
         self.log(f"{why}: {self.operator.return_all()} (Ctrl-C again to stop at once)")
         self.operator.wait_sent()
         self._stop_mark = self.interrupts.count
-        deadline = time.monotonic() + self.options.land_wait_s
+        sent = time.monotonic()
+        deadline = sent + self.options.land_wait_s
         next_status = 0.0
         while time.monotonic() < deadline and not self._hurry():
             if self.listener is not None:
                 self.listener.poll(time.time())
             self._check_companions()
-            if all(c.poll() is not None for c in self.companions.values()):
+            running = sorted(d for d, c in self.companions.items() if c.poll() is None)
+            if not running:
+                return
+            if time.monotonic() - sent > OBEY_WAIT_S and not any(self._obeyed(d) for d in running):
+                self.log(f"UAV {', '.join(map(str, running))}: not heard obeying the return within "
+                         f"{OBEY_WAIT_S:.0f} s; stopping their companions")
                 return
             if time.monotonic() >= next_status:
                 next_status = time.monotonic() + STATUS_EVERY_S
                 self._poll_status(self.control_port)
                 self.printer.update(self._header(), self._rows(), time.monotonic())
             time.sleep(LOOP_S)
+
+    def _obeyed(self, drone: int) -> bool:
+        """Whether the swarm channel carried `drone` leaving on the operator's order."""
+        status = self.observer.state.status(drone)
+        return status is not None and not status.active and status.cause == DropCause.OPERATOR
 
     def _hurry(self) -> bool:
         """True once Ctrl-C was pressed (again) after stopping began: skip the waiting."""
