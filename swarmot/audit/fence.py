@@ -280,10 +280,18 @@ def _breach(drone: int, recs: Sequence[Mapping[str, Any]], start: int, stop: int
     else:
         far = start + int(np.argmax(np.maximum(a, b)))
     t0 = float(recs[start]["t"])
+    # The lead-in: records already past the fence, but within the tolerance. An autopilot judges
+    # the line itself (ArduCopter switches to RTL at once), so its answer may come there, a
+    # sample before the audit's breach starts: `mode_before` is the mode before the lead-in.
+    lead = start
+    while lead > 0 and recs[lead - 1].get("in_air") and max(horizontal[lead - 1], above[lead - 1],
+                                                             below[lead - 1]) > 0.0:
+        lead -= 1
     at_start = mode_of(recs[start])
-    before = mode_of(recs[start - 1]) if start > 0 else None
-    if before is not None and before != at_start:  # it switched on the breach's first record (ArduCopter: at once)
-        response: Mapping[str, Any] | None = recs[start]
+    before = mode_of(recs[lead - 1]) if lead > 0 else None
+    switched = next((r for r in recs[lead:start + 1] if mode_of(r) != before), None) if before is not None else None
+    if switched is not None:  # it switched on the line or on the breach's first record
+        response: Mapping[str, Any] | None = switched
     else:
         response = next((r for r in recs[start:] if mode_of(r) != at_start), None)
     landing = next((r for r in recs[start:] if not r.get("in_air")), None)
@@ -295,7 +303,7 @@ def _breach(drone: int, recs: Sequence[Mapping[str, Any]], start: int, stop: int
         farthest_t=float(recs[far]["t"]), above_ceiling_m=float(a.max()), below_floor_m=float(b.max()),
         mode_before=before, mode_at_start=at_start,
         response_mode=None if response is None else mode_of(response),
-        response_delay_s=None if response is None else float(response["t"]) - t0,
+        response_delay_s=None if response is None else max(0.0, float(response["t"]) - t0),
         landed_t=None if landing is None else float(landing["t"]),
         landed_east=None if landing is None else float(landing["east"]),
         landed_north=None if landing is None else float(landing["north"]),

@@ -73,6 +73,20 @@ def test_a_breach_outward_then_rtl_and_landing_is_reported_with_what_the_autopil
     assert d["autopilot"]["response_mode"] == "RTL" and d["duration_s"] == pytest.approx(b.end_t - b.start_t)
 
 
+def test_an_autopilot_that_answers_on_the_line_is_credited_with_its_answer():
+    """ArduCopter switches to RTL the moment it crosses the line; the audit's breach starts a
+    sample later, past its tolerance. The switch inside that lead-in is the answer (delay 0),
+    not a drone that "stayed in RTL" (CI: the ardupilot companion-died fence test)."""
+    track = [rec(0.0, 0.0, 0.0, in_air=False)]
+    for k, (x, mode) in enumerate([(99.0, "GUIDED"), (100.3, "RTL"), (102.0, "RTL"), (104.0, "RTL"),
+                                   (101.0, "RTL"), (90.0, "RTL")]):
+        track.append(rec(DT * (k + 1), x, 0.0, mode=mode, fence_breach=mode == "RTL"))
+    track.append(rec(DT * 8, 0.0, 0.0, in_air=False, mode="RTL"))
+    [b] = fence_breaches({1: track}, SQUARE)
+    assert b.start_t == pytest.approx(3 * DT) and b.mode_at_start == "RTL"
+    assert b.mode_before == "GUIDED" and b.response_mode == "RTL" and b.response_delay_s == 0.0
+
+
 def test_an_altitude_breach_above_the_ceiling():
     track = [rec(0.0, 0.0, 0.0, in_air=False)] + [rec(DT * k, 10.0, 10.0, up=u) for k, u in
                                                    enumerate([10, 30, 39.9, 40.4, 41.0, 43.5, 42.0, 39.0, 35.0], 1)]
