@@ -169,8 +169,14 @@ def test_scenario_completes_the_mission_with_nothing_lost(drill, name, special):
     failures = [f"{c['name']}: {c['detail']}" for c in s["checks"] if not c["ok"]]
     assert s["ok"], f"{name} failed (see {drill['out'] / name}): {failures}"
     m = s["metrics"]
-    assert m["visited_once"] == m["waypoints"] == 12 and m["unvisited"] == [] and m["readings_lost"] == 0
-    assert m["forged_applied"] == 0
+    # The attack's insider forges ARRIVED (with the flight key) for waypoints nobody is going to: the
+    # companions skip them, and the evidence lists exactly those as reported, not flown (#23).
+    forged = sorted(w for _, w in m.get("forged_arrivals_sent", []))
+    assert (name == "attack") == bool(forged), forged
+    assert sorted(r["waypoint"] for r in m.get("reported_not_flown", [])) == forged
+    assert all(r["why"] == "not flown" for r in m.get("reported_not_flown", []))
+    assert m["waypoints"] == 12 and m["visited_once"] == 12 - len(forged) and m["unvisited"] == forged
+    assert m["readings_lost"] == 0 and m["forged_applied"] == 0
     for common in ("mission complete", "visited exactly once", "no reading lost", "ground truth",
                    "no forged report applied", special):
         assert _check(s, common)["ok"]
