@@ -97,11 +97,14 @@ class LiveFeed:
             got = tail.read_new()
             if got:
                 new.append((drone, got))
-        if new:
+        # in time order across drones, not drone by drone: the closest approach compares each fix
+        # with the others' fixes of the same moment, and a batch may hold seconds of records
+        merged = sorted(((r.get("t") if isinstance(r.get("t"), (int, float)) else 0.0, drone, k, r)
+                         for drone, got in new for k, r in enumerate(got)), key=lambda x: (x[0], x[1], x[2]))
+        if merged:
             with self.shared.feeding():
-                for drone, got in new:
-                    for r in got:
-                        self.model.on_truth(drone, r, sim_start)
+                for _, drone, _, r in merged:
+                    self.model.on_truth(drone, r, sim_start)
         return True
 
 
