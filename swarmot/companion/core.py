@@ -778,7 +778,16 @@ class CompanionCore:
             self._inside_since = now
         slow = t.ground_speed_m_s is None or t.ground_speed_m_s <= self.settings.settle_speed_m_s
         level = t.velocity_enu is None or abs(t.velocity_enu[2]) <= SETTLE_CLIMB_M_S
-        return (slow and level) or now - self._inside_since >= self.settings.settle_timeout_s
+        return (slow and level and self._at_commanded_height(t)) \
+            or now - self._inside_since >= self.settings.settle_timeout_s
+
+    def _at_commanded_height(self, t: Telemetry) -> bool:
+        """Near the altitude last commanded (the passing band's or the layer's). A vehicle sent up
+        to its band and straight back down near its waypoint is still for an instant at the top
+        of that bounce: level and slow, 5 m high, and its dwell would be taken on the way down
+        (ground truth saw no hover there: the drill, loaded CPU)."""
+        wanted = self.keeping.manoeuvre.altitude_m if self.keeping.manoeuvre is not None else self.settings.altitude_m
+        return abs(self._here(t)[2] - wanted) <= SETTLE_HEIGHT_M
 
     def _at_target(self, t: Telemetry) -> bool:
         if self.target is None:
@@ -1169,6 +1178,7 @@ TAKEOFF_SLACK_M = 1.5  # well inside a layer's half spacing (separation + 1 m)
 # that reached its waypoint in its passing band takes the reading back in its layer, hovering
 # (the audit, from ground truth, counts a hover only below 0.3 m/s vertically).
 SETTLE_CLIMB_M_S = 0.2
+SETTLE_HEIGHT_M = 1.0  # an autopilot holds a commanded altitude far closer; a bounce's top is metres off
 CLEARANCE_PERIOD_S = 0.2  # how often the manoeuvre is chosen again (a drone moves ~2 m meanwhile)
 _COMMAND_WORDS = {"Arm": "arming", "Takeoff": "take-off", "Goto": "the goto", "ReturnToLaunch": "return to launch",
                   "Land": "landing", "SetReturnAltitude": "the return altitude", "UploadFence": "the fence"}

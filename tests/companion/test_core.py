@@ -128,6 +128,19 @@ def test_dwell_waits_for_the_vehicle_to_stop_climbing():
     assert core.phase is Phase.DWELLING
 
 
+def test_dwell_waits_for_the_commanded_height_not_the_top_of_a_bounce():
+    # sent up to its passing band and straight back down at the waypoint, the vehicle is for an
+    # instant level and still at the top, 5 m high: the dwell (the reading) waits for the layer
+    import dataclasses
+    core = make_core(settle_speed_m_s=0.5, settle_timeout_s=3.0)
+    now = fly_to_first_hop(core)
+    apex = dataclasses.replace(at(0, 50, alt=14.8, speed=0.0), velocity_enu=(0.0, 0.0, 0.0))
+    core.on_telemetry(apex, now + 1)
+    assert core.phase is Phase.FLYING
+    core.on_telemetry(dataclasses.replace(at(0, 50, alt=10.3, speed=0.0), velocity_enu=(0.0, 0.0, -0.1)), now + 1.6)
+    assert core.phase is Phase.DWELLING
+
+
 def test_a_vehicle_that_never_settles_still_dwells_after_the_settle_timeout():
     core = make_core(settle_speed_m_s=0.5, settle_timeout_s=3.0)
     now = fly_to_first_hop(core)
