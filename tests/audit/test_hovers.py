@@ -27,3 +27,17 @@ def test_holding_over_the_own_take_off_point_is_not_a_visit():
     land is in its column, not at the waypoint."""
     truth = [rec(0.0, 10.0, 0.0, in_air=False)] + [rec(1.0 + 0.2 * k, 10.0, 25.0) for k in range(30)]
     assert hover_visits(truth, WP, radius_m=1.5, min_s=2.0) == []
+
+
+def test_turning_back_inside_the_radius_is_not_a_visit():
+    """A battery failure on the way in: the vehicle brakes inside the radius and flies home. Its
+    speed passes through zero for one sample interval, which is no stop (the drill saw it as a
+    second visit when the drone came back to survey the waypoint)."""
+    speeds = [6.0, 4.0, 2.0, 0.2, 2.4, 4.5, 6.8]  # m/s over each 0.1 s interval, braking and back
+    east, truth = 8.0, [rec(0.0, 0.0, 20.0)]
+    for k, v in enumerate(speeds):
+        east += (0.1 * v) if k < 3 else (-0.1 * v)
+        truth.append(rec(1.0 + 0.1 * k, east, 20.0))
+    assert hover_visits(truth, WP, radius_m=1.5, min_s=0.4) == []
+    dwell = truth[:4] + [rec(1.3 + 0.1 * k, truth[3]["east"], 20.0) for k in range(1, 7)]
+    assert [w for w, _, _ in hover_visits(dwell, WP, radius_m=1.5, min_s=0.4)] == [7]
