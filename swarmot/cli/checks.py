@@ -13,6 +13,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from swarmot.cli import CliError
 from swarmot.mission import Mission
 from swarmot.swarm.keys import key_warnings
 
@@ -47,6 +48,21 @@ def bounded_int(lo: int, hi: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+def swarm_endpoint(text: str | None, default: tuple[str, int]) -> tuple[str, int]:
+    """`--swarm ADDR:PORT` (companion, monitor), else the mission's `default`. The address's
+    own checks (IPv4, broadcast or group) are the transport's; here the form and the port."""
+    if not text:
+        return default
+    address, _, port_text = text.rpartition(":")
+    try:
+        port = int(port_text)
+    except ValueError:
+        raise CliError(f"--swarm must be ADDR:PORT, got {text!r}") from None
+    if not address or not 1 <= port <= 65535:
+        raise CliError(f"--swarm must be ADDR:PORT with a port 1-65535, got {text!r}")
+    return address, port
 
 
 def is_bundled(mission_path: str | Path) -> bool:

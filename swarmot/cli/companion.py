@@ -19,7 +19,7 @@ from pathlib import Path
 
 from swarmot import files
 from swarmot.cli import CliError, add_command
-from swarmot.cli.checks import bounded_float, bounded_int, warn_about_key
+from swarmot.cli.checks import bounded_float, bounded_int, swarm_endpoint, warn_about_key
 from swarmot.companion.connection_url import parse_connection_url
 from swarmot.errors import FlightIdError, SwarmotError
 from swarmot.exit_codes import COMPANION, describe
@@ -102,15 +102,7 @@ def run(args: argparse.Namespace) -> int:
         ids = ", ".join(str(d.id) for d in mission.drones)
         raise CliError(f"drone {args.id} is not in mission {mission.name!r} (drones: {ids})")
     drone_key = _drone_key(args, mission, flight_id)
-    address, port = mission.swarm.address, mission.swarm.port
-    if args.swarm:
-        address, _, port_text = args.swarm.rpartition(":")
-        try:
-            port = int(port_text)
-        except ValueError:
-            raise CliError(f"--swarm must be ADDR:PORT, got {args.swarm!r}") from None
-        if not 1 <= port <= 65535:
-            raise CliError(f"--swarm: port must be between 1 and 65535, got {args.swarm!r}")
+    address, port = swarm_endpoint(args.swarm, (mission.swarm.address, mission.swarm.port))
     try:
         faults = FaultConfig.parse(args.faults) if args.faults else FaultConfig()
     except ValueError as exc:

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from swarmot.cli import CliError, add_command
+from swarmot.cli.checks import swarm_endpoint
 from swarmot.exit_codes import ExitCode
 
 
@@ -37,19 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     p.add_argument("--final", type=Path, metavar="FILE", help="write the last snapshot (JSON) here when stopping")
     p.set_defaults(func=run)
-
-
-def _swarm(args: argparse.Namespace, mission) -> tuple[str, int]:
-    address, port = mission.swarm.address, mission.swarm.port
-    if args.swarm:
-        address, _, port_text = args.swarm.rpartition(":")
-        try:
-            port = int(port_text)
-        except ValueError:
-            raise CliError(f"--swarm must be ADDR:PORT, got {args.swarm!r}") from None
-        if not address or not 1 <= port <= 65535:
-            raise CliError(f"--swarm must be ADDR:PORT with a port 1-65535, got {args.swarm!r}")
-    return address, port
 
 
 def _stop(signum, frame) -> None:  # noqa: ARG001
@@ -80,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"--vehicle: {exc}") from None
     mission = load_mission(args.mission)
     key = load_key(args.key) if args.key else (mission.swarm.key or load_key(None))
-    address, swarm_port = _swarm(args, mission)
+    address, swarm_port = swarm_endpoint(args.swarm, (mission.swarm.address, mission.swarm.port))
     try:
         transport = TransportConfig(address=address, port=swarm_port, interface=args.interface)
     except ValueError as exc:

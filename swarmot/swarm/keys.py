@@ -52,18 +52,24 @@ def parse_key(text: str, source: str) -> bytes:
 def read_key_file(path: str | os.PathLike[str], error: ErrorFactory = KeyLoadError) -> str:
     """A key file's text: a regular file of at most MAX_KEY_FILE_BYTES, ASCII (else `error`,
     naming the file: a link to /dev/zero or a FIFO is refused at once, `swarmot.files`)."""
-    name = os.fspath(path)
-    try:
-        data = files.read_bytes(path, MAX_KEY_FILE_BYTES, FileRefused, "mission key file")
-    except FileRefused as exc:
-        problem = str(exc).removeprefix(f"{name}: ")
-        if problem == "file not found":
-            raise error(f"mission key file {name!r} does not exist") from None
-        raise error(f"cannot read mission key file {name!r}: {problem}") from None
+    data = _read_bounded(path, MAX_KEY_FILE_BYTES, "mission key file", error)
     try:
         return data.decode("ascii")
     except UnicodeDecodeError:
-        raise error(f"mission key file {name!r} is not hex text") from None
+        raise error(f"mission key file {os.fspath(path)!r} is not hex text") from None
+
+
+def _read_bounded(path: str | os.PathLike[str], limit: int, what: str, error: ErrorFactory) -> bytes:
+    """A key file's bytes through the bounded opener (`swarmot.files`: a FIFO or a link to
+    /dev/zero is refused at once), its refusal worded as `error` naming `what` and the file."""
+    name = os.fspath(path)
+    try:
+        return files.read_bytes(path, limit, FileRefused, what)
+    except FileRefused as exc:
+        problem = str(exc).removeprefix(f"{name}: ")
+        if problem == "file not found":
+            raise error(f"{what} {name!r} does not exist") from None
+        raise error(f"cannot read {what} {name!r}: {problem}") from None
 
 
 def load_key(path: str | os.PathLike[str] | None = None, env: str = DEFAULT_KEY_ENV) -> bytes:
@@ -132,13 +138,7 @@ def load_drone_key(path: str | os.PathLike[str]) -> bytes:
     what says "this drone", and a readable one makes any local user that drone. Read with the
     bounded opener (`swarmot.files`: a FIFO or /dev/zero is refused at once)."""
     name = os.fspath(path)
-    try:
-        data = files.read_bytes(path, DRONE_KEY_MAX_BYTES, FileRefused, "drone key file")
-    except FileRefused as exc:
-        problem = str(exc).removeprefix(f"{name}: ")
-        if problem == "file not found":
-            raise KeyLoadError(f"drone key file {name!r} does not exist") from None
-        raise KeyLoadError(f"drone key file {name!r}: {problem}") from None
+    data = _read_bounded(path, DRONE_KEY_MAX_BYTES, "drone key file", KeyLoadError)
     try:
         mode = stat.S_IMODE(os.stat(path).st_mode)
     except OSError as exc:
