@@ -55,6 +55,23 @@ class CommandRefused(RuntimeError):
     """The autopilot answered a command with something other than ACCEPTED."""
 
 
+class CommandUnanswered(RuntimeError):
+    """The exchange ended without the autopilot's answer (MAVSDK's TIMEOUT, BUSY, NO_SYSTEM): a
+    busy autopilot or link explains it, so it is retried as silence, not counted as a "no"."""
+
+
+# The mission protocol's results that are no answer: at 50 companions on one simulator, 12 fence
+# uploads timed out three times and their drones stayed on the ground, "refused" (benchmarks/live_viewer.py).
+_NO_ANSWER = frozenset({"TIMEOUT", "BUSY", "NO_SYSTEM"})
+
+
+def _transfer_failed(what: str, exc: Exception) -> RuntimeError:
+    """A geofence transfer's failure as a refusal, or as silence when MAVSDK got no answer."""
+    result = getattr(getattr(exc, "result", None), "name", "")
+    kind = CommandUnanswered if str(result).upper() in _NO_ANSWER else CommandRefused
+    return kind(f"{what}: {_short(exc)}")
+
+
 @dataclass
 class _Latest:
     lat: float = math.nan
@@ -262,6 +279,8 @@ class MavsdkVehicle:
             return CommandDone(command, False, f"no answer within {self.command_timeout_s:g} s")
         except CommandRefused as exc:
             return CommandDone(command, False, str(exc), refused=True)
+        except CommandUnanswered as exc:
+            return CommandDone(command, False, str(exc))
         except Exception as exc:  # noqa: BLE001 - ActionError and friends carry the reason
             result = getattr(getattr(exc, "result", None), "name", "")
             return CommandDone(command, False, _short(exc), refused=ap.action_refused(result))
@@ -349,11 +368,11 @@ class MavsdkVehicle:
         try:
             await self._geofence.upload_geofence(data)
         except Exception as exc:  # noqa: BLE001 - GeofenceError carries the autopilot's answer
-            raise CommandRefused(f"fence upload: {_short(exc)}") from None
+            raise _transfer_failed("fence upload", exc) from None
         try:
             back = await self._geofence.download_geofence()
         except Exception as exc:  # noqa: BLE001
-            raise CommandRefused(f"fence read-back: {_short(exc)}") from None
+            raise _transfer_failed("fence read-back", exc) from None
         polygons = [(p.fence_type == FenceType.INCLUSION, [(v.latitude_deg, v.longitude_deg) for v in p.points])
                     for p in back.polygons]
         circles = [(c.fence_type == FenceType.INCLUSION, c.point.latitude_deg, c.point.longitude_deg, c.radius)

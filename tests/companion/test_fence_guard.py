@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from swarmot.companion.build import build_core
 from swarmot.companion.core import (
+    UNANSWERED_FACTOR,
     Arm,
     CommandDone,
     CompanionCore,
@@ -213,3 +214,34 @@ def test_a_vehicle_homed_outside_the_fence_does_not_fly():
     (x,) = [e for e in a if isinstance(e, Exit)]
     assert x.code == ExitCode.FENCE and "10.0 m outside the fence" in x.reason
     assert not commands(a)
+
+
+def test_a_fence_upload_without_an_answer_is_retried_as_silence_not_refused():
+    """MAVSDK's TIMEOUT is no answer (an autopilot too busy to serve the transfer: 12 of 50
+    companions on one simulator gave up after 3 and stayed on the ground): it gets the unanswered
+    allowance, every retry after the autopilot dropped the broken transfer, then the same exit."""
+    core = fenced_core()
+    upload, ground = to_the_upload(core)
+    out, now, uploads = [], 0.2, 1
+    limit = core.settings.command_attempts * UNANSWERED_FACTOR
+    for _ in range(limit):
+        out += core.on_command_done(CommandDone(upload, False, "fence upload: TIMEOUT"), now)
+        now += UPLOAD_RETRY_S + 0.1
+        out += core.on_telemetry(ground, now)
+        uploads = sum(1 for c in commands(out) if isinstance(c, UploadFence)) + 1
+        assert Arm() not in commands(out)
+    assert uploads == limit  # the first upload and limit - 1 retries
+    (x,) = [a for a in out if isinstance(a, Exit)]
+    assert x.code == ExitCode.FENCE and "did not carry out" in x.reason and f"{limit} attempts" in x.reason
+
+
+@pytest.mark.parametrize(("result", "unanswered"), [("TIMEOUT", True), ("BUSY", True), ("NO_SYSTEM", True),
+                                                     ("ERROR", False), ("TOO_MANY_GEOFENCE_ITEMS", False)])
+def test_mavsdk_geofence_results_are_sorted_into_answers_and_silence(result, unanswered):
+    from mavsdk.plugins.geofence import GeofenceError, GeofenceResult
+
+    from swarmot.companion.mavsdk_vehicle import CommandRefused, CommandUnanswered, _transfer_failed
+
+    error = _transfer_failed("fence upload", GeofenceError(GeofenceResult[result], "upload_geofence()"))
+    assert isinstance(error, CommandUnanswered if unanswered else CommandRefused)
+    assert str(error) == f"fence upload: {result}"
