@@ -41,3 +41,13 @@ def test_turning_back_inside_the_radius_is_not_a_visit():
     assert hover_visits(truth, WP, radius_m=1.5, min_s=0.4) == []
     dwell = truth[:4] + [rec(1.3 + 0.1 * k, truth[3]["east"], 20.0) for k in range(1, 7)]
     assert [w for w, _, _ in hover_visits(dwell, WP, radius_m=1.5, min_s=0.4)] == [7]
+
+
+def test_a_vertical_wobble_in_place_does_not_split_one_stay_into_two_visits():
+    """swarm50 on a loaded host: a drone held 33 s at its waypoint, began a descent and took it
+    back after 2 s, in place; the audit saw two visits of one drone, "visited more than once"."""
+    hold = [rec(1.0 + 0.25 * k, 10.0, 79.0) for k in range(50)]
+    dip = [rec(13.5 + 0.25 * k, 10.0, 79.0 - 0.5 * min(k, 8 - k)) for k in range(1, 8)]
+    again = [rec(15.5 + 0.25 * k, 10.0, 79.0) for k in range(60)]
+    visits = hover_visits([rec(0.0, 0.0, 79.0), *hold, *dip, *again], WP, radius_m=1.5, min_s=1.6)
+    assert [(w, s, round(e, 2)) for w, s, e in visits] == [(7, 1.0, 30.25)]
