@@ -26,6 +26,7 @@ from sitl.control import ACTIONS
 from sitl.defaults import DEFAULT_BASE_PORT, DEFAULT_GCS_LOCAL_BASE, DEFAULT_HOME, DEFAULT_TCP_BASE_PORT
 from sitl.files import FileRefused, check_output_dir
 from sitl.geo import GeoPoint, LocalFrame
+from sitl.truth import TRUTH_CLOCK_PREFIX
 
 # The fleet (and pymavlink) is imported inside main(), after SIGTERM/SIGINT already mean
 # "exit 0", so a launcher that stops us during start-up still sees a clean exit.
@@ -281,6 +282,7 @@ async def _serve(cfg, quiet: bool) -> None:
                 print(f"swarmot-sitl: vehicle {vid}: sysid {vid}, {where}", flush=True)
             if cfg.control_port:
                 print(f"swarmot-sitl: control on udp 127.0.0.1:{cfg.control_port}", flush=True)
+            print(f"{TRUTH_CLOCK_PREFIX}{fleet.start_unix:.3f}", flush=True)
             print("swarmot-sitl: ready", flush=True)
         await fleet.run_until(stop)
 

@@ -178,6 +178,7 @@ class Fleet:
         self._control_transport: asyncio.DatagramTransport | None = None
         self._task: asyncio.Task | None = None
         self.start_time = time.monotonic()
+        self.start_unix = time.time()
         self.stats = TickStats()
         self._step_error_reported = False
 
@@ -243,6 +244,10 @@ class Fleet:
                 lambda: ControlProtocol(self), local_addr=("127.0.0.1", cfg.control_port)
             )
         self.start_time = time.monotonic()
+        # The truth clock's zero in unix time, printed before "ready": a reader that stamped the
+        # ready line itself was 6.8 s late on a loaded host (50 vehicles), and the audit of
+        # reported visits, which compares report times with the tracks, read a real visit as not flown.
+        self.start_unix = time.time()
         self._task = asyncio.create_task(self._run())
 
     async def _run(self) -> None:

@@ -7,7 +7,8 @@ as written so a crashed or killed run still leaves its track::
      "mode": "HOLD", "armed": true, "in_air": true, "battery_pct": 87.5, "killed": false,
      "fence_breach": false}
 
-``t`` is seconds since the simulator started; east/north/up are metres in the fleet's ENU
+``t`` is seconds since the simulator started (the unix time of that zero is printed before
+"ready": :data:`TRUTH_CLOCK_PREFIX`, :func:`truth_clock_origin`); east/north/up are metres in the fleet's ENU
 frame (origin ``--home``). :func:`flown_distance` measures a mission independently of the
 companion's own telemetry. ``fence_breach`` is whether the autopilot itself considers its
 geofence breached right now (PX4: the Navigator's last geofence_result; ArduCopter: AC_Fence's
@@ -26,6 +27,19 @@ from sitl import files
 from sitl.multicopter import Multicopter
 
 MAX_TRUTH_BYTES = 256 * files.MIB  # a truth file read back whole (5 records a second: ~0.5 MB an hour)
+TRUTH_CLOCK_PREFIX = "swarmot-sitl: truth clock t=0 at unix "  # + seconds, on stdout before "ready"
+
+
+def truth_clock_origin(stdout: str) -> float | None:
+    """The unix time of truth t = 0 from the simulator's stdout (None: not printed, or garbled)."""
+    for line in stdout.splitlines():
+        if line.startswith(TRUTH_CLOCK_PREFIX):
+            try:
+                value = float(line[len(TRUTH_CLOCK_PREFIX):])
+            except ValueError:
+                return None
+            return value if math.isfinite(value) else None
+    return None
 
 
 def truth_record(vehicle: Multicopter, t: float) -> dict:

@@ -31,6 +31,7 @@ from typing import Any
 import swarmot
 from sitl.control import send_command
 from sitl.truth import load as load_truth
+from sitl.truth import truth_clock_origin
 from swarmot.audit import LatencyTracker, summarize
 from swarmot.audit.truth import truth_path
 from swarmot.companion.phases import IN_FLIGHT_PHASES
@@ -272,8 +273,11 @@ class StrategyFlight:
         self.sim = Child("simulator", argv, logs / "sitl.stdout", logs / "sitl.stderr", env=_child_env()).start()
         deadline = time.monotonic() + self.options.sim_ready_timeout_s
         while True:
-            if SIM_READY in self.sim.stdout_text():
-                self.result.sim_start = time.time()
+            printed = self.sim.stdout_text()
+            if SIM_READY in printed:
+                # the simulator's own zero: this loop sees "ready" late on a loaded host
+                origin = truth_clock_origin(printed)
+                self.result.sim_start = origin if origin is not None else time.time()
                 break
             if self.sim.poll() is not None:
                 tail = self.sim.stderr_tail(3) or f"exit code {self.sim.returncode}"

@@ -36,7 +36,8 @@ def start_simulator(tmp_path, mission_path, autopilot: str) -> tuple[subprocess.
         argv += ["--base-port", str(base), *STRICT_PX4]
         urls = [f"udpin://127.0.0.1:{base + i}" for i in ids]
     sim = subprocess.Popen(argv, cwd=REPO, env=run_env(), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    assert "swarmot-sitl: ready" in sim.stdout.readline() + sim.stdout.readline() + sim.stdout.readline()
+    head = [sim.stdout.readline() for _ in range(len(ids) + 2)]  # a line per vehicle, the truth clock, ready
+    assert head[-1].strip() == "swarmot-sitl: ready", head
     return sim, urls
 
 
